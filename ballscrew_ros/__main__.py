@@ -1,0 +1,42 @@
+"""``python -m ballscrew_ros <command> [args]``: every executable and tool of the package from a plain venv.
+
+ROS executables take the same arguments as under ``ros2 run ballscrew_ros <command>`` (including
+``--ros-args``). Each command is a module with a ``main(argv: list[str] | None = None) -> int``, imported only
+when it is run, so ``python -m ballscrew_ros demo`` never loads rclpy.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+# name -> (module, one-line help). Add a command here and, if it is a ROS executable, in setup.py EXECUTABLES.
+COMMANDS: dict[str, tuple[str, str]] = {
+    "demo": ("ballscrew_ros.demo", "open-loop plant demonstration: stick, presliding, break-away, Stribeck curve"),
+}
+
+
+def _usage() -> str:
+    width = max(map(len, COMMANDS))
+    lines = ["usage: python -m ballscrew_ros <command> [args]", "", "commands:"]
+    lines += [f"  {name:<{width}}  {help_}" for name, (_, help_) in COMMANDS.items()]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help", "help"):
+        print(_usage())
+        return 0
+    name, rest = argv[0], argv[1:]
+    if name not in COMMANDS:
+        print(f"unknown command {name!r}\n\n{_usage()}", file=sys.stderr)
+        return 2
+    module = importlib.import_module(COMMANDS[name][0])
+    sys.argv = [f"ballscrew_ros {name}", *rest]
+    result = module.main(rest)
+    return int(result or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,23 @@
+"""Plant physics: LuGre friction (eqs 1-3), the ball-screw axis (eqs 4-5), its stiff integrator and presets."""
+
+from ballscrew_ros.physics.params import (
+    BOUND,
+    MECHANICS,
+    NOMINAL,
+    PRESETS,
+    TRUE,
+    FrictionParams,
+    MechanicalParams,
+    get_preset,
+)
+
+__all__ = [
+    "BOUND",
+    "MECHANICS",
+    "NOMINAL",
+    "PRESETS",
+    "TRUE",
+    "FrictionParams",
+    "MechanicalParams",
+    "get_preset",
+]

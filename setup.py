@@ -1,0 +1,32 @@
+"""ament_python build of ballscrew_ros (colcon build / pip install .)."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "ballscrew_ros"
+
+# One executable per ROS node / tool, each a ``main()``; ``ros2 run ballscrew_ros <name>`` finds them under
+# ``lib/ballscrew_ros`` and ``python -m ballscrew_ros <name>`` reaches the same functions from a venv.
+EXECUTABLES: dict[str, str] = {}
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+        (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="ballscrew_ros maintainers",
+    maintainer_email="maintainers@ballscrew-ros.invalid",
+    description="Networked ball-screw servo axis with LuGre friction and sliding-mode controllers for ROS 2.",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [f"{name} = {target}" for name, target in EXECUTABLES.items()],
+    },
+)
