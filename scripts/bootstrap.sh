@@ -11,8 +11,12 @@ if [ ! -x "$venv/bin/python" ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; 
     echo "bootstrap: creating $venv with the pinned dependencies (about a minute) ..." >&2
     "$python" -c 'import sys; assert sys.version_info >= (3, 11), "Python 3.11+ is required"'
     "$python" -m venv "$venv"
-    "$venv/bin/python" -m pip install --quiet --disable-pip-version-check --upgrade pip >&2
-    "$venv/bin/python" -m pip install --quiet --disable-pip-version-check -r "$root/requirements.txt" >&2
+    log="$venv/bootstrap.log"
+    if ! "$venv/bin/python" -m pip install --disable-pip-version-check -r "$root/requirements.txt" >"$log" 2>&1; then
+        grep -v "is ignored: it is neither a file nor a directory" "$log" | tail -n 30 >&2
+        echo "bootstrap: pip install failed; full log in $log" >&2
+        exit 1
+    fi
     echo "$want" > "$stamp"
 fi
 echo "$venv/bin/python"
