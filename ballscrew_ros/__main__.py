@@ -12,7 +12,7 @@ import sys
 
 # name -> (module, one-line help). Add a command here and, if it is a ROS executable, in setup.py EXECUTABLES.
 COMMANDS: dict[str, tuple[str, str]] = {
-    "demo": ("ballscrew_ros.cli.demo", "open-loop plant demonstration: stick, presliding, break-away, Stribeck curve"),
+    "demo": ("ballscrew_ros.cli.demo", "open-loop plant demo: stick, presliding, break-away, Stribeck curve"),
 }
 
 
