@@ -2,9 +2,8 @@
 
 :class:`BallScrewPlant` holds the state (θ, ω, z) and advances it over one zero-order-hold sample with
 :meth:`BallScrewPlant.step`. This is the single plant code path used by the offline simulator and the ROS plant
-node. Non-finite torques are rejected before they reach the physics.
-
-NOTE: the integrator here is a temporary scipy placeholder; the fast stiff integrator replaces it.
+node. Non-finite torques are rejected before they reach the physics. The stiff time integration (adaptive
+Radau IIA with v = 0 events) is :mod:`ballscrew_ros.physics.integrator`.
 """
 
 from __future__ import annotations
@@ -14,7 +13,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ballscrew_ros.physics import lugre
+from ballscrew_ros.physics import integrator, lugre
 from ballscrew_ros.physics.params import MECHANICS, TRUE, FrictionParams, MechanicalParams
 
 
@@ -27,23 +26,49 @@ class PlantState(NamedTuple):
 
 
 class BallScrewPlant:
-    """Ball-screw stage with LuGre friction, stepped under zero-order-hold torque."""
+    """Ball-screw stage with LuGre friction, stepped under zero-order-hold torque.
+
+    ``tol`` is the integrator's absolute local error tolerance on θ (rad); the default keeps table travel
+    within 1 nm of a tight scipy reference on the chapter's scenarios. :attr:`stats` counts accepted and
+    rejected substeps, v = 0 events and Newton iterations since construction or :meth:`reset`.
+    """
 
     def __init__(
         self,
         friction: FrictionParams = TRUE,
         mechanics: MechanicalParams = MECHANICS,
         state: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        tol: float = integrator.DEFAULT_TOL,
     ) -> None:
+        if not (math.isfinite(tol) and tol > 0.0):
+            raise ValueError(f"tol must be finite and > 0, got {tol!r}")
         self.friction = friction
         self.mechanics = mechanics
         self.J = mechanics.J
-        self.t = 0.0
-        self.state = PlantState(*map(float, state))
+        self.tol = float(tol)
+        self._p = integrator.pack_params(friction, mechanics)
+        self._tau = mechanics.J / max(friction.sigma1, 1e-300)  # velocity transient after a torque jump (s)
+        self.stats = np.zeros(integrator.N_STATS, dtype=np.int64)
+        self.reset(state)
 
     def reset(self, state: tuple[float, float, float] = (0.0, 0.0, 0.0), t: float = 0.0) -> None:
-        self.state = PlantState(*map(float, state))
+        """Set the state (θ, ω, z) and time; clears the integrator's memory and :attr:`stats`."""
+        y = tuple(map(float, state))
+        if len(y) != 3 or not all(map(math.isfinite, y)):
+            raise ValueError(f"state must be three finite numbers (theta, omega, z), got {state!r}")
+        if not math.isfinite(t):
+            raise ValueError(f"t must be finite, got {t!r}")
+        self.state = PlantState(*y)
         self.t = float(t)
+        self._h = 1e-3
+        self._s = 0.0
+        self._u_prev = math.nan
+        self.stats[:] = 0
+
+    @property
+    def accepted_steps(self) -> int:
+        """Accepted integrator substeps since construction or :meth:`reset`."""
+        return int(self.stats[integrator.ACCEPTED])
 
     @property
     def x(self) -> float:
@@ -55,14 +80,35 @@ class BallScrewPlant:
         return float(lugre.friction(self.state.omega, self.state.z, self.friction))
 
     def step(self, u: float, dt: float = 1e-3) -> PlantState:
-        """Advance by ``dt`` seconds under constant torque ``u`` (N·m); returns the new state."""
+        """Advance by ``dt`` seconds under constant torque ``u`` (N·m), eqs (1)-(5); returns the new state."""
+        try:
+            u = float(u)
+            dt = float(dt)
+        except (TypeError, ValueError):
+            raise ValueError(f"torque and dt must be real numbers, got u={u!r}, dt={dt!r}") from None
         if not math.isfinite(u):
             raise ValueError(f"torque command must be finite, got {u!r}")
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt must be finite and > 0, got {dt!r}")
-        from ballscrew_ros.physics.ground_truth import replay
-
-        y = replay(np.array([u]), dt, self.state, self.friction, self.mechanics, rtol=1e-8, atol=1e-12)[-1]
-        self.state = PlantState(float(y[0]), float(y[1]), float(y[2]))
+        theta, omega, z = self.state
+        h_jump = integrator.H_JUMP_FACTOR * self._tau if u != self._u_prev else 0.0
+        theta, omega, z, h, s, ok = integrator.advance(
+            theta,
+            omega,
+            z,
+            u,
+            dt,
+            self._p,
+            self.tol,
+            integrator.DEFAULT_V_WEIGHT,
+            self._h,
+            self._s,
+            h_jump,
+            self.stats,
+        )
+        if not ok:
+            raise RuntimeError(f"plant integrator failed at t={self.t} s (u={u} N·m): step size underflow")
+        self._h, self._s, self._u_prev = h, s, u
+        self.state = PlantState(theta, omega, z)
         self.t += dt
         return self.state
