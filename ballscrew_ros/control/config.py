@@ -1,0 +1,176 @@
+"""Controller configuration: the §6 gains, the scaling *reading* of the law, the friction estimate, fuzzy MFs.
+
+One frozen, validated dataclass shared by the offline simulator and the ROS controller node (which maps its
+parameters onto it and reuses this validation in its on-set callback). Bad values raise ValueError with the reason.
+
+Readings (how eq (6)'s unit-input-gain law becomes a torque for J·θ̈ + F = u, eq 5):
+
+* ``consistent``: torque = Ĵ·(acceleration-form law); friction terms in N·m; K = F̃ + Ĵ·η (η in rad/s²).
+* ``eta_torque``: as ``consistent`` but K = F̃ + η (η in N·m).
+* ``literal``: the law applied as torque with J ignored (Ĵ := 1); K = F̃ + η.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+from ballscrew_ros.physics.params import MECHANICS, PRESETS, FrictionParams, get_preset
+
+READINGS: tuple[str, ...] = ("consistent", "eta_torque", "literal")
+FRICTION_ESTIMATES: tuple[str, ...] = ("none", "feedforward", "observer")
+
+Triangle = tuple[float, float, float]
+
+DEFAULT_INPUT_MF: tuple[Triangle, Triangle, Triangle] = ((-1.0, -1.0, 0.0), (-1.0, 0.0, 1.0), (0.0, 1.0, 1.0))
+"""N, Z, P on the normalized universe [−1, 1] (Fig. 8 is lost: even partition, shoulders at ±1)."""
+
+DEFAULT_OUTPUT_MF: tuple[Triangle, Triangle, Triangle, Triangle, Triangle] = (
+    (-1.0, -1.0, -0.5),
+    (-1.0, -0.5, 0.0),
+    (-0.5, 0.0, 0.5),
+    (0.0, 0.5, 1.0),
+    (0.5, 1.0, 1.0),
+)
+"""NB, NS, ZO, PS, PB on the normalized universe [−1, 1] (Fig. 9 is lost: even partition)."""
+
+# §6 gains per law; FSMC has no η, φ (its robust part is the fuzzy K_f).
+CHAPTER_GAINS: dict[str, dict[str, float]] = {
+    "smc": {"lam": 150.0, "eta": 120.0, "phi": 0.1},
+    "csmc": {"lam": 150.0, "eta": 20.0, "phi": 0.1},
+    "fsmc": {"lam": 150.0, "eta": 0.0, "phi": 0.1},
+}
+
+
+def _check_triangles(name: str, tris: Any, count: int) -> tuple[Triangle, ...]:
+    try:
+        out = tuple(tuple(float(v) for v in tri) for tri in tris)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be {count} triangles (a, b, c), got {tris!r}") from None
+    if len(out) != count or any(len(tri) != 3 for tri in out):
+        raise ValueError(f"{name} must be {count} triangles (a, b, c), got {tris!r}")
+    for a, b, c in out:
+        if not all(math.isfinite(v) for v in (a, b, c)):
+            raise ValueError(f"{name}: triangle {(a, b, c)} is not finite")
+        if not (-1.0 <= a <= b <= c <= 1.0 and a < c):
+            raise ValueError(f"{name}: triangle {(a, b, c)} needs -1 <= a <= b <= c <= 1 and a < c")
+    return out
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """All settings of one controller; every field is validated in ``__post_init__``.
+
+    lam, eta, phi: λ (1/s), η (rad/s² in ``consistent``, N·m otherwise), boundary layer φ (rad/s), eqs (8)-(15).
+    reading: see module docstring. friction_estimate: f̂ of eq (10) from ``none``, ``feedforward`` (LuGre copy
+    driven by the reference velocity) or ``observer`` (driven by the measured velocity).
+    sampling_aware: widen the boundary layer to φ_eff = max(φ, c·T·K/Ĵ) (and the fuzzy s, s_c scales alike) so
+    the sampled loop is not a relay; ``sampling_c`` overrides c (default 1 SMC, 2 CSMC, 2 FSMC).
+    fuzzy_*: FSMC scaling factors (s, s_c in rad/s; output in N·m) and MF triangles on [−1, 1] (eq 17, Figs 8-10).
+    nominal, bound: Table 2 preset names for f̂ (hat) and F̃ (tilde). inertia: Ĵ (kg·m²), default Table 1.
+    max_torque: symmetric saturation (N·m), ``inf`` = none. dt: sample period T (s) at which ξ and f̂ advance.
+    """
+
+    lam: float = 150.0
+    eta: float = 120.0
+    phi: float = 0.1
+    reading: str = "consistent"
+    friction_estimate: str = "feedforward"
+    sampling_aware: bool = False
+    sampling_c: float | None = None
+    fuzzy_s_scale: float = 2.0
+    fuzzy_sc_scale: float = 2.0
+    fuzzy_out_scale: float = 10.0
+    fuzzy_input_mf: tuple[Triangle, ...] = field(default=DEFAULT_INPUT_MF)
+    fuzzy_output_mf: tuple[Triangle, ...] = field(default=DEFAULT_OUTPUT_MF)
+    nominal: str = "nominal"
+    bound: str = "bound"
+    inertia: float = MECHANICS.J
+    max_torque: float = math.inf
+    dt: float = 1e-3
+
+    READINGS: ClassVar[tuple[str, ...]] = READINGS
+    FRICTION_ESTIMATES: ClassVar[tuple[str, ...]] = FRICTION_ESTIMATES
+
+    def __post_init__(self) -> None:
+        def number(name: str) -> float:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f"{name} must be a number, got {value!r}")
+            value = float(value)
+            if math.isnan(value):
+                raise ValueError(f"{name} must not be NaN")
+            object.__setattr__(self, name, value)
+            return value
+
+        for name in ("lam", "phi", "fuzzy_s_scale", "fuzzy_sc_scale", "fuzzy_out_scale", "inertia", "dt"):
+            value = number(name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+        if not (math.isfinite(number("eta")) and self.eta >= 0.0):
+            raise ValueError(f"eta must be finite and >= 0, got {self.eta!r}")
+        if not number("max_torque") > 0.0:
+            raise ValueError(f"max_torque must be > 0 (inf = no saturation), got {self.max_torque!r}")
+        if self.sampling_c is not None and not (math.isfinite(number("sampling_c")) and self.sampling_c > 0.0):
+            raise ValueError(f"sampling_c must be finite and > 0 (or None), got {self.sampling_c!r}")
+        if not isinstance(self.sampling_aware, bool):
+            raise ValueError(f"sampling_aware must be a bool, got {self.sampling_aware!r}")
+        if self.reading not in READINGS:
+            raise ValueError(f"unknown reading {self.reading!r}; choose one of {list(READINGS)}")
+        if self.friction_estimate not in FRICTION_ESTIMATES:
+            raise ValueError(
+                f"unknown friction_estimate {self.friction_estimate!r}; choose one of {list(FRICTION_ESTIMATES)}"
+            )
+        for name in ("nominal", "bound"):
+            if getattr(self, name) not in PRESETS:
+                raise ValueError(f"unknown {name} preset {getattr(self, name)!r}; choose one of {sorted(PRESETS)}")
+        object.__setattr__(self, "fuzzy_input_mf", _check_triangles("fuzzy_input_mf", self.fuzzy_input_mf, 3))
+        object.__setattr__(self, "fuzzy_output_mf", _check_triangles("fuzzy_output_mf", self.fuzzy_output_mf, 5))
+        lo = min(t[0] for t in self.fuzzy_input_mf)
+        hi = max(t[2] for t in self.fuzzy_input_mf)
+        if lo > -1.0 or hi < 1.0:
+            raise ValueError("fuzzy_input_mf must cover the whole universe [-1, 1]")
+
+    @classmethod
+    def for_controller(cls, name: str, **overrides: Any) -> ControllerConfig:
+        """The §6 gains of ``name`` (SMC λ=150, η=120, φ=0.1; CSMC λ=150, η=20, φ=0.1; FSMC λ=150) + overrides."""
+        if name not in CHAPTER_GAINS:
+            raise ValueError(f"unknown controller {name!r}; choose one of {sorted(CHAPTER_GAINS)}")
+        unknown = set(overrides) - {f.name for f in dataclasses.fields(cls)}
+        if unknown:
+            raise ValueError(f"unknown ControllerConfig fields {sorted(unknown)}")
+        return cls(**{**CHAPTER_GAINS[name], **overrides})
+
+    def replace(self, **changes: Any) -> ControllerConfig:
+        """A validated copy with ``changes`` applied (ValueError on bad values or unknown names)."""
+        unknown = set(changes) - {f.name for f in dataclasses.fields(self)}
+        if unknown:
+            raise ValueError(f"unknown ControllerConfig fields {sorted(unknown)}")
+        return dataclasses.replace(self, **changes)
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain JSON-able dict (for the run description); ``inf`` stays a float."""
+        out = dataclasses.asdict(self)
+        out["fuzzy_input_mf"] = [list(t) for t in self.fuzzy_input_mf]
+        out["fuzzy_output_mf"] = [list(t) for t in self.fuzzy_output_mf]
+        return out
+
+    @property
+    def nominal_params(self) -> FrictionParams:
+        return get_preset(self.nominal)
+
+    @property
+    def bound_params(self) -> FrictionParams:
+        return get_preset(self.bound)
+
+    @property
+    def law_inertia(self) -> float:
+        """The factor that turns the acceleration-form law into torque: Ĵ, or 1 in the ``literal`` reading."""
+        return 1.0 if self.reading == "literal" else self.inertia
+
+    @property
+    def eta_torque(self) -> float:
+        """η as a torque (N·m): Ĵ·η in ``consistent``, η otherwise."""
+        return self.inertia * self.eta if self.reading == "consistent" else self.eta

@@ -1,0 +1,18 @@
+"""Conventional sliding-mode control with a boundary layer, eqs (9)-(11): u = û + v_c, v_c = −K·sat(s/φ)."""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+from ballscrew_ros.control.base import Controller, sat
+
+
+class SMC(Controller):
+    """Eq (11) on s = (d/dt + λ)²ξ; K = F̃ + η (§6: λ = 150, η = 120, φ = 0.1)."""
+
+    name: ClassVar[str] = "smc"
+    default_sampling_c: ClassVar[float] = 1.0
+
+    def robust(self, s: float, s_c: float, omega: float) -> float:
+        K = self.gain(omega)
+        return -K * sat(s / self.layer(K))
