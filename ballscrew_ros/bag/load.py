@@ -1,0 +1,301 @@
+"""Load a recorded run from a rosbag2 bag as numpy arrays (reading with rosbags' AnyReader; no ROS needed).
+
+Every signal is aligned on the ``joint_states`` sample times (``header.stamp`` = simulated time kT): a
+``reference`` point, a ``torque_command`` and a ``controller_state`` carry the stamp of the sample they are for
+(README "Topic contract"), so they land on the same row; a row with no such message holds NaN.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from rosbags.highlevel import AnyReader, AnyReaderError
+from rosbags.rosbag2 import ReaderError
+
+from ballscrew_ros.bag.errors import BagError
+from ballscrew_ros.bag.topics import CONTROLLER_STATE, JOINT_STATES, REFERENCE, RUN_DESCRIPTION, TORQUE_COMMAND
+from ballscrew_ros.bag.writer import RUN_DESCRIPTION_KEY
+from ballscrew_ros.physics.params import MECHANICS
+
+CONTROLLER_STATE_FIELDS = ("s", "s_c", "u_eq", "u_switch", "torque")
+"""Names in ``controller_state.position`` (README contract), loaded as arrays of the same names."""
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Run:
+    """One recorded axis run, SI units, one row per ``joint_states`` sample.
+
+    ``t`` (s), ``theta`` (rad), ``omega`` (rad/s), ``effort`` (applied torque, N·m); the reference ``theta_r``,
+    ``omega_r``, ``alpha_r`` (rad, rad/s, rad/s²); the commanded torque ``u`` (N·m, ``torque_command``); the
+    controller's ``s``, ``s_c``, ``u_eq``, ``u_switch``, ``torque``; ``description`` (run description dict).
+    """
+
+    path: Path
+    namespace: str
+    description: dict[str, Any]
+    t: np.ndarray
+    theta: np.ndarray
+    omega: np.ndarray
+    effort: np.ndarray
+    theta_r: np.ndarray
+    omega_r: np.ndarray
+    alpha_r: np.ndarray
+    u: np.ndarray
+    controller_state: dict[str, np.ndarray]
+    message_counts: dict[str, int] = field(default_factory=dict)
+    recorder_stats: dict[str, Any] | None = None
+
+    @property
+    def l_p(self) -> float:
+        """Lead l_p (m/rad): the run description's, else Table 1's."""
+        value = self.description.get("l_p", self.description.get("mechanics", {}).get("l_p"))
+        return float(value) if value is not None else MECHANICS.l_p
+
+    @property
+    def x(self) -> np.ndarray:
+        """Table travel x = l_p·θ (m)."""
+        return self.l_p * self.theta
+
+    @property
+    def x_r(self) -> np.ndarray:
+        """Reference travel x_r = l_p·θ_r (m)."""
+        return self.l_p * self.theta_r
+
+    @property
+    def error(self) -> np.ndarray:
+        """Tracking error e = θ − θ_r (rad), the controllers' error."""
+        return self.theta - self.theta_r
+
+    @property
+    def error_m(self) -> np.ndarray:
+        """Tracking error in table travel, l_p·(θ − θ_r) (m)."""
+        return self.l_p * self.error
+
+    @property
+    def torque(self) -> np.ndarray:
+        """The control input: commanded torque where recorded, else the applied torque (N·m)."""
+        return self.u if np.isfinite(self.u).any() else self.effort
+
+    @property
+    def s(self) -> np.ndarray:
+        return self.controller_state["s"]
+
+    @property
+    def s_c(self) -> np.ndarray:
+        return self.controller_state["s_c"]
+
+    @property
+    def controller(self) -> str:
+        """Controller name: the run description's, else ``controller_state.header.frame_id``, else ``?``."""
+        ctl = self.description.get("controller")
+        if isinstance(ctl, dict):
+            ctl = ctl.get("type") or ctl.get("name")
+        return str(ctl or self.description.get("_frame_id") or "?")
+
+    @property
+    def scenario(self) -> str:
+        """Scenario name from the run description (``scenario``, else the reference type), else ``?``."""
+        sc = self.description.get("scenario")
+        if sc:
+            return str(sc)
+        ref = self.description.get("reference")
+        if isinstance(ref, dict):
+            return str(ref.get("scenario") or ref.get("name") or ref.get("type") or "?")
+        return str(ref or "?")
+
+    @property
+    def dt(self) -> float:
+        """Sample period T (s): the median spacing of ``t``."""
+        return float(np.median(np.diff(self.t))) if self.t.size > 1 else math.nan
+
+
+def bag_dir(path: str | Path) -> Path:
+    """The bag folder of ``path`` (the folder, its ``metadata.yaml`` or its ``.mcap``); BagError if none."""
+    p = Path(path)
+    if not p.exists():
+        raise BagError(f"{p}: no such file or directory")
+    if p.is_file():
+        if p.name == "metadata.yaml" or p.suffix == ".mcap":
+            p = p.parent
+        else:
+            raise BagError(f"{p}: not a bag (expected a rosbag2 bag folder with metadata.yaml)")
+    if not (p / "metadata.yaml").is_file():
+        if any(p.glob("*.mcap")):
+            raise BagError(
+                f"{p}: no metadata.yaml - the recording was not finalized (crash?); "
+                f"run `python -m ballscrew_ros bag recover {p}`"
+            )
+        raise BagError(f"{p}: not a bag (no metadata.yaml)")
+    return p
+
+
+def custom_data(path: str | Path) -> dict[str, str]:
+    """The ``custom_data`` mapping of a bag's ``metadata.yaml`` (empty if none)."""
+    meta_path = bag_dir(path) / "metadata.yaml"
+    try:
+        meta = yaml.safe_load(meta_path.read_text("utf8"))
+        info = meta["rosbag2_bagfile_information"]
+    except (yaml.YAMLError, KeyError, TypeError) as exc:
+        raise BagError(f"{meta_path}: not rosbag2 metadata ({exc})") from None
+    return dict(info.get("custom_data") or {})
+
+
+def iter_messages(path: str | Path, topics: list[str] | None = None) -> Iterator[tuple[str, str, int, bytes]]:
+    """Yield ``(topic, msgtype, log_time_ns, raw CDR)`` of a bag in log-time order; BagError on a damaged bag."""
+    folder = bag_dir(path)
+    try:
+        with AnyReader([folder]) as reader:
+            conns = [c for c in reader.connections if topics is None or c.topic in topics]
+            for conn, timestamp, raw in reader.messages(connections=conns):
+                yield conn.topic, conn.msgtype, timestamp, bytes(raw)
+    except (AnyReaderError, ReaderError, EOFError, OSError, ValueError) as exc:
+        if isinstance(exc, BagError):
+            raise
+        raise BagError(f"{folder}: cannot read bag ({exc}); if it is truncated, try `bag recover`") from None
+
+
+def bag_topics(path: str | Path) -> dict[str, tuple[str, int]]:
+    """``{topic: (msgtype, message count)}`` of a bag."""
+    folder = bag_dir(path)
+    try:
+        with AnyReader([folder]) as reader:
+            return {name: (info.msgtype or "", info.msgcount) for name, info in reader.topics.items()}
+    except (AnyReaderError, ReaderError, EOFError, OSError, ValueError) as exc:
+        raise BagError(f"{folder}: cannot read bag ({exc}); if it is truncated, try `bag recover`") from None
+
+
+def namespaces(path: str | Path) -> list[str]:
+    """The namespaces (axes) that have a ``joint_states`` topic in the bag, e.g. ``['/']`` or ``['/x', '/y']``."""
+    out = []
+    for topic in bag_topics(path):
+        if topic.rsplit("/", 1)[-1] == JOINT_STATES.name:
+            out.append(topic.rsplit("/", 1)[0] or "/")
+    return sorted(out)
+
+
+def _stamp(header: Any) -> int:
+    return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
+
+
+def load(path: str | Path, namespace: str | None = None) -> Run:
+    """Load the run of one axis from the bag at ``path`` (``namespace`` picks the axis when there are several).
+
+    Raises BagError for a path that is no bag, a damaged bag, or a bag without ``joint_states``.
+    """
+    folder = bag_dir(path)
+    spaces = namespaces(folder)
+    if not spaces:
+        topics = sorted(bag_topics(folder))
+        raise BagError(f"{folder}: bag has no joint_states topic, nothing to load (topics: {topics})")
+    if namespace is None:
+        if len(spaces) > 1:
+            raise BagError(f"{folder}: bag holds several axes {spaces}; choose one with namespace=")
+        namespace = spaces[0]
+    namespace = "/" + namespace.strip("/")
+    if namespace not in spaces:
+        raise BagError(f"{folder}: no joint_states in namespace {namespace!r} (axes: {spaces})")
+    prefix = namespace.rstrip("/") + "/"
+    names = {
+        prefix + JOINT_STATES.name: "js",
+        prefix + REFERENCE.name: "ref",
+        prefix + TORQUE_COMMAND.name: "cmd",
+        prefix + CONTROLLER_STATE.name: "ctl",
+        prefix + RUN_DESCRIPTION.name: "desc",
+    }
+    js: dict[int, tuple[float, float, float]] = {}
+    ref: dict[int, tuple[float, float, float]] = {}
+    cmd: dict[int, float] = {}
+    ctl: dict[int, dict[str, float]] = {}
+    description: dict[str, Any] = {}
+    frame_id = ""
+    counts: dict[str, int] = {}
+    try:
+        with AnyReader([folder]) as reader:
+            conns = [c for c in reader.connections if c.topic in names]
+            for conn, _, raw in reader.messages(connections=conns):
+                kind = names[conn.topic]
+                counts[conn.topic] = counts.get(conn.topic, 0) + 1
+                msg: Any = reader.deserialize(raw, conn.msgtype)
+                if kind == "js":
+                    js[_stamp(msg.header)] = (_first(msg.position), _first(msg.velocity), _first(msg.effort))
+                elif kind == "ref":
+                    point = msg.points[0] if len(msg.points) else None
+                    if point is not None:
+                        ref[_stamp(msg.header)] = (
+                            _first(point.positions),
+                            _first(point.velocities),
+                            _first(point.accelerations),
+                        )
+                elif kind == "cmd":
+                    cmd[_stamp(msg.header)] = _first(msg.effort)
+                elif kind == "ctl":
+                    ctl[_stamp(msg.header)] = dict(zip(msg.name, map(float, msg.position), strict=False))
+                    frame_id = msg.header.frame_id or frame_id
+                else:
+                    description = _parse_description(msg.data, conn.topic)
+    except (AnyReaderError, ReaderError, EOFError, OSError) as exc:
+        raise BagError(f"{folder}: cannot read bag ({exc}); if it is truncated, try `bag recover`") from None
+    if not js:
+        raise BagError(f"{folder}: joint_states in {namespace!r} holds no messages")
+    extra = custom_data(folder)
+    if not description and RUN_DESCRIPTION_KEY in extra:
+        description = _parse_description(extra[RUN_DESCRIPTION_KEY], "metadata.yaml custom_data")
+    if frame_id:
+        description = {**description, "_frame_id": frame_id}
+    stamps = np.array(sorted(js), dtype=np.int64)
+    js_arr = np.array([js[s] for s in stamps], dtype=float).reshape(-1, 3)
+    ref_arr = _aligned(stamps, ref, 3)
+    cmd_arr = _aligned(stamps, {k: (v,) for k, v in cmd.items()}, 1)[:, 0]
+    ctl_arr = {
+        name: _aligned(stamps, {k: (v.get(name, math.nan),) for k, v in ctl.items()}, 1)[:, 0]
+        for name in CONTROLLER_STATE_FIELDS
+    }
+    stats = extra.get("ballscrew_ros.recorder_stats")
+    return Run(
+        path=folder,
+        namespace=namespace,
+        description=description,
+        t=stamps.astype(float) * 1e-9,
+        theta=js_arr[:, 0],
+        omega=js_arr[:, 1],
+        effort=js_arr[:, 2],
+        theta_r=ref_arr[:, 0],
+        omega_r=ref_arr[:, 1],
+        alpha_r=ref_arr[:, 2],
+        u=cmd_arr,
+        controller_state=ctl_arr,
+        message_counts=counts,
+        recorder_stats=json.loads(stats) if stats else None,
+    )
+
+
+def _first(values: Any) -> float:
+    return float(values[0]) if len(values) else math.nan
+
+
+def _aligned(stamps: np.ndarray, values: dict[int, tuple[float, ...]], width: int) -> np.ndarray:
+    out = np.full((stamps.size, width), math.nan)
+    if values:
+        keys = np.fromiter(values, dtype=np.int64, count=len(values))
+        rows = np.searchsorted(stamps, keys)
+        ok = (rows < stamps.size) & (stamps[np.minimum(rows, stamps.size - 1)] == keys)
+        data = np.array(list(values.values()), dtype=float).reshape(-1, width)
+        out[rows[ok]] = data[ok]
+    return out
+
+
+def _parse_description(text: str, where: str) -> dict[str, Any]:
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise BagError(f"run description in {where} is not JSON ({exc})") from None
+    if not isinstance(value, dict):
+        raise BagError(f"run description in {where} is not a JSON object")
+    return value

@@ -1,0 +1,77 @@
+"""The graph's topic contract (README "Topic contract") as data: names, ROS types, QoS, without rclpy.
+
+Names are relative, so a namespace (``x/``) yields a second axis; ``/clock`` is absolute. The QoS here is what the
+recorder requests and what a bag's ``offered_qos_profiles`` say, so ``ros2 bag play`` and ``play`` re-offer it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+
+
+@dataclass(frozen=True, slots=True)
+class TopicSpec:
+    """One topic of the contract: relative (or absolute) ``name``, ROS ``msgtype``, QoS wanted by the recorder."""
+
+    name: str
+    msgtype: str
+    reliable: bool = True
+    transient_local: bool = False
+    depth: int = 1000
+    stamped: bool = True  # the CDR payload starts with a builtin_interfaces/Time (Header.stamp or Clock.clock)
+
+    def qos(self) -> Qos:
+        """The rosbags QoS record written to the bag metadata (what the publisher is expected to offer)."""
+        zero = QosTime(0, 0)
+        return Qos(
+            history=QosHistory.KEEP_LAST,
+            depth=1 if self.transient_local else self.depth,
+            reliability=QosReliability.RELIABLE if self.reliable else QosReliability.BEST_EFFORT,
+            durability=QosDurability.TRANSIENT_LOCAL if self.transient_local else QosDurability.VOLATILE,
+            deadline=zero,
+            lifespan=zero,
+            liveliness=QosLiveliness.AUTOMATIC,
+            liveliness_lease_duration=zero,
+            avoid_ros_namespace_conventions=False,
+        )
+
+
+JOINT_STATES = TopicSpec("joint_states", "sensor_msgs/msg/JointState")
+REFERENCE = TopicSpec("reference", "trajectory_msgs/msg/JointTrajectory")
+TORQUE_COMMAND = TopicSpec("torque_command", "sensor_msgs/msg/JointState")
+CONTROLLER_STATE = TopicSpec("controller_state", "sensor_msgs/msg/JointState")
+# /clock is taken best-effort: that matches both reliable and best-effort clock publishers.
+CLOCK = TopicSpec("/clock", "rosgraph_msgs/msg/Clock", reliable=False, depth=100)
+RUN_DESCRIPTION = TopicSpec("run_description", "std_msgs/msg/String", transient_local=True, stamped=False)
+
+CONTRACT: tuple[TopicSpec, ...] = (
+    JOINT_STATES,
+    REFERENCE,
+    TORQUE_COMMAND,
+    CONTROLLER_STATE,
+    CLOCK,
+    RUN_DESCRIPTION,
+)
+"""Every topic of one axis's graph, in the order the recorder subscribes to them."""
+
+IGNORED_TOPICS = frozenset({"/rosout", "/parameter_events"})
+"""Graph topics the recorder never records when it discovers topics."""
+
+
+def resolve(name: str, namespace: str = "/") -> str:
+    """Absolute topic name of ``name`` under ``namespace`` (``joint_states`` in ``/x`` → ``/x/joint_states``)."""
+    if not name:
+        raise ValueError("topic name must not be empty")
+    if name.startswith("/"):
+        return name
+    ns = "/" + namespace.strip("/")
+    return f"{ns.rstrip('/')}/{name}"
+
+
+def relative(topic: str) -> str:
+    """Contract name of an absolute bag topic: its last element (``/x/joint_states`` → ``joint_states``)."""
+    if topic == CLOCK.name:
+        return topic
+    return topic.rsplit("/", 1)[-1]
