@@ -69,6 +69,7 @@ class Controller(ABC):
         self._bound = config.bound_params
         self._lam = config.lam
         self._J = config.law_inertia
+        self._bound_on_ref = config.bound_velocity == "reference"
         self._c = config.sampling_c if config.sampling_c is not None else self.default_sampling_c
         self.reset()
 
@@ -88,9 +89,9 @@ class Controller(ABC):
         self.xi, self.e_prev, self.friction.z = float(state.xi), float(state.e_prev), float(state.z_hat)
 
     # --- the law -----------------------------------------------------------------------------------------
-    def gain(self, omega: float) -> float:
-        """K = F̃(ω) + η as a torque (N·m), eq (11)."""
-        return bound_torque(omega, self._bound) + self.config.eta_torque
+    def gain(self, v: float) -> float:
+        """K = F̃(v) + η as a torque (N·m), eq (11); v is θ̇_r or ω (``bound_velocity``)."""
+        return bound_torque(v, self._bound) + self.config.eta_torque
 
     def layer(self, K: float) -> float:
         """Boundary layer φ, widened to max(φ, c·T·K/J_law) when ``sampling_aware``."""
@@ -99,7 +100,7 @@ class Controller(ABC):
         return self.config.phi
 
     @abstractmethod
-    def robust(self, s: float, s_c: float, omega: float) -> float:
+    def robust(self, s: float, s_c: float, v: float) -> float:
         """The robust part as a torque (N·m): −K·sat(s/φ) (11), −K·sat((s+s_c)/φ) (15) or K_f(s, s_c) (17)."""
 
     def compute(self, t: float, theta: float, omega: float, ref: ReferenceSample) -> ControlOutput:
@@ -125,7 +126,7 @@ class Controller(ABC):
         u_eq = self.friction.torque(v_f) + self._J * (
             ref.alpha - 3.0 * lam * lam * e - 3.0 * lam * ed - lam * lam * lam * xi
         )
-        u_sw = self.robust(s, s_c, omega)
+        u_sw = self.robust(s, s_c, ref.omega if self._bound_on_ref else omega)
         torque = limit_torque(u_eq + u_sw, self.config.max_torque)
         self.friction.advance(v_f)
         return ControlOutput(torque, s, s_c, u_eq, u_sw)

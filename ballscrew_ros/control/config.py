@@ -21,6 +21,7 @@ from ballscrew_ros.physics.params import MECHANICS, PRESETS, FrictionParams, get
 
 READINGS: tuple[str, ...] = ("consistent", "eta_torque", "literal")
 FRICTION_ESTIMATES: tuple[str, ...] = ("none", "feedforward", "observer")
+BOUND_VELOCITIES: tuple[str, ...] = ("reference", "measured")
 
 Triangle = tuple[float, float, float]
 
@@ -78,6 +79,7 @@ class ControllerConfig:
     phi: float = 0.1
     reading: str = "consistent"
     friction_estimate: str = "feedforward"
+    bound_velocity: str = "reference"
     sampling_aware: bool = False
     sampling_c: float | None = None
     fuzzy_s_scale: float = 2.0
@@ -122,6 +124,10 @@ class ControllerConfig:
         if self.friction_estimate not in FRICTION_ESTIMATES:
             raise ValueError(
                 f"unknown friction_estimate {self.friction_estimate!r}; choose one of {list(FRICTION_ESTIMATES)}"
+            )
+        if self.bound_velocity not in BOUND_VELOCITIES:
+            raise ValueError(
+                f"unknown bound_velocity {self.bound_velocity!r}; choose one of {list(BOUND_VELOCITIES)}"
             )
         for name in ("nominal", "bound"):
             if getattr(self, name) not in PRESETS:

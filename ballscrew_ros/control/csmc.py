@@ -13,6 +13,6 @@ class CSMC(Controller):
     name: ClassVar[str] = "csmc"
     default_sampling_c: ClassVar[float] = 2.0
 
-    def robust(self, s: float, s_c: float, omega: float) -> float:
-        K = self.gain(omega)
+    def robust(self, s: float, s_c: float, v: float) -> float:
+        K = self.gain(v)
         return -K * sat((s + s_c) / self.layer(K))

@@ -34,5 +34,5 @@ class FSMC(Controller):
             self._s_scale = max(self._s_scale, floor)
             self._sc_scale = max(self._sc_scale, floor)
 
-    def robust(self, s: float, s_c: float, omega: float) -> float:
+    def robust(self, s: float, s_c: float, v: float) -> float:
         return self.fuzzy(s, s_c, self._s_scale, self._sc_scale)

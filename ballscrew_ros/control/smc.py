@@ -13,6 +13,6 @@ class SMC(Controller):
     name: ClassVar[str] = "smc"
     default_sampling_c: ClassVar[float] = 1.0
 
-    def robust(self, s: float, s_c: float, omega: float) -> float:
-        K = self.gain(omega)
+    def robust(self, s: float, s_c: float, v: float) -> float:
+        K = self.gain(v)
         return -K * sat(s / self.layer(K))

@@ -1,0 +1,161 @@
+"""Offline closed loop on the same code path as the ROS graph: per sample k, measure state k, compute the
+torque with reference sample k (``controller.compute``), hold it over one period (``plant.step(u, dt)``).
+
+``rate_hz`` is the control sample rate: 1 kHz is the ROS graph, ≥ 100 kHz approximates the chapter's
+continuous-time Simulink runs. A run that goes non-finite (or leaves ``divergence_limit``) stops with a
+:class:`SimulationDiverged` naming the controller, reading and rate.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ballscrew_ros.control import Controller, ControllerConfig, make_controller
+from ballscrew_ros.physics import lugre
+from ballscrew_ros.physics.encoder import quantize
+from ballscrew_ros.physics.plant import BallScrewPlant
+from ballscrew_ros.reference import Reference
+
+
+class SimulationDiverged(RuntimeError):
+    """The closed loop went non-finite or out of bounds."""
+
+
+@dataclass
+class SimResult:
+    """Samples k = 0..N−1 at t_k: the state *measured* at t_k and the torque held over [t_k, t_k + T).
+
+    Angles in rad, travel in m, torque in N·m, s and s_c in rad/s. ``error`` is θ − θ_r (rad);
+    :attr:`error_travel` is l_p·(θ − θ_r) (m).
+    """
+
+    t: np.ndarray
+    theta: np.ndarray
+    omega: np.ndarray
+    x: np.ndarray
+    reference: np.ndarray
+    reference_omega: np.ndarray
+    error: np.ndarray
+    torque: np.ndarray
+    s: np.ndarray
+    s_c: np.ndarray
+    u_eq: np.ndarray
+    u_switch: np.ndarray
+    l_p: float
+    rate_hz: float
+    controller: str
+    config: dict[str, Any] = field(default_factory=dict)
+    reference_description: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def error_travel(self) -> np.ndarray:
+        return self.l_p * self.error
+
+    @property
+    def x_reference(self) -> np.ndarray:
+        return self.l_p * self.reference
+
+    def save(self, path: str) -> None:
+        """Write all arrays and the run description (JSON string) to an ``.npz`` file."""
+        import json
+
+        arrays = {k: v for k, v in self.__dict__.items() if isinstance(v, np.ndarray)}
+        meta = {
+            "controller": self.controller,
+            "rate_hz": self.rate_hz,
+            "l_p": self.l_p,
+            "config": self.config,
+            "reference": self.reference_description,
+        }
+        np.savez_compressed(path, **arrays, meta=np.array(json.dumps(meta)))
+
+
+def simulate(
+    controller: Controller,
+    reference: Reference,
+    duration: float,
+    rate_hz: float = 1000.0,
+    plant: BallScrewPlant | None = None,
+    start_on_reference: bool = False,
+    encoder_resolution: float | None = None,
+    divergence_limit: float = 100.0,
+) -> SimResult:
+    """Run ``controller`` against ``plant`` (default: Table 2 true friction at rest) for ``duration`` s.
+
+    The controller must be built with ``dt = 1/rate_hz`` (see :func:`run`). ``start_on_reference`` puts plant
+    and friction estimate on the reference at t = 0 (θ_r, θ̇_r, steady z) instead of at rest, which removes the
+    start-up transient of the sines. ``encoder_resolution`` (rad) quantizes the measured θ.
+    ``divergence_limit`` (rad) bounds |θ − θ_r| before the run is declared diverged.
+    """
+    if not (math.isfinite(rate_hz) and rate_hz > 0.0):
+        raise ValueError(f"rate_hz must be finite and > 0, got {rate_hz!r}")
+    if not (math.isfinite(duration) and duration > 0.0):
+        raise ValueError(f"duration must be finite and > 0, got {duration!r}")
+    dt = 1.0 / rate_hz
+    cfg = controller.config
+    if abs(cfg.dt - dt) > 1e-9 * dt:
+        raise ValueError(f"controller dt={cfg.dt} s does not match rate_hz={rate_hz} (T={dt} s)")
+    n = round(duration * rate_hz)
+    if plant is None:
+        plant = BallScrewPlant()
+    r0 = reference.sample(0.0)
+    if start_on_reference:
+        plant.reset((r0.theta, r0.omega, float(lugre.steady_state_z(r0.omega, plant.friction))), 0.0)
+        controller.reset(float(lugre.steady_state_z(r0.omega, cfg.nominal_params)))
+    else:
+        controller.reset()
+    t0 = plant.t
+    out = np.empty((10, n))
+    what = f"{controller.name} (reading={cfg.reading}, f_hat={cfg.friction_estimate}, rate={rate_hz:g} Hz)"
+    compute, step, sample = controller.compute, plant.step, reference.sample
+    for k in range(n):
+        t = t0 + k * dt
+        theta, omega, _ = plant.state
+        ref = sample(t)
+        e = theta - ref.theta
+        if not (math.isfinite(theta) and math.isfinite(omega)) or abs(e) > divergence_limit:
+            raise SimulationDiverged(f"{what} diverged at t={t:.6g} s: theta={theta!r}, error={e!r} rad")
+        theta_m = quantize(theta, encoder_resolution)
+        try:
+            u = compute(t, theta_m, omega, ref)
+            step(u.torque, dt)
+        except (ValueError, RuntimeError) as exc:
+            raise SimulationDiverged(f"{what} failed at t={t:.6g} s: {exc}") from exc
+        out[:, k] = (t, theta, omega, ref.theta, ref.omega, u.torque, u.s, u.s_c, u.u_eq, u.u_switch)
+    l_p = plant.mechanics.l_p
+    return SimResult(
+        t=out[0],
+        theta=out[1],
+        omega=out[2],
+        x=l_p * out[1],
+        reference=out[3],
+        reference_omega=out[4],
+        error=out[1] - out[3],
+        torque=out[5],
+        s=out[6],
+        s_c=out[7],
+        u_eq=out[8],
+        u_switch=out[9],
+        l_p=l_p,
+        rate_hz=rate_hz,
+        controller=controller.name,
+        config=cfg.as_dict(),
+        reference_description=reference.describe(),
+    )
+
+
+def run(
+    name: str,
+    reference: Reference,
+    duration: float,
+    rate_hz: float = 1000.0,
+    config: ControllerConfig | None = None,
+    **kwargs: Any,
+) -> SimResult:
+    """Build controller ``name`` (§6 gains or ``config``) at dt = 1/rate_hz and :func:`simulate` it."""
+    base = ControllerConfig.for_controller(name) if config is None else config
+    return simulate(make_controller(name, base.replace(dt=1.0 / rate_hz)), reference, duration, rate_hz, **kwargs)
