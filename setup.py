@@ -8,7 +8,16 @@ PACKAGE = "ballscrew_ros"
 
 # One executable per ROS node / tool, each a ``main()``; ``ros2 run ballscrew_ros <name>`` finds them under
 # ``lib/ballscrew_ros`` and ``python -m ballscrew_ros <name>`` reaches the same functions from a venv.
-EXECUTABLES: dict[str, str] = {}
+# They are installed as data files (the small launchers in ballscrew_ros/nodes/bin run
+# ``python -m ballscrew_ros <name>``), not console_scripts: pip would put console scripts on PATH as bare
+# ``plant``/``controller`` and never under lib/ballscrew_ros, where ros2 run and ament look.
+EXECUTABLES: dict[str, str] = {
+    "plant": "ballscrew_ros.nodes.plant:main",
+    "controller": "ballscrew_ros.nodes.controller:main",
+    "reference": "ballscrew_ros.nodes.reference:main",
+    "bringup": "ballscrew_ros.nodes.bringup:main",
+    "recorder": "ballscrew_ros.nodes.recorder:main",
+}
 
 setup(
     name=PACKAGE,
@@ -19,6 +28,7 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
+        (f"lib/{PACKAGE}", [f"{PACKAGE}/nodes/bin/{name}" for name in EXECUTABLES]),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -26,7 +36,4 @@ setup(
     maintainer_email="maintainers@ballscrew-ros.invalid",
     description="Networked ball-screw servo axis with LuGre friction and sliding-mode controllers for ROS 2.",
     license="Apache-2.0",
-    entry_points={
-        "console_scripts": [f"{name} = {target}" for name, target in EXECUTABLES.items()],
-    },
 )

@@ -1,0 +1,372 @@
+"""``plant`` node: the ball-screw axis of eqs (1)-(5) (:class:`BallScrewPlant`) behind ``joint_states``.
+
+Publishes ``joint_states`` (θ, ω, effort = torque held over the interval that ended at the sample; stamp = sample
+time t_k = k·T), subscribes ``torque_command`` (stamp = the sample it answers), publishes ``diagnostics``
+(rate, jitter, latency, missed samples, watchdog count) once a second and at the end.
+
+mode ``lockstep``: publish state k, wait for the command stamped t_k, step one period, publish ``/clock``
+t_{k+1} and state k+1 — deterministic, the same sequence of ``plant.step(u, T)`` calls as ``sim.simulate``.
+mode ``realtime``: a dedicated thread steps on a wall-clock schedule of ``rate_hz``. ``hold:=arrival`` (default)
+applies each command from the instant it arrives (the transport delay becomes physical dead time, the step is
+split at arrivals); ``hold:=tick`` applies the latest command from the next tick on. No valid command within
+``command_timeout`` → zero torque (counted, throttled warning). Non-finite commands are counted and replaced by
+zero torque; torque saturates at ±``max_torque``.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+import threading
+import time
+from typing import Any
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from ballscrew_ros.nodes.common import (
+    JOINT,
+    QOS_CHOICES,
+    Param,
+    Params,
+    StopFlag,
+    ns_from_stamp,
+    period_ns,
+    run_node,
+    sample_index,
+    stamp_from_ns,
+    stream_qos,
+)
+from ballscrew_ros.physics.params import MECHANICS, PRESETS, get_preset
+from ballscrew_ros.physics.plant import BallScrewPlant
+
+PARAMS = (
+    Param(
+        "mode",
+        "realtime",
+        "realtime: wall-clock 1 kHz loop; lockstep: step only when answered",
+        choices=("realtime", "lockstep"),
+        read_only=True,
+    ),
+    Param("rate_hz", 1000.0, "sample rate (Hz)", lo=1.0, hi=100_000.0, read_only=True),
+    Param(
+        "preset", "true", "Table 2 friction preset of the simulated axis", choices=tuple(PRESETS), read_only=True
+    ),
+    Param("theta0", 0.0, "initial screw angle θ (rad)", read_only=True),
+    Param("omega0", 0.0, "initial speed ω (rad/s)", read_only=True),
+    Param("z0", 0.0, "initial bristle deflection z (rad)", read_only=True),
+    Param(
+        "command_timeout",
+        0.005,
+        "realtime watchdog: zero torque if no valid command for this long (s)",
+        lo=0.0,
+        hi=10.0,
+        lo_open=True,
+    ),
+    Param("max_torque", 100.0, "saturation of the applied torque (N·m)", lo=0.0, hi=1e6, lo_open=True),
+    Param("encoder_resolution", 0.0, "encoder quantum of θ (rad); 0 = ideal", lo=0.0, hi=1.0, read_only=True),
+    Param(
+        "duration",
+        0.0,
+        "stop after this much simulated time (s); 0 = run until stopped",
+        lo=0.0,
+        hi=1e6,
+        read_only=True,
+    ),
+    Param(
+        "wait_for_subscribers",
+        2,
+        "start only when joint_states has this many subscribers (controller, reference, ...)",
+        lo=0,
+        hi=1000,
+        read_only=True,
+    ),
+    Param(
+        "hold",
+        "arrival",
+        "realtime: apply a command when it arrives, or from the next tick",
+        choices=("arrival", "tick"),
+    ),
+    Param("qos", "reliable", "reliability of the 1 kHz streams", choices=QOS_CHOICES, read_only=True),
+    Param(
+        "resend_period",
+        0.5,
+        "lockstep: republish the pending state after this long without an answer (s)",
+        lo=0.0,
+        hi=60.0,
+        lo_open=True,
+    ),
+)
+
+RING = 1 << 14  # per-sample bookkeeping (publish and answer times) in a ring of this many samples
+
+
+def sanitize(u: float, max_torque: float) -> tuple[float, bool]:
+    """Command → applied torque: non-finite → 0 (flagged True), else clipped to ±max_torque."""
+    if not math.isfinite(u):
+        return 0.0, True
+    return min(max(u, -max_torque), max_torque), False
+
+
+def quantize(theta: float, resolution: float) -> float:
+    """Encoder reading of θ with quantum ``resolution`` (rad); 0 = ideal."""
+    return theta if resolution <= 0.0 else round(theta / resolution) * resolution
+
+
+def percentiles_us(values_ns: list[int] | np.ndarray) -> dict[str, float]:
+    """p50 / p99 / max of a list of ns durations, in µs (NaN when empty)."""
+    if len(values_ns) == 0:
+        return {"p50": math.nan, "p99": math.nan, "max": math.nan}
+    a = np.asarray(values_ns, dtype=float) * 1e-3
+    p50, p99 = np.percentile(a, [50, 99])
+    return {"p50": float(p50), "p99": float(p99), "max": float(a.max())}
+
+
+class PlantNode(Node):
+    def __init__(self, stop: StopFlag) -> None:
+        super().__init__("plant")
+        self.stop = stop
+        self.exit_code = 0
+        self.p = Params(self, PARAMS)
+        self.T_ns = period_ns(self.p["rate_hz"])
+        self.T = self.T_ns * 1e-9
+        self.plant = BallScrewPlant(
+            friction=get_preset(self.p["preset"]),
+            mechanics=MECHANICS,
+            state=(self.p["theta0"], self.p["omega0"], self.p["z0"]),
+        )
+        self.k = 0
+        self.n_steps = round(self.p["duration"] / self.T) if self.p["duration"] > 0 else -1
+        self.applied = 0.0  # torque held over the last interval (effort of the state message)
+        qos = stream_qos(self.p["qos"])
+        self.pub_state = self.create_publisher(JointState, "joint_states", qos)
+        self.pub_clock = self.create_publisher(Clock, "/clock", qos)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
+        self.create_subscription(JointState, "torque_command", self._on_command, qos)
+        # statistics
+        self.counts = collections.Counter(ticks=0, missed=0, late=0, timeouts=0, nonfinite=0, saturated=0)
+        self.jitter_ns: list[int] = []
+        self.latency_ns: list[int] = []
+        self.published_at = np.zeros(RING, dtype=np.int64)
+        self.answered = np.zeros(RING, dtype=bool)
+        self.t_start_wall = 0
+        self.t_end_wall = 0
+        self.started = False
+        self.finished = False
+        # realtime command hand-over: (recv_ns, stamp_ns, u) appended by the executor thread
+        self.arrivals: collections.deque[tuple[int, int, float]] = collections.deque()
+        self.last_valid_recv = -1
+        self.held = 0.0
+        self.thread: threading.Thread | None = None
+        self.waiting_since = 0.0
+        self._start_timer = self.create_timer(0.01, self._try_start)
+        self.create_timer(1.0, self._publish_diagnostics)
+        if self.p["mode"] == "lockstep":
+            self.create_timer(self.p["resend_period"] / 2, self._resend)
+        self.get_logger().info(
+            f"plant: mode={self.p['mode']} rate={self.p['rate_hz']:g} Hz preset={self.p['preset']} "
+            f"waiting for {self.p['wait_for_subscribers']} subscriber(s) of joint_states"
+        )
+
+    # ------------------------------------------------------------------------------------------ common
+    def _state_msg(self) -> JointState:
+        s = self.plant.state
+        msg = JointState()
+        msg.header.stamp = stamp_from_ns(self.k * self.T_ns)
+        msg.name = [JOINT]
+        msg.position = [quantize(s.theta, self.p["encoder_resolution"])]
+        msg.velocity = [s.omega]
+        msg.effort = [self.applied]
+        return msg
+
+    def _publish_state(self) -> None:
+        msg = self._state_msg()
+        self.published_at[self.k % RING] = time.perf_counter_ns()
+        self.answered[self.k % RING] = False
+        self.pub_state.publish(msg)
+
+    def _publish_clock(self) -> None:
+        self.pub_clock.publish(Clock(clock=stamp_from_ns(self.k * self.T_ns)))
+
+    def _ready(self) -> bool:
+        return self.pub_state.get_subscription_count() >= self.p["wait_for_subscribers"] and (
+            self.p["wait_for_subscribers"] == 0 or self.count_publishers("torque_command") >= 1
+        )
+
+    def _try_start(self) -> None:
+        if self.started or not self._ready():
+            return
+        self.started = True
+        self._start_timer.cancel()
+        self.t_start_wall = time.perf_counter_ns()
+        self.get_logger().info("plant: starting")
+        self._publish_clock()
+        if self.p["mode"] == "lockstep":
+            self.waiting_since = time.monotonic()
+            self._publish_state()
+        else:
+            self.thread = threading.Thread(target=self._realtime_loop, name="plant-1kHz", daemon=True)
+            self.thread.start()
+
+    def _apply(self, u: float) -> float:
+        applied, bad = sanitize(u, self.p["max_torque"])
+        if bad:
+            self.counts["nonfinite"] += 1
+            self.get_logger().warn(f"non-finite torque command {u!r} replaced by 0", throttle_duration_sec=1.0)
+        elif applied != u:
+            self.counts["saturated"] += 1
+        return applied
+
+    def _finish(self) -> None:
+        if self.finished:
+            return
+        self.finished = True
+        self.t_end_wall = time.perf_counter_ns()
+        self._publish_diagnostics()
+        self.get_logger().info(f"plant: done after {self.k} samples ({self.k * self.T:g} s simulated)")
+        self.stop.set()
+
+    def _on_command(self, msg: JointState) -> None:
+        recv = time.perf_counter_ns()
+        if not msg.effort:
+            self.get_logger().warn("torque_command without effort ignored", throttle_duration_sec=1.0)
+            return
+        stamp = ns_from_stamp(msg.header.stamp)
+        k = sample_index(stamp, self.T_ns)
+        if 0 <= self.k - k < RING and not self.answered[k % RING]:
+            self.answered[k % RING] = True
+            self.latency_ns.append(recv - int(self.published_at[k % RING]))
+        if self.p["mode"] == "lockstep":
+            self._lockstep_answer(k, float(msg.effort[0]))
+        else:
+            self.arrivals.append((recv, stamp, float(msg.effort[0])))
+
+    # ---------------------------------------------------------------------------------------- lockstep
+    def _lockstep_answer(self, k: int, u: float) -> None:
+        if self.finished or k != self.k:
+            return  # a duplicate (after a resend) or stale answer
+        self.applied = self._apply(u)
+        self.plant.step(self.applied, self.T)
+        self.k += 1
+        self.counts["ticks"] += 1
+        self._publish_clock()
+        if self.k == self.n_steps:
+            self._publish_state()
+            self._finish()
+            return
+        self.waiting_since = time.monotonic()
+        self._publish_state()
+
+    def _resend(self) -> None:
+        if self.started and not self.finished and time.monotonic() - self.waiting_since > self.p["resend_period"]:
+            self.get_logger().warn(f"no answer to sample {self.k} yet: republishing it", throttle_duration_sec=5.0)
+            self.waiting_since = time.monotonic()
+            self.pub_state.publish(self._state_msg())
+
+    # ---------------------------------------------------------------------------------------- realtime
+    def _realtime_loop(self) -> None:
+        try:
+            self._realtime_loop_inner()
+        except Exception as exc:  # a dead loop must not leave a silent, healthy-looking node
+            self.get_logger().error(f"realtime loop failed: {exc!r}")
+            self.exit_code = 1
+            self.stop.set()
+
+    def _realtime_loop_inner(self) -> None:
+        T_ns = self.T_ns
+        origin = time.perf_counter_ns()
+        self._publish_state()
+        k_wall = 0  # scheduled tick index relative to origin
+        while not self.stop.is_set():
+            deadline = origin + (k_wall + 1) * T_ns
+            now = time.perf_counter_ns()
+            if deadline > now:
+                time.sleep((deadline - now) * 1e-9)
+            now = time.perf_counter_ns()
+            self.jitter_ns.append(now - deadline)
+            interval_start = origin + k_wall * T_ns
+            self._realtime_step(interval_start, deadline)
+            k_wall += 1
+            if self.k == self.n_steps:
+                self._publish_state()
+                self._finish()
+                return
+            self._publish_state()
+            behind = (time.perf_counter_ns() - origin) // T_ns - k_wall
+            if behind > 0:  # overrun of more than a period: skip the missed ticks, count them as missed
+                self.counts["missed"] += int(behind)
+                k_wall += int(behind)
+
+    def _realtime_step(self, start: int, end: int) -> None:
+        """Advance over one period; the held torque changes at command arrival instants (hold:=arrival)."""
+        segments: list[tuple[int, float]] = []  # (offset ns within the period, torque from then on)
+        on_time = False
+        while self.arrivals and self.arrivals[0][0] <= end:
+            recv, stamp, u = self.arrivals.popleft()
+            k = sample_index(stamp, self.T_ns)
+            on_time |= k == self.k
+            self.counts["late"] += k < self.k  # answers a sample whose period is already over
+            applied = self._apply(u)  # non-finite → 0 N·m, and it does not feed the watchdog
+            if math.isfinite(u):
+                self.last_valid_recv = recv
+            offset = 0 if self.p["hold"] == "tick" else min(max(recv - start, 0), self.T_ns)
+            segments.append((offset, applied))
+        self.counts["missed"] += not on_time
+        if self.last_valid_recv < 0 or end - self.last_valid_recv > self.p["command_timeout"] * 1e9:
+            self.counts["timeouts"] += 1
+            if self.started and self.k > 0:
+                self.get_logger().warn("command timeout: applying zero torque", throttle_duration_sec=1.0)
+            self.held = 0.0
+            segments = []
+        t = 0
+        for offset, u in segments:
+            if offset > t:
+                self.plant.step(self.held, (offset - t) * 1e-9)
+                t = offset
+            self.held = u
+        if t < self.T_ns:
+            self.plant.step(self.held, (self.T_ns - t) * 1e-9)
+        self.applied = self.held
+        self.k += 1
+        self.counts["ticks"] += 1
+
+    # ------------------------------------------------------------------------------------- diagnostics
+    def stats(self) -> dict[str, Any]:
+        """Loop figures so far: achieved rate, jitter and latency percentiles (µs), counters."""
+        end = self.t_end_wall or time.perf_counter_ns()
+        elapsed = (end - self.t_start_wall) * 1e-9 if self.started else 0.0
+        out: dict[str, Any] = dict(self.counts)
+        out.update(samples=self.k, sim_time=self.k * self.T, wall_time=elapsed)
+        out["rate_hz"] = self.counts["ticks"] / elapsed if elapsed > 0 else 0.0
+        out["answered"] = len(self.latency_ns)
+        for name, values in (("jitter_us", self.jitter_ns), ("latency_us", self.latency_ns)):
+            for key, v in percentiles_us(values).items():
+                out[f"{name}_{key}"] = v
+        return out
+
+    def _publish_diagnostics(self) -> None:
+        status = DiagnosticStatus(name=f"{self.get_namespace().rstrip('/')}/plant", hardware_id="ballscrew_ros")
+        status.level = DiagnosticStatus.OK
+        status.message = "finished" if self.finished else ("running" if self.started else "waiting")
+        status.values = [KeyValue(key=k, value=repr(v)) for k, v in self.stats().items()]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = stamp_from_ns(self.k * self.T_ns)
+        self.pub_diag.publish(msg)
+
+    def close(self) -> None:
+        self.stop.set()
+        if self.thread is not None:
+            self.thread.join(timeout=2.0)
+        if not self.finished:
+            self.t_end_wall = time.perf_counter_ns()
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(PlantNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

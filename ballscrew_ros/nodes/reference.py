@@ -1,0 +1,114 @@
+"""``reference`` node: streams θ_r, θ̇_r, θ̈_r (:mod:`ballscrew_ros.reference`) on ``reference``, one per sample.
+
+Synchronisation (deterministic in both plant modes): the node follows ``joint_states``; on state k it publishes
+the setpoints of every sample up to k + ``lookahead`` not yet sent, each stamped with its sample time t_j = j·T.
+The controller pairs state k with the setpoint stamped t_k, so it always uses exactly the sample-k reference;
+with ``lookahead`` ≥ 1 (default) that setpoint is already there when state k arrives, which keeps the reference
+hop out of the state → command latency. Changing the reference parameters at run time takes effect for the
+samples not yet sent.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Any
+
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from ballscrew_ros import __version__
+from ballscrew_ros.nodes.common import (
+    JOINT,
+    LATCHED_QOS,
+    QOS_CHOICES,
+    Param,
+    Params,
+    StopFlag,
+    ns_from_stamp,
+    period_ns,
+    run_node,
+    sample_index,
+    stamp_from_ns,
+    stream_qos,
+)
+from ballscrew_ros.reference import REFERENCES, Reference, make_reference
+
+PARAMS = (
+    Param("type", "step", "reference shape", choices=tuple(REFERENCES)),
+    Param("amplitude_mm", 1.0, "amplitude in mm of table travel", lo=-1000.0, hi=1000.0),
+    Param("frequency_hz", 1.0 / (2.0 * math.pi), "sine frequency (Hz)", lo=0.0, hi=1000.0, lo_open=True),
+    Param("phase", 0.0, "sine phase (rad)", lo=-1e3, hi=1e3),
+    Param("start_time", 0.0, "time the step / sine starts (s)", lo=0.0, hi=1e6),
+    Param("rate_hz", 1000.0, "control rate (Hz); must equal the plant's", lo=1.0, hi=100_000.0, read_only=True),
+    Param("lookahead", 1, "samples sent ahead of the latest state", lo=0, hi=1000, read_only=True),
+    Param("qos", "reliable", "reliability of the 1 kHz streams", choices=QOS_CHOICES, read_only=True),
+)
+
+
+def build_reference(values: dict[str, Any]) -> Reference:
+    """The :class:`Reference` the parameters describe (ValueError with the reason if they do not fit)."""
+    kind = values["type"]
+    if kind == "step":
+        return make_reference(kind, amplitude_mm=values["amplitude_mm"], start_time=values["start_time"])
+    return make_reference(
+        kind,
+        amplitude_mm=values["amplitude_mm"],
+        frequency_hz=values["frequency_hz"],
+        phase=values["phase"],
+        start_time=values["start_time"],
+    )
+
+
+def reference_msg(ref: Reference, k: int, T_ns: int, T: float) -> JointTrajectory:
+    """The setpoint of sample k (time k·T) as a one-point JointTrajectory stamped t_k."""
+    theta, omega, alpha = ref.sample(k * T)
+    msg = JointTrajectory()
+    msg.header.stamp = stamp_from_ns(k * T_ns)
+    msg.joint_names = [JOINT]
+    msg.points = [JointTrajectoryPoint(positions=[theta], velocities=[omega], accelerations=[alpha])]
+    return msg
+
+
+class ReferenceNode(Node):
+    def __init__(self, stop: StopFlag) -> None:
+        super().__init__("reference")
+        self.stop = stop
+        self.p = Params(self, PARAMS, on_change=self._rebuild)
+        self.ref = build_reference(self.p.values)
+        self.T_ns = period_ns(self.p["rate_hz"])
+        self.T = 1.0 / self.p["rate_hz"]
+        self.next_k: int | None = None  # first sample not yet published
+        qos = stream_qos(self.p["qos"])
+        self.pub = self.create_publisher(JointTrajectory, "reference", qos)
+        self.pub_desc = self.create_publisher(String, "run_description", LATCHED_QOS)
+        self.create_subscription(JointState, "joint_states", self._on_state, qos)
+        self._describe()
+
+    def _rebuild(self, values: dict[str, Any]) -> None:
+        self.ref = build_reference(values)  # raises ValueError → the change is rejected, old reference stays
+        if hasattr(self, "pub_desc"):
+            self._describe()
+
+    def _describe(self) -> None:
+        desc = {"node": "reference", "reference": self.ref.describe(), "version": __version__}
+        self.pub_desc.publish(String(data=json.dumps(desc)))
+
+    def _on_state(self, msg: JointState) -> None:
+        k = sample_index(ns_from_stamp(msg.header.stamp), self.T_ns)
+        if self.next_k is None or k < self.next_k - 1 - self.p["lookahead"]:
+            self.next_k = k  # first state, or the plant was restarted from an earlier time
+        last = k + self.p["lookahead"]
+        while self.next_k <= last:
+            self.pub.publish(reference_msg(self.ref, self.next_k, self.T_ns, self.T))
+            self.next_k += 1
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(ReferenceNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
