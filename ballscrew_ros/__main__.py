@@ -12,6 +12,8 @@ import sys
 
 # name -> (module, one-line help). Add a command here and, if it is a ROS executable, in setup.py EXECUTABLES.
 COMMANDS: dict[str, tuple[str, str]] = {
+    "simulate": ("ballscrew_ros.cli.simulate", "one offline closed-loop run (smc/csmc/fsmc, step/sine), figures"),
+    "compare": ("ballscrew_ros.cli.compare", "the chapter's 3 controllers x 4 scenarios table and §6 verdicts"),
     "demo": ("ballscrew_ros.cli.demo", "open-loop plant demo: stick, presliding, break-away, Stribeck curve"),
     "plant": ("ballscrew_ros.nodes.plant", "ROS node: the simulated axis on joint_states (realtime or lockstep)"),
     "controller": ("ballscrew_ros.nodes.controller", "ROS node: SMC / CSMC / FSMC on joint_states + reference"),

@@ -159,3 +159,49 @@ def run(
     """Build controller ``name`` (§6 gains or ``config``) at dt = 1/rate_hz and :func:`simulate` it."""
     base = ControllerConfig.for_controller(name) if config is None else config
     return simulate(make_controller(name, base.replace(dt=1.0 / rate_hz)), reference, duration, rate_hz, **kwargs)
+
+
+SCENARIO_DURATIONS: dict[str, float] = {"step_1mm": 1.0, "sine_0.01mm": 6.5, "sine_5mm": 6.5, "sine_1mm_1hz": 2.0}
+"""Default run lengths (s): the step settles within 1 s; each sine covers at least two reversals with a full
+half-spacing window after them."""
+
+
+def scenario_figures(result: SimResult) -> dict[str, Any]:
+    """:func:`ballscrew_ros.metrics.summarize` of a run, plus the amplitude ratio for a sine reference."""
+    from ballscrew_ros import metrics
+
+    figs = metrics.summarize(result.t, result.error_travel, result.torque, result.reference_omega)
+    desc = result.reference_description
+    if desc.get("type") == "sine":
+        figs["amplitude_ratio"] = metrics.amplitude_ratio(
+            result.t, result.x, result.x_reference, float(desc["frequency_hz"])
+        )
+    return figs
+
+
+def run_scenarios(
+    controllers: tuple[str, ...] = ("smc", "csmc", "fsmc"),
+    rate_hz: float = 1000.0,
+    durations: dict[str, float] | None = None,
+    time_scale: float = 1.0,
+    **overrides: Any,
+) -> dict[str, dict[str, dict[str, Any]]]:
+    """The chapter's controllers × scenarios table of figures: ``table[controller][scenario]``.
+
+    Sines start on the reference (no start-up transient), the step from rest. ``overrides`` go to every
+    controller's :meth:`ControllerConfig.for_controller`; ``time_scale`` shortens all durations (tests).
+    A diverging run raises :class:`SimulationDiverged`.
+    """
+    from ballscrew_ros.reference import SCENARIOS
+
+    durations = {**SCENARIO_DURATIONS, **(durations or {})}
+    table: dict[str, dict[str, dict[str, Any]]] = {}
+    for name in controllers:
+        cfg = ControllerConfig.for_controller(name, **overrides)
+        table[name] = {}
+        for scenario, ref in SCENARIOS.items():
+            res = run(
+                name, ref, durations[scenario] * time_scale, rate_hz, cfg, start_on_reference=ref.kind == "sine"
+            )
+            table[name][scenario] = scenario_figures(res)
+    return table

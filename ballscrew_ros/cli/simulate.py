@@ -1,0 +1,71 @@
+"""``python -m ballscrew_ros simulate``: one offline closed-loop run, figures printed (or JSON), arrays saved."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+from ballscrew_ros.control import CONTROLLERS, ControllerConfig
+from ballscrew_ros.control.config import BOUND_VELOCITIES, FRICTION_ESTIMATES, READINGS
+
+
+def add_config_arguments(p: argparse.ArgumentParser) -> None:
+    """Options shared by ``simulate`` and ``compare`` that map onto :class:`ControllerConfig`."""
+    p.add_argument("--rate-hz", type=float, default=1000.0, help="control sample rate (default 1000)")
+    p.add_argument("--reading", choices=READINGS, help="scaling of the law to torque (default consistent)")
+    p.add_argument("--friction-estimate", choices=FRICTION_ESTIMATES, help="f̂ (default feedforward)")
+    p.add_argument("--bound-velocity", choices=BOUND_VELOCITIES, help="velocity of F̃ (default reference)")
+    p.add_argument("--sampling-aware", action="store_true", help="widen φ to what the sample period allows")
+    p.add_argument("--max-torque", type=float, help="torque saturation (N·m)")
+
+
+def config_overrides(args: argparse.Namespace) -> dict[str, object]:
+    out: dict[str, object] = {}
+    for name in ("reading", "friction_estimate", "bound_velocity", "max_torque"):
+        if getattr(args, name) is not None:
+            out[name] = getattr(args, name)
+    if args.sampling_aware:
+        out["sampling_aware"] = True
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    from ballscrew_ros.reference import make_reference
+    from ballscrew_ros.sim import SimulationDiverged, run, scenario_figures
+
+    p = argparse.ArgumentParser(prog="python -m ballscrew_ros simulate", description=__doc__)
+    p.add_argument("--controller", choices=sorted(CONTROLLERS), default="smc")
+    p.add_argument("--reference", choices=("step", "sine"), default="step")
+    p.add_argument("--amplitude-mm", type=float, default=1.0)
+    p.add_argument("--frequency-hz", type=float, default=1.0 / (2.0 * math.pi), help="sine only (default 1/2π)")
+    p.add_argument("--duration", type=float, default=1.0, help="simulated seconds")
+    p.add_argument("--from-rest", action="store_true", help="sine: start at rest, not on the reference")
+    p.add_argument("--json", action="store_true", help="print the figures as JSON")
+    p.add_argument("--out", help="save all arrays to this .npz file")
+    add_config_arguments(p)
+    args = p.parse_args(argv)
+    try:
+        params: dict[str, float] = {"amplitude_mm": args.amplitude_mm}
+        if args.reference == "sine":
+            params["frequency_hz"] = args.frequency_hz
+        ref = make_reference(args.reference, **params)
+        cfg = ControllerConfig.for_controller(args.controller, **config_overrides(args))
+        res = run(args.controller, ref, args.duration, args.rate_hz, cfg,
+                  start_on_reference=args.reference == "sine" and not args.from_rest)  # fmt: skip
+    except (ValueError, SimulationDiverged) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    figs = scenario_figures(res)
+    if args.out:
+        res.save(args.out)
+    if args.json:
+        print(json.dumps({"controller": args.controller, "reference": ref.describe(), "rate_hz": args.rate_hz,
+                          "config": cfg.as_dict(), "figures": figs}, indent=2))  # fmt: skip
+    else:
+        print(f"{args.controller} on {ref.describe()} at {args.rate_hz:g} Hz, reading={cfg.reading}, "
+              f"f_hat={cfg.friction_estimate}, sampling_aware={cfg.sampling_aware}")  # fmt: skip
+        for k, v in figs.items():
+            print(f"  {k:28s} {v:.4g}")
+    return 0
