@@ -12,8 +12,9 @@ Method, in short:
 * Full Newton with the exact Jacobian at every stage; Hairer's embedded error estimate
   (I·γ/h − J)⁻¹(f₀ + Σ eᵢZᵢ/h), measured on θ (absolute ``tol`` in rad) and v (``tol·v_weight`` in rad/s); z is
   left out. Step size: h·0.9·err^(−1/4), factor within [0.2, 8].
-* After a torque jump the velocity settles within J/σ₁ ≈ 1.2 µs, so the first step of a hold interval after a
-  jump is sized from that time constant instead of the last step size.
+* After a torque jump Δu the velocity settles within τ = J/σ₁ ≈ 1.2 µs, so the first step of a hold interval
+  after a jump is sized from that time constant (0.3·τ, longer when the transient's travel Δu·τ/σ₁ is far
+  below the tolerance) instead of the last step size.
 
 Everything runs in one compiled call per hold interval (:func:`advance`); :func:`replay` runs a whole torque
 sequence in compiled code. numba caches the machine code (``cache=True``); if the package directory is
@@ -33,7 +34,7 @@ try:
     import numba
 except ImportError as exc:  # pragma: no cover - exercised only on broken installs
     raise ImportError(
-        "ballscrew_ros.physics.integrator needs numba (pip install 'numba==0.68.1', about 40 MB with llvmlite); "
+        "ballscrew_ros.physics.integrator needs numba (pip install 'numba==0.68.1', ~210 MB with llvmlite); "
         f"import failed: {exc}"
     ) from exc
 
@@ -82,8 +83,8 @@ _MU = 3.0 + 3.0 ** (2.0 / 3.0) - 3.0 ** (1.0 / 3.0)
 ACCEPTED, REJECTED, EVENTS, NEWTON_ITERATIONS, NEWTON_FAILURES = range(5)
 N_STATS = 5
 
-DEFAULT_TOL = 3e-12
-"""Absolute local error tolerance on θ (rad); gives ≤ 1 nm of travel against the ground truth on the replays."""
+DEFAULT_TOL = 1e-11
+"""Absolute local error tolerance on θ (rad): worst 0.015 nm of travel on the replay fixtures (3e-10 fails)."""
 DEFAULT_V_WEIGHT = 1e5
 """Velocity tolerance = tol·v_weight (rad/s): the ~10 µs time scale relating velocity and angle errors."""
 
@@ -375,6 +376,18 @@ def advance(theta, v, z, u, dt, p, tol, vw, h, s, h_jump, stats):
 
 
 @_jit
+def jump_step(du, tol, p, factor):
+    """First step after a torque change du: factor·J/σ₁, longer when the transient's travel |du|·J/σ₁² ≪ tol."""
+    tau = p[6] / max(p[1], 1e-300)
+    if du == 0.0:
+        return 0.0
+    if du != du:  # NaN: no previous torque
+        return factor * tau
+    scale = tol / (abs(du) * tau / max(p[1], 1e-300))
+    return factor * tau * max(1.0, scale**0.2)
+
+
+@_jit
 def replay(torques, dt, y0, p, tol, vw, h_jump_factor):
     """Run a zero-order-hold torque sequence in compiled code; returns states (len+1, 3) and stats (N_STATS,)."""
     n = torques.shape[0]
@@ -384,11 +397,10 @@ def replay(torques, dt, y0, p, tol, vw, h_jump_factor):
     theta, v, z = y0[0], y0[1], y0[2]
     h = dt
     s = 0.0
-    tau = p[6] / max(p[1], 1e-300)
     u_prev = math.nan
     for k in range(n):
         u = torques[k]
-        h_jump = h_jump_factor * tau if u != u_prev else 0.0
+        h_jump = jump_step(u - u_prev, tol, p, h_jump_factor)
         theta, v, z, h, s, ok = advance(theta, v, z, u, dt, p, tol, vw, h, s, h_jump, stats)
         if not ok:
             raise RuntimeError("plant integrator failed (step size underflow)")

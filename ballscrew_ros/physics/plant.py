@@ -47,7 +47,6 @@ class BallScrewPlant:
         self.J = mechanics.J
         self.tol = float(tol)
         self._p = integrator.pack_params(friction, mechanics)
-        self._tau = mechanics.J / max(friction.sigma1, 1e-300)  # velocity transient after a torque jump (s)
         self.stats = np.zeros(integrator.N_STATS, dtype=np.int64)
         self.reset(state)
 
@@ -91,7 +90,7 @@ class BallScrewPlant:
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt must be finite and > 0, got {dt!r}")
         theta, omega, z = self.state
-        h_jump = integrator.H_JUMP_FACTOR * self._tau if u != self._u_prev else 0.0
+        h_jump = integrator.jump_step(u - self._u_prev, self.tol, self._p, integrator.H_JUMP_FACTOR)
         theta, omega, z, h, s, ok = integrator.advance(
             theta,
             omega,
