@@ -21,12 +21,14 @@ from pathlib import Path
 
 import numpy as np
 
-from ballscrew_ros.physics import integrator
-from ballscrew_ros.physics.ground_truth import replay as scipy_replay
-from ballscrew_ros.physics.params import MECHANICS
-from ballscrew_ros.physics.plant import BallScrewPlant
-
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # run from a plain checkout without installing the package
+
+from ballscrew_ros.physics import integrator  # noqa: E402
+from ballscrew_ros.physics.ground_truth import replay as scipy_replay  # noqa: E402
+from ballscrew_ros.physics.params import MECHANICS  # noqa: E402
+from ballscrew_ros.physics.plant import BallScrewPlant  # noqa: E402
+
 DATA = ROOT / "test" / "data"
 
 
