@@ -184,6 +184,7 @@ def run_scenarios(
     rate_hz: float = 1000.0,
     durations: dict[str, float] | None = None,
     time_scale: float = 1.0,
+    scenarios: tuple[str, ...] | None = None,
     **overrides: Any,
 ) -> dict[str, dict[str, dict[str, Any]]]:
     """The chapter's controllers × scenarios table of figures: ``table[controller][scenario]``.
@@ -200,6 +201,8 @@ def run_scenarios(
         cfg = ControllerConfig.for_controller(name, **overrides)
         table[name] = {}
         for scenario, ref in SCENARIOS.items():
+            if scenarios is not None and scenario not in scenarios:
+                continue
             res = run(
                 name, ref, durations[scenario] * time_scale, rate_hz, cfg, start_on_reference=ref.kind == "sine"
             )
