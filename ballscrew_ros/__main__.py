@@ -23,6 +23,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "ballscrew_ros.nodes.recorder",
         "ROS node: record every topic of the graph to a rosbag2 MCAP bag",
     ),
+    "bag": ("ballscrew_ros.cli.bag", "bag recover DIR (rebuild a killed recording), bag info DIR"),
+    "play": ("ballscrew_ros.cli.play", "republish a bag with its original timing (--rate, --topics, --loop)"),
+    "analyze": ("ballscrew_ros.cli.analyze", "metrics of recorded bags, one row per bag (--json, --csv)"),
+    "plot": ("ballscrew_ros.cli.plot", "error (um) and control input (N·m) per controller, Figs 11-14 layout"),
 }
 
 

@@ -213,7 +213,7 @@ def load(path: str | Path, namespace: str | None = None) -> Run:
     ref: dict[int, tuple[float, float, float]] = {}
     cmd: dict[int, float] = {}
     ctl: dict[int, dict[str, float]] = {}
-    description: dict[str, Any] = {}
+    descriptions: list[dict[str, Any]] = []
     frame_id = ""
     counts: dict[str, int] = {}
     try:
@@ -239,14 +239,15 @@ def load(path: str | Path, namespace: str | None = None) -> Run:
                     ctl[_stamp(msg.header)] = dict(zip(msg.name, map(float, msg.position), strict=False))
                     frame_id = msg.header.frame_id or frame_id
                 else:
-                    description = _parse_description(msg.data, conn.topic)
+                    descriptions += _parse_descriptions(msg.data, conn.topic)
     except (AnyReaderError, ReaderError, EOFError, OSError) as exc:
         raise BagError(f"{folder}: cannot read bag ({exc}); if it is truncated, try `bag recover`") from None
     if not js:
         raise BagError(f"{folder}: joint_states in {namespace!r} holds no messages")
     extra = custom_data(folder)
-    if not description and RUN_DESCRIPTION_KEY in extra:
-        description = _parse_description(extra[RUN_DESCRIPTION_KEY], "metadata.yaml custom_data")
+    if not descriptions and RUN_DESCRIPTION_KEY in extra:
+        descriptions = _parse_descriptions(extra[RUN_DESCRIPTION_KEY], "metadata.yaml custom_data")
+    description = merge_descriptions(descriptions)
     if frame_id:
         description = {**description, "_frame_id": frame_id}
     stamps = np.array(sorted(js), dtype=np.int64)
@@ -291,11 +292,22 @@ def _aligned(stamps: np.ndarray, values: dict[int, tuple[float, ...]], width: in
     return out
 
 
-def _parse_description(text: str, where: str) -> dict[str, Any]:
+def _parse_descriptions(text: str, where: str) -> list[dict[str, Any]]:
     try:
         value = json.loads(text)
     except json.JSONDecodeError as exc:
         raise BagError(f"run description in {where} is not JSON ({exc})") from None
-    if not isinstance(value, dict):
-        raise BagError(f"run description in {where} is not a JSON object")
-    return value
+    items = value if isinstance(value, list) else [value]
+    if not all(isinstance(item, dict) for item in items):
+        raise BagError(f"run description in {where} is not a JSON object (or a list of them)")
+    return items
+
+
+def merge_descriptions(descriptions: list[dict[str, Any]]) -> dict[str, Any]:
+    """One run description from the nodes' messages: keys merged (later win); ``nodes`` keeps each by name."""
+    merged: dict[str, Any] = {}
+    for desc in descriptions:
+        merged.update(desc)
+    if len(descriptions) > 1:
+        merged["nodes"] = {str(d.get("node", i)): d for i, d in enumerate(descriptions)}
+    return merged

@@ -8,6 +8,7 @@ to a new, finalized bag with the same topics, types, schemas and QoS.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import shutil
 import struct
@@ -145,7 +146,7 @@ def recover(path: str | Path, output: str | Path | None = None, *, force: bool =
     store = get_typestore(Stores.EMPTY)
     writer = BagWriter(dest, compress=True, threaded=False)
     handles: dict[int, int] = {}
-    description = ""
+    descriptions: list[object] = []
     try:
         for cid, channel in sorted(channels.items()):
             schema = schemas.get(channel.schema_id)
@@ -171,9 +172,11 @@ def recover(path: str | Path, output: str | Path | None = None, *, force: bool =
             channel = channels[msg.channel_id]
             report.topics[channel.topic] = report.topics.get(channel.topic, 0) + 1
             if relative(channel.topic) == RUN_DESCRIPTION.name:
-                description = store.deserialize_cdr(msg.data, "std_msgs/msg/String").data
-        if description:
-            writer.custom_data[RUN_DESCRIPTION_KEY] = description
+                text = store.deserialize_cdr(msg.data, "std_msgs/msg/String").data
+                with contextlib.suppress(json.JSONDecodeError):
+                    descriptions.append(json.loads(text))
+        if descriptions:
+            writer.custom_data[RUN_DESCRIPTION_KEY] = json.dumps(descriptions)
         writer.custom_data[RECOVERED_KEY] = json.dumps(
             {"source": src.name, "chunks": report.chunks, "dropped_bytes": report.dropped_bytes}
         )

@@ -238,11 +238,12 @@ class BagWriter:
             self._received.append(0)
             return len(self._connections) - 1
 
-    def set_period(self, handle: int, period_ns: int) -> None:
-        """Tell the gap counter of a stamped topic its sample period T (else the median spacing is used)."""
-        counter = self._counters[handle]
-        if counter is not None:
-            counter.period_ns = int(period_ns)
+    def set_period_all(self, period_ns: int) -> None:
+        """Tell the gap counters of the stamped topics the sample period T (else the median spacing is used)."""
+        with self._lock:
+            for counter in self._counters:
+                if counter is not None:
+                    counter.period_ns = int(period_ns)
 
     # --- writing ------------------------------------------------------------------------------------------
     def put(self, handle: int, log_time_ns: int, data: bytes) -> None:

@@ -1,0 +1,185 @@
+"""``recorder`` node: every topic of the axis graph, as serialized bytes, into a rosbag2 MCAP bag folder.
+
+Raw subscriptions (``raw=True``): the CDR bytes DDS delivered go to :class:`~ballscrew_ros.bag.BagWriter`
+unchanged (never re-serialized), with the wall-clock receive time as log time, as ``ros2 bag record`` does. The
+callbacks only enqueue; compression and disk writes run on the writer thread. The contract topics (README "Topic
+contract", resolved in the node's namespace) are subscribed at start; other topics that appear in the namespace
+(e.g. the plant's ``diagnostics``) are added when discovered (every second).
+
+The run description is recorded as the latched ``run_description`` topic (every publisher's message) and, on
+close, copied into ``metadata.yaml`` ``custom_data`` (``ballscrew_ros.run_description``). Drops: the k·T stamps
+of the stamped topics are counted; the report (received, expected, missing per topic) is logged on shutdown and
+stored as ``custom_data`` ``ballscrew_ros.recorder_stats``. SIGINT/SIGTERM finalize the bag; after a SIGKILL,
+``python -m ballscrew_ros bag recover DIR``.
+
+Usage: ``python -m ballscrew_ros recorder -o DIR [--no-compress] [--chunk-kib N] [--chunk-seconds S]
+[--duration S] [--no-discover] [--ros-args -r __ns:=/x]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.utilities import remove_ros_args
+
+from ballscrew_ros.bag.topics import CONTRACT, IGNORED_TOPICS, RUN_DESCRIPTION, TopicSpec, relative
+from ballscrew_ros.bag.writer import RUN_DESCRIPTION_KEY, BagWriter, RecordingStats
+from ballscrew_ros.nodes.common import StopFlag, run_node
+
+
+def _message_class(msgtype: str) -> Any:
+    """The rclpy message class of ``pkg/msg/Name``; ValueError if it is not importable."""
+    try:
+        pkg, kind, name = msgtype.split("/")
+        return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+    except (ValueError, ImportError, AttributeError):
+        raise ValueError(f"message type {msgtype!r} is not importable here") from None
+
+
+def _qos(spec: TopicSpec) -> QoSProfile:
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=1 if spec.transient_local else spec.depth,
+        reliability=ReliabilityPolicy.RELIABLE if spec.reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if spec.transient_local else DurabilityPolicy.VOLATILE,
+    )
+
+
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="ballscrew_ros recorder", description=__doc__.split("\n\n")[0])
+    parser.add_argument("-o", "--output", type=Path, default=None, help="bag folder to create (must not exist)")
+    parser.add_argument("--no-compress", action="store_true", help="no zstd chunk compression")
+    parser.add_argument("--chunk-kib", type=int, default=256, help="close a chunk at this size (KiB)")
+    parser.add_argument(
+        "--chunk-seconds", type=float, default=0.5, help="…or after this long (s): the crash-loss bound"
+    )
+    parser.add_argument("--duration", type=float, default=0.0, help="stop after this many wall seconds (0: never)")
+    parser.add_argument("--no-discover", action="store_true", help="record only the contract topics")
+    args = parser.parse_args(argv)
+    if args.output is None:
+        args.output = Path(time.strftime("bags/run_%Y%m%d_%H%M%S"))
+    if args.output.exists():
+        parser.error(f"{args.output} exists already; a bag is never overwritten")
+    if args.chunk_kib < 1:
+        parser.error("--chunk-kib must be >= 1")
+    if not args.chunk_seconds > 0:
+        parser.error("--chunk-seconds must be > 0")
+    if args.duration < 0:
+        parser.error("--duration must be >= 0")
+    return args
+
+
+class RecorderNode(Node):
+    """Subscribes raw to the graph and feeds a :class:`BagWriter`; ``close()`` finalizes and reports."""
+
+    def __init__(self, stop: StopFlag, args: argparse.Namespace) -> None:
+        super().__init__("recorder")
+        self.stop = stop
+        self.exit_code = 0
+        args.output.parent.mkdir(parents=True, exist_ok=True)
+        self.writer = BagWriter(
+            args.output,
+            compress=not args.no_compress,
+            chunk_bytes=args.chunk_kib * 1024,
+            chunk_seconds=args.chunk_seconds,
+        )
+        self.stats: RecordingStats | None = None
+        self._subs: dict[str, Any] = {}
+        self._descriptions: dict[str, dict[str, Any]] = {}
+        for spec in CONTRACT:
+            self._subscribe(self.resolve_topic_name(spec.name), spec)
+        if not args.no_discover:
+            self.create_timer(1.0, self._discover)
+        if args.duration > 0:
+            self.create_timer(args.duration, lambda: self.stop.set())
+        self.get_logger().info(f"recording {sorted(self._subs)} to {args.output}")
+
+    def _subscribe(self, topic: str, spec: TopicSpec) -> None:
+        cls = _message_class(spec.msgtype)
+        qos = _qos(spec)
+        offered = self.get_publishers_info_by_topic(topic)
+        if any(p.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for p in offered):
+            qos.reliability = ReliabilityPolicy.BEST_EFFORT  # a reliable reader would not match them
+        handle = self.writer.add_topic(topic, spec.msgtype, qos=spec.qos(), stamped=spec.stamped)
+        put = self.writer.put
+        now = time.time_ns
+        if relative(topic) == RUN_DESCRIPTION.name:
+
+            def callback(data: bytes) -> None:
+                put(handle, now(), data)
+                self._on_description(data)
+
+        else:
+
+            def callback(data: bytes) -> None:
+                put(handle, now(), data)
+
+        self._subs[topic] = self.create_subscription(cls, topic, callback, qos, raw=True)
+
+    def _on_description(self, data: bytes) -> None:
+        from rclpy.serialization import deserialize_message
+        from std_msgs.msg import String
+
+        text = deserialize_message(data, String).data
+        try:
+            desc = json.loads(text)
+        except json.JSONDecodeError:
+            self.get_logger().warning("run_description is not JSON; recorded as is")
+            return
+        if isinstance(desc, dict):
+            self._descriptions[str(desc.get("node", len(self._descriptions)))] = desc
+            rate = desc.get("rate_hz")
+            if isinstance(rate, (int, float)) and not isinstance(rate, bool) and rate > 0:
+                self.writer.set_period_all(round(1e9 / rate))
+
+    def _discover(self) -> None:
+        namespace = self.get_namespace().rstrip("/") + "/"
+        for topic, types in self.get_topic_names_and_types():
+            if (
+                topic in self._subs
+                or topic in IGNORED_TOPICS
+                or not topic.startswith(namespace)
+                or len(types) != 1
+            ):
+                continue
+            if topic.endswith("/_action/status") or "/_action/" in topic:
+                continue
+            try:
+                self._subscribe(topic, TopicSpec(topic, types[0], stamped=False, depth=100))
+            except ValueError as exc:
+                self.get_logger().warning(f"not recording {topic}: {exc}")
+                self._subs[topic] = None
+                continue
+            self.get_logger().info(f"discovered {topic} ({types[0]}), recording it")
+
+    def close(self) -> None:
+        """Stop the subscriptions, drain and finalize the bag, log the drop report."""
+        if self.stats is not None:
+            return
+        for sub in self._subs.values():
+            if sub is not None:
+                self.destroy_subscription(sub)
+        if self._descriptions:
+            self.writer.custom_data[RUN_DESCRIPTION_KEY] = json.dumps(list(self._descriptions.values()))
+        self.stats = self.writer.close()
+        print(self.stats.summary(), file=sys.stderr, flush=True)
+        if self.stats.missing:
+            self.get_logger().warning(f"{self.stats.missing} messages published but not received")
+
+
+def main(args: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if args is None else args)
+    options = parse_args(remove_ros_args(["recorder", *argv])[1:])
+    return run_node(lambda stop: RecorderNode(stop, options), argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
