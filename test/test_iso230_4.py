@@ -126,25 +126,30 @@ def test_squareness_is_separated_from_lag():
     assert test.square_ellipse == pytest.approx(R * 20e-6, rel=1e-3)
 
 
-@pytest.mark.parametrize("shift_deg", [0.0, 4.0])
-def test_reversal_spikes_of_known_height_and_width_on_top_of_ellipse_and_offset(shift_deg):
+@pytest.mark.parametrize(("direction", "shift_deg"), [("ccw", 0.0), ("ccw", 12.0), ("cw", -12.0), ("cw", 3.0)])
+def test_reversal_spikes_of_known_height_and_width_on_top_of_ellipse_and_offset(direction, shift_deg):
     heights = (5e-6, 3e-6, 4e-6, 2e-6)
-    res, _ = run(
-        "ccw", spikes=heights, lag=0.3e-3, sx=1 + 5e-5, centre=(7e-6, 3e-6), spike_shift=math.radians(shift_deg)
-    )
+    shift = math.radians(shift_deg)
+    res, _ = run(direction, spikes=heights, lag=0.3e-3, sx=1 + 5e-5, centre=(7e-6, 3e-6), spike_shift=shift)
     assert [sp.axis for sp in res.spikes] == ["x", "x", "y", "y"]
     by_angle = {round(math.degrees(sp.reversal_angle)): sp for sp in res.spikes}
     for h, a in zip(heights, REVERSALS, strict=True):
         sp = by_angle[round(math.degrees(a))]
         assert sp.height == pytest.approx(h, rel=0.01)
         assert math.degrees(sp.width) == pytest.approx(3.0, rel=0.02)
-        peak = math.degrees((sp.peak_angle - a - math.radians(shift_deg) + math.pi) % (2 * math.pi) - math.pi)
+        assert abs(sp.depth) < 0.01 * h
+        peak = math.degrees((sp.peak_angle - a - shift + math.pi) % (2 * math.pi) - math.pi)
         assert abs(peak) <= 0.2
 
 
-def test_inward_spikes_have_negative_height():
+def test_inward_spikes_are_dips_and_no_spike_reads_zero():
     res, _ = run("cw", spikes=(-1e-6,) * 4)
-    assert all(sp.height == pytest.approx(-1e-6, rel=0.01) for sp in res.spikes)
+    assert all(sp.depth == pytest.approx(-1e-6, rel=0.01) for sp in res.spikes)
+    assert all(sp.height < 1e-8 for sp in res.spikes)
+    # a 31 µm lag ellipse alone is not a spike: only its O(δ²) 4th harmonic (< 0.1 % of the ellipse) remains
+    clean, _ = run("ccw", lag=1e-3)
+    pv = clean.ellipse.eccentricity_pv
+    assert all(sp.height < 1e-3 * pv and sp.depth > -1e-3 * pv for sp in clean.spikes)
 
 
 def test_resampling_averages_turns_and_follows_direction():
@@ -241,5 +246,9 @@ def test_bidirectional_and_shrink_input_checks():
         radius_shrink([cw])
     with pytest.raises(ValueError, match="same feed"):
         radius_shrink([cw, ccw])
-    with pytest.raises(ValueError, match="core_deg"):
-        find_reversal_spikes(cw.angles, cw.deviation, core_deg=30.0, window_deg=20.0)
+    with pytest.raises(ValueError, match="after_deg"):
+        find_reversal_spikes(cw.angles, cw.deviation, "cw", before_deg=10.0, after_deg=50.0)
+    with pytest.raises(ValueError, match="direction"):
+        find_reversal_spikes(cw.angles, cw.deviation, "up")
+    with pytest.raises(ValueError, match="finite"):
+        find_reversal_spikes(cw.angles, np.full_like(cw.angles, np.nan), "cw")

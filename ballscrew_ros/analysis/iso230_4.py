@@ -38,6 +38,9 @@ GRID_POINTS = 1800
 MIN_POINTS = 16
 """Fewest path samples accepted (the conic fit needs 5; a turn with fewer than 16 points is not a test)."""
 
+MAX_CLOSING_GAP = math.radians(3.6)
+"""Largest shortfall of a full turn (rad, 1 %) that the resampling closes by interpolating across it."""
+
 REVERSAL_ANGLES: dict[str, tuple[float, float]] = {"x": (0.0, math.pi), "y": (0.5 * math.pi, 1.5 * math.pi)}
 """Polar angles (rad) at which each axis of x = R cos φ, y = R sin φ stops and reverses."""
 
@@ -78,10 +81,11 @@ class EllipseFit:
 
 @dataclass(frozen=True, slots=True)
 class ReversalSpike:
-    """A stick-motion spike at an axis reversal (§7.2, ISO 230-4 Fig 'compensated reversal error').
+    """A stick-motion spike at an axis reversal (§7.2, ISO 230-4 'reversal spike', the chapter's Fig 19).
 
-    ``height`` is signed (m; > 0 outward) above the local baseline; ``width`` the full angular width at half
-    height (rad); ``peak_angle`` where the spike peaks (rad); ``reversal_angle`` the nominal reversal (rad).
+    ``height`` (m, ≥ 0) is the outward peak above the local baseline, ``width`` its full angular width at half
+    height (rad), ``peak_angle`` where it peaks (rad); ``depth`` (m, ≤ 0) the deepest inward excursion in the
+    same zone (an axis that stops short of the reversal); ``reversal_angle`` the nominal reversal (rad).
     """
 
     axis: str
@@ -89,6 +93,7 @@ class ReversalSpike:
     peak_angle: float
     height: float
     width: float
+    depth: float
 
 
 @dataclass(frozen=True, slots=True)
@@ -265,7 +270,9 @@ def resample_deviation(
     """ΔR(φ) = |p − centre| − R on a uniform grid of ``points`` polar angles per turn (§7.1: 0.2°, 1800).
 
     Linear interpolation along the path's angular progress; where the path covers an angle on several turns
-    the values are averaged. Returns (angles in [0, 2π) CCW from +x, ΔR in m).
+    the values are averaged. A path that falls short of a full turn by at most 3.6° (e.g. exactly one
+    commanded period of a lagging axis) is closed by interpolating across the gap.
+    Returns (angles in [0, 2π) CCW from +x, ΔR in m).
     """
     x = _as_path("x", x)
     y = _as_path("y", y)
@@ -275,9 +282,12 @@ def resample_deviation(
     psi = _progress(x, y, centre, direction)
     order = np.argsort(psi, kind="stable")
     psi, dev = psi[order], (np.hypot(x - centre[0], y - centre[1]) - radius)[order]
-    if psi[-1] - psi[0] < 2.0 * math.pi * (1.0 - 1e-9):
+    gap = 2.0 * math.pi - (psi[-1] - psi[0])
+    if gap > MAX_CLOSING_GAP:
         span = math.degrees(psi[-1] - psi[0])
         raise ValueError(f"the path covers {span:.1f}° in the {direction} direction; a full turn is needed")
+    if gap > 0.0:  # a turn that falls short by a fraction of a degree (a lagging axis): close it linearly
+        psi, dev = np.append(psi, psi[0] + 2.0 * math.pi), np.append(dev, dev[0])
     angles = np.arange(points) * (2.0 * math.pi / points)
     base = angles if direction == "ccw" else (-angles) % (2.0 * math.pi)
     m0 = math.floor((psi[0] - 2.0 * math.pi) / (2.0 * math.pi))
@@ -297,14 +307,18 @@ def _angle_diff(a: FloatArray, b: float) -> FloatArray:
 def find_reversal_spikes(
     angles: ArrayLike,
     deviation: ArrayLike,
-    core_deg: float = 15.0,
-    window_deg: float = 30.0,
+    direction: Direction,
+    before_deg: float = 10.0,
+    after_deg: float = 35.0,
 ) -> tuple[ReversalSpike, ...]:
-    """Height and width of the spike at each axis reversal (0°, 90°, 180°, 270°) of a ΔR(φ) profile.
+    """Stick-motion spike at each axis reversal (0°, 90°, 180°, 270°) of a ΔR(φ) profile (§7.2, Figs 17-19).
 
-    The circle/ellipse part (harmonics 0-2, fitted away from the reversal cores) is removed first; each spike is
-    then measured against a straight baseline fitted to its flanks (core_deg < |φ − φ_rev| ≤ window_deg). The
-    height is the signed extreme within the core; the width is the full width at half that height.
+    The stuck axis lets the error grow *after* the reversal in the direction of travel, so each spike is
+    looked for in a zone from ``before_deg`` before to ``after_deg`` after its reversal angle. The
+    circle/ellipse part (harmonics 0-2, fitted outside the zones) is removed first; the spike is then measured
+    against a straight baseline through its flanks (the rest of the ±45° around the reversal). ``height`` is
+    the largest outward excursion in the zone, ``depth`` the largest inward one, ``width`` the full width at
+    half ``height``.
     """
     angles = np.asarray(angles, dtype=float)
     dev = np.asarray(deviation, dtype=float)
@@ -312,29 +326,36 @@ def find_reversal_spikes(
         raise ValueError("angles and deviation must be equal-length 1-D arrays of at least 8 values")
     if not (np.all(np.isfinite(angles)) and np.all(np.isfinite(dev))):
         raise ValueError("angles and deviation must be finite")
-    if not 0.0 < core_deg < window_deg <= 45.0:
-        raise ValueError(f"need 0 < core_deg < window_deg <= 45, got {core_deg!r}, {window_deg!r}")
-    core, window = math.radians(core_deg), math.radians(window_deg)
+    sign = 1.0 if _direction(direction) == "ccw" else -1.0
+    if not (0.0 <= before_deg < 45.0 and 0.0 < after_deg < 45.0):
+        raise ValueError(f"need 0 <= before_deg < 45 and 0 < after_deg < 45, got {before_deg!r}, {after_deg!r}")
+    before, after = math.radians(before_deg), math.radians(after_deg)
     revs = [(axis, a) for axis, pair in REVERSAL_ANGLES.items() for a in pair]
-    near = np.zeros(angles.size, dtype=bool)
-    for _, a in revs:
-        near |= np.abs(_angle_diff(angles, a)) <= core
+    offsets = {a: sign * _angle_diff(angles, a) for _, a in revs}  # along the travel, in [−π, π)
+    zones = {a: (d >= -before) & (d <= after) for a, d in offsets.items()}
+    in_any = np.logical_or.reduce(list(zones.values()))
     harmonics = np.column_stack([np.ones_like(angles)] + [f(k * angles) for k in (1, 2) for f in (np.cos, np.sin)])
-    coef, *_ = np.linalg.lstsq(harmonics[~near], dev[~near], rcond=None)
+    coef, *_ = np.linalg.lstsq(harmonics[~in_any], dev[~in_any], rcond=None)
     resid = dev - harmonics @ coef
     spikes = []
     for axis, a in revs:
-        d = _angle_diff(angles, a)
+        d = offsets[a]
         order = np.argsort(d)
-        d, r = d[order], resid[order]
-        flank = (np.abs(d) > core) & (np.abs(d) <= window)
+        d, r, zone = d[order], resid[order], zones[a][order]
+        flank = ~zone & (np.abs(d) <= 0.25 * math.pi)
         slope, offset = np.polyfit(d[flank], r[flank], 1)
-        inner = np.abs(d) <= core
-        di, ri = d[inner], r[inner] - (slope * d[inner] + offset)
-        k = int(np.argmax(np.abs(ri)))
-        height = float(ri[k])
+        dz, rz = d[zone], r[zone] - (slope * d[zone] + offset)
+        k = int(np.argmax(rz))
+        height = float(max(rz[k], 0.0))
         spikes.append(
-            ReversalSpike(axis, a, float((a + di[k]) % (2.0 * math.pi)), height, _half_width(di, ri, k, height))
+            ReversalSpike(
+                axis=axis,
+                reversal_angle=a,
+                peak_angle=float((a + sign * dz[k]) % (2.0 * math.pi)),
+                height=height,
+                width=_half_width(dz, rz, k, height),
+                depth=float(min(np.min(rz), 0.0)),
+            )
         )
     return tuple(spikes)
 
@@ -368,8 +389,8 @@ def analyse_run(
     direction: Direction,
     centre: tuple[float, float] = (0.0, 0.0),
     points: int = GRID_POINTS,
-    core_deg: float = 15.0,
-    window_deg: float = 30.0,
+    before_deg: float = 10.0,
+    after_deg: float = 35.0,
 ) -> CircularRun:
     """ISO 230-4 analysis of one direction: LSQ circle, ΔR(φ), G, F_max/F_min, spikes, ellipse, feed.
 
@@ -409,7 +430,7 @@ def analyse_run(
         circular_deviation=float(r.max() - r.min()),
         radial_deviation_max=float(r.max() - radius),
         radial_deviation_min=float(r.min() - radius),
-        spikes=find_reversal_spikes(angles, dev, core_deg, window_deg),
+        spikes=find_reversal_spikes(angles, dev, direction, before_deg, after_deg),
         ellipse=fit_ellipse(x, y, c),
     )
 
@@ -467,7 +488,10 @@ def radius_shrink(runs: Sequence[CircularRun]) -> RadiusShrink:
 
 # ------------------------------------------------------------------------------------------------ printing
 def format_report(test: BidirectionalTest, title: str = "") -> str:
-    """ISO 230-4 table of a bidirectional test, deviations in µm, angles in degrees, lag in ms."""
+    """ISO 230-4 table of a bidirectional test, deviations in µm, angles in degrees, lag in ms.
+
+    Spike rows give outward height (µm) / width at half height (°) / inward dip (µm) per direction.
+    """
     um = 1e6
     lines = [title] if title else []
     lines.append(
@@ -494,8 +518,10 @@ def format_report(test: BidirectionalTest, title: str = "") -> str:
             continue
         lines.append(f"{name:<30}{f(test.cw):>8.3f}{f(test.ccw):>16.3f}")
     for sp, other in zip(test.cw.spikes, test.ccw.spikes, strict=True):
-        cells = "".join(f"{f'{s.height * um:+.3f} / {math.degrees(s.width):.1f}':>16}" for s in (sp, other))
-        lines.append(f"{f'spike {sp.axis}{math.degrees(sp.reversal_angle):4.0f}° h[µm]/w[°]':<22}{cells}")
+        cells = "".join(
+            f"{f'{s.height * um:.2f}/{math.degrees(s.width):.1f}/{s.depth * um:.2f}':>16}" for s in (sp, other)
+        )
+        lines.append(f"{f'spike {sp.axis}{math.degrees(sp.reversal_angle):4.0f}° h/w°/dip':<22}{cells}")
     lines.append(
         f"bidirectional G(b) = {test.bidirectional_deviation * um:.3f} µm, "
         f"hysteresis H = {test.hysteresis * um:.3f} µm"

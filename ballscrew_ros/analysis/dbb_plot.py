@@ -1,0 +1,105 @@
+"""Double-Ball-Bar polar plot of ΔR(φ) (chapter §7, Figs 18-21): CW and CCW overlaid, one panel per controller.
+
+The radial axis is the deviation ΔR in µm about a zero ring (the nominal circle), so the deviation is shown
+magnified by R / (zero-ring radius): the factor is printed in each panel. Rendered with matplotlib's Agg backend.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from ballscrew_ros.analysis.iso230_4 import BidirectionalTest, CircularRun
+
+COLOURS = {"cw": "tab:blue", "ccw": "tab:red"}
+
+
+def _nice(value: float) -> float:
+    """Smallest 1-2-5 × 10ⁿ number ≥ value."""
+    if not value > 0.0:
+        return 1.0
+    exp = math.floor(math.log10(value))
+    for m in (1.0, 2.0, 5.0, 10.0):
+        if m * 10.0**exp >= value * (1 - 1e-12):
+            return m * 10.0**exp
+    return 10.0 ** (exp + 1)
+
+
+def _runs(entry: BidirectionalTest | CircularRun | Sequence[CircularRun]) -> list[CircularRun]:
+    if isinstance(entry, BidirectionalTest):
+        return [entry.cw, entry.ccw]
+    if isinstance(entry, CircularRun):
+        return [entry]
+    return list(entry)
+
+
+def dbb_figure(
+    panels: Mapping[str, BidirectionalTest | CircularRun | Sequence[CircularRun]],
+    title: str = "",
+    scale_um: float | None = None,
+):
+    """Matplotlib figure: one polar panel per key (e.g. controller name), its runs' ΔR(φ) overlaid.
+
+    ``scale_um`` is the radial span shown either side of the zero ring (µm); by default the largest |ΔR| of
+    all panels rounded up to 1-2-5, so the panels share a scale and can be compared by eye.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    if not panels:
+        raise ValueError("nothing to plot: give at least one panel")
+    runs = {name: _runs(entry) for name, entry in panels.items()}
+    if any(not r for r in runs.values()):
+        raise ValueError("every panel needs at least one run")
+    peak = max(float(np.max(np.abs(r.deviation))) for rs in runs.values() for r in rs) * 1e6
+    span = _nice(peak) if scale_um is None else float(scale_um)
+    if not (math.isfinite(span) and span > 0.0):
+        raise ValueError(f"scale_um must be finite and > 0, got {scale_um!r}")
+    n = len(runs)
+    fig = Figure(figsize=(4.2 * n, 4.8), dpi=100)
+    for i, (name, rs) in enumerate(runs.items()):
+        ax = fig.add_subplot(1, n, i + 1, projection="polar")
+        zero = span  # the zero ring sits one span from the centre; ΔR = −span is the centre
+        ax.set_rorigin(-zero)
+        ax.set_ylim(-span, span)
+        ax.set_yticks([-span, -0.5 * span, 0.0, 0.5 * span, span])
+        ax.set_yticklabels([f"{v:g}" for v in (-span, -0.5 * span, 0.0, 0.5 * span, span)], fontsize=7)
+        ax.set_thetagrids(range(0, 360, 45), fontsize=7)
+        lines = []
+        for r in rs:
+            phi = np.append(r.angles, r.angles[0] + 2.0 * math.pi)
+            dev = np.clip(np.append(r.deviation, r.deviation[0]) * 1e6, -span, span)
+            ax.plot(phi, dev, color=COLOURS.get(r.direction), lw=0.9, label=r.direction.upper())
+            lines.append(f"G {r.direction.upper()} {r.circular_deviation * 1e6:.2f} µm")
+        ax.plot(np.linspace(0, 2 * math.pi, 361), np.zeros(361), color="0.4", lw=0.6, ls="--")
+        mag = rs[0].nominal_radius * 1e6 / zero
+        feed = rs[0].feed * 6e4
+        ax.set_title(f"{name}\nR {rs[0].nominal_radius * 1e3:g} mm, {feed:.0f} mm/min, ×{mag:.3g}", fontsize=9)
+        ax.text(0.5, -0.12, ",  ".join(lines), transform=ax.transAxes, ha="center", fontsize=7)
+        ax.legend(loc="upper right", bbox_to_anchor=(1.15, 1.1), fontsize=7)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def dbb_png(
+    panels: Mapping[str, BidirectionalTest | CircularRun | Sequence[CircularRun]],
+    path: str | Path | None = None,
+    title: str = "",
+    scale_um: float | None = None,
+) -> bytes:
+    """PNG bytes of :func:`dbb_figure`; also written to ``path`` when given."""
+    fig = dbb_figure(panels, title, scale_um)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    data = buf.getvalue()
+    if path is not None:
+        Path(path).write_bytes(data)
+    return data

@@ -1,0 +1,200 @@
+"""Two-axis circular test offline (chapter §7): two independent ball-screw axes tracking a circle.
+
+A circle x = R cos ωt, y = ±R sin ωt (+ counter-clockwise, − clockwise) is two sines a quarter period apart, one
+per axis (:func:`circle_references`). :func:`simulate_circle` runs each axis as its own closed loop — its own
+plant (Table 2 true friction) and its own controller — with :func:`ballscrew_ros.sim.run`, and returns the
+planar path (:class:`CirclePath`, m); :func:`analyse_circle` and :func:`circular_test` hand the settled whole
+turns to the ISO 230-4 analysis of :mod:`ballscrew_ros.analysis.iso230_4`. The path starts on the reference
+(axes on the circle with the reference speed), so only the friction transients remain before the settled turns.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ballscrew_ros.analysis.iso230_4 import (
+    BidirectionalTest,
+    CircularRun,
+    Direction,
+    analyse_bidirectional,
+    analyse_run,
+)
+from ballscrew_ros.reference import Sine
+
+
+def _direction(direction: str) -> Direction:
+    d = str(direction).lower()
+    if d not in ("cw", "ccw"):
+        raise ValueError(f"direction must be 'cw' or 'ccw', got {direction!r}")
+    return d  # type: ignore[return-value]
+
+
+def circle_frequency(radius_mm: float, feed_mm_per_min: float) -> float:
+    """Revolutions per second of a circle of ``radius_mm`` traversed at ``feed_mm_per_min``: f = v / (2πR)."""
+    radius_mm, feed_mm_per_min = float(radius_mm), float(feed_mm_per_min)
+    if not (math.isfinite(radius_mm) and radius_mm > 0.0):
+        raise ValueError(f"radius_mm must be finite and > 0, got {radius_mm!r}")
+    if not (math.isfinite(feed_mm_per_min) and feed_mm_per_min > 0.0):
+        raise ValueError(f"feed_mm_per_min must be finite and > 0, got {feed_mm_per_min!r}")
+    return feed_mm_per_min / 60.0 / (2.0 * math.pi * radius_mm)
+
+
+def circle_references(
+    radius_mm: float,
+    feed_mm_per_min: float | None = None,
+    frequency_hz: float | None = None,
+    direction: Direction = "ccw",
+) -> tuple[Sine, Sine]:
+    """(x-axis, y-axis) references of the circle x = R cos 2πft, y = ±R sin 2πft (mm of travel).
+
+    Give exactly one of ``feed_mm_per_min`` (path speed) or ``frequency_hz`` (turns per second). CCW: y leads
+    by +90° of path angle (y = R sin); CW: y = −R sin. Both start at (R, 0).
+    """
+    direction = _direction(direction)
+    if (feed_mm_per_min is None) == (frequency_hz is None):
+        raise ValueError("give exactly one of feed_mm_per_min or frequency_hz")
+    f = circle_frequency(radius_mm, feed_mm_per_min) if feed_mm_per_min is not None else float(frequency_hz)
+    x_ref = Sine(amplitude_mm=radius_mm, frequency_hz=f, phase=0.5 * math.pi)
+    y_ref = Sine(amplitude_mm=radius_mm, frequency_hz=f, phase=0.0 if direction == "ccw" else math.pi)
+    return x_ref, y_ref
+
+
+@dataclass(frozen=True)
+class CirclePath:
+    """A simulated two-axis circle: samples at ``t`` (s) of the measured path x, y and its reference (m).
+
+    ``torque_x``/``torque_y`` are the axis torques (N·m). ``settle`` (s) is where the analysed whole turns start.
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    x_ref: np.ndarray
+    y_ref: np.ndarray
+    torque_x: np.ndarray
+    torque_y: np.ndarray
+    radius: float
+    frequency_hz: float
+    direction: Direction
+    controller: str
+    rate_hz: float
+    settle: float
+
+    @property
+    def feed(self) -> float:
+        """Commanded path speed 2πfR (m/s)."""
+        return 2.0 * math.pi * self.frequency_hz * self.radius
+
+    def measured(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(t, x, y) over the whole turns after ``settle``: the part a ball bar test evaluates."""
+        period = 1.0 / self.frequency_hz
+        turns = math.floor((self.t[-1] - self.settle) / period + 1e-6)
+        if turns < 1:
+            raise ValueError(
+                f"run has {self.t[-1] - self.settle:.3g} s after settle={self.settle:g} s; "
+                f"one turn needs {period:g} s"
+            )
+        keep = (self.t >= self.settle - 1e-9) & (self.t <= self.settle + turns * period + 1e-9)
+        return self.t[keep], self.x[keep], self.y[keep]
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            "radius": self.radius,
+            "frequency_hz": self.frequency_hz,
+            "direction": self.direction,
+            "controller": self.controller,
+            "rate_hz": self.rate_hz,
+            "settle": self.settle,
+        }
+
+    def save(self, path: str | Path) -> None:
+        """Write the arrays and the description (JSON in ``meta``) to an ``.npz`` file."""
+        arrays = {k: getattr(self, k) for k in ("t", "x", "y", "x_ref", "y_ref", "torque_x", "torque_y")}
+        np.savez_compressed(path, **arrays, meta=np.array(json.dumps(self.describe())))
+
+
+def load_circle(path: str | Path) -> CirclePath:
+    """Read a :meth:`CirclePath.save` file."""
+    with np.load(path, allow_pickle=False) as data:
+        if "meta" not in data:
+            raise ValueError(f"{path} is not a circle run (no 'meta' entry)")
+        meta = json.loads(str(data["meta"]))
+        arrays = {
+            k: np.asarray(data[k], dtype=float) for k in ("t", "x", "y", "x_ref", "y_ref", "torque_x", "torque_y")
+        }
+    return CirclePath(**arrays, **meta)
+
+
+def simulate_circle(
+    controller_name: str,
+    radius_mm: float,
+    frequency_hz: float,
+    direction: Direction = "ccw",
+    duration: float | None = None,
+    rate_hz: float = 1000.0,
+    settle: float | None = None,
+    **sim_kwargs: Any,
+) -> CirclePath:
+    """Run the circle on two independent axes (two plants, two ``controller_name`` controllers).
+
+    ``duration`` (s) defaults to ``settle`` + one turn; ``settle`` (s, default one turn) is the run-in before
+    the analysed turns. Extra keyword arguments go to :func:`ballscrew_ros.sim.run` (e.g. ``config``).
+    """
+    from ballscrew_ros import sim
+
+    x_ref, y_ref = circle_references(radius_mm, frequency_hz=frequency_hz, direction=direction)
+    period = 1.0 / x_ref.frequency_hz
+    settle = period if settle is None else float(settle)
+    if not (math.isfinite(settle) and settle >= 0.0):
+        raise ValueError(f"settle must be finite and >= 0, got {settle!r}")
+    duration = settle + period if duration is None else float(duration)
+    if not (math.isfinite(duration) and duration >= settle + period):
+        raise ValueError(f"duration must cover settle + one turn = {settle + period:g} s, got {duration!r}")
+    # one extra sample so that the last whole turn closes on its own start angle
+    duration += 1.0 / rate_hz
+    sim_kwargs.setdefault("start_on_reference", True)
+    ax = sim.run(controller_name, x_ref, duration, rate_hz, **sim_kwargs)
+    ay = sim.run(controller_name, y_ref, duration, rate_hz, **sim_kwargs)
+    return CirclePath(
+        t=ax.t,
+        x=ax.x,
+        y=ay.x,
+        x_ref=ax.x_reference,
+        y_ref=ay.x_reference,
+        torque_x=ax.torque,
+        torque_y=ay.torque,
+        radius=radius_mm * 1e-3,
+        frequency_hz=x_ref.frequency_hz,
+        direction=_direction(direction),
+        controller=controller_name,
+        rate_hz=float(rate_hz),
+        settle=settle,
+    )
+
+
+def analyse_circle(path: CirclePath, **kwargs: Any) -> CircularRun:
+    """ISO 230-4 analysis of the settled whole turns of ``path`` (nominal circle about the origin)."""
+    t, x, y = path.measured()
+    return analyse_run(t, x, y, path.radius, path.direction, **kwargs)
+
+
+def bidirectional(cw: CirclePath, ccw: CirclePath, **kwargs: Any) -> BidirectionalTest:
+    """G(b), hysteresis and servo-mismatch lag from a CW and a CCW path of the same circle."""
+    _, xc, yc = cw.measured()
+    _, xa, ya = ccw.measured()
+    return analyse_bidirectional(analyse_circle(cw, **kwargs), analyse_circle(ccw, **kwargs), (xc, yc), (xa, ya))
+
+
+def circular_test(
+    controller_name: str, radius_mm: float, frequency_hz: float, rate_hz: float = 1000.0, **kwargs: Any
+) -> tuple[BidirectionalTest, CirclePath, CirclePath]:
+    """Simulate CW and CCW and analyse them together: (test, cw path, ccw path)."""
+    cw = simulate_circle(controller_name, radius_mm, frequency_hz, "cw", rate_hz=rate_hz, **kwargs)
+    ccw = simulate_circle(controller_name, radius_mm, frequency_hz, "ccw", rate_hz=rate_hz, **kwargs)
+    return bidirectional(cw, ccw), cw, ccw

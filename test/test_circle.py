@@ -1,0 +1,100 @@
+"""Two-axis circle references and the offline circular test on the real closed loops (chapter §7)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from ballscrew_ros.analysis.iso230_4 import REVERSAL_ANGLES, analyse_run
+from ballscrew_ros.circle import (
+    analyse_circle,
+    bidirectional,
+    circle_frequency,
+    circle_references,
+    load_circle,
+    simulate_circle,
+)
+from ballscrew_ros.physics import MECHANICS
+
+
+@pytest.mark.parametrize("direction", ["cw", "ccw"])
+def test_circle_references_trace_the_circle_in_the_commanded_direction(direction):
+    x_ref, y_ref = circle_references(2.0, frequency_hz=0.25, direction=direction)
+    t = np.linspace(0.0, 4.0, 401)
+    x = np.array([MECHANICS.travel(x_ref.sample(ti).theta) for ti in t])
+    y = np.array([MECHANICS.travel(y_ref.sample(ti).theta) for ti in t])
+    w = 2.0 * math.pi * 0.25
+    sign = 1.0 if direction == "ccw" else -1.0
+    assert x == pytest.approx(2e-3 * np.cos(w * t), abs=1e-15)
+    assert y == pytest.approx(sign * 2e-3 * np.sin(w * t), abs=1e-15)
+    # velocities are exact: tangential speed R·ω everywhere
+    vx = np.array([MECHANICS.travel(x_ref.sample(ti).omega) for ti in t])
+    vy = np.array([MECHANICS.travel(y_ref.sample(ti).omega) for ti in t])
+    assert np.hypot(vx, vy) == pytest.approx(np.full(t.size, 2e-3 * w), rel=1e-12)
+    assert np.all(sign * (x * vy - y * vx) > 0.0)  # angular momentum sign = direction
+
+
+def test_feed_to_frequency_and_input_checks():
+    assert circle_frequency(10.0, 600.0) == pytest.approx(10.0 / (2 * math.pi * 10.0))
+    x_ref, _ = circle_references(10.0, feed_mm_per_min=600.0)
+    assert x_ref.frequency_hz == pytest.approx(1.0 / (2.0 * math.pi))
+    with pytest.raises(ValueError, match="exactly one"):
+        circle_references(1.0)
+    with pytest.raises(ValueError, match="exactly one"):
+        circle_references(1.0, feed_mm_per_min=10.0, frequency_hz=1.0)
+    with pytest.raises(ValueError, match="direction"):
+        circle_references(1.0, frequency_hz=1.0, direction="left")
+    with pytest.raises(ValueError, match="radius_mm"):
+        circle_frequency(0.0, 10.0)
+    with pytest.raises(ValueError, match="feed"):
+        circle_frequency(1.0, float("nan"))
+    with pytest.raises(ValueError, match="duration"):
+        simulate_circle("smc", 1.0, 1.0, "cw", duration=1.5)
+
+
+@pytest.fixture(scope="module", params=["smc", "csmc", "fsmc"])
+def circles(request):
+    """CW and CCW runs of a 1 mm circle at 1 Hz (377 mm/min) on 1 kHz loops: one run-in turn, one measured."""
+    return {d: simulate_circle(request.param, 1.0, 1.0, d) for d in ("cw", "ccw")}
+
+
+def test_the_reference_path_itself_is_a_perfect_circle(circles):
+    p = circles["ccw"]
+    t, keep = p.t, p.t >= p.settle
+    res = analyse_run(t[keep], p.x_ref[keep], p.y_ref[keep], p.radius, "ccw")
+    assert res.circular_deviation < 1e-12
+    assert abs(res.mean_radius_deviation) < 1e-12
+
+
+def test_circular_test_gives_finite_figures_and_spikes_after_the_reversals(circles):
+    test = bidirectional(circles["cw"], circles["ccw"])
+    figures = [test.bidirectional_deviation, test.hysteresis, test.lag, test.lag_ellipse, test.square_ellipse]
+    for run in (test.cw, test.ccw):
+        figures += [run.circular_deviation, run.mean_radius_deviation, *run.centre_offset, run.feed]
+        figures += [v for sp in run.spikes for v in (sp.height, sp.width, sp.depth, sp.peak_angle)]
+        assert np.all(np.isfinite(run.deviation))
+        assert run.feed == pytest.approx(2 * math.pi * 1e-3, rel=1e-3)
+        assert run.turns == pytest.approx(1.0, abs=0.01)
+        # stick motion: the path's largest outward excursion comes just after an axis reverses, in the
+        # direction of travel (the stuck axis lags while the other one carries on)
+        sign = 1.0 if run.direction == "ccw" else -1.0
+        phi = run.angles[np.argmax(run.deviation)]
+        after = [
+            math.degrees(sign * ((phi - a + math.pi) % (2 * math.pi) - math.pi))
+            for pair in REVERSAL_ANGLES.values()
+            for a in pair
+        ]
+        assert any(0.0 < a <= 35.0 for a in after), after
+    assert np.all(np.isfinite(figures))
+
+
+def test_circle_run_round_trips_through_npz(circles, tmp_path):
+    p = circles["cw"]
+    p.save(tmp_path / "cw.npz")
+    q = load_circle(tmp_path / "cw.npz")
+    assert q.describe() == p.describe()
+    assert np.array_equal(q.x, p.x) and np.array_equal(q.y, p.y) and np.array_equal(q.t, p.t)
+    assert analyse_circle(q).circular_deviation == analyse_circle(p).circular_deviation
+    np.savez(tmp_path / "other.npz", t=p.t)
+    with pytest.raises(ValueError, match="not a circle run"):
+        load_circle(tmp_path / "other.npz")
