@@ -32,14 +32,16 @@ CONTROLLER_STATE_FIELDS = ("s", "s_c", "u_eq", "u_switch", "torque")
 class Run:
     """One recorded axis run, SI units, one row per ``joint_states`` sample.
 
-    ``t`` (s), ``theta`` (rad), ``omega`` (rad/s), ``effort`` (applied torque, N·m); the reference ``theta_r``,
-    ``omega_r``, ``alpha_r`` (rad, rad/s, rad/s²); the commanded torque ``u`` (N·m, ``torque_command``); the
-    controller's ``s``, ``s_c``, ``u_eq``, ``u_switch``, ``torque``; ``description`` (run description dict).
+    ``stamps_ns`` (int64 header stamps), ``t`` (s), ``theta`` (rad), ``omega`` (rad/s), ``effort`` (applied
+    torque, N·m); the reference ``theta_r``, ``omega_r``, ``alpha_r`` (rad, rad/s, rad/s²); the commanded torque
+    ``u`` (N·m, ``torque_command``); the controller's ``s``, ``s_c``, ``u_eq``, ``u_switch``, ``torque``;
+    ``description`` (the run description dict).
     """
 
     path: Path
     namespace: str
     description: dict[str, Any]
+    stamps_ns: np.ndarray
     t: np.ndarray
     theta: np.ndarray
     omega: np.ndarray
@@ -263,7 +265,8 @@ def load(path: str | Path, namespace: str | None = None) -> Run:
         path=folder,
         namespace=namespace,
         description=description,
-        t=stamps.astype(float) * 1e-9,
+        stamps_ns=stamps,
+        t=stamps / 1e9,
         theta=js_arr[:, 0],
         omega=js_arr[:, 1],
         effort=js_arr[:, 2],
