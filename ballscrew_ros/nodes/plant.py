@@ -23,6 +23,8 @@ from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock as RclpyClock
+from rclpy.clock import ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -40,6 +42,7 @@ from ballscrew_ros.nodes.common import (
     stamp_from_ns,
     stream_qos,
 )
+from ballscrew_ros.physics.encoder import quantize
 from ballscrew_ros.physics.params import MECHANICS, PRESETS, get_preset
 from ballscrew_ros.physics.plant import BallScrewPlant
 
@@ -111,11 +114,6 @@ def sanitize(u: float, max_torque: float) -> tuple[float, bool]:
     return min(max(u, -max_torque), max_torque), False
 
 
-def quantize(theta: float, resolution: float) -> float:
-    """Encoder reading of θ with quantum ``resolution`` (rad); 0 = ideal."""
-    return theta if resolution <= 0.0 else round(theta / resolution) * resolution
-
-
 def percentiles_us(values_ns: list[int] | np.ndarray) -> dict[str, float]:
     """p50 / p99 / max of a list of ns durations, in µs (NaN when empty)."""
     if len(values_ns) == 0:
@@ -132,7 +130,7 @@ class PlantNode(Node):
         self.exit_code = 0
         self.p = Params(self, PARAMS)
         self.T_ns = period_ns(self.p["rate_hz"])
-        self.T = self.T_ns * 1e-9
+        self.T = 1.0 / self.p["rate_hz"]  # the dt of sim.simulate, so lockstep makes the same step() calls
         self.plant = BallScrewPlant(
             friction=get_preset(self.p["preset"]),
             mechanics=MECHANICS,
@@ -162,10 +160,12 @@ class PlantNode(Node):
         self.held = 0.0
         self.thread: threading.Thread | None = None
         self.waiting_since = 0.0
-        self._start_timer = self.create_timer(0.01, self._try_start)
-        self.create_timer(1.0, self._publish_diagnostics)
+        # the plant is the clock source of sim time: its own timers run on the steady wall clock
+        steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
+        self._start_timer = self.create_timer(0.01, self._try_start, clock=steady)
+        self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         if self.p["mode"] == "lockstep":
-            self.create_timer(self.p["resend_period"] / 2, self._resend)
+            self.create_timer(self.p["resend_period"] / 2, self._resend, clock=steady)
         self.get_logger().info(
             f"plant: mode={self.p['mode']} rate={self.p['rate_hz']:g} Hz preset={self.p['preset']} "
             f"waiting for {self.p['wait_for_subscribers']} subscriber(s) of joint_states"
@@ -328,7 +328,7 @@ class PlantNode(Node):
                 t = offset
             self.held = u
         if t < self.T_ns:
-            self.plant.step(self.held, (self.T_ns - t) * 1e-9)
+            self.plant.step(self.held, self.T if t == 0 else (self.T_ns - t) * 1e-9)
         self.applied = self.held
         self.k += 1
         self.counts["ticks"] += 1

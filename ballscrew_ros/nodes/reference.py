@@ -101,6 +101,8 @@ class ReferenceNode(Node):
         if self.next_k is None or k < self.next_k - 1 - self.p["lookahead"]:
             self.next_k = k  # first state, or the plant was restarted from an earlier time
         last = k + self.p["lookahead"]
+        if self.next_k > last:  # a repeated state (lockstep resend): the setpoints may have been lost, resend
+            self.next_k = k
         while self.next_k <= last:
             self.pub.publish(reference_msg(self.ref, self.next_k, self.T_ns, self.T))
             self.next_k += 1

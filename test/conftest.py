@@ -1,0 +1,198 @@
+"""Shared fixtures of the ROS tests: an isolated DDS domain per test, node processes, an in-test rclpy node.
+
+* ``ros_domain`` — a ROS_DOMAIN_ID no other test on this machine holds (a lock file per id under the temp dir,
+  so concurrent pytest sessions do not talk to each other), with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST set in
+  ``os.environ`` for the test and its child processes.
+* ``start_node`` — ``start_node("plant", "-p", "mode:=lockstep", ...)`` starts ``python -m ballscrew_ros <cmd>``
+  as a real process in that domain (output to a log file); every process still running at teardown gets
+  SIGINT, then SIGKILL. :class:`NodeProcess` has ``wait``, ``stop`` (SIGINT → exit code) and ``log``.
+* ``ros_node`` — an rclpy node of the test process in that domain, spun on a background thread; use
+  :class:`Collector` on it to record messages of a topic.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import random
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PYTHON = sys.executable
+LOCK_DIR = Path(tempfile.gettempdir()) / "ballscrew_ros_domains"
+
+
+def _claim_domain() -> tuple[int, Any]:
+    """A free ROS_DOMAIN_ID in 1..200 (Fast DDS ports stay valid), held by an flock until released."""
+    LOCK_DIR.mkdir(exist_ok=True)
+    ids = list(range(1, 201))
+    random.shuffle(ids)
+    for domain in ids:
+        f = open(LOCK_DIR / f"{domain}.lock", "w")  # noqa: SIM115 - held open for the lock's lifetime
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            f.close()
+            continue
+        return domain, f
+    raise RuntimeError("no free ROS_DOMAIN_ID in 1..200")
+
+
+@pytest.fixture
+def ros_domain(monkeypatch: pytest.MonkeyPatch) -> Iterator[int]:
+    domain, lock = _claim_domain()
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    monkeypatch.delenv("ROS_LOCALHOST_ONLY", raising=False)
+    try:
+        yield domain
+    finally:
+        lock.close()
+
+
+class NodeProcess:
+    """One executable of the package running as a child process (stdout+stderr in ``log_path``)."""
+
+    def __init__(self, argv: list[str], log_path: Path, env: dict[str, str] | None = None) -> None:
+        self.argv = argv
+        self.log_path = log_path
+        self._log = open(log_path, "wb")  # noqa: SIM115 - closed in stop()
+        self.proc = subprocess.Popen(
+            argv, stdout=self._log, stderr=subprocess.STDOUT, env=env, cwd=ROOT, start_new_session=True
+        )
+
+    @property
+    def pid(self) -> int:
+        return self.proc.pid
+
+    def poll(self) -> int | None:
+        return self.proc.poll()
+
+    def wait(self, timeout: float) -> int:
+        """Exit code; fails the test (with the log) if the process is still running after ``timeout`` s."""
+        try:
+            return self.proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            pytest.fail(f"{self.argv} still running after {timeout} s; log:\n{self.log()}")
+
+    def signal(self, signum: int = signal.SIGINT) -> None:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signum)
+
+    def stop(self, timeout: float = 10.0) -> int:
+        """SIGINT (like Ctrl-C), then SIGKILL after ``timeout`` s; the exit code (negative = killed)."""
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(5)
+        self._log.close()
+        return self.proc.returncode
+
+    def log(self) -> str:
+        self._log.flush()
+        return self.log_path.read_text(errors="replace")
+
+
+@pytest.fixture
+def start_node(ros_domain: int, tmp_path: Path) -> Iterator[Callable[..., NodeProcess]]:
+    """Start ``python -m ballscrew_ros <command> [args]`` in the test's domain; all stopped at teardown."""
+    started: list[NodeProcess] = []
+
+    def start(command: str, *args: str, env: dict[str, str] | None = None) -> NodeProcess:
+        argv = [PYTHON, "-m", "ballscrew_ros", command, *args]
+        proc = NodeProcess(argv, tmp_path / f"{command}-{len(started)}.log", env={**os.environ, **(env or {})})
+        started.append(proc)
+        return proc
+
+    yield start
+    for proc in reversed(started):
+        proc.stop()
+
+
+def ros_args(**params: Any) -> list[str]:
+    """``--ros-args -p name:=value ...`` for the given parameters."""
+    out = ["--ros-args"]
+    for name, value in params.items():
+        if isinstance(value, bool):
+            value = str(value).lower()
+        out += ["-p", f"{name}:={value}"]
+    return out
+
+
+@pytest.fixture
+def ros_node(ros_domain: int) -> Iterator[Any]:
+    """An rclpy node of the test process (own context) in the test's domain, spun on a background thread."""
+    rclpy = pytest.importorskip("rclpy")
+    from ballscrew_ros.nodes.common import make_executor
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=ros_domain)
+    node = rclpy.create_node(f"test_{os.getpid()}", context=context)
+    executor = make_executor(context)
+    executor.add_node(node)
+    stop = threading.Event()
+
+    def spin() -> None:
+        while not stop.is_set() and context.ok():
+            executor.spin_once(timeout_sec=0.05)
+
+    thread = threading.Thread(target=spin, daemon=True)
+    thread.start()
+    try:
+        yield node
+    finally:
+        stop.set()
+        thread.join(5)
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        context.shutdown()
+
+
+class Collector:
+    """Records every message of ``topic`` (reliable, deep queue) as it arrives, with its receive time."""
+
+    def __init__(self, node: Any, msg_type: type, topic: str, depth: int = 10_000) -> None:
+        from ballscrew_ros.nodes.common import stream_qos
+
+        self.messages: list[Any] = []
+        self.times: list[float] = []
+        self._lock = threading.Lock()
+        self.sub = node.create_subscription(msg_type, topic, self._on_msg, stream_qos("reliable", depth))
+
+    def _on_msg(self, msg: Any) -> None:
+        with self._lock:
+            self.messages.append(msg)
+            self.times.append(time.monotonic())
+
+    def __len__(self) -> int:
+        return len(self.messages)
+
+    def wait_for(self, count: int, timeout: float) -> bool:
+        """True once ``count`` messages arrived (polls; returns False after ``timeout`` s)."""
+        deadline = time.monotonic() + timeout
+        while len(self.messages) < count and time.monotonic() < deadline:
+            time.sleep(0.01)
+        return len(self.messages) >= count
+
+
+def wait_until(predicate: Callable[[], bool], timeout: float, interval: float = 0.02) -> bool:
+    """Poll ``predicate`` until true (True) or ``timeout`` s pass (False)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(interval)
+    return predicate()
