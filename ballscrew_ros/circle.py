@@ -131,6 +131,62 @@ def load_circle(path: str | Path) -> CirclePath:
     return CirclePath(**arrays, **meta)
 
 
+def circle_from_axes(
+    t_x: np.ndarray,
+    x: np.ndarray,
+    x_ref: np.ndarray,
+    t_y: np.ndarray,
+    y: np.ndarray,
+    y_ref: np.ndarray,
+    controller: str = "?",
+    settle: float | None = None,
+    torque_x: np.ndarray | None = None,
+    torque_y: np.ndarray | None = None,
+) -> CirclePath:
+    """A :class:`CirclePath` from two recorded axes (e.g. the ``x/`` and ``y/`` namespaces of a bag), in m.
+
+    Rows are matched on equal time stamps (lockstep runs share them); radius, frequency and direction are read
+    off the reference path (LSQ circle about the origin, mean angular rate); ``settle`` defaults to one turn.
+    """
+    from ballscrew_ros.analysis.iso230_4 import fit_circle
+
+    t_x, t_y = np.asarray(t_x, dtype=float), np.asarray(t_y, dtype=float)
+    common, ix, iy = np.intersect1d(np.round(t_x, 9), np.round(t_y, 9), return_indices=True)
+    if common.size < 16:
+        raise ValueError(f"the x and y axes share only {common.size} time stamps; a circle needs both at once")
+    cols = [np.asarray(a, dtype=float)[ix] for a in (x, x_ref)] + [
+        np.asarray(a, dtype=float)[iy] for a in (y, y_ref)
+    ]
+    ok = np.logical_and.reduce([np.isfinite(c) for c in cols])
+    t = t_x[ix][ok]
+    xs, xr, ys, yr = (c[ok] for c in cols)
+    ref = fit_circle(xr, yr)
+    phi = np.unwrap(np.arctan2(yr - ref.centre_y, xr - ref.centre_x))
+    rate = float(np.polyfit(t - t[0], phi, 1)[0])
+    if rate == 0.0:
+        raise ValueError("the reference does not turn: not a circular test")
+    frequency = abs(rate) / (2.0 * math.pi)
+    tq = [
+        np.full(t.size, np.nan) if a is None else np.asarray(a, dtype=float)[i][ok]
+        for a, i in ((torque_x, ix), (torque_y, iy))
+    ]
+    return CirclePath(
+        t=t,
+        x=xs,
+        y=ys,
+        x_ref=xr,
+        y_ref=yr,
+        torque_x=tq[0],
+        torque_y=tq[1],
+        radius=ref.radius,
+        frequency_hz=frequency,
+        direction="ccw" if rate > 0.0 else "cw",
+        controller=controller,
+        rate_hz=1.0 / float(np.median(np.diff(t))),
+        settle=float(t[0] + 1.0 / frequency) if settle is None else float(settle),
+    )
+
+
 def simulate_circle(
     controller_name: str,
     radius_mm: float,

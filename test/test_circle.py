@@ -98,3 +98,75 @@ def test_circle_run_round_trips_through_npz(circles, tmp_path):
     np.savez(tmp_path / "other.npz", t=p.t)
     with pytest.raises(ValueError, match="not a circle run"):
         load_circle(tmp_path / "other.npz")
+
+
+# ------------------------------------------------------------------------------------ the dbb command
+def write_two_axis_bag(folder, p):
+    """A two-axis bag (namespaces /x, /y) of a circle run, with the real writer and Jazzy message types."""
+    from ballscrew_ros.bag.topics import JOINT_STATES, REFERENCE
+    from ballscrew_ros.bag.writer import BagWriter, typestore
+
+    ts = typestore()
+    T = ts.types
+    Time, Header, JointState = (
+        T["builtin_interfaces/msg/Time"],
+        T["std_msgs/msg/Header"],
+        T["sensor_msgs/msg/JointState"],
+    )
+    Traj, Point = T["trajectory_msgs/msg/JointTrajectory"], T["trajectory_msgs/msg/JointTrajectoryPoint"]
+    Duration = T["builtin_interfaces/msg/Duration"]
+    l_p = MECHANICS.l_p
+    with BagWriter(folder, threaded=False) as w:
+        for ns, pos, ref, tq in (("x", p.x, p.x_ref, p.torque_x), ("y", p.y, p.y_ref, p.torque_y)):
+            hj = w.add_topic(f"/{ns}/{JOINT_STATES.name}", JOINT_STATES.msgtype, qos=JOINT_STATES.qos())
+            hr = w.add_topic(f"/{ns}/{REFERENCE.name}", REFERENCE.msgtype, qos=REFERENCE.qos())
+            for k, tk in enumerate(p.t):
+                ns_t = round(tk * 1e9)
+                hdr = Header(stamp=Time(sec=ns_t // 10**9, nanosec=ns_t % 10**9), frame_id="")
+                one = np.array([pos[k] / l_p])
+                js = JointState(
+                    header=hdr, name=["screw"], position=one, velocity=np.zeros(1), effort=tq[k : k + 1]
+                )
+                w.put(hj, ns_t, bytes(ts.serialize_cdr(js, JOINT_STATES.msgtype)))
+                pt = Point(positions=np.array([ref[k] / l_p]), velocities=np.zeros(1), accelerations=np.zeros(1),
+                           effort=np.zeros(0), time_from_start=Duration(sec=0, nanosec=0))  # fmt: skip
+                msg = Traj(header=hdr, joint_names=["screw"], points=[pt])
+                w.put(hr, ns_t, bytes(ts.serialize_cdr(msg, REFERENCE.msgtype)))
+
+
+def test_dbb_command_reads_npz_runs_and_plots(circles, tmp_path, capsys):
+    from ballscrew_ros.__main__ import main
+
+    for d, p in circles.items():
+        p.save(tmp_path / f"{d}.npz")
+    png = tmp_path / "dbb.png"
+    assert main(["dbb", str(tmp_path / "cw.npz"), str(tmp_path / "ccw.npz"), "--plot", str(png)]) == 0
+    out = capsys.readouterr().out
+    test = bidirectional(circles["cw"], circles["ccw"])
+    assert f"bidirectional G(b) = {test.bidirectional_deviation * 1e6:.3f} µm" in out
+    assert f"{test.cw.circular_deviation * 1e6:.3f}" in out and f"{test.ccw.circular_deviation * 1e6:.3f}" in out
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_dbb_command_reads_a_two_axis_bag(circles, tmp_path, capsys):
+    from ballscrew_ros.cli.dbb import load_run, main
+
+    p = circles["ccw"]
+    write_two_axis_bag(tmp_path / "bag", p)
+    run = load_run(str(tmp_path / "bag"))
+    assert (run.direction, run.radius, run.frequency_hz) == ("ccw", pytest.approx(p.radius, rel=1e-9),
+                                                            pytest.approx(p.frequency_hz, rel=1e-6))  # fmt: skip
+    assert np.allclose(run.x, p.x, atol=1e-15) and np.allclose(run.y, p.y, atol=1e-15)
+    direct = analyse_circle(p)
+    assert analyse_circle(run).circular_deviation == pytest.approx(direct.circular_deviation, rel=1e-9)
+    assert main([str(tmp_path / "bag")]) == 0
+    assert f"G = {direct.circular_deviation * 1e6:.3f} µm" in capsys.readouterr().out
+
+
+def test_dbb_command_reports_bad_input(tmp_path, capsys):
+    from ballscrew_ros.cli.dbb import main
+
+    assert main([str(tmp_path / "missing")]) == 1
+    assert "dbb:" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main([])
