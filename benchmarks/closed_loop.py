@@ -6,13 +6,18 @@ machine are noisy; compare the figures of one run.
 
 from __future__ import annotations
 
+import sys
 import time
 import warnings
+from pathlib import Path
 
-from ballscrew_ros.control.config import DEFAULT_INPUT_MF, DEFAULT_OUTPUT_MF
-from ballscrew_ros.control.fuzzy import FuzzyInference
-from ballscrew_ros.reference import SCENARIOS
-from ballscrew_ros.sim import run
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # run from a plain checkout without installing the package
+
+from ballscrew_ros.control.config import DEFAULT_INPUT_MF, DEFAULT_OUTPUT_MF  # noqa: E402
+from ballscrew_ros.control.fuzzy import FuzzyInference  # noqa: E402
+from ballscrew_ros.reference import SCENARIOS  # noqa: E402
+from ballscrew_ros.sim import run  # noqa: E402
 
 
 def main() -> None:
@@ -28,9 +33,7 @@ def main() -> None:
     for k in range(n):
         f.normalized(0.37 - k * 1e-5, -0.21)
     ours = (time.perf_counter() - t0) / n * 1e6
-    import sys
-
-    sys.path.insert(0, "test")
+    sys.path.insert(0, str(ROOT / "test"))
     from test_fuzzy import skfuzzy_system
 
     warnings.simplefilter("ignore", DeprecationWarning)
