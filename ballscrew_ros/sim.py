@@ -29,7 +29,9 @@ class SimulationDiverged(RuntimeError):
 class SimResult:
     """Samples k = 0..N−1 at t_k: the state *measured* at t_k and the torque held over [t_k, t_k + T).
 
-    Angles in rad, travel in m, torque in N·m, s and s_c in rad/s. ``error`` is θ − θ_r (rad);
+    Angles in rad, travel in m, torque in N·m, s and s_c in rad/s. ``theta``, ``omega`` and ``z`` are the true
+    plant state (θ, ω, bristle deflection z of eq 1); ``theta_measured`` is the θ the controller was given
+    (encoder-quantized when ``encoder_resolution`` is set). ``error`` is true θ − θ_r (rad);
     :attr:`error_travel` is l_p·(θ − θ_r) (m).
     """
 
@@ -50,6 +52,8 @@ class SimResult:
     controller: str
     config: dict[str, Any] = field(default_factory=dict)
     reference_description: dict[str, Any] = field(default_factory=dict)
+    z: np.ndarray = field(default_factory=lambda: np.empty(0))
+    theta_measured: np.ndarray = field(default_factory=lambda: np.empty(0))
 
     @property
     def error_travel(self) -> np.ndarray:
@@ -88,13 +92,16 @@ def simulate(
 
     The controller must be built with ``dt = 1/rate_hz`` (see :func:`run`). ``start_on_reference`` puts plant
     and friction estimate on the reference at t = 0 (θ_r, θ̇_r, steady z) instead of at rest, which removes the
-    start-up transient of the sines. ``encoder_resolution`` (rad) quantizes the measured θ.
+    start-up transient of the sines. ``encoder_resolution`` (rad) quantizes the θ the controller is given
+    (:func:`ballscrew_ros.physics.encoder.quantize`); ω and the recorded true state are not quantized.
     ``divergence_limit`` (rad) bounds |θ − θ_r| before the run is declared diverged.
     """
     if not (math.isfinite(rate_hz) and rate_hz > 0.0):
         raise ValueError(f"rate_hz must be finite and > 0, got {rate_hz!r}")
     if not (math.isfinite(duration) and duration > 0.0):
         raise ValueError(f"duration must be finite and > 0, got {duration!r}")
+    if encoder_resolution is not None and not (math.isfinite(encoder_resolution) and encoder_resolution >= 0.0):
+        raise ValueError(f"encoder_resolution must be finite and >= 0 rad (or None), got {encoder_resolution!r}")
     dt = 1.0 / rate_hz
     cfg = controller.config
     if abs(cfg.dt - dt) > 1e-9 * dt:
@@ -109,12 +116,12 @@ def simulate(
     else:
         controller.reset()
     t0 = plant.t
-    out = np.empty((10, n))
+    out = np.empty((12, n))
     what = f"{controller.name} (reading={cfg.reading}, f_hat={cfg.friction_estimate}, rate={rate_hz:g} Hz)"
     compute, step, sample = controller.compute, plant.step, reference.sample
     for k in range(n):
         t = t0 + k * dt
-        theta, omega, _ = plant.state
+        theta, omega, z = plant.state
         ref = sample(t)
         e = theta - ref.theta
         if not (math.isfinite(theta) and math.isfinite(omega)) or abs(e) > divergence_limit:
@@ -125,7 +132,7 @@ def simulate(
             step(u.torque, dt)
         except (ValueError, RuntimeError) as exc:
             raise SimulationDiverged(f"{what} failed at t={t:.6g} s: {exc}") from exc
-        out[:, k] = (t, theta, omega, ref.theta, ref.omega, u.torque, u.s, u.s_c, u.u_eq, u.u_switch)
+        out[:, k] = (t, theta, omega, ref.theta, ref.omega, u.torque, u.s, u.s_c, u.u_eq, u.u_switch, z, theta_m)
     l_p = plant.mechanics.l_p
     return SimResult(
         t=out[0],
@@ -145,6 +152,8 @@ def simulate(
         controller=controller.name,
         config=cfg.as_dict(),
         reference_description=reference.describe(),
+        z=out[10],
+        theta_measured=out[11],
     )
 
 
