@@ -34,7 +34,10 @@ def _parse(argv: list[str]) -> argparse.Namespace:
         metavar="S",
         help="wait up to S seconds until every topic has a subscriber before playing",
     )
+    parser.add_argument("--delay", type=float, default=0.0, metavar="S", help="sleep S seconds before playing")
     args = parser.parse_args(argv)
+    if args.delay < 0:
+        parser.error("--delay must be >= 0")
     if not (args.rate > 0 and args.rate < float("inf")):
         parser.error(f"--rate must be a finite number > 0, got {args.rate}")
     if args.wait_for_subscribers < 0:
@@ -95,6 +98,7 @@ def play(args: argparse.Namespace) -> int:
         deadline = time.monotonic() + args.wait_for_subscribers
         while time.monotonic() < deadline and any(p.get_subscription_count() == 0 for p in pubs.values()):
             time.sleep(0.01)
+        time.sleep(args.delay)  # e.g. let a just-matched reliable reader finish its handshake
         total = 0
         while True:
             start_wall = time.monotonic()
