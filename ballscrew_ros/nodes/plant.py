@@ -93,6 +93,13 @@ PARAMS = (
         "realtime: apply a command when it arrives, or from the next tick",
         choices=("arrival", "tick"),
     ),
+    Param(
+        "scheduler",
+        "executor",
+        "realtime: tick from an executor timer (EventsExecutor) or from a dedicated sleeping thread",
+        choices=("executor", "thread"),
+        read_only=True,
+    ),
     Param("qos", "reliable", "reliability of the 1 kHz streams", choices=QOS_CHOICES, read_only=True),
     Param(
         "resend_period",
@@ -136,6 +143,9 @@ class PlantNode(Node):
             mechanics=MECHANICS,
             state=(self.p["theta0"], self.p["omega0"], self.p["z0"]),
         )
+        scratch = BallScrewPlant(friction=self.plant.friction, mechanics=MECHANICS)
+        for u in (0.0, 12.0):  # load / compile the integrator now, not on the first 1 ms tick
+            scratch.step(u, self.T)
         self.k = 0
         self.n_steps = round(self.p["duration"] / self.T) if self.p["duration"] > 0 else -1
         self.applied = 0.0  # torque held over the last interval (effort of the state message)
@@ -159,6 +169,8 @@ class PlantNode(Node):
         self.last_valid_recv = -1
         self.held = 0.0
         self.thread: threading.Thread | None = None
+        self.origin = 0
+        self.k_wall = 0
         self.waiting_since = 0.0
         # the plant is the clock source of sim time: its own timers run on the steady wall clock
         steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
@@ -208,8 +220,15 @@ class PlantNode(Node):
             self.waiting_since = time.monotonic()
             self._publish_state()
         else:
-            self.thread = threading.Thread(target=self._realtime_loop, name="plant-1kHz", daemon=True)
-            self.thread.start()
+            self.origin = time.perf_counter_ns()
+            self.k_wall = 0
+            self._publish_state()
+            if self.p["scheduler"] == "thread":
+                self.thread = threading.Thread(target=self._realtime_loop, name="plant-1kHz", daemon=True)
+                self.thread.start()
+            else:
+                steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
+                self._tick_timer = self.create_timer(self.T, self._on_tick, clock=steady)
 
     def _apply(self, u: float) -> float:
         applied, bad = sanitize(u, self.p["max_torque"])
@@ -226,7 +245,13 @@ class PlantNode(Node):
         self.finished = True
         self.t_end_wall = time.perf_counter_ns()
         self._publish_diagnostics()
-        self.get_logger().info(f"plant: done after {self.k} samples ({self.k * self.T:g} s simulated)")
+        st = self.stats()
+        self.get_logger().info(
+            f"plant: done after {self.k} samples ({self.k * self.T:g} s simulated): {st['rate_hz']:.1f} Hz, "
+            f"missed {st['missed']}, late {st['late']}, watchdog {st['timeouts']}, "
+            f"latency p50/p99 {st['latency_us_p50']:.0f}/{st['latency_us_p99']:.0f} µs, "
+            f"jitter p99 {st['jitter_us_p99']:.0f} µs"
+        )
         self.stop.set()
 
     def _on_command(self, msg: JointState) -> None:
@@ -276,29 +301,34 @@ class PlantNode(Node):
             self.stop.set()
 
     def _realtime_loop_inner(self) -> None:
-        T_ns = self.T_ns
-        origin = time.perf_counter_ns()
-        self._publish_state()
-        k_wall = 0  # scheduled tick index relative to origin
-        while not self.stop.is_set():
-            deadline = origin + (k_wall + 1) * T_ns
+        while not self.stop.is_set() and not self.finished:
+            deadline = self.origin + (self.k_wall + 1) * self.T_ns
             now = time.perf_counter_ns()
             if deadline > now:
                 time.sleep((deadline - now) * 1e-9)
-            now = time.perf_counter_ns()
-            self.jitter_ns.append(now - deadline)
-            interval_start = origin + k_wall * T_ns
-            self._realtime_step(interval_start, deadline)
-            k_wall += 1
-            if self.k == self.n_steps:
-                self._publish_state()
-                self._finish()
-                return
+            self._on_tick()
+
+    def _on_tick(self) -> None:
+        """One wall-clock period: step over [S_k, S_{k+1}] (S = origin + k·T), publish state k+1."""
+        if self.finished:
+            return
+        T_ns = self.T_ns
+        deadline = self.origin + (self.k_wall + 1) * T_ns
+        now = time.perf_counter_ns()
+        if now < deadline:  # a timer that fired early: wait for the schedule
+            return
+        self.jitter_ns.append(now - deadline)
+        self._realtime_step(deadline - T_ns, deadline)
+        self.k_wall += 1
+        if self.k == self.n_steps:
             self._publish_state()
-            behind = (time.perf_counter_ns() - origin) // T_ns - k_wall
-            if behind > 0:  # overrun of more than a period: skip the missed ticks, count them as missed
-                self.counts["missed"] += int(behind)
-                k_wall += int(behind)
+            self._finish()
+            return
+        self._publish_state()
+        behind = (time.perf_counter_ns() - self.origin) // T_ns - self.k_wall
+        if behind > 0:  # overrun of more than a period: skip the missed ticks, count them as missed
+            self.counts["missed"] += int(behind)
+            self.k_wall += int(behind)
 
     def _realtime_step(self, start: int, end: int) -> None:
         """Advance over one period; the held torque changes at command arrival instants (hold:=arrival)."""
@@ -362,6 +392,8 @@ class PlantNode(Node):
             self.thread.join(timeout=2.0)
         if not self.finished:
             self.t_end_wall = time.perf_counter_ns()
+            self._publish_diagnostics()
+        time.sleep(0.2)  # let the last state and diagnostics leave before the participant goes away
 
 
 def main(args: list[str] | None = None) -> int:
