@@ -87,6 +87,7 @@ def simulate(
     start_on_reference: bool = False,
     encoder_resolution: float | None = None,
     divergence_limit: float = 100.0,
+    initial_offset: float = 0.0,
 ) -> SimResult:
     """Run ``controller`` against ``plant`` (default: Table 2 true friction at rest) for ``duration`` s.
 
@@ -94,7 +95,8 @@ def simulate(
     and friction estimate on the reference at t = 0 (θ_r, θ̇_r, steady z) instead of at rest, which removes the
     start-up transient of the sines. ``encoder_resolution`` (rad) quantizes the θ the controller is given
     (:func:`ballscrew_ros.physics.encoder.quantize`); ω and the recorded true state are not quantized.
-    ``divergence_limit`` (rad) bounds |θ − θ_r| before the run is declared diverged.
+    ``divergence_limit`` (rad) bounds |θ − θ_r| before the run is declared diverged. ``initial_offset`` (rad) is
+    added to the plant's initial θ (e.g. 1e-12 rad to measure how chaotic a chattering loop is).
     """
     if not (math.isfinite(rate_hz) and rate_hz > 0.0):
         raise ValueError(f"rate_hz must be finite and > 0, got {rate_hz!r}")
@@ -115,6 +117,11 @@ def simulate(
         controller.reset(float(lugre.steady_state_z(r0.omega, cfg.nominal_params)))
     else:
         controller.reset()
+    if initial_offset != 0.0:
+        if not math.isfinite(initial_offset):
+            raise ValueError(f"initial_offset must be finite, got {initial_offset!r}")
+        theta0, omega0, z0 = plant.state
+        plant.reset((theta0 + initial_offset, omega0, z0), plant.t)
     t0 = plant.t
     out = np.empty((12, n))
     what = f"{controller.name} (reading={cfg.reading}, f_hat={cfg.friction_estimate}, rate={rate_hz:g} Hz)"

@@ -87,3 +87,13 @@ def test_observer_friction_estimate_diverges_with_a_clear_error_at_1khz(name, re
         ref = SCENARIOS[scenario]
         with pytest.raises(SimulationDiverged, match=what):
             run(name, ref, 0.1, 1000.0, cfg, start_on_reference=ref.kind == "sine")
+
+
+def test_initial_offset_moves_only_the_initial_angle():
+    ref = SCENARIOS["sine_5mm"]
+    base = run("smc", ref, 0.002, 1000.0, start_on_reference=True)
+    moved = run("smc", ref, 0.002, 1000.0, start_on_reference=True, initial_offset=1e-9)
+    assert moved.theta[0] - base.theta[0] == pytest.approx(1e-9, rel=1e-6)
+    assert (moved.omega[0], moved.z[0]) == (base.omega[0], base.z[0])
+    with pytest.raises(ValueError, match="initial_offset"):
+        run("smc", ref, 0.002, 1000.0, initial_offset=float("nan"))
