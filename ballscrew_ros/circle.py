@@ -14,7 +14,7 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -26,6 +26,9 @@ from ballscrew_ros.analysis.iso230_4 import (
     analyse_run,
 )
 from ballscrew_ros.reference import Sine
+
+if TYPE_CHECKING:
+    from ballscrew_ros.control import ControllerConfig
 
 
 def _direction(direction: str) -> Direction:
@@ -195,12 +198,15 @@ def simulate_circle(
     duration: float | None = None,
     rate_hz: float = 1000.0,
     settle: float | None = None,
+    config: ControllerConfig | None = None,
+    y_config: ControllerConfig | None = None,
     **sim_kwargs: Any,
 ) -> CirclePath:
     """Run the circle on two independent axes (two plants, two ``controller_name`` controllers).
 
     ``duration`` (s) defaults to ``settle`` + one turn; ``settle`` (s, default one turn) is the run-in before
-    the analysed turns. Extra keyword arguments go to :func:`ballscrew_ros.sim.run` (e.g. ``config``).
+    the analysed turns. ``config`` sets both axes' controller (default: the §6 gains), ``y_config`` the y axis
+    alone (mismatched axes: a servo mismatch). Other keyword arguments go to :func:`ballscrew_ros.sim.run`.
     """
     from ballscrew_ros import sim
 
@@ -215,8 +221,10 @@ def simulate_circle(
     # one extra sample so that the last whole turn closes on its own start angle
     duration += 1.0 / rate_hz
     sim_kwargs.setdefault("start_on_reference", True)
-    ax = sim.run(controller_name, x_ref, duration, rate_hz, **sim_kwargs)
-    ay = sim.run(controller_name, y_ref, duration, rate_hz, **sim_kwargs)
+    ax = sim.run(controller_name, x_ref, duration, rate_hz, config=config, **sim_kwargs)
+    ay = sim.run(
+        controller_name, y_ref, duration, rate_hz, config=config if y_config is None else y_config, **sim_kwargs
+    )
     return CirclePath(
         t=ax.t,
         x=ax.x,

@@ -170,3 +170,19 @@ def test_dbb_command_reports_bad_input(tmp_path, capsys):
     assert "dbb:" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main([])
+
+
+def test_mismatched_axes_give_a_direction_dependent_ellipse_that_both_lag_estimates_agree_on():
+    """CSMC with λ = 50/s on y against 150/s on x (1 mm, 1 Hz, 1 kHz): a servo mismatch between the axes."""
+    from ballscrew_ros.circle import circular_test
+    from ballscrew_ros.control import ControllerConfig
+
+    base = ControllerConfig.for_controller("csmc")
+    matched, _, _ = circular_test("csmc", 1.0, 1.0)
+    mismatched, _, _ = circular_test("csmc", 1.0, 1.0, y_config=base.replace(lam=50.0))
+    assert mismatched.lag_ellipse > 10.0 * matched.lag_ellipse
+    for run in (mismatched.cw, mismatched.ccw):  # the time-domain (first-harmonic) lag tells the same story
+        assert run.axis_lag == pytest.approx(mismatched.lag, rel=0.1)
+    # the CW and CCW ellipses are crossed (45° vs 135°), which is what tells a lag from a squareness error
+    orient = sorted(math.degrees(r.ellipse.orientation) for r in (mismatched.cw, mismatched.ccw))
+    assert orient[0] < 90.0 < orient[1]

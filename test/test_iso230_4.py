@@ -252,3 +252,12 @@ def test_bidirectional_and_shrink_input_checks():
         find_reversal_spikes(cw.angles, cw.deviation, "up")
     with pytest.raises(ValueError, match="finite"):
         find_reversal_spikes(cw.angles, np.full_like(cw.angles, np.nan), "cw")
+
+
+@pytest.mark.parametrize("direction", ["cw", "ccw"])
+def test_first_harmonic_lag_and_gain_of_the_axes(direction):
+    res, _ = run(direction, lag=1.5e-3, sy=1.0 - 2e-4, centre=(4e-6, -9e-6))
+    assert res.axis_lag == pytest.approx(1.5e-3, rel=1e-6)
+    assert res.axis_gain_ratio == pytest.approx(1.0 - 2e-4, abs=1e-8)
+    clean, _ = run(direction)
+    assert abs(clean.axis_lag) < 1e-9 and clean.axis_gain_ratio == pytest.approx(1.0, abs=1e-8)

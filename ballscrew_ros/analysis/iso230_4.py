@@ -102,6 +102,8 @@ class CircularRun:
 
     ``angles`` is the uniform polar grid (rad, CCW from +x, 0.2° apart) and ``deviation`` the radial deviation
     ΔR(φ) about the LSQ centre from the nominal radius (m) on it, averaged over the turns recorded.
+    ``axis_lag`` (s, > 0: y behind x) and ``axis_gain_ratio`` (y amplitude / x amplitude) compare the first
+    harmonics of x(t) and y(t) — a time-domain view of the servo mismatch that needs only one direction.
     """
 
     direction: Direction
@@ -117,6 +119,8 @@ class CircularRun:
     radial_deviation_min: float
     spikes: tuple[ReversalSpike, ...]
     ellipse: EllipseFit
+    axis_lag: float
+    axis_gain_ratio: float
 
     @property
     def feed(self) -> float:
@@ -418,6 +422,7 @@ def analyse_run(
         raise ValueError(f"the path does not turn {direction} (mean angular rate {rate:.3g} rad/s)")
     angles, dev = resample_deviation(x, y, c, radius, direction, points)
     r = np.hypot(x - c[0], y - c[1])
+    lag, gain = _axis_lag(t - t[0], x, y, rate, direction)
     return CircularRun(
         direction=direction,
         nominal_radius=radius,
@@ -432,7 +437,42 @@ def analyse_run(
         radial_deviation_min=float(r.min() - radius),
         spikes=find_reversal_spikes(angles, dev, direction, before_deg, after_deg),
         ellipse=fit_ellipse(x, y, c),
+        axis_lag=lag,
+        axis_gain_ratio=gain,
     )
+
+
+def _axis_lag(
+    t: FloatArray, x: FloatArray, y: FloatArray, omega: float, direction: Direction
+) -> tuple[float, float]:
+    """Lag of y behind x (s) and amplitude ratio y/x from LSQ first harmonics A·cos(ωt − ϑ) of x(t) and y(t).
+
+    Ideal CCW: ϑ_y = ϑ_x + π/2 (y = R sin ωt); CW: ϑ_y = ϑ_x − π/2. A lag τ adds ωτ to ϑ_y. The frequency
+    starts from the mean angular rate ``omega`` and is refined by minimising the fit residual (variable
+    projection, bounded Brent search within ±1 %), since a non-circular path turns at a non-uniform rate.
+    """
+    from scipy.optimize import minimize_scalar
+
+    xy = np.column_stack([x, y])
+
+    def fit(w: float) -> tuple[FloatArray, float]:
+        basis = np.column_stack([np.ones_like(t), np.cos(w * t), np.sin(w * t)])
+        coef, *_ = np.linalg.lstsq(basis, xy, rcond=None)
+        return coef, float(np.sum((basis @ coef - xy) ** 2))
+
+    best = minimize_scalar(
+        lambda w: fit(w)[1],
+        bounds=(0.99 * omega, 1.01 * omega),
+        method="bounded",
+        options={"xatol": 1e-12 * omega},
+    )
+    omega = float(best.x)
+    coef, _ = fit(omega)
+    (ax, ay), (bx, by) = coef[1], coef[2]
+    quarter = 0.5 * math.pi if direction == "ccw" else -0.5 * math.pi
+    d = math.atan2(by, ay) - math.atan2(bx, ax) - quarter
+    d = (d + math.pi) % (2.0 * math.pi) - math.pi
+    return d / omega, math.hypot(ay, by) / math.hypot(ax, bx)
 
 
 def analyse_bidirectional(
@@ -507,6 +547,8 @@ def format_report(test: BidirectionalTest, title: str = "") -> str:
         ("centre offset y [µm]", lambda r: r.centre_offset[1] * um),
         ("ellipse major-minor [µm]", lambda r: r.ellipse.eccentricity_pv * um),
         ("ellipse orientation [°]", lambda r: math.degrees(r.ellipse.orientation)),
+        ("y lag, 1st harmonic [ms]", lambda r: r.axis_lag * 1e3),
+        ("y/x gain - 1 [ppm]", lambda r: (r.axis_gain_ratio - 1.0) * 1e6),
     ]
     for name, f in rows:
         if f is None:
@@ -527,8 +569,8 @@ def format_report(test: BidirectionalTest, title: str = "") -> str:
         f"hysteresis H = {test.hysteresis * um:.3f} µm"
     )
     lines.append(
-        f"servo mismatch: lag y behind x = {test.lag * 1e3:+.4f} ms (45° ellipse {test.lag_ellipse * um:.3f} µm "
-        f"direction-dependent, {test.square_ellipse * um:.3f} µm direction-independent)"
+        f"servo mismatch from the 45° ellipse: lag y behind x = {test.lag * 1e3:+.4f} ms "
+        f"({test.lag_ellipse * um:.3f} µm CW/CCW-dependent, {test.square_ellipse * um:.3f} µm independent)"
     )
     return "\n".join(lines)
 
