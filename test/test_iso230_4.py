@@ -261,3 +261,27 @@ def test_first_harmonic_lag_and_gain_of_the_axes(direction):
     assert res.axis_gain_ratio == pytest.approx(1.0 - 2e-4, abs=1e-8)
     clean, _ = run(direction)
     assert abs(clean.axis_lag) < 1e-9 and clean.axis_gain_ratio == pytest.approx(1.0, abs=1e-8)
+
+
+def test_dbb_polar_plot_has_one_panel_per_controller_and_overlays_directions(tmp_path):
+    import io
+
+    import matplotlib.image as mpimg
+
+    from ballscrew_ros.analysis.dbb_plot import dbb_figure, dbb_png
+
+    panels = {"smc": bidirectional(lag=1e-3), "fsmc": bidirectional(spikes=(3e-6,) * 4), "one": run("cw")[0]}
+    fig = dbb_figure(panels)
+    polar = [ax for ax in fig.axes if ax.name == "polar"]
+    assert [ax.get_title().split("\n")[0] for ax in polar] == ["smc", "fsmc", "one"]
+    assert [len([ln for ln in ax.get_lines() if ln.get_label() in ("CW", "CCW")]) for ax in polar] == [2, 2, 1]
+    # shared scale: 1-2-5 step at or above the largest |ΔR| (15.7 µm of the lag ellipse)
+    assert all(ax.get_ylim() == pytest.approx((-20.0, 20.0)) for ax in polar)
+    data = dbb_png(panels, tmp_path / "dbb.png", title="synthetic")
+    assert (tmp_path / "dbb.png").read_bytes() == data
+    image = mpimg.imread(io.BytesIO(data), format="png")
+    assert image.shape[:2] == (480, 3 * 420)
+    with pytest.raises(ValueError, match="at least one panel"):
+        dbb_figure({})
+    with pytest.raises(ValueError, match="scale_um"):
+        dbb_figure(panels, scale_um=-1.0)
