@@ -47,7 +47,7 @@ class FakeGraph:
         from std_msgs.msg import String
         from trajectory_msgs.msg import JointTrajectory
 
-        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         latched = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)  # fmt: skip
         types = (JointState, JointTrajectory, JointState, JointState, Clock)
@@ -167,3 +167,41 @@ def test_sigkilled_recorder_bag_is_recovered(start_node, ros_node, tmp_path: Pat
     assert out.returncode == 0, out.stderr
     assert out.stdout.startswith(f"recovered {5 * N + 1} messages"), out.stdout
     _check_contents(bag, N)
+
+
+def test_real_lockstep_graph_is_recorded_whole(start_node, ros_node, tmp_path: Path) -> None:
+    """plant + controller + reference in lockstep, recorded: every sample of every stream, values bit-equal to
+    the offline simulation (which the lockstep graph reproduces bit for bit, test_nodes_lockstep)."""
+    from conftest import ros_args
+
+    from ballscrew_ros import sim
+    from ballscrew_ros.bag.figures import run_figures
+    from ballscrew_ros.reference import Step
+
+    duration, n = 0.3, 300
+    bag = tmp_path / "graph"
+    rec = start_node("recorder", "-o", str(bag))
+    start_node("controller", *ros_args(controller="csmc", use_sim_time=True))
+    start_node("reference", *ros_args(type="step", amplitude_mm=1.0, use_sim_time=True))
+    subscribed = ("joint_states", "reference", "torque_command", "controller_state", "run_description")
+    assert wait_until(lambda: all(ros_node.count_subscribers(t) >= 1 for t in subscribed)
+                      and ros_node.count_publishers("controller_state") >= 1, 30)  # fmt: skip
+    time.sleep(0.5)  # let the recorder's reliable readers finish matching the controller's writers
+    plant = start_node("plant", *ros_args(mode="lockstep", duration=duration, wait_for_subscribers=3))
+    assert plant.wait(60) == 0, plant.log()
+    time.sleep(0.3)
+    rec.signal()
+    assert rec.wait(20) == 0, rec.log()
+    assert "drops: 0" in rec.log(), rec.log()
+    run = load(bag)
+    np.testing.assert_array_equal(run.stamps_ns, np.arange(n + 1) * T_NS)  # every sample, once, from t = 0
+    counts = run.message_counts
+    assert counts["/torque_command"] >= n and counts["/controller_state"] >= n and counts["/reference"] >= n + 1
+    offline = sim.run("csmc", Step(amplitude_mm=1.0), duration)
+    np.testing.assert_array_equal(run.theta[:n], offline.theta)
+    np.testing.assert_array_equal(run.u[:n], offline.torque)
+    np.testing.assert_array_equal(run.s[:n], offline.s)
+    assert run.controller == "csmc" and run_figures(run)["max_torque"] > 0
+    with AnyReader([bag]) as reader:
+        clock = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages() if c.topic == "/clock"]
+    assert sorted({m.clock.sec * 10**9 + m.clock.nanosec for m in clock}) == list(np.arange(n + 1) * T_NS)

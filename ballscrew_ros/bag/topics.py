@@ -42,8 +42,9 @@ JOINT_STATES = TopicSpec("joint_states", "sensor_msgs/msg/JointState")
 REFERENCE = TopicSpec("reference", "trajectory_msgs/msg/JointTrajectory")
 TORQUE_COMMAND = TopicSpec("torque_command", "sensor_msgs/msg/JointState")
 CONTROLLER_STATE = TopicSpec("controller_state", "sensor_msgs/msg/JointState")
-# /clock is taken best-effort: that matches both reliable and best-effort clock publishers.
-CLOCK = TopicSpec("/clock", "rosgraph_msgs/msg/Clock", reliable=False, depth=100)
+# Reliable like the other streams (the plant's /clock is); the recorder falls back to best effort when a clock
+# publisher offers only that.
+CLOCK = TopicSpec("/clock", "rosgraph_msgs/msg/Clock")
 RUN_DESCRIPTION = TopicSpec("run_description", "std_msgs/msg/String", transient_local=True, stamped=False)
 
 CONTRACT: tuple[TopicSpec, ...] = (

@@ -93,6 +93,8 @@ class RecorderNode(Node):
         )
         self.stats: RecordingStats | None = None
         self._subs: dict[str, Any] = {}
+        self._received = [0]  # messages taken so far (one cell, bumped by every callback)
+        self._specs: dict[str, tuple[TopicSpec, int, ReliabilityPolicy]] = {}
         self._descriptions: dict[str, dict[str, Any]] = {}
         for spec in CONTRACT:
             self._subscribe(self.resolve_topic_name(spec.name), spec)
@@ -102,27 +104,37 @@ class RecorderNode(Node):
             self.create_timer(args.duration, lambda: self.stop.set())
         self.get_logger().info(f"recording {sorted(self._subs)} to {args.output}")
 
-    def _subscribe(self, topic: str, spec: TopicSpec) -> None:
+    def _subscribe(self, topic: str, spec: TopicSpec, handle: int | None = None) -> None:
+        """Raw subscription to ``topic``; reliable unless a publisher offers only best effort (then it would
+        never match). ``handle``: the bag topic to keep writing to when re-subscribing."""
         cls = _message_class(spec.msgtype)
         qos = _qos(spec)
-        offered = self.get_publishers_info_by_topic(topic)
-        if any(p.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for p in offered):
-            qos.reliability = ReliabilityPolicy.BEST_EFFORT  # a reliable reader would not match them
-        handle = self.writer.add_topic(topic, spec.msgtype, qos=spec.qos(), stamped=spec.stamped)
+        if self._best_effort_only(topic):
+            qos.reliability = ReliabilityPolicy.BEST_EFFORT
+        if handle is None:
+            handle = self.writer.add_topic(topic, spec.msgtype, qos=spec.qos(), stamped=spec.stamped)
         put = self.writer.put
         now = time.time_ns
+        received = self._received
         if relative(topic) == RUN_DESCRIPTION.name:
 
             def callback(data: bytes) -> None:
                 put(handle, now(), data)
+                received[0] += 1
                 self._on_description(data)
 
         else:
 
             def callback(data: bytes) -> None:
                 put(handle, now(), data)
+                received[0] += 1
 
         self._subs[topic] = self.create_subscription(cls, topic, callback, qos, raw=True)
+        self._specs[topic] = (spec, handle, qos.reliability)
+
+    def _best_effort_only(self, topic: str) -> bool:
+        offered = self.get_publishers_info_by_topic(topic)
+        return bool(offered) and all(p.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for p in offered)
 
     def _on_description(self, data: bytes) -> None:
         from rclpy.serialization import deserialize_message
@@ -141,6 +153,11 @@ class RecorderNode(Node):
                 self.writer.set_period_all(round(1e9 / rate))
 
     def _discover(self) -> None:
+        for topic, (spec, handle, reliability) in list(self._specs.items()):
+            if reliability == ReliabilityPolicy.RELIABLE and self._best_effort_only(topic):
+                self.get_logger().info(f"{topic} is published best-effort: re-subscribing best-effort")
+                self.destroy_subscription(self._subs[topic])
+                self._subscribe(topic, spec, handle)
         namespace = self.get_namespace().rstrip("/") + "/"
         for topic, types in self.get_topic_names_and_types():
             if (
@@ -160,10 +177,31 @@ class RecorderNode(Node):
                 continue
             self.get_logger().info(f"discovered {topic} ({types[0]}), recording it")
 
+    def drain(self, quiet: float = 0.25, limit: float = 3.0) -> None:
+        """Take what DDS still holds for us after the stop request: spin until ``quiet`` s pass without a
+        message (at most ``limit`` s), so a recorder that lagged behind under CPU load loses nothing."""
+        from rclpy.executors import SingleThreadedExecutor
+
+        if not self.context.ok():
+            return
+        executor = SingleThreadedExecutor(context=self.context)
+        executor.add_node(self)
+        last, t_end = self._received[0], time.monotonic() + limit
+        t_quiet = time.monotonic() + quiet
+        try:
+            while time.monotonic() < min(t_end, t_quiet):
+                executor.spin_once(timeout_sec=0.02)
+                if self._received[0] != last:
+                    last, t_quiet = self._received[0], time.monotonic() + quiet
+        finally:
+            executor.remove_node(self)
+            executor.shutdown(timeout_sec=1.0)
+
     def close(self) -> None:
-        """Stop the subscriptions, drain and finalize the bag, log the drop report."""
+        """Drain what is still in flight, stop the subscriptions, finalize the bag, log the drop report."""
         if self.stats is not None:
             return
+        self.drain()
         for sub in self._subs.values():
             if sub is not None:
                 self.destroy_subscription(sub)
