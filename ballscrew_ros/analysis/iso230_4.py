@@ -538,7 +538,7 @@ def format_report(test: BidirectionalTest, title: str = "") -> str:
         f"R = {test.cw.nominal_radius * 1e3:g} mm, feed = {test.cw.feed * 6e4:.1f} mm/min "
         f"({test.cw.angular_rate / (2 * math.pi):.4g} Hz)"
     )
-    lines.append(f"{'':22}{'CW':>19}{'CCW':>19}")
+    lines.append(f"{'':22}{'CW':>21}{'CCW':>21}")
     rows = [
         ("circular deviation G [µm]", lambda r: r.circular_deviation * um),
         ("mean radius dev. [µm]", lambda r: r.mean_radius_deviation * um),
@@ -553,15 +553,15 @@ def format_report(test: BidirectionalTest, title: str = "") -> str:
     for name, f in rows:
         if f is None:
             cells = "".join(
-                f"{f'{r.radial_deviation_max * um:+.2f}/{r.radial_deviation_min * um:+.2f}':>19}"
+                f"{f'{r.radial_deviation_max * um:+.2f}/{r.radial_deviation_min * um:+.2f}':>21}"
                 for r in (test.cw, test.ccw)
             )
             lines.append(f"{name:<22}{cells}")
             continue
-        lines.append(f"{name:<30}{f(test.cw):>11.3f}{f(test.ccw):>19.3f}")
+        lines.append(f"{name:<30}{f(test.cw):>13.3f}{f(test.ccw):>21.3f}")
     for sp, other in zip(test.cw.spikes, test.ccw.spikes, strict=True):
         cells = "".join(
-            f"{f'{s.height * um:.2f}/{math.degrees(s.width):.1f}/{s.depth * um:.2f}':>19}" for s in (sp, other)
+            f"{f'{s.height * um:.2f}/{math.degrees(s.width):.1f}/{s.depth * um:.2f}':>21}" for s in (sp, other)
         )
         lines.append(f"{f'spike {sp.axis}{math.degrees(sp.reversal_angle):4.0f}° h/w°/dip':<22}{cells}")
     lines.append(

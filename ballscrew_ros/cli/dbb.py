@@ -109,6 +109,7 @@ def plot(results: dict[tuple[str, float, float], BidirectionalTest | CircularRun
     for (ctl, radius, freq), res in sorted(results.items()):
         by_feed[radius, freq][ctl] = res
     written = []
+    out.parent.mkdir(parents=True, exist_ok=True)
     multiple = len(by_feed) > 1
     for (radius, freq), panels in by_feed.items():
         target = out.with_name(f"{out.stem}_R{radius * 1e-3:g}mm_{freq:g}Hz{out.suffix}") if multiple else out
