@@ -1,0 +1,17 @@
+# Parameters of the controller node. lam / eta / phi left out = the §6 value of the active law
+# (SMC λ=150 η=120 φ=0.1; CSMC λ=150 η=20 φ=0.1; FSMC λ=150). Change `controller` at run time to swap, bumpless.
+/**/controller:
+  ros__parameters:
+    controller: smc           # smc | csmc | fsmc
+    reading: consistent       # consistent | eta_torque | literal (how the unit-gain law becomes torque)
+    friction_estimate: feedforward  # none | feedforward | observer
+    sampling_aware: false     # widen φ to c·T·K/Ĵ so the 1 kHz loop is not a relay
+    sampling_c: 0.0           # 0 = the law's default c
+    fuzzy_s_scale: 2.0        # FSMC scaling of s, s_c (rad/s) and of the output (N·m)
+    fuzzy_sc_scale: 2.0
+    fuzzy_out_scale: 10.0
+    nominal: nominal          # Table 2 preset of f̂
+    bound: bound              # Table 2 preset of F̃
+    max_torque: 0.0           # N·m saturation inside the law; 0 = none
+    rate_hz: 1000.0
+    qos: reliable

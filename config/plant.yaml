@@ -1,0 +1,18 @@
+# Parameters of the plant node (ros2 run ballscrew_ros plant --ros-args --params-file config/plant.yaml).
+# Names are matched with a wildcard so a namespace (x/, y/) still picks them up.
+/**/plant:
+  ros__parameters:
+    mode: realtime            # realtime (1 kHz wall clock) | lockstep (steps when answered, publishes /clock)
+    rate_hz: 1000.0
+    preset: "true"            # Table 2 friction of the simulated axis: true | nominal | bound
+    theta0: 0.0               # initial state θ (rad), ω (rad/s), z (rad)
+    omega0: 0.0
+    z0: 0.0
+    command_timeout: 0.005    # s without a valid command -> zero torque (realtime watchdog)
+    max_torque: 100.0         # N·m, saturation of the applied torque
+    encoder_resolution: 0.0   # rad per count; 0 = ideal
+    duration: 0.0             # simulated s; 0 = run until stopped
+    wait_for_subscribers: 2   # start when controller + reference listen on joint_states
+    hold: arrival             # realtime: apply a command when it arrives | from the next tick
+    scheduler: executor       # realtime ticks from an EventsExecutor timer | a sleeping thread
+    qos: reliable             # reliable | best_effort for the 1 kHz streams

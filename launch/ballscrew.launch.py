@@ -1,0 +1,54 @@
+"""ros2 launch ballscrew_ros ballscrew.launch.py controller:=fsmc reference:=step [mode:=lockstep] [namespace:=x]
+
+Plant, controller and reference with the YAML defaults of share/ballscrew_ros/config, overridden by the
+launch arguments. (``python -m ballscrew_ros bringup`` does the same from a venv, where ``launch`` is absent.)
+"""
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch.actions import DeclareLaunchArgument
+from launch.substitutions import LaunchConfiguration, PythonExpression
+from launch_ros.actions import Node
+
+from launch import LaunchDescription
+
+
+def generate_launch_description() -> LaunchDescription:
+    config = os.path.join(get_package_share_directory("ballscrew_ros"), "config")
+    mode = LaunchConfiguration("mode")
+    sim_time = PythonExpression(["'", mode, "' == 'lockstep'"])
+    args = [
+        DeclareLaunchArgument("controller", default_value="smc", description="smc | csmc | fsmc"),
+        DeclareLaunchArgument("reference", default_value="step", description="step | sine"),
+        DeclareLaunchArgument("amplitude_mm", default_value="1.0", description="reference amplitude (mm)"),
+        DeclareLaunchArgument("mode", default_value="realtime", description="realtime | lockstep"),
+        DeclareLaunchArgument("namespace", default_value="", description="namespace of the axis (x, y, ...)"),
+    ]
+    ns = LaunchConfiguration("namespace")
+
+    def node(exe: str, overrides: dict) -> Node:
+        return Node(
+            package="ballscrew_ros",
+            executable=exe,
+            name=exe,
+            namespace=ns,
+            output="screen",
+            parameters=[os.path.join(config, f"{exe}.yaml"), overrides],
+        )
+
+    return LaunchDescription(
+        [
+            *args,
+            node("plant", {"mode": mode}),
+            node("controller", {"controller": LaunchConfiguration("controller"), "use_sim_time": sim_time}),
+            node(
+                "reference",
+                {
+                    "type": LaunchConfiguration("reference"),
+                    "amplitude_mm": LaunchConfiguration("amplitude_mm"),
+                    "use_sim_time": sim_time,
+                },
+            ),
+        ]
+    )
