@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import signal
 import sys
 import time
 from pathlib import Path
@@ -32,7 +33,7 @@ from rclpy.utilities import remove_ros_args
 
 from ballscrew_ros.bag.topics import CONTRACT, IGNORED_TOPICS, RUN_DESCRIPTION, TopicSpec, relative
 from ballscrew_ros.bag.writer import RUN_DESCRIPTION_KEY, BagWriter, RecordingStats
-from ballscrew_ros.nodes.common import StopFlag, run_node
+from ballscrew_ros.nodes.common import StopFlag
 
 
 def _message_class(msgtype: str) -> Any:
@@ -63,6 +64,12 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     )
     parser.add_argument("--duration", type=float, default=0.0, help="stop after this many wall seconds (0: never)")
     parser.add_argument("--no-discover", action="store_true", help="record only the contract topics")
+    parser.add_argument(
+        "--executor",
+        choices=("single", "events"),
+        default="single",
+        help="rclpy executor (single: SingleThreadedExecutor, keeps up under load; events: EventsExecutor)",
+    )
     args = parser.parse_args(argv)
     if args.output is None:
         args.output = Path(time.strftime("bags/run_%Y%m%d_%H%M%S"))
@@ -213,10 +220,50 @@ class RecorderNode(Node):
             self.get_logger().warning(f"{self.stats.missing} messages published but not received")
 
 
+def _executor(kind: str, context: Any) -> Any:
+    from rclpy.executors import SingleThreadedExecutor
+
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
+
+
 def main(args: list[str] | None = None) -> int:
+    """Record until SIGINT/SIGTERM (or ``--duration``), then drain, finalize and report; exit 0 if finalized."""
+    import rclpy
+
     argv = list(sys.argv[1:] if args is None else args)
     options = parse_args(remove_ros_args(["recorder", *argv])[1:])
-    return run_node(lambda stop: RecorderNode(stop, options), argv)
+    rclpy.init(args=["recorder", *argv], signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    stop = StopFlag()
+    previous = {
+        s: signal.signal(s, lambda signum, _frame: stop.set(signum)) for s in (signal.SIGINT, signal.SIGTERM)
+    }
+    node: RecorderNode | None = None
+    try:
+        node = RecorderNode(stop, options)
+        executor = _executor(options.executor, node.context)
+        executor.add_node(node)
+        try:
+            while not stop.is_set() and node.context.ok():
+                executor.spin_once(timeout_sec=0.05)
+        finally:
+            executor.remove_node(node)
+            executor.shutdown(timeout_sec=1.0)
+        return node.exit_code
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        if rclpy.ok():
+            rclpy.shutdown()
 
 
 if __name__ == "__main__":
