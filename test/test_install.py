@@ -79,6 +79,10 @@ def test_every_executable_has_a_launcher_and_a_command() -> None:
         assert launcher.is_file() and os.access(launcher, os.X_OK), launcher
         assert exe in COMMANDS
     assert "ros2" not in EXES
+    # `launch` is not on PyPI: the launch file can only be compiled here, and must name only real executables
+    source = (ROOT / "launch" / "ballscrew.launch.py").read_text()
+    compile(source, "ballscrew.launch.py", "exec")
+    assert all(f'node("{exe}"' in source for exe in ("plant", "controller", "reference"))
 
 
 def test_pip_install_puts_executables_where_ros2_run_looks(tmp_path: Path, ros_domain: int) -> None:
