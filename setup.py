@@ -17,6 +17,7 @@ EXECUTABLES: dict[str, str] = {
     "reference": "ballscrew_ros.nodes.reference:main",
     "bringup": "ballscrew_ros.nodes.bringup:main",
     "recorder": "ballscrew_ros.nodes.recorder:main",
+    "relay": "ballscrew_ros.nodes.relay:main",
 }
 
 setup(

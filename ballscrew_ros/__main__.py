@@ -23,6 +23,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "ballscrew_ros.nodes.recorder",
         "ROS node: record every topic of the graph to a rosbag2 MCAP bag",
     ),
+    "relay": ("ballscrew_ros.nodes.relay", "ROS node: seeded delay/jitter/loss between plant and controller"),
     "sweep": ("ballscrew_ros.cli.sweep", "delay x loss x controller (x friction mismatch) grid, tabulated"),
     "bag": ("ballscrew_ros.cli.bag", "bag recover DIR (rebuild a killed recording), bag info DIR"),
     "play": ("ballscrew_ros.cli.play", "republish a bag with its original timing (--rate, --topics, --loop)"),

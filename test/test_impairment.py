@@ -158,3 +158,48 @@ def test_impaired_plant_checks_the_period() -> None:
     plant = ImpairedPlant(Link(Impairment(), T_NS))
     with pytest.raises(ValueError, match="does not match the link period"):
         plant.step(1.0, 2e-3)
+
+
+@pytest.mark.ros
+def test_relay_node_in_lockstep_equals_the_offline_impaired_run(start_node, ros_node) -> None:
+    """plant ⇄ relay (2 ms each way, 1 ms jitter, 5 % loss, seed 3) ⇄ controller over real DDS: the same states
+    and held torques as ``sim.simulate`` through the same link, bit for bit."""
+    from conftest import Collector, ros_args
+    from sensor_msgs.msg import JointState
+
+    duration, name = 0.3, "csmc"
+    params = {"delay_ms": 2.0, "jitter_ms": 1.0, "loss": 0.05, "seed": 3}
+    states = Collector(ros_node, JointState, "joint_states")
+    plant = start_node("plant", *ros_args(mode="lockstep", duration=duration, wait_for_subscribers=3))
+    relay = start_node("relay", *ros_args(**params))
+    start_node("controller", *ros_args(controller=name, use_sim_time=True), "-r",
+               "joint_states:=impaired/joint_states", "-r", "torque_command:=impaired/torque_command")  # fmt: skip
+    start_node("reference", *ros_args(type="step", amplitude_mm=1.0, use_sim_time=True))
+    assert plant.wait(60) == 0, plant.log() + relay.log()
+    n = round(duration * 1000)
+    assert states.wait_for(n + 1, 10), len(states)
+
+    imp = Impairment.symmetric(2e-3, 1e-3, 0.05, seed=3)
+    ctrl, offline_plant, link = impair(make_controller(name, ControllerConfig.for_controller(name)), imp)
+    offline = sim.simulate(ctrl, Step(amplitude_mm=1.0), duration, plant=offline_plant)
+    by_stamp = {}  # a lockstep resend (start-up) repeats a state: keep one per stamp
+    for m in states.messages:
+        by_stamp.setdefault(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m)
+    assert sorted(by_stamp) == [k * 1_000_000 for k in range(n + 1)]
+    msgs = [by_stamp[k * 1_000_000] for k in range(n + 1)]
+    theta = np.array([m.position[0] for m in msgs])
+    applied = np.array([m.effort[0] for m in msgs[1:]])
+    np.testing.assert_array_equal(theta[:n], offline.theta)
+    np.testing.assert_array_equal(applied, offline_plant.applied)
+    assert link.counts["states_lost"] > 0 and link.counts["commands_lost"] > 0  # the impairment did act
+    assert relay.stop() == 0
+    log = relay.log_path.read_text()
+    import ast
+    import re
+
+    found = re.search(r"relay: done at sample (\d+): (\{.*?\})", log)
+    assert found, log[-3000:]
+    counts = ast.literal_eval(found.group(2))  # the relay also handled the final state n, the offline run not
+    assert int(found.group(1)) == n and counts["states_sent"] == n + 1
+    assert counts["commands_lost"] - link.counts["commands_lost"] in (0, 1)
+    assert counts["states_lost"] - link.counts["states_lost"] in (0, 1)
