@@ -122,3 +122,17 @@ def test_bad_bags_give_a_clear_error_not_a_traceback(tmp_path: Path, case: str, 
         assert "joint_states" in out.stderr
     with pytest.raises(BagError):
         load(bag)
+
+
+def test_committed_sample_bags_load_and_analyze() -> None:
+    samples = sorted((ROOT / "bags" / "samples").glob("step_1mm_*"))
+    assert [p.name for p in samples] == ["step_1mm_csmc", "step_1mm_fsmc", "step_1mm_smc"]
+    out = _cli("analyze", *map(str, samples), "--json")
+    assert out.returncode == 0, out.stderr
+    rows = json.loads(out.stdout)
+    assert [(r["controller"], r["scenario"]) for r in rows] == [(p.name[9:], "step_1mm") for p in samples]
+    for path, row in zip(samples, rows, strict=True):
+        run = load(path)
+        assert run.recorder_stats["missing"] == 0 and row["samples"] >= 2000
+        np.testing.assert_array_equal(run.stamps_ns, np.arange(run.t.size) * 1_000_000)  # gap-free k·T
+        assert row["max_error_um"] == pytest.approx(1000.0, rel=1e-3)  # the raw 1 mm step at t = 0
