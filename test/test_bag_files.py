@@ -183,3 +183,14 @@ def test_recover_cli_reports_and_fails_cleanly(tmp_path: Path) -> None:
     assert bad.returncode != 0 and "error:" in bad.stderr and "Traceback" not in bad.stderr
     shutil.rmtree(junk)
     assert math.isfinite(saved)
+
+
+def test_namespaced_axis_is_found_and_selected(tmp_path: Path) -> None:
+    sig = signals(50)
+    write_run(tmp_path / "x", sig["t"], sig["theta"], sig["theta_r"], sig["u"], namespace="/x")
+    run = load(tmp_path / "x")
+    assert run.namespace == "/x" and run.t.size == 50
+    np.testing.assert_array_equal(run.theta, sig["theta"])
+    assert load(tmp_path / "x", namespace="x").namespace == "/x"
+    with pytest.raises(BagError, match="no joint_states in namespace '/y'"):
+        load(tmp_path / "x", namespace="/y")
