@@ -84,6 +84,7 @@ class RunRecord:
     figures: dict[str, Any]
     reference: dict[str, Any] = field(default_factory=dict)
     path: str | None = None
+    checks: dict[str, Any] = field(default_factory=dict)
 
 
 def record_from_sim(result: Any, scenario: str, source: str = "offline") -> RunRecord:
@@ -291,6 +292,7 @@ class Report:
     circle: CircleSection | None = None
     timings: dict[str, float] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    png_cache: dict[str, bytes] = field(default_factory=dict)
 
     @property
     def near_table(self) -> dict[str, dict[str, dict[str, Any]]]:
@@ -391,6 +393,27 @@ def scenario_png(records: Sequence[RunRecord], title: str) -> bytes:
     with tempfile.TemporaryDirectory() as tmp:
         path = plot_runs(ordered, Path(tmp) / "fig.png", width_px=1100, height_px=230 * len(ordered), title=title)  # type: ignore[arg-type]
         return path.read_bytes()
+
+
+def figure_tasks(report: Report) -> list[tuple[str, list[RunRecord], str]]:
+    """(file name, runs, title) of every Figs 11–14 plot: per scenario, networked then near-continuous.
+
+    Each is :func:`scenario_png` of its runs; a caller may render them in parallel into ``report.png_cache``.
+    """
+    out = []
+    for s, title in SCENARIO_TITLES.items():
+        for tag, label, recs in (("net", report.networked_label, report.networked),
+                                 ("near", report.near_label, report.near)):  # fmt: skip
+            rs = [r for r in recs if r.scenario == s]
+            if rs:
+                out.append((f"{s}_{tag}.png", rs, f"{title} — {label}"))
+    return out
+
+
+def render_task(task: tuple[str, list[RunRecord], str]) -> tuple[str, bytes]:
+    """``(name, PNG)`` of one :func:`figure_tasks` entry (module-level, so worker processes can run it)."""
+    name, runs, title = task
+    return name, scenario_png(runs, title)
 
 
 def contrast_png(report: Report) -> bytes:
@@ -504,6 +527,8 @@ def build_sections(report: Report) -> tuple[list[_Section], dict[str, bytes]]:
     ]
     sec.md += _md_table(header, body)
     sec.html.append(_html_table(header, body, "claims"))
+    for note in report.notes:
+        _para(sec, f"Note: {note}")
     changed = [r.key for r in rows if r.near.verdict != r.networked.verdict]
     _para(sec, f"Verdicts that change between the columns: {', '.join(changed) if changed else 'none'}.")
     sections.append(sec)
@@ -548,16 +573,30 @@ def build_sections(report: Report) -> tuple[list[_Section], dict[str, bytes]]:
     sec.md += _md_table(header, body)
     sec.html.append(_html_table(header, body))
     _img(sec, images, "contrast.png", contrast_png(report), "RMS error and TV(u), near-continuous vs 1 kHz")
+    checked = [r for r in sorted(report.networked, key=_order) if r.checks]
+    if checked:
+        _para(
+            sec,
+            f"The {net_lbl} runs against the offline 1 kHz loop of the same law and scenario (ballscrew_ros.sim, "
+            "the same Controller.compute and plant.step calls): in lockstep the graph must reproduce it exactly; "
+            "a difference is transport (realtime) or a different start (first-sample torque).",
+        )
+        header = ["controller", "scenario", "samples", "of", "max |Δx| µm", "max |Δu| N·m", "|Δu| at t = 0 N·m"]
+        body = [
+            [r.controller, r.scenario, fmt(r.checks.get("samples")), fmt(r.checks.get("expected")),
+             fmt(r.checks.get("max_dx_um")), fmt(r.checks.get("max_du")), fmt(r.checks.get("first_du"))]
+            for r in checked
+        ]  # fmt: skip
+        sec.md += _md_table(header, body)
+        sec.html.append(_html_table(header, body))
+        _para(sec, check_summary(checked))
     sections.append(sec)
 
     # --- figures 11-14
     sec = _Section("Figures 11–14: error (µm) and control input (N·m) per controller", "figures")
-    for s, title in SCENARIO_TITLES.items():
-        for label, recs in ((net_lbl, report.networked), (near_lbl, report.near)):
-            rs = [r for r in recs if r.scenario == s]
-            if rs:
-                name = f"{s}_{'net' if recs is report.networked else 'near'}.png"
-                _img(sec, images, name, scenario_png(rs, f"{title} — {label}"), f"{title}, {label}")
+    for name, rs, title in figure_tasks(report):
+        png = report.png_cache.get(name) or scenario_png(rs, title)
+        _img(sec, images, name, png, title.replace(" — ", ", "))
     sections.append(sec)
 
     # --- metrics
@@ -621,10 +660,25 @@ def build_sections(report: Report) -> tuple[list[_Section], dict[str, bytes]]:
         body = [[k, f"{v:.1f}"] for k, v in report.timings.items()]
         sec.md += ["**Wall time (s)**", "", *_md_table(["part", "s"], body)]
         sec.html.append("<h3>Wall time (s)</h3>" + _html_table(["part", "s"], body))
-    for note in report.notes:
-        _para(sec, note)
     sections.append(sec)
     return sections, images
+
+
+def check_summary(checked: Sequence[RunRecord]) -> str:
+    """One sentence on the ROS-vs-offline checks: exact runs, runs that differ from t = 0, lost samples."""
+    exact = [r for r in checked if r.checks.get("max_dx_um") == 0.0 and r.checks.get("max_du") == 0.0]
+    kicked = [r for r in checked if r.checks.get("first_du", 0.0) > 1e-9]
+    lost = sum(max(int(r.checks.get("expected", 0)) - int(r.checks.get("samples", 0)), 0) for r in checked)
+    text = f"{len(exact)} of {len(checked)} runs reproduce the offline 1 kHz loop exactly"
+    if kicked:
+        worst = max(r.checks["first_du"] for r in kicked)
+        kinds = sorted({r.scenario for r in kicked})
+        text += (
+            f"; {len(kicked)} ({', '.join(kinds)}) differ already in the first command (up to {fmt(worst)} N·m): "
+            "their start differs from the offline run's (the offline sines start the friction estimate ẑ on the "
+            "reference's steady state, sim.simulate(start_on_reference=True))"
+        )
+    return text + f"; {lost} samples missing from the bags (not recorded)."
 
 
 def _order(r: RunRecord) -> tuple[int, int]:

@@ -52,6 +52,7 @@ class Job:
     rate_hz: float = 1000.0
     realtime: bool = False
     out_dir: str = ""
+    frequencies_hz: tuple[float, ...] = CIRCLE_FREQUENCIES_HZ
 
     @property
     def cost(self) -> float:
@@ -59,7 +60,7 @@ class Job:
         if self.kind == "ros":
             return self.duration * 1000.0 * (1.0 if self.realtime else 2.0) + 6000.0
         if self.kind == "circle":
-            return 4 * sum(2.0 / f for f in CIRCLE_FREQUENCIES_HZ) * 1000.0 * 0.05
+            return 4 * sum(2.0 / f for f in self.frequencies_hz) * 1000.0 * 0.05
         per_step = 1.0 if self.kind == "near" else 0.05
         return self.duration * self.rate_hz * per_step * 0.01 + 50.0
 
@@ -128,7 +129,7 @@ def _ros(job: Job) -> rp.RunRecord:
     """One run through the ROS graph: reference, controller, recorder, then the plant; the bag is loaded back."""
     from ballscrew_ros.bag import load
     from ballscrew_ros.physics import lugre
-    from ballscrew_ros.physics.params import TRUE
+    from ballscrew_ros.physics.params import NOMINAL, TRUE
 
     ref = SCENARIOS[job.scenario]
     bag = Path(job.out_dir) / f"{job.controller}_{job.scenario}"
@@ -147,6 +148,7 @@ def _ros(job: Job) -> rp.RunRecord:
     sim_time = not job.realtime
     desc = ref.describe()
     ref_params = {k: v for k, v in desc.items() if k != "type"}
+    z_hat: dict[str, float] = {}
     plant: dict[str, Any] = {
         "mode": "realtime" if job.realtime else "lockstep",
         "duration": job.duration,
@@ -155,9 +157,12 @@ def _ros(job: Job) -> rp.RunRecord:
     if ref.kind == "sine":  # start on the reference, as the offline runs do
         r0 = ref.sample(0.0)
         plant.update(theta0=r0.theta, omega0=r0.omega, z0=float(lugre.steady_state_z(r0.omega, TRUE)))
+        # the friction estimate's start on the reference (as sim.simulate does); ignored by a controller node
+        # that does not declare it
+        z_hat = {"z_hat0": float(lugre.steady_state_z(r0.omega, NOMINAL))}
     specs = [
         ("recorder", ["-o", str(bag)]),
-        ("controller", _ros_args(controller=job.controller, use_sim_time=sim_time)),
+        ("controller", _ros_args(controller=job.controller, use_sim_time=sim_time, **z_hat)),
         ("reference", _ros_args(type=desc["type"], use_sim_time=sim_time, **ref_params)),
         ("plant", _ros_args(**plant)),
     ]
@@ -192,15 +197,41 @@ def _ros(job: Job) -> rp.RunRecord:
             f.close()
         lock.close()
     mode = "realtime" if job.realtime else "lockstep"
-    return _envelope(rp.record_from_bag(load(bag), f"ROS graph 1 kHz {mode}", job.scenario))
+    rec = rp.record_from_bag(load(bag), f"ROS graph 1 kHz {mode}", job.scenario)
+    return _envelope(replace(rec, checks=_cross_check(rec, job)))
 
 
-def _circle(job: Job) -> tuple[str, list[Any]]:
+def _cross_check(rec: rp.RunRecord, job: Job) -> dict[str, float]:
+    """The recorded run against the offline 1 kHz loop of the same law and scenario: max |Δx| (µm), max |Δu|."""
+    from ballscrew_ros import sim
+
+    ref = SCENARIOS[job.scenario]
+    off = sim.run(job.controller, ref, job.duration, 1000.0, start_on_reference=ref.kind == "sine")
+    k = np.rint(rec.t * 1000.0).astype(int)
+    ok = (k >= 0) & (k < off.t.size)
+    dx = np.abs(rec.x[ok] - off.x[k[ok]])
+    du = np.abs(rec.torque[ok] - off.torque[k[ok]])
+    first = np.nonzero(k[ok] == 0)[0]
+    return {
+        "samples": int(ok.sum()),
+        "expected": int(off.t.size),
+        "max_dx_um": float(dx.max() * rp.UM) if dx.size else math.nan,
+        "max_du": float(du.max()) if du.size else math.nan,
+        "first_du": float(du[first[0]]) if first.size else math.nan,
+    }
+
+
+def _circle(job: Job) -> tuple[str, list[Any] | str]:
+    """CW + CCW circle tests of one controller at every feed; the reason instead if the analysis refuses one."""
     from ballscrew_ros.circle import circular_test
 
-    return job.controller, [
-        circular_test(job.controller, CIRCLE_RADIUS_MM, f, rate_hz=job.rate_hz)[0] for f in CIRCLE_FREQUENCIES_HZ
-    ]
+    try:
+        tests = [
+            circular_test(job.controller, CIRCLE_RADIUS_MM, f, rate_hz=job.rate_hz)[0] for f in job.frequencies_hz
+        ]
+    except ValueError as exc:
+        return job.controller, f"{job.controller}: {exc}"
+    return job.controller, tests
 
 
 def run_job(job: Job) -> Any:
@@ -237,6 +268,16 @@ class Progress:
             sys.stderr.write("\n")
 
 
+def _frequencies(text: str) -> tuple[float, ...]:
+    try:
+        out = tuple(sorted(float(v) for v in text.split(",")))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated frequencies in Hz, got {text!r}") from None
+    if not out or not all(math.isfinite(f) and 0.0 < f <= 50.0 for f in out) or len(set(out)) != len(out):
+        raise argparse.ArgumentTypeError(f"frequencies must be distinct, in (0, 50] Hz, got {text!r}")
+    return out
+
+
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="python -m ballscrew_ros report", description=__doc__.split("\n\n")[0])
     p.add_argument("--out", type=Path, default=Path("report"), help="output folder (default report/)")
@@ -246,6 +287,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--near-rate-hz", type=float, default=100_000.0, help="near-continuous control rate (Hz)")
     p.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
     p.add_argument("--no-circle", action="store_true", help="leave out the §7 circular test")
+    p.add_argument(
+        "--circle-hz",
+        type=_frequencies,
+        default=CIRCLE_FREQUENCIES_HZ,
+        help="§7 circle frequencies, comma-separated (Hz; R = 1 mm, so 1 Hz = 377 mm/min; default 0.25,0.5,1)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     args = p.parse_args(argv)
     if not (math.isfinite(args.duration_scale) and 0.0 < args.duration_scale <= 10.0):
@@ -258,7 +305,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 
 def jobs_for(args: argparse.Namespace) -> list[Job]:
-    """Every job of the report, longest first."""
+    """Every job of the report, in the order they are started."""
     from ballscrew_ros.sim import SCENARIO_DURATIONS
 
     bags = str((args.out / "bags").resolve())
@@ -272,8 +319,37 @@ def jobs_for(args: argparse.Namespace) -> list[Job]:
             else:
                 jobs.append(Job("ros", c, s, d, 1000.0, args.realtime, bags))
         if not args.no_circle:
-            jobs.append(Job("circle", c, rate_hz=1000.0))
-    return sorted(jobs, key=lambda j: -j.cost)
+            jobs.append(Job("circle", c, rate_hz=1000.0, frequencies_hz=args.circle_hz))
+    # longest first, alternating latency-bound ROS runs with CPU-bound offline ones so they overlap
+    ros = sorted((j for j in jobs if j.kind == "ros"), key=lambda j: -j.cost)
+    cpu = sorted((j for j in jobs if j.kind != "ros"), key=lambda j: -j.cost)
+    out = []
+    for i in range(max(len(ros), len(cpu))):
+        out += ros[i : i + 1] + cpu[i : i + 1]
+    return out
+
+
+def _report(args: argparse.Namespace, near: list[rp.RunRecord], net: list[rp.RunRecord],
+            circles: dict[str, list[Any] | str]) -> rp.Report:  # fmt: skip
+    net_label = "offline 1 kHz" if args.no_ros else f"ROS 1 kHz {'realtime' if args.realtime else 'lockstep'}"
+    settings = {
+        "near-continuous rate (Hz)": args.near_rate_hz,
+        "networked": net_label,
+        "duration scale": args.duration_scale,
+        "workers": args.jobs,
+        "sines": "start on the reference (plant state and friction estimate)",
+        "step": "raw 1 mm step from rest",
+    }
+    report = rp.Report(near=near, networked=net, near_label=f"{args.near_rate_hz / 1000:g} kHz offline",
+                       networked_label=net_label, settings=settings)  # fmt: skip
+    failed = [v for v in circles.values() if isinstance(v, str)]
+    if failed:
+        report.notes.append("§7 circular test left out: " + "; ".join(failed))
+    elif circles:
+        ordered = {c: circles[c] for c in rp.CONTROLLERS if c in circles}
+        source = "offline 1 kHz, two independent loops (ballscrew_ros.circle)"
+        report.circle = rp.circle_section(ordered, 1000.0, source)  # type: ignore[arg-type]
+    return report
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -283,7 +359,7 @@ def main(argv: list[str] | None = None) -> int:
     progress = Progress(sum(j.cost for j in jobs), enabled=not args.quiet)
     near: list[rp.RunRecord] = []
     net: list[rp.RunRecord] = []
-    circles: dict[str, list[Any]] = {}
+    circles: dict[str, list[Any] | str] = {}
     timings: dict[str, float] = {}
     ctx = __import__("multiprocessing").get_context("fork")
     try:
@@ -299,39 +375,17 @@ def main(argv: list[str] | None = None) -> int:
                 else:
                     net.append(result)
                 progress.advance(job.cost, f"{job.kind} {job.controller} {job.scenario}")
+            report = _report(args, near, net, circles)
+            t_plot = time.monotonic()
+            report.png_cache.update(pool.map(rp.render_task, rp.figure_tasks(report)))
+            timings["runs (parallel)"] = t_plot - t_start
+            timings["figures (parallel)"] = time.monotonic() - t_plot
     except (RuntimeError, ValueError, subprocess.TimeoutExpired) as exc:
         progress.close()
         print(f"error: {exc}", file=sys.stderr)
         return 1
     progress.close()
-    timings["runs (parallel)"] = time.monotonic() - t_start
-    net_label = "offline 1 kHz" if args.no_ros else f"ROS 1 kHz {'realtime' if args.realtime else 'lockstep'}"
-    settings = {
-        "near-continuous rate (Hz)": args.near_rate_hz,
-        "networked": net_label,
-        "duration scale": args.duration_scale,
-        "workers": args.jobs,
-        "sines": "start on the reference (plant state and friction estimate)",
-        "step": "raw 1 mm step from rest",
-    }
-    report = rp.Report(
-        near=near,
-        networked=net,
-        near_label=f"{args.near_rate_hz / 1000:g} kHz offline",
-        networked_label=net_label,
-        settings=settings,
-        timings=timings,
-    )
-    if not args.no_ros:
-        report.notes.append(
-            "In the ROS column the controller node starts its friction estimate at ẑ = 0; on the sines the "
-            "offline runs start it on the reference's steady state (a short start-up difference)."
-        )
-    if circles:
-        ordered = {c: circles[c] for c in rp.CONTROLLERS if c in circles}
-        report.circle = rp.circle_section(
-            ordered, 1000.0, "offline 1 kHz, two independent loops (ballscrew_ros.circle)"
-        )
+    report.timings = timings
     paths = rp.write_report(report, args.out)
     for row in report.claim_rows():
         print(f"{row.near.verdict:9s} | {row.networked.verdict:9s} {row.claim}")
