@@ -188,6 +188,22 @@ class Collector:
         return len(self.messages) >= count
 
 
+def stamp_ns(msg: Any) -> int:
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+def unique_by_stamp(messages: list[Any]) -> list[Any]:
+    """Messages with the first copy of each stamp (a lockstep resend repeats a sample); repeats must be equal."""
+    first: dict[int, Any] = {}
+    for m in messages:
+        key = stamp_ns(m)
+        if key in first:
+            assert m == first[key], f"a repeat of stamp {key} differs from the first copy"
+        else:
+            first[key] = m
+    return [first[k] for k in sorted(first)]
+
+
 def wait_until(predicate: Callable[[], bool], timeout: float, interval: float = 0.02) -> bool:
     """Poll ``predicate`` until true (True) or ``timeout`` s pass (False)."""
     deadline = time.monotonic() + timeout

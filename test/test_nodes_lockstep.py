@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import Collector, ros_args, wait_until
+from conftest import Collector, ros_args, unique_by_stamp, wait_until
 
 from ballscrew_ros import sim
 from ballscrew_ros.reference import Step
@@ -31,6 +31,10 @@ def test_lockstep_equals_offline_simulation(name: str, start_node, ros_node) -> 
     assert states.wait_for(n + 1, 10) and commands.wait_for(n, 10), (len(states), len(commands))
 
     offline = sim.run(name, Step(amplitude_mm=1.0), DURATION)
+    # a lockstep resend (no answer within resend_period, e.g. on a loaded machine) repeats a sample verbatim
+    states.messages = unique_by_stamp(states.messages)
+    commands.messages = unique_by_stamp(commands.messages)
+    diag.messages = unique_by_stamp(diag.messages)
     stamps = np.array([m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in states.messages])
     np.testing.assert_array_equal(stamps, np.arange(n + 1) * 1_000_000)  # every sample once, in order
     theta = np.array([m.position[0] for m in states.messages])

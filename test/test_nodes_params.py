@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import Collector, ros_args, wait_until
+from conftest import Collector, ros_args, unique_by_stamp, wait_until
 
 from ballscrew_ros.control import ControllerConfig, make_controller, switch_controller
 from ballscrew_ros.physics.plant import BallScrewPlant
@@ -101,6 +101,8 @@ def test_runtime_swap_is_bumpless_and_matches_offline_switch(start_node, ros_nod
     assert result.successful, result.reason
     assert plant.wait(60) == 0, plant.log()
     assert diag.wait_for(n, 10)
+    states.messages = unique_by_stamp(states.messages)  # lockstep resends repeat samples verbatim
+    diag.messages = unique_by_stamp(diag.messages)
     laws = [m.header.frame_id for m in diag.messages[:n]]
     k_s = laws.index("fsmc")
     assert 0 < k_s < n - 50, f"the swap landed at sample {k_s}; the run was too fast to swap mid-run"
