@@ -7,7 +7,7 @@ geometric mean of the chatter). Chapter gains throughout.
 
     .venv/bin/python benchmarks/readings.py [--rate-hz 1000] [--time-scale 1] [--json out.json]
 
-About 20 s at 1 kHz (216 runs; the diverging ones stop within ms).
+About 20-30 s at 1 kHz on an idle core (216 runs; the diverging ones stop within ms).
 """
 
 from __future__ import annotations
@@ -35,11 +35,37 @@ def gmean(values: list[float]) -> float:
     return math.exp(sum(math.log(max(v, 1e-12)) for v in values) / len(values))
 
 
+def print_markdown(rows: list[dict]) -> None:
+    """The doc table: configurations stable on all 4 scenarios, then one line per group that diverged."""
+    print("\n| law | reading | f̂ | SA | step max e | 0.01 sin t RMS | 5 sin t RMS | sin 2πt RMS | gmean e "
+          "| gmean TV(u) |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        f = r["figures"]
+        if not all(x["stable"] for x in f.values()):
+            continue
+        e = [score(s, x) for s, x in f.items()]
+        tv = gmean([x["chatter"] for x in f.values()])
+        default = " **(default)**" if (r["reading"], r["friction_estimate"], r["sampling_aware"]) == (
+            "consistent", "feedforward", False) else ""  # fmt: skip
+        print(f"| {r['law']} | {r['reading']} | {r['friction_estimate']}{default} | "
+              f"{'on' if r['sampling_aware'] else 'off'} | " + " | ".join(f"{v:.3g}" for v in e)
+              + f" | {gmean(e):.3g} | {tv:.3g} |")  # fmt: skip
+    groups: dict[tuple[str, str], list[float]] = {}
+    for r in rows:
+        for x in r["figures"].values():
+            if not x["stable"]:
+                groups.setdefault((r["reading"], r["friction_estimate"]), []).append(x["diverged_at_s"])
+    for (reading, est), times in groups.items():
+        print(f"- {reading} + {est}: {len(times)} of 24 runs diverged, at t = {min(times):.3g}–{max(times):.3g} s")
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--rate-hz", type=float, default=1000.0)
     p.add_argument("--time-scale", type=float, default=1.0, help="shorten every run by this factor")
     p.add_argument("--json", help="also write all figures to this file")
+    p.add_argument("--markdown", action="store_true", help="also print the stable rows as a Markdown table")
     args = p.parse_args(argv)
     t0 = time.perf_counter()
     rows = []
@@ -66,6 +92,8 @@ def main(argv: list[str] | None = None) -> int:
             default = " <- default" if (reading, est, aware) == ("consistent", "feedforward", False) else ""
             print(f"  {law:4s} {reading:10s} {est:11s} SA={'on' if aware else 'off':3s} "
                   f"gmean e {g:8.3g} µm  gmean TV {tv:8.3g}{default}")  # fmt: skip
+    if args.markdown:
+        print_markdown(rows)
     print(f"wall {time.perf_counter() - t0:.0f} s")
     if args.json:
         with open(args.json, "w") as fh:
