@@ -21,6 +21,7 @@ from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 
 from ballscrew_ros.bag import BagError, load
+from ballscrew_ros.bag.recover import read_complete
 from ballscrew_ros.bag.writer import RECORDER_STATS_KEY, RUN_DESCRIPTION_KEY
 
 pytestmark = pytest.mark.ros
@@ -153,7 +154,9 @@ def test_sigkilled_recorder_bag_is_recovered(start_node, ros_node, tmp_path: Pat
     graph = FakeGraph(ros_node)
     graph.wait_for_recorder()
     graph.publish(N)
-    time.sleep(1.0)  # > chunk_seconds: every message is in a closed, flushed chunk
+    mcap = bag / "bag.mcap"
+    # every message the recorder took is in a closed, flushed chunk chunk_seconds later: wait until all are
+    assert wait_until(lambda: len(read_complete(mcap)[2]) == 5 * N + 1, 30, interval=0.2)
     rec.signal(signal.SIGKILL)
     assert rec.wait(10) == -signal.SIGKILL
     assert not (bag / "metadata.yaml").exists()

@@ -84,8 +84,10 @@ def is_intact(mcap_path: Path) -> bool:
         return False
 
 
-def _read_complete(mcap_path: Path) -> tuple[dict[int, Schema], dict[int, Channel], list[Message], int, int]:
-    """Schemas, channels and messages of the complete chunks (and top-level records) before the first bad byte."""
+def read_complete(mcap_path: Path) -> tuple[dict[int, Schema], dict[int, Channel], list[Message], int, int]:
+    """Schemas, channels and messages of the complete chunks (and top-level records) before the first bad byte,
+    the number of complete chunks and the bytes after them: what :func:`recover` would save. Works on a file
+    that is still being written."""
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     messages: list[Message] = []
@@ -137,7 +139,7 @@ def recover(path: str | Path, output: str | Path | None = None, *, force: bool =
     if not force and output is None and is_intact(src):
         report.intact = True
         return report
-    schemas, channels, messages, report.chunks, report.dropped_bytes = _read_complete(src)
+    schemas, channels, messages, report.chunks, report.dropped_bytes = read_complete(src)
     if not channels:
         raise BagError(f"{src}: no complete chunk with a channel: nothing recoverable")
     dest = Path(output) if output is not None else folder.parent / f".{folder.name}.recovering" / folder.name

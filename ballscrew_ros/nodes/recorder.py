@@ -4,7 +4,9 @@ Raw subscriptions (``raw=True``): the CDR bytes DDS delivered go to :class:`~bal
 unchanged (never re-serialized), with the wall-clock receive time as log time, as ``ros2 bag record`` does. The
 callbacks only enqueue; compression and disk writes run on the writer thread. The contract topics (README "Topic
 contract", resolved in the node's namespace) are subscribed at start; other topics that appear in the namespace
-(e.g. the plant's ``diagnostics``) are added when discovered (every second).
+(e.g. the plant's ``diagnostics``) are added when discovered (every second). Readers are RELIABLE (best effort
+if a publisher offers only that) with a 10 000-deep history, spun by rclpy's EventsExecutor; on a stop request
+the samples still in flight are drained before the bag is closed (benchmarks/recorder.py for the figures).
 
 The run description is recorded as the latched ``run_description`` topic (every publisher's message) and, on
 close, copied into ``metadata.yaml`` ``custom_data`` (``ballscrew_ros.run_description``). Drops: the k·T stamps
@@ -13,7 +15,7 @@ stored as ``custom_data`` ``ballscrew_ros.recorder_stats``. SIGINT/SIGTERM final
 ``python -m ballscrew_ros bag recover DIR``.
 
 Usage: ``python -m ballscrew_ros recorder -o DIR [--no-compress] [--chunk-kib N] [--chunk-seconds S]
-[--duration S] [--no-discover] [--ros-args -r __ns:=/x]``.
+[--duration S] [--no-discover] [--executor events|single] [--ros-args -r __ns:=/x]``.
 """
 
 from __future__ import annotations
@@ -45,10 +47,15 @@ def _message_class(msgtype: str) -> Any:
         raise ValueError(f"message type {msgtype!r} is not importable here") from None
 
 
+READER_DEPTH = 10_000
+"""History of each recorder reader: 10 s at 1 kHz. DDS fills it from its own (C++) receive threads, so while
+Python is starved of CPU the samples wait here instead of being overwritten (the measured cause of drops)."""
+
+
 def _qos(spec: TopicSpec) -> QoSProfile:
     return QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
-        depth=1 if spec.transient_local else spec.depth,
+        depth=1 if spec.transient_local else max(spec.depth, READER_DEPTH),
         reliability=ReliabilityPolicy.RELIABLE if spec.reliable else ReliabilityPolicy.BEST_EFFORT,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if spec.transient_local else DurabilityPolicy.VOLATILE,
     )
@@ -67,8 +74,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument(
         "--executor",
         choices=("single", "events"),
-        default="single",
-        help="rclpy executor (single: SingleThreadedExecutor, keeps up under load; events: EventsExecutor)",
+        default="events",
+        help="rclpy executor: events (EventsExecutor, ~50 µs/message) or single (SingleThreadedExecutor, ~2.5×)",
     )
     args = parser.parse_args(argv)
     if args.output is None:
