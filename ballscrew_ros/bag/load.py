@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -142,7 +142,7 @@ def custom_data(path: str | Path) -> dict[str, str]:
     """The ``custom_data`` mapping of a bag's ``metadata.yaml`` (empty if none)."""
     meta_path = bag_dir(path) / "metadata.yaml"
     try:
-        meta = yaml.safe_load(meta_path.read_text("utf8"))
+        meta = yaml.load(meta_path.read_text("utf8"), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
         info = meta["rosbag2_bagfile_information"]
     except (yaml.YAMLError, KeyError, TypeError) as exc:
         raise BagError(f"{meta_path}: not rosbag2 metadata ({exc})") from None
@@ -175,11 +175,25 @@ def bag_topics(path: str | Path) -> dict[str, tuple[str, int]]:
 
 def namespaces(path: str | Path) -> list[str]:
     """The namespaces (axes) that have a ``joint_states`` topic in the bag, e.g. ``['/']`` or ``['/x', '/y']``."""
-    out = []
-    for topic in bag_topics(path):
-        if topic.rsplit("/", 1)[-1] == JOINT_STATES.name:
-            out.append(topic.rsplit("/", 1)[0] or "/")
-    return sorted(out)
+    return _namespaces(bag_topics(path))
+
+
+def _namespaces(topics: Iterable[str]) -> list[str]:
+    return sorted((t.rsplit("/", 1)[0] or "/") for t in topics if t.rsplit("/", 1)[-1] == JOINT_STATES.name)
+
+
+def _pick_namespace(folder: Path, topics: list[str], namespace: str | None) -> str:
+    spaces = _namespaces(topics)
+    if not spaces:
+        raise BagError(f"{folder}: bag has no joint_states topic, nothing to load (topics: {topics})")
+    if namespace is None:
+        if len(spaces) > 1:
+            raise BagError(f"{folder}: bag holds several axes {spaces}; choose one with namespace=")
+        return spaces[0]
+    namespace = "/" + namespace.strip("/")
+    if namespace not in spaces:
+        raise BagError(f"{folder}: no joint_states in namespace {namespace!r} (axes: {spaces})")
+    return namespace
 
 
 def _stamp(header: Any) -> int:
@@ -192,25 +206,6 @@ def load(path: str | Path, namespace: str | None = None) -> Run:
     Raises BagError for a path that is no bag, a damaged bag, or a bag without ``joint_states``.
     """
     folder = bag_dir(path)
-    spaces = namespaces(folder)
-    if not spaces:
-        topics = sorted(bag_topics(folder))
-        raise BagError(f"{folder}: bag has no joint_states topic, nothing to load (topics: {topics})")
-    if namespace is None:
-        if len(spaces) > 1:
-            raise BagError(f"{folder}: bag holds several axes {spaces}; choose one with namespace=")
-        namespace = spaces[0]
-    namespace = "/" + namespace.strip("/")
-    if namespace not in spaces:
-        raise BagError(f"{folder}: no joint_states in namespace {namespace!r} (axes: {spaces})")
-    prefix = namespace.rstrip("/") + "/"
-    names = {
-        prefix + JOINT_STATES.name: "js",
-        prefix + REFERENCE.name: "ref",
-        prefix + TORQUE_COMMAND.name: "cmd",
-        prefix + CONTROLLER_STATE.name: "ctl",
-        prefix + RUN_DESCRIPTION.name: "desc",
-    }
     js: dict[int, tuple[float, float, float]] = {}
     ref: dict[int, tuple[float, float, float]] = {}
     cmd: dict[int, float] = {}
@@ -219,7 +214,16 @@ def load(path: str | Path, namespace: str | None = None) -> Run:
     frame_id = ""
     counts: dict[str, int] = {}
     try:
-        with AnyReader([folder]) as reader:
+        with AnyReader([folder]) as reader:  # opened once: parsing metadata.yaml is a good part of the cost
+            namespace = _pick_namespace(folder, sorted(reader.topics), namespace)
+            prefix = namespace.rstrip("/") + "/"
+            names = {
+                prefix + JOINT_STATES.name: "js",
+                prefix + REFERENCE.name: "ref",
+                prefix + TORQUE_COMMAND.name: "cmd",
+                prefix + CONTROLLER_STATE.name: "ctl",
+                prefix + RUN_DESCRIPTION.name: "desc",
+            }
             conns = [c for c in reader.connections if c.topic in names]
             for conn, _, raw in reader.messages(connections=conns):
                 kind = names[conn.topic]
