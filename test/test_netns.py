@@ -9,13 +9,14 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
+import time
 import uuid
 from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import PYTHON, NodeProcess, ros_args
+from conftest import PYTHON, NodeProcess, ros_args, wait_until
 
 from ballscrew_ros import sim
 from ballscrew_ros.bag import load
@@ -101,16 +102,20 @@ def test_loop_closes_across_namespaces(discovery: str, hosts: TwoHosts, ros_doma
     bag = tmp_path / "bag"
     procs: list[NodeProcess] = []
     try:
-        plant = hosts.start("plant", tmp_path / "plant.log", "plant",
-                            *ros_args(mode="lockstep", duration=DURATION, wait_for_subscribers=3),
-                            env=peers["plant"])  # fmt: skip
-        procs.append(plant)
         procs.append(hosts.start("ctrl", tmp_path / "recorder.log", "recorder", "-o", str(bag), env=peers["ctrl"]))
         procs.append(hosts.start("ctrl", tmp_path / "controller.log", "controller",
                                  *ros_args(controller="smc", use_sim_time=True), env=peers["ctrl"]))  # fmt: skip
         procs.append(hosts.start("ctrl", tmp_path / "reference.log", "reference",
                                  *ros_args(type="step", amplitude_mm=1.0, use_sim_time=True),
                                  env=peers["ctrl"]))  # fmt: skip
+        # the controller side discovers itself first, so the recorder's torque_command subscription is matched
+        # before the plant (which waits only for its own joint_states subscribers) starts the loop
+        assert wait_until(lambda: "controller: smc" in procs[1].log(), 60), procs[1].log()
+        time.sleep(3.0)
+        plant = hosts.start("plant", tmp_path / "plant.log", "plant",
+                            *ros_args(mode="lockstep", duration=DURATION, wait_for_subscribers=3),
+                            env=peers["plant"])  # fmt: skip
+        procs.insert(0, plant)
         code = plant.wait(90)
         logs = "\n".join(f"--- {p.log_path.name}\n{p.log()[-3000:]}" for p in procs)
         assert code == 0, logs
@@ -128,7 +133,11 @@ def test_loop_closes_across_namespaces(discovery: str, hosts: TwoHosts, ros_doma
     offline = sim.run("smc", Step(amplitude_mm=1.0), DURATION)
     np.testing.assert_array_equal(run.stamps_ns[: n + 1], np.arange(n + 1) * 1_000_000)
     np.testing.assert_array_equal(run.theta[:n], offline.theta)
-    np.testing.assert_array_equal(run.u[:n], offline.torque)
+    # torque_command: the plant waits for the recorder on joint_states only, so the recorder's torque_command
+    # subscription may match a few samples late; every command it did record equals the offline one
+    got = ~np.isnan(run.u[:n])
+    assert got[n // 2 :].all(), np.nonzero(~got)[0]
+    np.testing.assert_array_equal(run.u[:n][got], offline.torque[got])
     # the step response: the table moved most of the way to the 1 mm setpoint in 0.3 s
     x_final = run.theta[n] * 1.5923e-3
     assert 0.9e-3 < x_final < 1.2e-3, x_final
