@@ -78,7 +78,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--duration", type=float, default=60.0)
     ap.add_argument("--rate", type=float, default=1000.0)
-    ap.add_argument("--executor", choices=("single", "events"), default="single")
+    ap.add_argument("--executor", choices=("single", "events"), default="events")
     ap.add_argument("--clock", action="store_true", help="also publish /clock (5 topics)")
     ap.add_argument("--no-compress", action="store_true")
     args = ap.parse_args()
