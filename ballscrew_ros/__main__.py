@@ -29,6 +29,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "play": ("ballscrew_ros.cli.play", "republish a bag with its original timing (--rate, --topics, --loop)"),
     "analyze": ("ballscrew_ros.cli.analyze", "metrics of recorded bags, one row per bag (--json, --csv)"),
     "plot": ("ballscrew_ros.cli.plot", "error (um) and control input (N·m) per controller, Figs 11-14 layout"),
+    "report": ("ballscrew_ros.cli.report", "reproduction report: §6 claims, Figs 11-14, metrics, §7 DBB"),
     "dbb": ("ballscrew_ros.cli.dbb", "ISO 230-4 circular test (DBB) of two-axis bags/npz or --simulate"),
 }
 

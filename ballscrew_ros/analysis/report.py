@@ -112,10 +112,19 @@ def record_from_bag(run: Any, source: str = "ROS graph", scenario: str | None = 
 
     Rows without error or torque (the last state, which no command answers) are left out.
     """
+    from ballscrew_ros import metrics
     from ballscrew_ros.bag.figures import reference_description, run_figures, scenario_name
 
     e, u, v = run.error_m, run.torque, run.omega_r
     ok = np.isfinite(e) & np.isfinite(u) & np.isfinite(v)
+    figures = run_figures(run)
+    ref = reference_description(run)
+    if not ref and scenario in SCENARIOS:  # the bag lost its run description: the caller knows the reference
+        ref = SCENARIOS[scenario].describe()
+        if ref["type"] == "sine" and ok.sum() >= 2:
+            figures["amplitude_ratio"] = metrics.amplitude_ratio(
+                run.t[ok], run.x[ok], run.x_r[ok], float(ref["frequency_hz"])
+            )
     return RunRecord(
         controller=run.controller,
         scenario=scenario or scenario_name(run),
@@ -127,8 +136,8 @@ def record_from_bag(run: Any, source: str = "ROS graph", scenario: str | None = 
         x=run.x[ok],
         x_r=run.x_r[ok],
         omega_r=v[ok],
-        figures=run_figures(run),
-        reference=reference_description(run),
+        figures=figures,
+        reference=ref,
         path=str(run.path),
     )
 

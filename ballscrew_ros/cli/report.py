@@ -125,7 +125,51 @@ def _ros_args(**params: Any) -> list[str]:
     return out
 
 
+# subscribers / publishers each topic must have before the plant starts (controller, reference, recorder)
+READY_SUBSCRIBERS = {"joint_states": 3, "reference": 2, "torque_command": 1, "controller_state": 1}
+READY_PUBLISHERS = {"reference": 1, "torque_command": 1, "controller_state": 1}
+
+
+def _wait_graph(domain: int, procs: dict[str, subprocess.Popen[bytes]], timeout: float = 60.0) -> None:
+    """Block until reference, controller and recorder have discovered each other (rclpy graph counts), so the
+    recorder holds every stream from the plant's first sample; RuntimeError if a node dies or time runs out."""
+    import rclpy
+
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ.pop("ROS_LOCALHOST_ONLY", None)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    try:
+        node = rclpy.create_node("report_probe", context=ctx, start_parameter_services=False)
+        deadline = time.monotonic() + timeout
+        while True:
+            dead = [n for n, p in procs.items() if p.poll() is not None]
+            if dead:
+                raise RuntimeError(f"{', '.join(dead)} exited before the run started")
+            subs = all(node.count_subscribers(t) >= n for t, n in READY_SUBSCRIBERS.items())
+            pubs = all(node.count_publishers(t) >= n for t, n in READY_PUBLISHERS.items())
+            if subs and pubs:
+                break
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"the ROS graph did not come up within {timeout:g} s")
+            time.sleep(0.05)
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)
+    time.sleep(0.3)  # the nodes' own matching follows the probe's discovery within milliseconds
+
+
 def _ros(job: Job) -> rp.RunRecord:
+    """One run through the ROS graph, retried once if its bag lacks a stream (BagError)."""
+    from ballscrew_ros.bag import BagError
+
+    try:
+        return _ros_once(job)
+    except BagError:
+        return _ros_once(job)
+
+
+def _ros_once(job: Job) -> rp.RunRecord:
     """One run through the ROS graph: reference, controller, recorder, then the plant; the bag is loaded back."""
     from ballscrew_ros.bag import load
     from ballscrew_ros.physics import lugre
@@ -170,6 +214,8 @@ def _ros(job: Job) -> rp.RunRecord:
     files = []
     try:
         for name, args in specs:
+            if name == "plant":
+                _wait_graph(domain, procs)
             f = open(logs / f"{bag.name}.{name}.log", "wb")  # noqa: SIM115 - closed below
             files.append(f)
             procs[name] = subprocess.Popen(

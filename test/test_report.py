@@ -1,0 +1,103 @@
+"""The reproduction report on a shortened run: every section, through the real ROS graph (processes over DDS, real
+MCAP bags), and the HTML verified in headless Chromium (the figures load and decode at their PNG sizes)."""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+import struct
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from ballscrew_ros.analysis import report as rp
+from ballscrew_ros.reference import SCENARIOS
+
+ROOT = Path(__file__).resolve().parents[1]
+SCALE = "0.05"  # step 50 ms, sines 325 ms / 100 ms of simulated time
+SECTIONS = ("claims", "contrast", "figures", "metrics", "circle", "parameters")
+CHROMIUM_FLAGS = (
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+)
+
+
+@pytest.fixture(scope="module")
+def report_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("report")
+    cmd = [sys.executable, "-m", "ballscrew_ros", "report", "--out", str(out), "--duration-scale", SCALE,
+           "--circle-hz", "1,2", "--quiet"]  # fmt: skip
+    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    return out
+
+
+def _png_size(path: Path) -> tuple[int, int]:
+    head = path.read_bytes()[:24]
+    assert head[:8] == b"\x89PNG\r\n\x1a\n", path
+    return struct.unpack(">II", head[16:24])
+
+
+@pytest.mark.ros
+def test_report_has_every_section_from_ros_bags(report_dir: Path) -> None:
+    md = (report_dir / "report.md").read_text("utf8")
+    page = (report_dir / "report.html").read_text("utf8")
+    for anchor in SECTIONS:
+        assert f'<a id="{anchor}"></a>' in md
+        assert f'<section id="{anchor}">' in page
+    # one real bag per controller × scenario, recorded by the recorder process
+    bags = sorted(p.name for p in (report_dir / "bags").iterdir() if (p / "metadata.yaml").is_file())
+    assert bags == sorted(f"{c}_{s}" for c in rp.CONTROLLERS for s in SCENARIOS)
+    # every §6 claim has a computed verdict in both columns, and every §7 statement one
+    verdicts = re.findall(r'<td class="v-(confirmed|partly|refuted)">', page)
+    assert len(verdicts) == 2 * 8 + 2 * (3 + 1)
+    # Figs 11-14 in both columns, the contrast chart and one polar plot per circle feed, each a PNG file
+    names = {f"{s}_{col}.png" for s in SCENARIOS for col in ("near", "net")} | {"contrast.png", "dbb_0.png"}
+    assert names | {"dbb_1.png"} == {p.name for p in (report_dir / "figures").iterdir()}
+    for name in names:
+        assert f"](figures/{name})" in md
+    # the lockstep graph reproduces the offline 1 kHz loop bit for bit on the step (both start at rest)
+    for c in rp.CONTROLLERS:
+        row = re.search(rf"\| {c} \| step_1mm \| (\d+) \| 50 \| (\S+) \| (\S+) \| (\S+) \|", md)
+        assert row is not None, f"no ROS-vs-offline check row for {c}"
+        assert int(row.group(1)) > 0 and row.group(2, 3, 4) == ("0", "0", "0"), row.group(0)
+    # parameters and versions
+    for text in ("Table 1", "Table 2", "§6 gains", "output MF PB", "rclpy", "numpy"):
+        assert text in md
+
+
+def test_report_html_renders_in_chromium(report_dir: Path, tmp_path: Path) -> None:
+    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
+    assert chromium, "headless Chromium is needed (scripts/test installs Debian's chromium package)"
+    page = (report_dir / "report.html").read_text("utf8")
+    srcs = re.findall(r'<img src="([^"]{0,40})', page)
+    assert srcs and all(s.startswith("data:image/png;base64,") for s in srcs)  # self-contained
+    # a copy of the page that, once loaded, writes each image's decoded size into the DOM
+    probe = (
+        "<script>window.addEventListener('load', () => { const o = document.createElement('pre');"
+        " o.id = 'probe'; o.textContent = JSON.stringify([...document.images].map("
+        "i => [i.dataset.name, i.complete, i.naturalWidth, i.naturalHeight])); document.body.append(o); });"
+        "</script></body>"
+    )
+    copy = tmp_path / "probe.html"
+    copy.write_text(page.replace("</body>", probe), encoding="utf8")
+    cmd = [chromium, *CHROMIUM_FLAGS, f"--user-data-dir={tmp_path / 'profile'}", "--virtual-time-budget=10000",
+           "--dump-dom", copy.as_uri()]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    found = re.search(r'<pre id="probe">(.*?)</pre>', proc.stdout, re.S)
+    assert found, f"page did not finish loading: {proc.stderr[-2000:]}"
+    images = json.loads(found.group(1).replace("&quot;", '"'))
+    assert len(images) == len(srcs)
+    for name, complete, width, height in images:
+        assert complete, name
+        assert (width, height) == _png_size(report_dir / "figures" / name), name
+    assert "§6 claims" in proc.stdout and "Near-continuous vs 1 kHz" in proc.stdout
