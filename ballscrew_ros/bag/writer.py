@@ -33,6 +33,9 @@ from rosbags.typesys.store import Typestore
 ROSBAG2_VERSION = 9
 """rosbag2 metadata version written: Jazzy's (8 is Iron's; Jazzy reads both)."""
 
+ANSWER_TOPICS = ("torque_command", "controller_state")
+"""Stamped with the sample they answer: a gap there can be a sample the controller skipped, not a drop."""
+
 RUN_DESCRIPTION_KEY = "ballscrew_ros.run_description"
 RECORDER_STATS_KEY = "ballscrew_ros.recorder_stats"
 """``custom_data`` keys of ``metadata.yaml`` (and the MCAP ``rosbag2`` metadata record) written on close."""
@@ -128,7 +131,13 @@ class RecordingStats:
         for s in self.topics.values():
             gap = "" if s.missing is None else f", expected {s.expected}, missing {s.missing}"
             lines.append(f"  {s.topic}: received {s.received}{gap}")
+        answers = sum(s.missing or 0 for t, s in self.topics.items() if t.rsplit("/", 1)[-1] in ANSWER_TOPICS)
         lines.append(f"drops: {self.missing} (largest write backlog {self.max_backlog} messages)")
+        if answers:
+            lines.append(
+                f"  of which {answers} in {'/'.join(ANSWER_TOPICS)}: samples the controller may not have answered "
+                "(compare the plant's watchdog count) - the source streams' gaps are the recorder's drops"
+            )
         return "\n".join(lines)
 
 
