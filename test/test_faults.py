@@ -1,15 +1,449 @@
 """Fault-injection matrix (issue 7). Each case states what must survive and checks that nothing is lost.
 
-Covered here: domain isolation. The other rows of the matrix (controller killed / restarted, malformed
-commands, invalid parameters, recorder signals, plant restart) are listed in the issue and not yet written.
+Real processes over real DDS (conftest fixtures), real bags. Lockstep where determinism lets a case compare bit
+for bit against the offline simulator, realtime where the case is about wall-clock behaviour (the watchdog).
 """
 
 from __future__ import annotations
 
+import math
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
 import pytest
-from conftest import Collector, _claim_domain, ros_args, wait_until
+import yaml
+from conftest import PYTHON, ROOT, Collector, NodeProcess, _claim_domain, ros_args, unique_by_stamp, wait_until
+
+from ballscrew_ros import sim
+from ballscrew_ros.control import ControllerConfig, make_controller
+from ballscrew_ros.physics.params import MECHANICS
+from ballscrew_ros.physics.plant import BallScrewPlant
+from ballscrew_ros.reference import Step
 
 pytestmark = pytest.mark.ros
+T = 1e-3
+T_NS = 1_000_000
+
+
+# --------------------------------------------------------------------------------------------- helpers
+
+
+def _stamp_k(msg) -> int:
+    return round((msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec) / T_NS)
+
+
+def _last_k(collector: Collector) -> int:
+    return _stamp_k(collector.messages[-1]) if collector.messages else -1
+
+
+def _final_stats(diagnostics: Collector, node_name: str = "plant") -> dict[str, float]:
+    """The key/values of the newest diagnostics status of ``node_name``."""
+    for msg in reversed(diagnostics.messages):
+        for status in msg.status:
+            if status.name.endswith(node_name):
+                return {kv.key: float(kv.value) for kv in status.values}
+    return {}
+
+
+def _set_params(node, target: str, **values):
+    """SetParametersResult per value, through ``/<target>/set_parameters`` (one request per parameter)."""
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+
+    client = node.create_client(SetParameters, f"/{target}/set_parameters")
+    assert client.wait_for_service(timeout_sec=30), f"{target}/set_parameters not available"
+    results = {}
+    for name, value in values.items():
+        future = client.call_async(
+            SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
+        )
+        assert wait_until(future.done, 10), "set_parameters timed out"
+        (results[name],) = future.result().results
+    return results
+
+
+def _get_params(node, target: str, *names: str) -> list:
+    from rcl_interfaces.srv import GetParameters
+    from rclpy.parameter import parameter_value_to_python
+
+    client = node.create_client(GetParameters, f"/{target}/get_parameters")
+    assert client.wait_for_service(timeout_sec=30)
+    future = client.call_async(GetParameters.Request(names=list(names)))
+    assert wait_until(future.done, 10)
+    return [parameter_value_to_python(v) for v in future.result().values]
+
+
+# Sampling-aware SMC: the law that is stable at 1 kHz in realtime (numerics.md; test_nodes_realtime).
+RT_CONFIG = {"sampling_aware": True}
+SETTLE = 0.5  # s after the (re)start of the loop from which the error must be in the band
+WINDOW = 1.0  # s of settled window
+
+
+def step_band(delay: float) -> float:
+    """Offline 1 kHz max |e| (m) of the sampling-aware SMC 1 mm step response from rest over
+    [SETTLE, SETTLE + WINDOW], each command applied ``delay`` periods late (the realtime plant's hold:=arrival)."""
+    law = make_controller("smc", ControllerConfig.for_controller("smc", **RT_CONFIG))
+    plant, ref, u_prev, worst = BallScrewPlant(), Step(amplitude_mm=1.0), 0.0, 0.0
+    for k in range(round((SETTLE + WINDOW) / T)):
+        theta, omega, _ = plant.state
+        r = ref.sample(k * T)
+        if k * T >= SETTLE:
+            worst = max(worst, abs(theta - r.theta))
+        u = law.compute(k * T, theta, omega, r).torque
+        if delay > 0.0:
+            plant.step(u_prev, delay * T)
+        if delay < 1.0:
+            plant.step(u, (1.0 - delay) * T)
+        u_prev = u
+    return worst * MECHANICS.l_p
+
+
+# ------------------------------------------------------------------------------------ controller killed
+
+COMMAND_TIMEOUT = 0.02  # s: 20 samples
+
+
+def test_killed_controller_watchdog_restart_and_the_bag_keeps_the_whole_episode(
+    start_node, ros_node, tmp_path: Path
+) -> None:
+    """Must survive: SIGKILL of the controller mid-run (realtime, 1 kHz), then a new controller process.
+
+    * the plant keeps running and applies exactly zero torque at most ⌊command_timeout/T⌋ + 1 samples after
+      the last command took effect (each sample lasts ≥ T of wall time), and holds zero until the new controller
+      answers;
+    * while the controller is dead the reference moves 1 mm further (amplitude 1 → 2 mm over the parameter
+      service); the restarted controller closes the loop again: the error is back in the band the offline
+      simulator predicts (1.5 × the one-period-delay band of a fresh 1 mm step, as test_nodes_realtime) from
+      SETTLE s after its first command on;
+    * the recorder's bag holds the whole episode: every joint_states sample, stamps 0, T, 2T, ... consecutive,
+      no drops in its report.
+    """
+    from sensor_msgs.msg import JointState
+
+    from ballscrew_ros.bag import load
+
+    bag = tmp_path / "episode"
+    states = Collector(ros_node, JointState, "joint_states")
+    commands = Collector(ros_node, JointState, "torque_command")
+    recorder = start_node("recorder", "-o", str(bag))
+    controller_args = ros_args(controller="smc", **RT_CONFIG)
+    controller = start_node("controller", *controller_args)
+    start_node("reference", *ros_args(type="step", amplitude_mm=1.0))
+    assert wait_until(lambda: ros_node.count_subscribers("torque_command") >= 2, 30)  # recorder + this test
+    plant = start_node("plant", *ros_args(wait_for_subscribers=4, command_timeout=COMMAND_TIMEOUT))
+    assert states.wait_for(150, 30), plant.log()
+    controller.signal(signal.SIGKILL)
+    assert controller.wait(10) == -signal.SIGKILL
+    n_old = len(commands)
+    assert n_old > 100, "the first controller never drove the plant"
+    (moved,) = _set_params(ros_node, "reference", amplitude_mm=2.0).values()
+    assert moved.successful, moved.reason
+    k_dead = _last_k(states)
+    assert wait_until(lambda: _last_k(states) > k_dead + 300, 10), plant.log()  # ≥ 0.3 s without a controller
+    start_node("controller", *controller_args)
+    assert wait_until(lambda: len(commands) > n_old + 10, 30), plant.log()
+    k_new = _stamp_k(commands.messages[n_old])
+    assert wait_until(lambda: _last_k(states) >= k_new + round((SETTLE + WINDOW) / T), 20), plant.log()
+    assert plant.stop() == 0, plant.log()
+    time.sleep(0.3)
+    assert recorder.stop(20) == 0, recorder.log()
+    assert "drops: 0" in recorder.log(), recorder.log()
+
+    run = load(bag)
+    n = len(run.stamps_ns)
+    np.testing.assert_array_equal(run.stamps_ns, np.arange(n) * T_NS)  # every sample from t = 0, no gap
+    assert n >= k_new + (SETTLE + WINDOW) / T
+    assert run.recorder_stats["topics"]["/joint_states"]["missing"] == 0
+    # the episode as the bag tells it: commands of the first controller, a gap, commands of the second
+    answered = np.flatnonzero(np.isfinite(run.u))
+    gaps = np.flatnonzero(np.diff(answered) > 1)
+    assert len(gaps) >= 1, "no gap in torque_command: the controller was not dead"
+    k_last_old = int(answered[gaps[0]])
+    k_first_new = int(answered[gaps[0] + 1])
+    assert k_first_new == k_new, (k_first_new, k_new)
+    effort = run.effort
+    # the watchdog: the last command is held, then exactly zero within command_timeout, until the new controller
+    k_zero = k_last_old + 1 + int(np.flatnonzero(effort[k_last_old + 1 : k_first_new + 1] == 0.0)[0])
+    held = effort[k_zero - 1]
+    assert held != 0.0, "the torque was already zero before the controller died: the case proves nothing"
+    k_held = k_zero - 1
+    while effort[k_held - 1] == held:
+        k_held -= 1
+    assert k_held > k_last_old - 5, f"torque {held} held since sample {k_held}, before the kill at {k_last_old}"
+    assert k_zero - k_held <= math.floor(COMMAND_TIMEOUT / T) + 1, (k_held, k_zero)
+    assert np.all(effort[k_zero : k_first_new + 1] == 0.0), "the zero torque did not hold until the restart"
+    # the loop resumed: the new controller drives the axis to the 2 mm setpoint and stays in the band
+    assert np.all(np.isfinite(run.u[k_first_new : n - 1])), "the new controller left samples unanswered"
+    e_at_restart = abs(run.error_m[k_first_new])
+    settled = run.error_m[k_first_new + round(SETTLE / T) :]
+    band = 1.5 * step_band(1.0)
+    print(
+        f"\nkilled controller: last command {k_last_old}, zero torque from {k_zero} "
+        f"({k_zero - k_held} samples after it took effect), new controller from {k_new}; |e| at restart "
+        f"{e_at_restart * 1e6:.1f} µm → max {np.max(np.abs(settled)) * 1e6:.3f} µm (band {band * 1e6:.3f} µm)"
+    )
+    assert e_at_restart > 0.5e-3, "the reference did not move while the controller was dead"
+    assert np.max(np.abs(settled)) <= band, f"error {np.max(np.abs(settled)) * 1e6:.3f} µm outside the band"
+
+
+# ------------------------------------------------------------------------------------ malformed commands
+
+
+def test_malformed_commands_never_reach_the_physics(start_node, ros_node, tmp_path: Path) -> None:
+    """Must survive: a controller process that sends, for every sample, an empty effort, a two-element effort
+    and a command stamped for the previous sample before its answer, and answers some samples with NaN, +inf
+    or −1e12 N·m (test/fault_injector.py; lockstep).
+
+    None of it reaches the physics: the plant's θ sequence equals, bit for bit, an offline plant stepped with
+    the good answers, NaN/inf replaced by the safe 0 N·m and −1e12 saturated to −max_torque. Wrong-length and
+    out-of-order commands are no answers at all. Each kind is counted exactly in the plant's diagnostics
+    (``nonfinite``, ``saturated``, ``malformed``, ``stale``) and logged (a warning naming the kind).
+    """
+    from diagnostic_msgs.msg import DiagnosticArray
+    from fault_injector import answer, expected_counts
+    from sensor_msgs.msg import JointState
+
+    n, max_torque = 300, 20.0
+    states = Collector(ros_node, JointState, "joint_states")
+    diagnostics = Collector(ros_node, DiagnosticArray, "diagnostics")
+    injector = NodeProcess(
+        [PYTHON, str(ROOT / "test" / "fault_injector.py"), str(n)],
+        tmp_path / "injector.log",
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
+    try:
+        plant = start_node(
+            "plant", *ros_args(mode="lockstep", duration=n * T, wait_for_subscribers=2, max_torque=max_torque)
+        )
+        assert plant.wait(60) == 0, plant.log() + injector.log()
+        assert wait_until(lambda: _final_stats(diagnostics).get("samples") == n, 5), _final_stats(diagnostics)
+    finally:
+        injector.stop()
+    applied = []
+    for k in range(n):
+        u = answer(k)
+        applied.append(0.0 if not math.isfinite(u) else min(max(u, -max_torque), max_torque))
+    offline, theta = BallScrewPlant(), []
+    for u in applied:
+        theta.append(offline.state.theta)
+        offline.step(u, T)
+    theta.append(offline.state.theta)
+    got = unique_by_stamp(states.messages)
+    assert [_stamp_k(m) for m in got] == list(range(n + 1))
+    np.testing.assert_array_equal([m.effort[0] for m in got[1:]], applied)  # the torque the physics got
+    np.testing.assert_array_equal([m.position[0] for m in got], theta)
+    assert max(abs(t) for t in theta) > 1e-3, "the good commands never moved the axis"
+    stats = _final_stats(diagnostics)
+    want = expected_counts(n)
+    assert {k: stats.get(k) for k in want} == want, stats
+    log = plant.log().lower()
+    for word in ("non-finite", "saturated", "malformed", "stale"):
+        assert word in log, f"no {word!r} warning in the plant log:\n{plant.log()}"
+
+
+# ------------------------------------------------------------------------------------ invalid parameters
+
+BAD_START = [
+    ("controller", "lam", -1.0),
+    ("controller", "controller", "pid"),
+    ("controller", "eta", math.nan),
+    ("plant", "max_torque", math.nan),
+    ("plant", "command_timeout", -1.0),
+]
+
+
+def test_invalid_start_up_parameters_refuse_to_start_with_the_reason(start_node, tmp_path: Path) -> None:
+    """Must survive: a YAML parameter file (``--params-file``) with λ = −1, an unknown controller, NaN.
+
+    ROS 2 convention (rclcpp throws on an invalid declared parameter): the node refuses to start instead of
+    running with values nobody asked for — exit code 2, one ``error:`` line naming the parameter and the reason,
+    no traceback.
+    """
+    procs = []
+    for node, name, value in BAD_START:
+        path = tmp_path / f"{node}-{name}.yaml"
+        path.write_text(yaml.safe_dump({node: {"ros__parameters": {name: value}}}))
+        procs.append((name, value, start_node(node, "--ros-args", "--params-file", str(path))))
+    failures = []
+    for name, value, proc in procs:
+        code, log = proc.wait(60), proc.log()
+        errors = [line for line in log.splitlines() if line.startswith("error:")]
+        clear = len(errors) == 1 and name in errors[0] and re.search(r"must be|out of range|one of", errors[0])
+        if code != 2 or "Traceback" in log or not clear:
+            failures.append(f"{name}={value!r}: exit code {code}, log ends: {log.strip().splitlines()[-1:]}")
+    assert not failures, "\n\n".join(failures)
+
+
+def test_invalid_runtime_parameters_are_rejected_and_the_run_is_untouched(start_node, ros_node) -> None:
+    """Must survive: invalid values set over the parameter service mid-run (lockstep) on controller and plant.
+
+    Each is rejected with a reason, the nodes keep their old values, and the run is untouched: it equals the
+    offline simulation bit for bit, as if nothing had been asked.
+    """
+    from sensor_msgs.msg import JointState
+
+    duration, n = 1.0, 1000
+    states = Collector(ros_node, JointState, "joint_states")
+    start_node("controller", *ros_args(controller="smc"))
+    start_node("reference", *ros_args(type="step", amplitude_mm=1.0))
+    assert wait_until(lambda: ros_node.count_publishers("torque_command") >= 1, 30)
+    plant = start_node("plant", *ros_args(mode="lockstep", duration=duration, wait_for_subscribers=3))
+    assert states.wait_for(100, 30), plant.log()
+    bad_controller = _set_params(ros_node, "controller", lam=-1.0, controller="pid", eta=math.nan, phi=0.0)
+    bad_plant = _set_params(ros_node, "plant", max_torque=math.nan, command_timeout=-1.0, mode="realtime")
+    kept = _get_params(ros_node, "plant", "max_torque", "command_timeout", "mode")
+    k_asked = _last_k(states)
+    assert plant.wait(60) == 0, plant.log()
+    for name, result in {**bad_controller, **bad_plant}.items():
+        assert not result.successful, f"{name} was accepted"
+        assert name in result.reason, (name, result.reason)  # the reason names what was refused
+    assert _get_params(ros_node, "controller", "controller", "lam", "eta", "phi") == ["smc", None, None, None]
+    assert kept == [100.0, 0.005, "lockstep"]
+    assert k_asked < n - 50, f"the run was at sample {k_asked} of {n} when the values were set: not mid-run"
+    got = unique_by_stamp(states.messages)
+    offline = sim.run("smc", Step(amplitude_mm=1.0), duration)
+    np.testing.assert_array_equal([m.position[0] for m in got[:n]], offline.theta)
+    np.testing.assert_array_equal([m.effort[0] for m in got[1 : n + 1]], offline.torque)
+
+
+# ------------------------------------------------------------------------------------ recorder signals
+
+
+def test_recorder_stopped_mid_run_by_sigint_sigterm_sigkill(start_node, ros_node, tmp_path: Path) -> None:
+    """Must survive: three recorders of one running lockstep graph, stopped mid-run by SIGINT, SIGTERM and
+    SIGKILL (test_recorder covers the same signals on a synthetic publisher and after a run has ended).
+
+    SIGINT/SIGTERM: exit 0, a finalized bag whose drop report says 0 missing and whose joint_states
+    expected == received. SIGKILL (once the test has seen the recorder flush sample K): ``bag recover`` reports
+    its counts with 0 gaps. Every bag holds a gap-free prefix 0..K' of the run, K' ≥ the newest sample the
+    test had seen when it sent the signal, with values bit-equal to the offline simulation.
+    """
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+
+    from ballscrew_ros.bag import load
+    from ballscrew_ros.bag.recover import read_complete
+
+    duration = 2.0
+    bags = {name: tmp_path / name for name in ("SIGINT", "SIGTERM", "SIGKILL")}
+    states = Collector(ros_node, JointState, "joint_states")
+    recorders = {
+        name: start_node("recorder", "-o", str(path), "--chunk-seconds", "0.2") for name, path in bags.items()
+    }
+    start_node("controller", *ros_args(controller="csmc"))
+    start_node("reference", *ros_args(type="step", amplitude_mm=1.0))
+    assert wait_until(lambda: ros_node.count_subscribers("torque_command") >= 3, 30)
+    assert wait_until(lambda: ros_node.count_subscribers("controller_state") >= 3, 30)
+    time.sleep(0.5)  # let the recorders' reliable readers finish matching the controller's writers
+    plant = start_node("plant", *ros_args(mode="lockstep", duration=duration, wait_for_subscribers=6))
+    assert states.wait_for(300, 30), plant.log()
+    seen = {"SIGINT": _last_k(states)}
+    recorders["SIGINT"].signal(signal.SIGINT)
+    seen["SIGTERM"] = _last_k(states)
+    recorders["SIGTERM"].signal(signal.SIGTERM)
+
+    def flushed_k() -> int:
+        """Newest joint_states sample in the complete (flushed) chunks of the SIGKILL recorder's file."""
+        mcap = bags["SIGKILL"] / "SIGKILL.mcap"
+        if not mcap.exists():
+            return -1
+        _, channels, messages, _, _ = read_complete(mcap)
+        ids = {i for i, c in channels.items() if c.topic == "/joint_states"}
+        last = [m for m in messages if m.channel_id in ids][-1:]
+        return _stamp_k(deserialize_message(last[0].data, JointState)) if last else -1
+
+    k_mark = _last_k(states)
+    assert wait_until(lambda: flushed_k() >= k_mark, 20, interval=0.1), "the recorder never flushed sample K"
+    seen["SIGKILL"] = k_mark
+    recorders["SIGKILL"].signal(signal.SIGKILL)
+    assert recorders["SIGINT"].wait(20) == 0, recorders["SIGINT"].log()
+    assert recorders["SIGTERM"].wait(20) == 0, recorders["SIGTERM"].log()
+    assert recorders["SIGKILL"].wait(10) == -signal.SIGKILL
+    k_signals = _last_k(states)
+    assert plant.wait(60) == 0, plant.log()
+    assert k_signals < duration / T - 100, "the run had ended before the recorders were stopped: not mid-run"
+
+    out = subprocess.run([sys.executable, "-m", "ballscrew_ros", "bag", "recover", str(bags["SIGKILL"])],
+                         capture_output=True, text=True, cwd=ROOT, check=False)  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    match = re.match(r"recovered (\d+) messages .*; (\d+) gaps in k·T stamps\)", out.stdout)
+    assert match and int(match[2]) == 0, out.stdout
+    offline = sim.run("csmc", Step(amplitude_mm=1.0), duration)
+    for name, path in bags.items():
+        run = load(path)
+        k_end = len(run.stamps_ns) - 1
+        np.testing.assert_array_equal(run.stamps_ns, np.arange(k_end + 1) * T_NS, err_msg=name)
+        assert k_end >= seen[name], f"{name}: the bag ends at {k_end}, the test had seen {seen[name]}"
+        np.testing.assert_array_equal(run.theta, offline.theta[: k_end + 1], err_msg=name)
+        np.testing.assert_array_equal(run.u[:k_end], offline.torque[:k_end], err_msg=name)
+        if name == "SIGKILL":
+            assert int(match[1]) == sum(load_counts(path).values()), out.stdout  # the reported count is the bag
+            continue
+        log = recorders[name].log()
+        assert "drops: 0" in log, log
+        js = run.recorder_stats["topics"]["/joint_states"]
+        assert js["missing"] == 0 and js["received"] == js["expected"] >= k_end + 1, js
+
+
+def load_counts(path: Path) -> dict[str, int]:
+    """Messages per topic of a bag (every topic, not only the axis streams ``load`` reads)."""
+    from ballscrew_ros.bag.load import bag_topics
+
+    return {topic: count for topic, (_, count) in bag_topics(path).items()}
+
+
+# ------------------------------------------------------------------------------------ plant restarted
+
+
+def test_plant_restarted_while_the_controller_runs_gets_a_fresh_controller(start_node, ros_node) -> None:
+    """Must survive: the plant SIGKILLed mid-transient (lockstep) and a new plant started while the controller
+    and reference keep running.
+
+    The controller sees time jump back to t = 0 and resets its integral state: the second run equals, bit for
+    bit, the offline run of a fresh controller (no wind-up: every torque after the restart is the one a fresh
+    controller commands) — and the controller carried over from the first run would have commanded otherwise.
+    """
+    from sensor_msgs.msg import JointState
+
+    duration, n, k_kill = 0.3, 300, 150
+    states = Collector(ros_node, JointState, "joint_states")
+    commands = Collector(ros_node, JointState, "torque_command")
+    start_node("controller", *ros_args(controller="smc"))
+    start_node("reference", *ros_args(type="step", amplitude_mm=1.0))
+    assert wait_until(lambda: commands.sub.get_publisher_count() >= 1, 30)
+    first = start_node("plant", *ros_args(mode="lockstep", duration=2.0, wait_for_subscribers=3))
+    assert states.wait_for(k_kill, 30), first.log()
+    first.signal(signal.SIGKILL)
+    assert first.wait(10) == -signal.SIGKILL
+    time.sleep(0.3)  # the last answers to the killed plant arrive
+    n_states, n_commands = len(states), len(commands)
+    k_first = max(_stamp_k(m) for m in commands.messages)
+    second = start_node("plant", *ros_args(mode="lockstep", duration=duration, wait_for_subscribers=3))
+    assert second.wait(60) == 0, second.log()
+    assert commands.wait_for(n_commands + n, 10)
+    run2 = unique_by_stamp(states.messages[n_states:])
+    cmd2 = unique_by_stamp(commands.messages[n_commands:])
+    assert [_stamp_k(m) for m in run2] == list(range(n + 1))
+    offline = sim.run("smc", Step(amplitude_mm=1.0), duration)
+    np.testing.assert_array_equal([m.position[0] for m in run2[:n]], offline.theta)
+    np.testing.assert_array_equal([m.effort[0] for m in cmd2[:n]], offline.torque)
+    # the check could fail: the law as the first run left it commands something else at the restart
+    law, ref = make_controller("smc", ControllerConfig.for_controller("smc")), Step(amplitude_mm=1.0)
+    replay = BallScrewPlant()
+    for k in range(k_first + 1):
+        theta, omega, _ = replay.state
+        replay.step(law.compute(k * T, theta, omega, ref.sample(k * T)).torque, T)
+    th0, om0 = run2[0].position[0], run2[0].velocity[0]
+    assert law.compute(0.0, th0, om0, ref.sample(0.0)).torque != offline.torque[0]
+
+
+# ------------------------------------------------------------------------------------ domain isolation
 
 
 def test_two_domains_on_one_machine_do_not_see_each_other(start_node, ros_node, ros_domain: int) -> None:
