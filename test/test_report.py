@@ -56,9 +56,10 @@ def test_report_has_every_section_from_ros_bags(report_dir: Path) -> None:
     # one real bag per controller × scenario, recorded by the recorder process
     bags = sorted(p.name for p in (report_dir / "bags").iterdir() if (p / "metadata.yaml").is_file())
     assert bags == sorted(f"{c}_{s}" for c in rp.CONTROLLERS for s in SCENARIOS)
-    # every §6 claim has a computed verdict in both columns, and every §7 statement one
+    # every §6 claim has a computed verdict in both columns (and the offline 1 kHz check's), every §7 statement
+    # one per controller and one overall
     verdicts = re.findall(r'<td class="v-(confirmed|partly|refuted)">', page)
-    assert len(verdicts) == 2 * 8 + 2 * (3 + 1)
+    assert len(verdicts) == 3 * 8 + 2 * (3 + 1)
     # Figs 11-14 in both columns, the contrast chart and one polar plot per circle feed, each a PNG file
     names = {f"{s}_{col}.png" for s in SCENARIOS for col in ("near", "net")} | {"contrast.png", "dbb_0.png"}
     assert names | {"dbb_1.png"} == {p.name for p in (report_dir / "figures").iterdir()}

@@ -287,6 +287,7 @@ class ClaimRow:
     claim: str
     near: claims.Verdict
     networked: claims.Verdict
+    offline: claims.Verdict | None = None
 
 
 @dataclass
@@ -311,11 +312,24 @@ class Report:
     def networked_table(self) -> dict[str, dict[str, dict[str, Any]]]:
         return figures_table(self.networked)
 
+    @property
+    def offline_table(self) -> dict[str, dict[str, dict[str, Any]]] | None:
+        """Figures of the offline 1 kHz loop each networked run was checked against (None if not all were)."""
+        if not self.networked or not all("offline_figures" in r.checks for r in self.networked):
+            return None
+        table: dict[str, dict[str, dict[str, Any]]] = {}
+        for r in self.networked:
+            table.setdefault(r.controller, {})[r.scenario] = r.checks["offline_figures"]
+        return table
+
     def claim_rows(self) -> list[ClaimRow]:
-        """The §6 verdicts of both columns, side by side (ValueError if a column lacks a run)."""
+        """The §6 verdicts of both columns, side by side (ValueError if a column lacks a run), plus those of the
+        offline 1 kHz loop when the networked runs were checked against it."""
         near = claims.evaluate(self.near_table)
         net = claims.evaluate(self.networked_table)
-        return [ClaimRow(a.key, a.claim, a, b) for a, b in zip(near, net, strict=True)]
+        off_table = self.offline_table
+        off = claims.evaluate(off_table) if off_table is not None else [None] * len(near)
+        return [ClaimRow(a.key, a.claim, a, b, c) for a, b, c in zip(near, net, off, strict=True)]
 
 
 def parameters() -> dict[str, Any]:
@@ -534,8 +548,19 @@ def build_sections(report: Report) -> tuple[list[_Section], dict[str, bytes]]:
         ]
         for r in rows
     ]
+    if all(r.offline is not None for r in rows):
+        header.insert(3, "verdict: offline 1 kHz")
+        for r, line in zip(rows, body, strict=True):
+            line.insert(3, r.offline.verdict)  # type: ignore[union-attr]
     sec.md += _md_table(header, body)
     sec.html.append(_html_table(header, body, "claims"))
+    if all(r.offline is not None for r in rows):
+        _para(
+            sec,
+            f"'offline 1 kHz' is ballscrew_ros.sim at 1 kHz with the near-continuous runs' start (sines on the "
+            f"reference, friction estimate included): where it agrees with {net_lbl}, the graph changed nothing; "
+            "where it differs, the graph's run started or ran differently (see the check table below).",
+        )
     for note in report.notes:
         _para(sec, f"Note: {note}")
     changed = [r.key for r in rows if r.near.verdict != r.networked.verdict]

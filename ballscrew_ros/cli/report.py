@@ -247,8 +247,9 @@ def _ros_once(job: Job) -> rp.RunRecord:
     return _envelope(replace(rec, checks=_cross_check(rec, job)))
 
 
-def _cross_check(rec: rp.RunRecord, job: Job) -> dict[str, float]:
-    """The recorded run against the offline 1 kHz loop of the same law and scenario: max |Δx| (µm), max |Δu|."""
+def _cross_check(rec: rp.RunRecord, job: Job) -> dict[str, Any]:
+    """The recorded run against the offline 1 kHz loop of the same law and scenario: max |Δx| (µm), max |Δu|,
+    |Δu| of the first sample, sample counts, and the offline run's own figures."""
     from ballscrew_ros import sim
 
     ref = SCENARIOS[job.scenario]
@@ -259,6 +260,7 @@ def _cross_check(rec: rp.RunRecord, job: Job) -> dict[str, float]:
     du = np.abs(rec.torque[ok] - off.torque[k[ok]])
     first = np.nonzero(k[ok] == 0)[0]
     return {
+        "offline_figures": sim.scenario_figures(off),
         "samples": int(ok.sum()),
         "expected": int(off.t.size),
         "max_dx_um": float(dx.max() * rp.UM) if dx.size else math.nan,
