@@ -102,7 +102,9 @@ class NodeProcess:
         return self.proc.returncode
 
     def log(self) -> str:
-        self._log.flush()
+        """Everything the process wrote so far (also after :meth:`stop`)."""
+        if not self._log.closed:
+            self._log.flush()
         return self.log_path.read_text(errors="replace")
 
 

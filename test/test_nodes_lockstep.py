@@ -1,53 +1,162 @@
-"""Lockstep over real DDS (plant, controller, reference as processes) reproduces sim.simulate bit for bit."""
+"""Lockstep over real DDS (plant, controller, reference as processes) reproduces sim.simulate bit for bit.
+
+All cases run at once in one domain, one namespaced axis each (``/smc``, ``/csmc``, ``/fsmc``: the 1 mm step from
+rest; ``/sine``: FSMC on the 5 mm sine started on the reference, as ``sim.simulate(start_on_reference=True)``),
+which also shows that the relative topic names give independent axes. Then the ``/smc`` plant is restarted
+under the running controller: the controller must detect the stamp going back, reset its law, and the second
+run must equal the offline simulation again (no wind-up carried over).
+"""
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 import pytest
 from conftest import Collector, ros_args, unique_by_stamp, wait_until
 
 from ballscrew_ros import sim
-from ballscrew_ros.reference import Step
+from ballscrew_ros.physics import lugre
+from ballscrew_ros.physics.params import NOMINAL, TRUE
+from ballscrew_ros.reference import Reference, Sine, Step
 
 pytestmark = pytest.mark.ros
 
-DURATION = 0.4  # s of simulated time per controller (400 samples, about a second of wall time)
+DURATION = 0.4  # s of simulated time per axis (400 samples)
+STEP = Step(amplitude_mm=1.0)
+SINE = Sine(amplitude_mm=5.0, frequency_hz=1.0 / (2.0 * np.pi))
 
 
-@pytest.mark.parametrize("name", ["smc", "csmc", "fsmc"])
-def test_lockstep_equals_offline_simulation(name: str, start_node, ros_node) -> None:
-    from sensor_msgs.msg import JointState
+@dataclass
+class Axis:
+    ns: str
+    controller: str
+    reference: Reference
 
-    states = Collector(ros_node, JointState, "joint_states")
-    commands = Collector(ros_node, JointState, "torque_command")
-    diag = Collector(ros_node, JointState, "controller_state")
-    start_node("controller", *ros_args(controller=name, use_sim_time=True))
-    start_node("reference", *ros_args(type="step", amplitude_mm=1.0, use_sim_time=True))
-    # the collectors must be matched before the plant starts: the streams are volatile
-    assert wait_until(lambda: commands.sub.get_publisher_count() and diag.sub.get_publisher_count(), 30)
-    plant = start_node("plant", *ros_args(mode="lockstep", duration=DURATION, wait_for_subscribers=3))
-    assert plant.wait(60) == 0, plant.log()
+    def plant_params(self) -> dict[str, float]:
+        if self.reference.kind != "sine":
+            return {}
+        r0 = self.reference.sample(0.0)
+        return {"theta0": r0.theta, "omega0": r0.omega, "z0": float(lugre.steady_state_z(r0.omega, TRUE))}
+
+    def controller_params(self) -> dict[str, float]:
+        if self.reference.kind != "sine":
+            return {}
+        return {"z_hat0": float(lugre.steady_state_z(self.reference.sample(0.0).omega, NOMINAL))}
+
+    def reference_params(self) -> dict[str, float | str]:
+        desc = self.reference.describe()
+        return {
+            k: v for k, v in desc.items() if k in ("type", "amplitude_mm", "frequency_hz", "phase", "start_time")
+        }
+
+    def remap(self) -> list[str]:
+        return ["-r", f"__ns:=/{self.ns}", "-r", f"/clock:=/{self.ns}/clock"]
+
+    def offline(self) -> sim.SimResult:
+        return sim.run(self.controller, self.reference, DURATION, start_on_reference=self.reference.kind == "sine")
+
+
+AXES = [
+    Axis("smc", "smc", STEP),
+    Axis("csmc", "csmc", STEP),
+    Axis("fsmc", "fsmc", STEP),
+    Axis("sine", "fsmc", SINE),
+]
+
+
+class Streams:
+    """The test's subscriptions to one axis."""
+
+    def __init__(self, node, ns: str) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+        from sensor_msgs.msg import JointState
+
+        self.states = Collector(node, JointState, f"/{ns}/joint_states")
+        self.commands = Collector(node, JointState, f"/{ns}/torque_command")
+        self.diag = Collector(node, JointState, f"/{ns}/controller_state")
+        self.status = Collector(node, DiagnosticArray, f"/{ns}/diagnostics")
+
+    def clear(self) -> None:
+        for c in (self.states, self.commands, self.diag, self.status):
+            c.messages.clear()
+
+    def controller_status(self) -> dict[str, str]:
+        for msg in reversed(self.status.messages):
+            for st in msg.status:
+                if st.name.endswith("controller"):
+                    return {kv.key: kv.value for kv in st.values}
+        return {}
+
+
+def check_equal(axis: Axis, streams: Streams) -> None:
+    """The recorded run of ``axis`` equals its offline simulation bit for bit."""
     n = round(DURATION * 1000)
-    assert states.wait_for(n + 1, 10) and commands.wait_for(n, 10), (len(states), len(commands))
-
-    offline = sim.run(name, Step(amplitude_mm=1.0), DURATION)
+    assert streams.states.wait_for(n + 1, 10) and streams.commands.wait_for(n, 10), (
+        axis.ns,
+        len(streams.states),
+        len(streams.commands),
+    )
+    assert streams.diag.wait_for(n, 10), (axis.ns, len(streams.diag))
     # a lockstep resend (no answer within resend_period, e.g. on a loaded machine) repeats a sample verbatim
-    states.messages = unique_by_stamp(states.messages)
-    commands.messages = unique_by_stamp(commands.messages)
-    diag.messages = unique_by_stamp(diag.messages)
-    stamps = np.array([m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in states.messages])
-    np.testing.assert_array_equal(stamps, np.arange(n + 1) * 1_000_000)  # every sample once, in order
-    theta = np.array([m.position[0] for m in states.messages])
-    omega = np.array([m.velocity[0] for m in states.messages])
-    torque = np.array([m.effort[0] for m in commands.messages])[:n]  # the final state n is answered too
-    applied = np.array([m.effort[0] for m in states.messages[1:]])
-    s = np.array([m.position[0] for m in diag.messages])[:n]
+    states = unique_by_stamp(streams.states.messages)
+    commands = unique_by_stamp(streams.commands.messages)
+    diag = unique_by_stamp(streams.diag.messages)
+    for what, msgs, count in (("states", states, n + 1), ("commands", commands, n + 1), ("diag", diag, n + 1)):
+        stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in msgs]
+        assert stamps == list(range(0, count * 1_000_000, 1_000_000)), f"{axis.ns} {what}: not every sample once"
+    offline = axis.offline()
+    theta = np.array([m.position[0] for m in states])
+    omega = np.array([m.velocity[0] for m in states])
+    torque = np.array([m.effort[0] for m in commands])[:n]  # the final state n is answered too
+    applied = np.array([m.effort[0] for m in states[1:]])
+    s = np.array([m.position[0] for m in diag])[:n]
     # bit-for-bit: the same Controller.compute and plant.step calls in the same order
-    np.testing.assert_array_equal(theta[:n], offline.theta)
-    np.testing.assert_array_equal(omega[:n], offline.omega)
-    np.testing.assert_array_equal(torque, offline.torque)
-    np.testing.assert_array_equal(applied, offline.torque)
-    np.testing.assert_array_equal(s, offline.s)
-    assert {m.header.frame_id for m in diag.messages} == {name}
-    # the run did something: the axis left the origin towards the 1 mm step
-    assert theta[-1] > 0.5 * Step(amplitude_mm=1.0).sample(1.0).theta
+    np.testing.assert_array_equal(theta[:n], offline.theta, err_msg=axis.ns)
+    np.testing.assert_array_equal(omega[:n], offline.omega, err_msg=axis.ns)
+    np.testing.assert_array_equal(torque, offline.torque, err_msg=axis.ns)
+    np.testing.assert_array_equal(applied, offline.torque, err_msg=axis.ns)
+    np.testing.assert_array_equal(s, offline.s, err_msg=axis.ns)
+    assert {m.header.frame_id for m in diag} == {axis.controller}
+    # the run did something: the step axes left the origin; the sine axis started on the reference
+    if axis.reference.kind == "step":
+        assert theta[-1] > 0.5 * STEP.sample(1.0).theta, axis.ns
+    else:
+        assert theta[0] == SINE.sample(0.0).theta and omega[0] == SINE.sample(0.0).omega
+
+
+def test_lockstep_equals_offline_simulation_and_survives_a_plant_restart(start_node, ros_node) -> None:
+    streams = {a.ns: Streams(ros_node, a.ns) for a in AXES}
+    for a in AXES:
+        # each node subscribes to joint_states only once its outputs are matched: the plant's start gate (its
+        # joint_states subscribers) then covers every stream the test records, from the first sample on
+        start_node(
+            "controller",
+            *ros_args(
+                controller=a.controller,
+                use_sim_time=True,
+                wait_for_subscribers=2,  # plant + this test
+                wait_for_diag_subscribers=1,
+                **a.controller_params(),
+            ),
+            *a.remap(),
+        )
+        start_node(
+            "reference", *ros_args(use_sim_time=True, wait_for_subscribers=1, **a.reference_params()), *a.remap()
+        )
+    plant_args = {a.ns: ros_args(mode="lockstep", duration=DURATION, wait_for_subscribers=3, **a.plant_params())
+                  for a in AXES}  # fmt: skip
+    plants = {a.ns: start_node("plant", *plant_args[a.ns], *a.remap()) for a in AXES}
+    for a in AXES:
+        assert plants[a.ns].wait(120) == 0, plants[a.ns].log()
+    for a in AXES:
+        check_equal(a, streams[a.ns])
+
+    # restart the /smc plant under its running controller: stamps go back to 0
+    smc = AXES[0]
+    s = streams[smc.ns]
+    s.clear()
+    again = start_node("plant", *plant_args[smc.ns], *smc.remap())
+    assert again.wait(60) == 0, again.log()
+    check_equal(smc, s)
+    assert wait_until(lambda: s.controller_status().get("resets") == "1", 5), s.controller_status()

@@ -6,9 +6,18 @@ Pairs ``joint_states`` sample k with the ``reference`` setpoint stamped t_k and 
 resend) is answered again from the cache, never computed twice.
 
 Parameters map onto :class:`ControllerConfig`; gains left unset (``lam``, ``eta``, ``phi``) take the §6 value of
-the active law. Setting ``controller`` (or any gain) at run time switches at the next sample, bumplessly
-(:func:`switch_controller` carries ξ, e_{k−1} and ẑ over). Invalid values are rejected with the reason from
-ControllerConfig's own validation, and the node keeps the old law.
+the active law. A run-time change of ``controller`` (or any gain) is validated at once (rejected with the reason
+from ControllerConfig's own validation; the old law stays) and applied at the start of the next sample the node
+computes, bumplessly (:func:`switch_controller` carries ξ, e_{k−1} and ẑ over): that sample k is the first whose
+``controller_state`` names the new law, and it is logged and reported as ``switch_sample`` in ``diagnostics``.
+
+Time jumps: a state stamp going backwards (the plant restarted) or jumping forward by more than ``max_gap``
+resets the law (ξ = 0, ẑ = ``z_hat0``) instead of integrating across the jump; each reset is logged and counted
+(``resets`` in ``diagnostics``, once a second and on every reset or switch).
+
+``wait_for_subscribers`` / ``wait_for_diag_subscribers``: the node subscribes to ``joint_states`` only once
+``torque_command`` / ``controller_state`` have that many matched subscribers, so a plant that waits for its
+``joint_states`` subscribers starts only when every listener of the answers (plant, recorder, a test) is matched.
 """
 
 from __future__ import annotations
@@ -17,6 +26,9 @@ import json
 import math
 from typing import Any
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock as RclpyClock
+from rclpy.clock import ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -37,6 +49,7 @@ from ballscrew_ros.nodes.common import (
     period_ns,
     run_node,
     sample_index,
+    stamp_from_ns,
     stream_qos,
 )
 from ballscrew_ros.physics.params import PRESETS
@@ -70,6 +83,37 @@ PARAMS = (
     Param("max_torque", 0.0, "saturation in the law (N·m); 0 = none (the plant saturates too)", lo=0.0, hi=1e9),
     Param("rate_hz", 1000.0, "control rate (Hz); must equal the plant's", lo=1.0, hi=100_000.0, read_only=True),
     Param("qos", "reliable", "reliability of the 1 kHz streams", choices=QOS_CHOICES, read_only=True),
+    Param(
+        "z_hat0",
+        0.0,
+        "initial friction-estimate state ẑ (rad), e.g. the steady deflection on a moving reference",
+        lo=-1.0,
+        hi=1.0,
+    ),
+    Param(
+        "max_gap",
+        0.1,
+        "a forward jump of the state stamps by more than this (s) resets the law, like a restart",
+        lo=0.0,
+        hi=1e6,
+        lo_open=True,
+    ),
+    Param(
+        "wait_for_subscribers",
+        0,
+        "subscribe to joint_states only when torque_command has this many subscribers",
+        lo=0,
+        hi=1000,
+        read_only=True,
+    ),
+    Param(
+        "wait_for_diag_subscribers",
+        0,
+        "... and controller_state has this many",
+        lo=0,
+        hi=1000,
+        read_only=True,
+    ),
 )
 
 
@@ -111,23 +155,48 @@ class ControllerNode(Node):
         self.stop = stop
         self.p = Params(self, PARAMS, on_change=self._reconfigure)
         self.law = make_controller(self.p["controller"], config_from_params(self.p.values))
+        self.law.reset(self.p["z_hat0"])
         self.T_ns = period_ns(self.p["rate_hz"])
         self.T = 1.0 / self.p["rate_hz"]
+        self.max_gap = round(self.p["max_gap"] / self.T)
         self.refs: dict[int, ReferenceSample] = {}
         self.pending: tuple[int, float, float] | None = None  # state waiting for its reference
+        self.pending_law: tuple[str, ControllerConfig] | None = None  # applied at the next computed sample
         self.last_k = -1
-        self.last_answer: tuple[JointState, JointState] | None = None
-        qos = stream_qos(self.p["qos"])
-        self.pub_cmd = self.create_publisher(JointState, "torque_command", qos)
-        self.pub_diag = self.create_publisher(JointState, "controller_state", qos)
+        self.last_answer: tuple[float, list[float]] | None = None  # torque and diag values of last_k
+        self.counts = {"samples": 0, "resets": 0, "switches": 0, "resends": 0, "nonfinite": 0}
+        self.switch_sample = -1
+        # pre-built messages: one sample fills fields in place (no per-sample message construction)
+        self.cmd = JointState(name=[JOINT], effort=[0.0])
+        self.diag = JointState(name=list(CONTROLLER_STATE_NAMES), position=[0.0] * len(CONTROLLER_STATE_NAMES))
+        self.qos = stream_qos(self.p["qos"])
+        self.pub_cmd = self.create_publisher(JointState, "torque_command", self.qos)
+        self.pub_diag = self.create_publisher(JointState, "controller_state", self.qos)
         self.pub_desc = self.create_publisher(String, "run_description", LATCHED_QOS)
-        self.create_subscription(JointState, "joint_states", self._on_state, qos)
-        self.create_subscription(JointTrajectory, "reference", self._on_reference, qos)
+        self.pub_status = self.create_publisher(DiagnosticArray, "diagnostics", 10)
+        self.create_subscription(JointTrajectory, "reference", self._on_reference, self.qos)
+        self.sub_state = None
+        steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
+        self._gate = self.create_timer(0.01, self._subscribe_when_ready, clock=steady)
+        self.create_timer(1.0, self._publish_status, clock=steady)
         self._describe()
         self.get_logger().info(f"controller: {self.law.name} {self._gains()}")
+        self._subscribe_when_ready()
 
-    def _gains(self) -> str:
-        c = self.law.config
+    def _subscribe_when_ready(self) -> None:
+        if self.sub_state is not None:
+            return
+        if (
+            self.pub_cmd.get_subscription_count() < self.p["wait_for_subscribers"]
+            or self.pub_diag.get_subscription_count() < self.p["wait_for_diag_subscribers"]
+        ):
+            return
+        self._gate.cancel()
+        self.sub_state = self.create_subscription(JointState, "joint_states", self._on_state, self.qos)
+        self.get_logger().info("controller: ready, listening on joint_states")
+
+    def _gains(self, law: Any = None) -> str:
+        c = (law or self.law).config
         return f"λ={c.lam:g} η={c.eta:g} φ={c.phi:g} reading={c.reading} f̂={c.friction_estimate}"
 
     def _describe(self) -> None:
@@ -135,6 +204,8 @@ class ControllerNode(Node):
             "node": "controller",
             "controller": self.law.name,
             "config": _jsonable(self.law.config.as_dict()),
+            "z_hat0": self.p["z_hat0"],
+            "switch_sample": self.switch_sample,
             "version": __version__,
         }
         self.pub_desc.publish(String(data=json.dumps(desc)))
@@ -143,11 +214,11 @@ class ControllerNode(Node):
         if not hasattr(self, "law"):
             return
         config = config_from_params(values)  # ValueError → rejected with the reason, old law kept
-        self.law = switch_controller(self.law, values["controller"], config)
-        self._describe()
-        self.get_logger().info(
-            f"controller: switched to {self.law.name} {self._gains()} at sample {self.last_k + 1}"
-        )
+        switch_controller(self.law, values["controller"], config)  # the switch itself must be possible too
+        target = self.pending_law or (self.law.name, self.law.config)
+        if (values["controller"], config) != target:
+            self.pending_law = (values["controller"], config)
+        self.max_gap = round(values["max_gap"] / self.T)
 
     # ----------------------------------------------------------------------------------------- samples
     def _on_reference(self, msg: JointTrajectory) -> None:
@@ -155,8 +226,8 @@ class ControllerNode(Node):
             return
         pt = msg.points[0]
         k = sample_index(ns_from_stamp(msg.header.stamp), self.T_ns)
-        if k <= self.last_k:
-            return
+        if k <= self.last_k and k != 0:
+            return  # already used (a restart's setpoints start again at 0)
         self.refs[k] = ReferenceSample(pt.positions[0], pt.velocities[0], pt.accelerations[0])
         if self.pending is not None and self.pending[0] == k:
             self._answer(*self.pending)
@@ -164,48 +235,93 @@ class ControllerNode(Node):
     def _on_state(self, msg: JointState) -> None:
         k = sample_index(ns_from_stamp(msg.header.stamp), self.T_ns)
         if k == self.last_k and self.last_answer is not None:  # a resend: answer again, do not compute twice
-            self.pub_cmd.publish(self.last_answer[0])
+            self.counts["resends"] += 1
+            self._publish(k, *self.last_answer)
             return
-        if k < self.last_k:
-            if k > 0:
-                return
-            self._restart()  # the plant started over from t = 0
+        if self.last_k >= 0 and (k < self.last_k or k - self.last_k > self.max_gap):
+            self._reset(k)
         sample = (k, float(msg.position[0]), float(msg.velocity[0]))
         if k in self.refs:
             self._answer(*sample)
         else:
             self.pending = sample
 
-    def _restart(self) -> None:
-        self.get_logger().info("controller: plant restarted at t = 0, resetting the law")
-        self.law.reset()
+    def _reset(self, k: int) -> None:
+        """A time jump (stamp backwards: the plant restarted; or a gap > max_gap): start the law afresh."""
+        what = "went back" if k < self.last_k else f"jumped {k - self.last_k} samples"
+        self.get_logger().warn(
+            f"controller: state stamp {what} from sample {self.last_k} to {k}: law reset (ξ = 0, ẑ = z_hat0)"
+        )
+        self.law.reset(self.p["z_hat0"])
+        self.counts["resets"] += 1
         self.last_k = -1
-        self.refs = {k: r for k, r in self.refs.items() if k >= 0}
+        self.last_answer = None
+        self.pending = None
+        self.refs = {j: r for j, r in self.refs.items() if j >= k}
+        self._publish_status()
 
     def _answer(self, k: int, theta: float, omega: float) -> None:
         self.pending = None
         ref = self.refs.pop(k)
         for old in [j for j in self.refs if j < k]:
             del self.refs[old]
-        stamp = JointState().header.stamp
-        stamp.sec, stamp.nanosec = divmod(k * self.T_ns, 1_000_000_000)
+        if self.pending_law is not None:  # a parameter change takes effect at this sample
+            name, config = self.pending_law
+            self.pending_law = None
+            self.law = switch_controller(self.law, name, config)
+            self.switch_sample = k
+            self.counts["switches"] += 1
+            self.get_logger().info(f"controller: switched to {self.law.name} {self._gains()} at sample {k}")
+            self._describe()
+            self._publish_status()
         try:
             out = self.law.compute(k * self.T, theta, omega, ref)
-            values = list(out)
+            values = [out.s, out.s_c, out.u_eq, out.u_switch, out.torque]
             torque = out.torque
         except ValueError as exc:  # non-finite input: no torque from this law (the plant's guard holds 0)
             self.get_logger().error(f"sample {k}: {exc}", throttle_duration_sec=1.0)
+            self.counts["nonfinite"] += 1
             torque = math.nan
             values = [math.nan] * len(CONTROLLER_STATE_NAMES)
-        cmd = JointState(name=[JOINT], effort=[torque])
-        cmd.header.stamp = stamp
-        diag = JointState(name=list(CONTROLLER_STATE_NAMES), position=[values[i] for i in (1, 2, 3, 4, 0)])
-        diag.header.stamp = stamp
-        diag.header.frame_id = self.law.name
-        self.pub_cmd.publish(cmd)
-        self.pub_diag.publish(diag)
         self.last_k = k
-        self.last_answer = (cmd, diag)
+        self.last_answer = (torque, values)
+        self.counts["samples"] += 1
+        self._publish(k, torque, values)
+
+    def _publish(self, k: int, torque: float, values: list[float]) -> None:
+        """torque_command first (the plant waits for it), then controller_state; both stamped t_k."""
+        sec, nanosec = divmod(k * self.T_ns, 1_000_000_000)
+        cmd, diag = self.cmd, self.diag
+        cmd.header.stamp.sec = sec
+        cmd.header.stamp.nanosec = nanosec
+        cmd.effort[0] = torque
+        self.pub_cmd.publish(cmd)
+        diag.header.stamp.sec = sec
+        diag.header.stamp.nanosec = nanosec
+        diag.header.frame_id = self.law.name
+        position = diag.position
+        for i, v in enumerate(values):
+            position[i] = v
+        self.pub_diag.publish(diag)
+
+    def _publish_status(self) -> None:
+        status = DiagnosticStatus(
+            name=f"{self.get_namespace().rstrip('/')}/controller", hardware_id="ballscrew_ros"
+        )
+        status.level = DiagnosticStatus.OK
+        status.message = self.law.name
+        values = {**self.counts, "last_sample": self.last_k, "switch_sample": self.switch_sample}
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = stamp_from_ns(max(self.last_k, 0) * self.T_ns)
+        self.pub_status.publish(msg)
+
+    def close(self) -> None:
+        self._publish_status()
+        c = self.counts
+        self.get_logger().info(
+            f"controller: done, {c['samples']} samples, {c['resets']} resets, {c['switches']} switches"
+        )
 
 
 def main(args: list[str] | None = None) -> int:

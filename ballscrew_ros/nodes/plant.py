@@ -4,9 +4,16 @@ Publishes ``joint_states`` (θ, ω, effort = torque held over the interval that 
 time t_k = k·T), subscribes ``torque_command`` (stamp = the sample it answers), publishes ``diagnostics``
 (rate, jitter, latency, missed samples, watchdog count) once a second and at the end.
 
-mode ``lockstep``: publish state k, wait for the command stamped t_k, step one period, publish ``/clock``
-t_{k+1} and state k+1 — deterministic, the same sequence of ``plant.step(u, T)`` calls as ``sim.simulate``.
-mode ``realtime``: a dedicated thread steps on a wall-clock schedule of ``rate_hz``. ``hold:=arrival`` (default)
+Start gate: the plant starts once ``joint_states`` has ``wait_for_subscribers`` matched subscribers and its own
+``torque_command`` subscription is matched to a publisher (controllers and references that gate their own
+``joint_states`` subscription on their listeners make this cover the whole graph).
+
+mode ``lockstep``: publish state k, wait for the command stamped t_k, step one period, publish state k+1 and
+``/clock`` t_{k+1} — deterministic, the same sequence of ``plant.step(u, T)`` calls as ``sim.simulate``.
+mode ``realtime``: state 0 is published (and resent) until it is answered — the loop is closed — and the
+wall-clock schedule of ``rate_hz`` starts at that answer (``wait_for_answer``; not with
+``wait_for_subscribers:=0``); from then on the plant steps on an executor timer or a dedicated thread
+(``scheduler``). ``hold:=arrival`` (default)
 applies each command from the instant it arrives (the transport delay becomes physical dead time, the step is
 split at arrivals); ``hold:=tick`` applies the latest command from the next tick on. No valid command within
 ``command_timeout`` → zero torque (counted, throttled warning). Non-finite commands are counted and replaced by
@@ -104,10 +111,16 @@ PARAMS = (
     Param(
         "resend_period",
         0.5,
-        "lockstep: republish the pending state after this long without an answer (s)",
+        "lockstep (and realtime state 0): republish the pending state after this long without an answer (s)",
         lo=0.0,
         hi=60.0,
         lo_open=True,
+    ),
+    Param(
+        "wait_for_answer",
+        True,
+        "realtime: start the wall-clock schedule when state 0 is answered (the loop is closed)",
+        read_only=True,
     ),
 )
 
@@ -153,9 +166,13 @@ class PlantNode(Node):
         self.pub_state = self.create_publisher(JointState, "joint_states", qos)
         self.pub_clock = self.create_publisher(Clock, "/clock", qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
-        self.create_subscription(JointState, "torque_command", self._on_command, qos)
-        # statistics
-        self.counts = collections.Counter(ticks=0, missed=0, late=0, timeouts=0, nonfinite=0, saturated=0)
+        self.sub_cmd = self.create_subscription(JointState, "torque_command", self._on_command, qos)
+        self.state_msg = JointState(name=[JOINT], position=[0.0], velocity=[0.0], effort=[0.0])  # filled in place
+        self.clock_msg = Clock()
+        # statistics: missed = a sample not answered within its period; overruns = wall-clock ticks skipped
+        self.counts = collections.Counter(
+            ticks=0, missed=0, late=0, overruns=0, timeouts=0, nonfinite=0, saturated=0, resends=0
+        )
         self.jitter_ns: list[int] = []
         self.latency_ns: list[int] = []
         self.published_at = np.zeros(RING, dtype=np.int64)
@@ -172,12 +189,12 @@ class PlantNode(Node):
         self.origin = 0
         self.k_wall = 0
         self.waiting_since = 0.0
+        self.awaiting_answer = False  # realtime: state 0 published, schedule not started yet
         # the plant is the clock source of sim time: its own timers run on the steady wall clock
         steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
         self._start_timer = self.create_timer(0.01, self._try_start, clock=steady)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
-        if self.p["mode"] == "lockstep":
-            self.create_timer(self.p["resend_period"] / 2, self._resend, clock=steady)
+        self.create_timer(self.p["resend_period"] / 2, self._resend, clock=steady)
         self.get_logger().info(
             f"plant: mode={self.p['mode']} rate={self.p['rate_hz']:g} Hz preset={self.p['preset']} "
             f"waiting for {self.p['wait_for_subscribers']} subscriber(s) of joint_states"
@@ -185,13 +202,13 @@ class PlantNode(Node):
 
     # ------------------------------------------------------------------------------------------ common
     def _state_msg(self) -> JointState:
-        s = self.plant.state
-        msg = JointState()
-        msg.header.stamp = stamp_from_ns(self.k * self.T_ns)
-        msg.name = [JOINT]
-        msg.position = [quantize(s.theta, self.p["encoder_resolution"])]
-        msg.velocity = [s.omega]
-        msg.effort = [self.applied]
+        """State k (θ encoder-quantized, ω, effort = torque held over the last interval), stamped t_k."""
+        theta, omega, _ = self.plant.state
+        msg = self.state_msg
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(self.k * self.T_ns, 1_000_000_000)
+        msg.position[0] = quantize(theta, self.p["encoder_resolution"])
+        msg.velocity[0] = omega
+        msg.effort[0] = self.applied
         return msg
 
     def _publish_state(self) -> None:
@@ -201,11 +218,14 @@ class PlantNode(Node):
         self.pub_state.publish(msg)
 
     def _publish_clock(self) -> None:
-        self.pub_clock.publish(Clock(clock=stamp_from_ns(self.k * self.T_ns)))
+        clock = self.clock_msg.clock
+        clock.sec, clock.nanosec = divmod(self.k * self.T_ns, 1_000_000_000)
+        self.pub_clock.publish(self.clock_msg)
 
     def _ready(self) -> bool:
+        """joint_states has its subscribers and (unless none are awaited) a torque_command publisher is matched."""
         return self.pub_state.get_subscription_count() >= self.p["wait_for_subscribers"] and (
-            self.p["wait_for_subscribers"] == 0 or self.count_publishers("torque_command") >= 1
+            self.p["wait_for_subscribers"] == 0 or self.sub_cmd.get_publisher_count() >= 1
         )
 
     def _try_start(self) -> None:
@@ -216,19 +236,27 @@ class PlantNode(Node):
         self.t_start_wall = time.perf_counter_ns()
         self.get_logger().info("plant: starting")
         self._publish_clock()
+        self.waiting_since = time.monotonic()
         if self.p["mode"] == "lockstep":
-            self.waiting_since = time.monotonic()
+            self._publish_state()
+        elif self.p["wait_for_answer"] and self.p["wait_for_subscribers"] > 0:
+            self.awaiting_answer = True  # the schedule starts with the answer to state 0 (_on_command)
             self._publish_state()
         else:
-            self.origin = time.perf_counter_ns()
-            self.k_wall = 0
+            self._start_schedule(time.perf_counter_ns())
             self._publish_state()
-            if self.p["scheduler"] == "thread":
-                self.thread = threading.Thread(target=self._realtime_loop, name="plant-1kHz", daemon=True)
-                self.thread.start()
-            else:
-                steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
-                self._tick_timer = self.create_timer(self.T, self._on_tick, clock=steady)
+
+    def _start_schedule(self, origin: int) -> None:
+        """Realtime: period k covers [origin + k·T, origin + (k+1)·T] of the wall clock."""
+        self.origin = origin
+        self.t_start_wall = origin  # the achieved rate counts from the closed loop on
+        self.k_wall = 0
+        if self.p["scheduler"] == "thread":
+            self.thread = threading.Thread(target=self._realtime_loop, name="plant-1kHz", daemon=True)
+            self.thread.start()
+        else:
+            steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
+            self._tick_timer = self.create_timer(self.T, self._on_tick, clock=steady)
 
     def _apply(self, u: float) -> float:
         applied, bad = sanitize(u, self.p["max_torque"])
@@ -266,6 +294,11 @@ class PlantNode(Node):
             self.latency_ns.append(recv - int(self.published_at[k % RING]))
         if self.p["mode"] == "lockstep":
             self._lockstep_answer(k, float(msg.effort[0]))
+        elif self.awaiting_answer:
+            if k == 0:  # the loop is closed: start the wall clock at this answer, applied from t = 0
+                self.awaiting_answer = False
+                self.arrivals.append((recv, stamp, float(msg.effort[0])))
+                self._start_schedule(recv)
         else:
             self.arrivals.append((recv, stamp, float(msg.effort[0])))
 
@@ -277,18 +310,23 @@ class PlantNode(Node):
         self.plant.step(self.applied, self.T)
         self.k += 1
         self.counts["ticks"] += 1
+        self.waiting_since = time.monotonic()
+        self._publish_state()  # the state first: it is on the critical path, /clock is not
         self._publish_clock()
         if self.k == self.n_steps:
-            self._publish_state()
             self._finish()
-            return
-        self.waiting_since = time.monotonic()
-        self._publish_state()
 
     def _resend(self) -> None:
-        if self.started and not self.finished and time.monotonic() - self.waiting_since > self.p["resend_period"]:
+        waiting = self.p["mode"] == "lockstep" or self.awaiting_answer
+        if (
+            waiting
+            and self.started
+            and not self.finished
+            and time.monotonic() - self.waiting_since > self.p["resend_period"]
+        ):
             self.get_logger().warn(f"no answer to sample {self.k} yet: republishing it", throttle_duration_sec=5.0)
             self.waiting_since = time.monotonic()
+            self.counts["resends"] += 1
             self.pub_state.publish(self._state_msg())
 
     # ---------------------------------------------------------------------------------------- realtime
@@ -326,8 +364,8 @@ class PlantNode(Node):
             return
         self._publish_state()
         behind = (time.perf_counter_ns() - self.origin) // T_ns - self.k_wall
-        if behind > 0:  # overrun of more than a period: skip the missed ticks, count them as missed
-            self.counts["missed"] += int(behind)
+        if behind > 0:  # overrun of more than a period: skip those wall-clock ticks (sim time does not jump)
+            self.counts["overruns"] += int(behind)
             self.k_wall += int(behind)
 
     def _realtime_step(self, start: int, end: int) -> None:

@@ -4,8 +4,10 @@ Synchronisation (deterministic in both plant modes): the node follows ``joint_st
 the setpoints of every sample up to k + ``lookahead`` not yet sent, each stamped with its sample time t_j = j·T.
 The controller pairs state k with the setpoint stamped t_k, so it always uses exactly the sample-k reference;
 with ``lookahead`` ≥ 1 (default) that setpoint is already there when state k arrives, which keeps the reference
-hop out of the state → command latency. Changing the reference parameters at run time takes effect for the
-samples not yet sent.
+hop out of the state → command latency. A state stamp going backwards (the plant restarted) starts the stream
+again from that sample. Changing the reference parameters at run time takes effect for the samples not yet sent.
+``wait_for_subscribers``: listen on ``joint_states`` only once ``reference`` has that many matched subscribers
+(the controller, a recorder), so the plant's start gate covers this hop too.
 """
 
 from __future__ import annotations
@@ -14,6 +16,8 @@ import json
 import math
 from typing import Any
 
+from rclpy.clock import Clock as RclpyClock
+from rclpy.clock import ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -45,6 +49,14 @@ PARAMS = (
     Param("rate_hz", 1000.0, "control rate (Hz); must equal the plant's", lo=1.0, hi=100_000.0, read_only=True),
     Param("lookahead", 1, "samples sent ahead of the latest state", lo=0, hi=1000, read_only=True),
     Param("qos", "reliable", "reliability of the 1 kHz streams", choices=QOS_CHOICES, read_only=True),
+    Param(
+        "wait_for_subscribers",
+        0,
+        "subscribe to joint_states only when reference has this many subscribers",
+        lo=0,
+        hi=1000,
+        read_only=True,
+    ),
 )
 
 
@@ -80,12 +92,22 @@ class ReferenceNode(Node):
         self.ref = build_reference(self.p.values)
         self.T_ns = period_ns(self.p["rate_hz"])
         self.T = 1.0 / self.p["rate_hz"]
+        self.lookahead = self.p["lookahead"]
         self.next_k: int | None = None  # first sample not yet published
-        qos = stream_qos(self.p["qos"])
-        self.pub = self.create_publisher(JointTrajectory, "reference", qos)
+        self.msg = reference_msg(self.ref, 0, self.T_ns, self.T)  # re-filled in place for every sample
+        self.qos = stream_qos(self.p["qos"])
+        self.pub = self.create_publisher(JointTrajectory, "reference", self.qos)
         self.pub_desc = self.create_publisher(String, "run_description", LATCHED_QOS)
-        self.create_subscription(JointState, "joint_states", self._on_state, qos)
+        self.sub_state = None
+        steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
+        self._gate = self.create_timer(0.01, self._subscribe_when_ready, clock=steady)
         self._describe()
+        self._subscribe_when_ready()
+
+    def _subscribe_when_ready(self) -> None:
+        if self.sub_state is None and self.pub.get_subscription_count() >= self.p["wait_for_subscribers"]:
+            self._gate.cancel()
+            self.sub_state = self.create_subscription(JointState, "joint_states", self._on_state, self.qos)
 
     def _rebuild(self, values: dict[str, Any]) -> None:
         self.ref = build_reference(values)  # raises ValueError → the change is rejected, old reference stays
@@ -98,14 +120,21 @@ class ReferenceNode(Node):
 
     def _on_state(self, msg: JointState) -> None:
         k = sample_index(ns_from_stamp(msg.header.stamp), self.T_ns)
-        if self.next_k is None or k < self.next_k - 1 - self.p["lookahead"]:
+        last = k + self.lookahead
+        if self.next_k is None or k < self.next_k - 1 - self.lookahead:
             self.next_k = k  # first state, or the plant was restarted from an earlier time
-        last = k + self.p["lookahead"]
-        if self.next_k > last:  # a repeated state (lockstep resend): the setpoints may have been lost, resend
+        elif self.next_k > last:  # a repeated state (lockstep resend): the setpoints may have been lost, resend
             self.next_k = k
+        out, point, sample, T_ns, T = self.msg, self.msg.points[0], self.ref.sample, self.T_ns, self.T
         while self.next_k <= last:
-            self.pub.publish(reference_msg(self.ref, self.next_k, self.T_ns, self.T))
-            self.next_k += 1
+            j = self.next_k
+            theta, omega, alpha = sample(j * T)
+            out.header.stamp.sec, out.header.stamp.nanosec = divmod(j * T_ns, 1_000_000_000)
+            point.positions[0] = theta
+            point.velocities[0] = omega
+            point.accelerations[0] = alpha
+            self.pub.publish(out)
+            self.next_k = j + 1
 
 
 def main(args: list[str] | None = None) -> int:
