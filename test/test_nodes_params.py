@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import Collector, ros_args, unique_by_stamp, wait_until
+from conftest import Collector, ros_args, stamp_ns, unique_by_stamp, wait_until
 
 from ballscrew_ros.control import ControllerConfig, make_controller, switch_controller
 from ballscrew_ros.physics.plant import BallScrewPlant
@@ -15,10 +15,17 @@ from ballscrew_ros.reference import Step
 pytestmark = pytest.mark.ros
 
 
+_CLIENTS: dict[tuple[object, str], object] = {}
+
+
 def _client(node, name: str, srv_type):
-    client = node.create_client(srv_type, name)
-    assert client.wait_for_service(timeout_sec=30), f"{name} not available"
-    return client
+    """A service client of ``node`` for ``name``, discovered once and reused (a call is then one round trip)."""
+    key = (node, name)
+    if key not in _CLIENTS:
+        client = node.create_client(srv_type, name)
+        assert client.wait_for_service(timeout_sec=30), f"{name} not available"
+        _CLIENTS[key] = client
+    return _CLIENTS[key]
 
 
 def _call(client, request, timeout: float = 10.0):
@@ -85,28 +92,46 @@ def test_start_up_with_an_invalid_value_fails_with_the_reason(start_node) -> Non
 
 
 def test_runtime_swap_is_bumpless_and_matches_offline_switch(start_node, ros_node) -> None:
-    """Swap smc → fsmc through the parameter service mid-run (lockstep); the run equals an offline switch."""
+    """Swap smc → fsmc through the parameter service mid-run (lockstep); the run equals an offline switch.
+
+    The switch sample k_s is taken from the recorded data (the first controller_state stamp naming fsmc), and
+    the controller reports the same k_s as ``switch_sample`` in its diagnostics.
+    """
+    from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
 
     duration, n = 1.0, 1000
     states = Collector(ros_node, JointState, "joint_states")
     diag = Collector(ros_node, JointState, "controller_state")
-    start_node("controller", *ros_args(controller="smc"))
-    start_node("reference", *ros_args(type="step", amplitude_mm=1.0))
-    assert wait_until(lambda: diag.sub.get_publisher_count() > 0, 30)
-    # slow the lockstep loop down only by the test's own pace: resend guards against nothing being lost
+    status = Collector(ros_node, DiagnosticArray, "diagnostics")
+    # the controller listens only once the plant and this test are matched on its outputs
+    start_node("controller", *ros_args(controller="smc", wait_for_subscribers=1, wait_for_diag_subscribers=1))
+    start_node("reference", *ros_args(type="step", amplitude_mm=1.0, wait_for_subscribers=1))
+    from rcl_interfaces.srv import SetParameters
+
+    _client(ros_node, "/controller/set_parameters", SetParameters)  # discovered before the run starts
     plant = start_node("plant", *ros_args(mode="lockstep", duration=duration, wait_for_subscribers=3))
-    assert states.wait_for(150, 30), plant.log()
+    assert states.wait_for(150, 60), plant.log()
     (result,) = set_params(ros_node, "controller", controller="fsmc")
     assert result.successful, result.reason
     assert plant.wait(60) == 0, plant.log()
     assert diag.wait_for(n, 10)
     states.messages = unique_by_stamp(states.messages)  # lockstep resends repeat samples verbatim
     diag.messages = unique_by_stamp(diag.messages)
+    T_NS = 1_000_000
+    for msgs in (states.messages, diag.messages):
+        assert [stamp_ns(m) for m in msgs[: n + 1]] == list(range(0, (n + 1) * T_NS, T_NS)), "a sample is missing"
     laws = [m.header.frame_id for m in diag.messages[:n]]
-    k_s = laws.index("fsmc")
+    k_s = stamp_ns(next(m for m in diag.messages if m.header.frame_id == "fsmc")) // T_NS
     assert 0 < k_s < n - 50, f"the swap landed at sample {k_s}; the run was too fast to swap mid-run"
     assert set(laws[:k_s]) == {"smc"} and set(laws[k_s:]) == {"fsmc"}
+
+    def controller_status() -> dict[str, str]:
+        found = [st for m in status.messages for st in m.status if st.name.endswith("controller")]
+        return {kv.key: kv.value for kv in found[-1].values} if found else {}
+
+    assert wait_until(lambda: controller_status().get("switches") == "1", 5), controller_status()
+    assert controller_status()["switch_sample"] == str(k_s)
 
     # the same run offline: smc for k < k_s, then switch_controller (ξ, e_{k-1}, ẑ carried over)
     ref, plant_offline = Step(amplitude_mm=1.0), BallScrewPlant()
