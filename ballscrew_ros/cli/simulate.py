@@ -9,6 +9,7 @@ import sys
 
 from ballscrew_ros.control import CONTROLLERS, ControllerConfig
 from ballscrew_ros.control.config import BOUND_VELOCITIES, FRICTION_ESTIMATES, READINGS
+from ballscrew_ros.physics.encoder import resolution
 
 
 def add_config_arguments(p: argparse.ArgumentParser) -> None:
@@ -19,11 +20,15 @@ def add_config_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--bound-velocity", choices=BOUND_VELOCITIES, help="velocity of F̃ (default reference)")
     p.add_argument("--sampling-aware", action="store_true", help="widen φ to what the sample period allows")
     p.add_argument("--max-torque", type=float, help="torque saturation (N·m)")
+    p.add_argument("--fuzzy-s-scale", type=float, help="FSMC input scale of s (rad/s, default 2)")
+    p.add_argument("--fuzzy-sc-scale", type=float, help="FSMC input scale of s_c (rad/s, default 2)")
+    p.add_argument("--fuzzy-out-scale", type=float, help="FSMC output scale (N·m, default 10)")
 
 
 def config_overrides(args: argparse.Namespace) -> dict[str, object]:
     out: dict[str, object] = {}
-    for name in ("reading", "friction_estimate", "bound_velocity", "max_torque"):
+    for name in ("reading", "friction_estimate", "bound_velocity", "max_torque", "fuzzy_s_scale", "fuzzy_sc_scale",
+                 "fuzzy_out_scale"):  # fmt: skip
         if getattr(args, name) is not None:
             out[name] = getattr(args, name)
     if args.sampling_aware:
@@ -44,6 +49,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--from-rest", action="store_true", help="sine: start at rest, not on the reference")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     p.add_argument("--out", help="save all arrays to this .npz file")
+    p.add_argument("--encoder-counts", type=float, help="quantize the measured θ to 2π/counts rad (default ideal)")
     add_config_arguments(p)
     args = p.parse_args(argv)
     try:
@@ -52,7 +58,8 @@ def main(argv: list[str] | None = None) -> int:
             params["frequency_hz"] = args.frequency_hz
         ref = make_reference(args.reference, **params)
         cfg = ControllerConfig.for_controller(args.controller, **config_overrides(args))
-        res = run(args.controller, ref, args.duration, args.rate_hz, cfg,
+        q = None if args.encoder_counts is None else resolution(args.encoder_counts)
+        res = run(args.controller, ref, args.duration, args.rate_hz, cfg, encoder_resolution=q,
                   start_on_reference=args.reference == "sine" and not args.from_rest)  # fmt: skip
     except (ValueError, SimulationDiverged) as exc:
         print(f"error: {exc}", file=sys.stderr)
