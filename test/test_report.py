@@ -65,11 +65,13 @@ def test_report_has_every_section_from_ros_bags(report_dir: Path) -> None:
     assert names | {"dbb_1.png"} == {p.name for p in (report_dir / "figures").iterdir()}
     for name in names:
         assert f"](figures/{name})" in md
-    # the lockstep graph reproduces the offline 1 kHz loop bit for bit on the step (both start at rest)
+    # the lockstep graph reproduces the offline 1 kHz loop bit for bit (sines: plant and ẑ start on the reference)
+    expected = {"step_1mm": 50, "sine_0.01mm": 325, "sine_5mm": 325, "sine_1mm_1hz": 100}
     for c in rp.CONTROLLERS:
-        row = re.search(rf"\| {c} \| step_1mm \| (\d+) \| 50 \| (\S+) \| (\S+) \| (\S+) \|", md)
-        assert row is not None, f"no ROS-vs-offline check row for {c}"
-        assert int(row.group(1)) > 0 and row.group(2, 3, 4) == ("0", "0", "0"), row.group(0)
+        for s, n in expected.items():
+            row = re.search(rf"\| {c} \| {s} \| (\d+) \| {n} \| (\S+) \| (\S+) \| (\S+) \|", md)
+            assert row is not None, f"no ROS-vs-offline check row for {c} {s}"
+            assert int(row.group(1)) > 0 and row.group(2, 3, 4) == ("0", "0", "0"), row.group(0)
     # parameters and versions
     for text in ("Table 1", "Table 2", "§6 gains", "output MF PB", "rclpy", "numpy"):
         assert text in md

@@ -107,30 +107,40 @@ def record_from_sim(result: Any, scenario: str, source: str = "offline") -> RunR
     )
 
 
-def record_from_bag(run: Any, source: str = "ROS graph", scenario: str | None = None) -> RunRecord:
-    """A :class:`RunRecord` of a :class:`ballscrew_ros.bag.Run` (figures by ``bag.figures.run_figures``).
+def record_from_bag(
+    run: Any, source: str = "ROS graph", scenario: str | None = None, until: float | None = None
+) -> RunRecord:
+    """A :class:`RunRecord` of a :class:`ballscrew_ros.bag.Run`: :func:`ballscrew_ros.metrics.summarize` (plus the
+    amplitude ratio of a sine), as ``bag.figures.run_figures`` computes them, on the rows with error and torque.
 
-    Rows without error or torque (the last state, which no command answers) are left out.
+    ``until`` (s) keeps only samples t < until: the n = duration/T samples an offline run of that duration has
+    (a lockstep graph also answers the final state t = n·T). ``scenario`` names the run and supplies the
+    reference when the bag lost its run description.
     """
     from ballscrew_ros import metrics
-    from ballscrew_ros.bag.figures import reference_description, run_figures, scenario_name
+    from ballscrew_ros.bag import BagError
+    from ballscrew_ros.bag.figures import reference_description, scenario_name
 
     e, u, v = run.error_m, run.torque, run.omega_r
     ok = np.isfinite(e) & np.isfinite(u) & np.isfinite(v)
-    figures = run_figures(run)
+    if until is not None:
+        ok &= run.t < until
+    if ok.sum() < 2:
+        raise BagError(f"{run.path}: fewer than 2 samples with error and torque")
+    t = run.t[ok]
+    figures: dict[str, Any] = metrics.summarize(t, e[ok], u[ok], v[ok])
     ref = reference_description(run)
     if not ref and scenario in SCENARIOS:  # the bag lost its run description: the caller knows the reference
         ref = SCENARIOS[scenario].describe()
-        if ref["type"] == "sine" and ok.sum() >= 2:
-            figures["amplitude_ratio"] = metrics.amplitude_ratio(
-                run.t[ok], run.x[ok], run.x_r[ok], float(ref["frequency_hz"])
-            )
+    if ref.get("type") == "sine" and "frequency_hz" in ref:
+        figures["amplitude_ratio"] = metrics.amplitude_ratio(t, run.x[ok], run.x_r[ok], float(ref["frequency_hz"]))
+    figures["samples"] = int(ok.sum())
     return RunRecord(
         controller=run.controller,
         scenario=scenario or scenario_name(run),
         source=source,
         rate_hz=1.0 / run.dt,
-        t=run.t[ok],
+        t=t,
         error_m=e[ok],
         torque=u[ok],
         x=run.x[ok],

@@ -243,7 +243,8 @@ def _ros_once(job: Job) -> rp.RunRecord:
             f.close()
         lock.close()
     mode = "realtime" if job.realtime else "lockstep"
-    rec = rp.record_from_bag(load(bag), f"ROS graph 1 kHz {mode}", job.scenario)
+    until = (round(job.duration * 1000.0) - 0.5) / 1000.0  # the samples k < n of an offline run
+    rec = rp.record_from_bag(load(bag), f"ROS graph 1 kHz {mode}", job.scenario, until)
     return _envelope(replace(rec, checks=_cross_check(rec, job)))
 
 
