@@ -1,4 +1,11 @@
-"""Realtime mode over real DDS: watchdog on a killed controller, NaN/inf/oversized commands, closed-loop step."""
+"""Realtime mode over real DDS: watchdog on a killed controller, NaN/inf/oversized commands, closed-loop step.
+
+Robust on a loaded machine by construction, not by slack: every node subscribes to ``joint_states`` only once its
+own outputs are matched, the plant starts only when its ``joint_states`` listeners are there, and the wall-clock
+schedule starts at the answer to state 0 (the loop is closed). The settling band is the offline prediction for
+the delay and missed-sample figures the plant measured in that same run; rate/latency targets are in
+``benchmarks/loop.py``, not here.
+"""
 
 from __future__ import annotations
 
@@ -7,7 +14,7 @@ import signal
 
 import numpy as np
 import pytest
-from conftest import Collector, ros_args, wait_until
+from conftest import Collector, ros_args, stamp_ns, wait_until
 
 from ballscrew_ros import sim
 from ballscrew_ros.control import ControllerConfig
@@ -18,8 +25,12 @@ pytestmark = pytest.mark.ros
 
 
 def _plant_stats(diagnostics: Collector) -> dict[str, float]:
-    status = diagnostics.messages[-1].status[0]
-    return {kv.key: float(kv.value) for kv in status.values}
+    """The newest plant status on ``diagnostics`` (the controller publishes its own there too); {} if none yet."""
+    for msg in reversed(diagnostics.messages):
+        for st in msg.status:
+            if st.name.endswith("plant"):
+                return {kv.key: float(kv.value) for kv in st.values}
+    return {}
 
 
 def test_watchdog_zeroes_torque_when_the_controller_is_killed(start_node, ros_node) -> None:
@@ -29,10 +40,12 @@ def test_watchdog_zeroes_torque_when_the_controller_is_killed(start_node, ros_no
     states = Collector(ros_node, JointState, "joint_states")
     diagnostics = Collector(ros_node, DiagnosticArray, "diagnostics")
     plant = start_node("plant", *ros_args(wait_for_subscribers=3, command_timeout=0.02))
-    controller = start_node("controller", *ros_args(controller="smc"))
-    start_node("reference", *ros_args(type="step", amplitude_mm=1.0))
-    assert states.wait_for(300, 30), plant.log()
-    assert any(m.effort[0] != 0.0 for m in states.messages[-100:]), "the controller never drove the plant"
+    controller = start_node("controller", *ros_args(controller="smc", wait_for_subscribers=1))
+    start_node("reference", *ros_args(type="step", amplitude_mm=1.0, wait_for_subscribers=1))
+    assert states.wait_for(300, 60), plant.log()
+    # the schedule started with the answer to state 0, so the controller drove the plant from sample 1 on
+    assert states.messages[1].effort[0] != 0.0, "the controller never drove the plant"
+    assert any(m.effort[0] != 0.0 for m in states.messages[-100:]), "the controller stopped driving the plant"
     controller.signal(signal.SIGKILL)
     controller.wait(10)
     n_kill = len(states)
@@ -41,7 +54,7 @@ def test_watchdog_zeroes_torque_when_the_controller_is_killed(start_node, ros_no
     tail = [m.effort[0] for m in states.messages[n_kill + 50 : n_kill + 300]]
     assert tail == [0.0] * len(tail)
     assert diagnostics.wait_for(1, 5)
-    assert wait_until(lambda: _plant_stats(diagnostics)["timeouts"] >= 100, 5), _plant_stats(diagnostics)
+    assert wait_until(lambda: _plant_stats(diagnostics).get("timeouts", 0) >= 100, 5), _plant_stats(diagnostics)
     assert plant.poll() is None
     assert "command timeout" in plant.log()
 
@@ -55,7 +68,10 @@ def test_non_finite_commands_never_reach_the_physics(start_node, ros_node) -> No
     states = Collector(ros_node, JointState, "joint_states")
     diagnostics = Collector(ros_node, DiagnosticArray, "diagnostics")
     pub = ros_node.create_publisher(JointState, "torque_command", stream_qos())
-    plant = start_node("plant", *ros_args(wait_for_subscribers=1, max_torque=20.0, command_timeout=1.0))
+    # no wait_for_answer: this test answers by hand, and its first answer starts the loop
+    plant = start_node(
+        "plant", *ros_args(wait_for_subscribers=1, max_torque=20.0, command_timeout=1.0, wait_for_answer=False)
+    )
     assert states.wait_for(1, 30), plant.log()
 
     def command(u: float, count: int = 100) -> list[float]:
@@ -78,7 +94,7 @@ def test_non_finite_commands_never_reach_the_physics(start_node, ros_node) -> No
     assert set(command(math.inf)) == {0.0}
     assert set(command(-1e9)) == {-20.0}  # saturation at max_torque
     assert all(math.isfinite(m.position[0]) and math.isfinite(m.velocity[0]) for m in states.messages)
-    assert wait_until(lambda: diagnostics.messages and _plant_stats(diagnostics)["nonfinite"] >= 150, 5)
+    assert wait_until(lambda: _plant_stats(diagnostics).get("nonfinite", 0) >= 150, 5)
     assert _plant_stats(diagnostics)["saturated"] >= 50
     assert plant.poll() is None, plant.log()
 
@@ -89,37 +105,81 @@ STEP_DURATION = 1.5
 SETTLED_AFTER = 0.5  # s: the band is taken over [SETTLED_AFTER, STEP_DURATION]
 
 
-def offline_band(delay: float) -> float:
+def offline_band(delay: float, missed: float = 0.0, seed: int = 0) -> float:
     """Offline 1 kHz max |e| (m) over the settled window, with every command applied ``delay`` periods late.
 
     The same Controller.compute / plant.step calls as sim.simulate; the held torque switches from u_{k-1} to
-    u_k at t_k + delay·T (0 ≤ delay ≤ 1), the realtime plant's ``hold:=arrival`` with a constant latency.
+    u_k at t_k + delay·T (0 ≤ delay ≤ 1), the realtime plant's ``hold:=arrival`` with a constant latency. A
+    fraction ``missed`` of the samples (drawn with ``seed``) is answered only after its period: u_{k-1} is held
+    over the whole period k, as the realtime plant does when an answer is late.
     """
     from ballscrew_ros.control import make_controller
     from ballscrew_ros.physics.plant import BallScrewPlant
 
     T = 1e-3
+    n = round(STEP_DURATION / T)
+    late = np.random.default_rng(seed).random(n) < missed
     law = make_controller("smc", ControllerConfig.for_controller("smc", **STEP_CONFIG))
     plant, ref, u_prev, errors = BallScrewPlant(), Step(amplitude_mm=1.0), 0.0, []
-    for k in range(round(STEP_DURATION / T)):
+    for k in range(n):
         theta, omega, _ = plant.state
         r = ref.sample(k * T)
         errors.append(theta - r.theta if k * T >= SETTLED_AFTER else 0.0)
         u = law.compute(k * T, theta, omega, r).torque
-        if delay > 0.0:
-            plant.step(u_prev, delay * T)
-        if delay < 1.0:
-            plant.step(u, (1.0 - delay) * T)
+        if late[k]:
+            plant.step(u_prev, T)
+        else:
+            if delay > 0.0:
+                plant.step(u_prev, delay * T)
+            if delay < 1.0:
+                plant.step(u, (1.0 - delay) * T)
         u_prev = u
     return float(np.max(np.abs(errors))) * MECHANICS.l_p
 
 
-def test_realtime_step_settles_in_the_band_the_offline_simulator_predicts(start_node, ros_node) -> None:
-    """The realtime loop (transport delay inside the sample) settles in the band the offline simulator predicts.
+def replay(timing: dict[str, np.ndarray], computed: set[int]) -> tuple[np.ndarray, np.ndarray]:
+    """The offline closed loop (sim.simulate's Controller.compute / plant.step calls) with this run's timing.
 
-    Prediction: offline max |e| after SETTLED_AFTER with a latency of up to one period (the realtime plant
-    applies a command when it arrives); the loop is chaotic (numerics.md: metrics move 10-20 % with details), so
-    the realtime run must stay within 1.5× the one-period-delay band. Figures are printed (pytest -s).
+    ``timing`` is the plant's ``timing_log``: in which period, at which offset, each answer arrived, and which
+    periods the watchdog zeroed. The law computes u_k from the replayed state k for each sample the controller
+    answered (``computed``, from controller_state); the plant holds it from its measured arrival on, split exactly
+    as the realtime plant splits a period (:func:`hold_steps`). Returns the replayed θ_k, ω_k.
+    """
+    from ballscrew_ros.control import make_controller
+    from ballscrew_ros.nodes.plant import hold_steps, sanitize
+    from ballscrew_ros.physics.plant import BallScrewPlant
+
+    T_ns, n = int(timing["period_ns"]), int(timing["samples"])
+    T, max_torque = 1e-3, float(timing["max_torque"])
+    assert T_ns == 1_000_000 and str(timing["hold"]) == "arrival"
+    arrivals: dict[int, list[tuple[int, int]]] = {}
+    for j, offset, k in timing["arrivals"]:
+        arrivals.setdefault(int(j), []).append((int(offset), int(k)))
+    timeouts = set(timing["timeouts"].tolist())
+    law = make_controller("smc", ControllerConfig.for_controller("smc", **STEP_CONFIG))
+    plant, ref, held, u = BallScrewPlant(), Step(amplitude_mm=1.0), 0.0, {}
+    theta, omega = np.empty(n), np.empty(n)
+    for j in range(n):
+        theta[j], omega[j], _ = plant.state
+        if j in computed:
+            u[j] = law.compute(j * T, theta[j], omega[j], ref.sample(j * T)).torque
+        if j in timeouts:  # the watchdog: zero torque over the whole period, arrivals ignored
+            held, segments = 0.0, []
+        else:
+            segments = [(off, sanitize(u[k], max_torque)[0]) for off, k in arrivals.get(j, [])]
+        calls, held = hold_steps(held, segments, T_ns, T)
+        for torque, dt in calls:
+            plant.step(torque, dt)
+    return theta, omega
+
+
+def test_realtime_step_is_the_offline_simulation_with_the_measured_timing(start_node, ros_node, tmp_path) -> None:
+    """The realtime loop (transport delay inside the sample) is the offline simulator with this run's timing.
+
+    The plant logs when each answer arrived (``timing_log``); the offline loop replayed with that timing must
+    reproduce the realtime trajectory bit for bit, on an idle or a loaded machine alike, so the realtime run
+    settles exactly in the band the simulator predicts for its measured delays. The zero-delay and one-period
+    delay bands are printed with the loop figures (pytest -s) to show how much the transport delay changes.
     """
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
@@ -131,17 +191,28 @@ def test_realtime_step_settles_in_the_band_the_offline_simulator_predicts(start_
     )
     band = float(np.max(np.abs(offline.error[offline.t >= SETTLED_AFTER]))) * l_p  # m, no delay
     assert offline_band(0.0) == band  # the delayed replay is the simulator's code path
-    band_delayed = offline_band(1.0)
 
     states = Collector(ros_node, JointState, "joint_states")
     refs = Collector(ros_node, JointTrajectory, "reference")
+    diag = Collector(ros_node, JointState, "controller_state")
     diagnostics = Collector(ros_node, DiagnosticArray, "diagnostics")
-    plant = start_node("plant", *ros_args(wait_for_subscribers=3, duration=STEP_DURATION))
-    start_node("controller", *ros_args(controller="smc", **STEP_CONFIG))
-    start_node("reference", *ros_args(type="step", amplitude_mm=1.0))
+    log = tmp_path / "timing.npz"
+    plant = start_node("plant", *ros_args(wait_for_subscribers=3, duration=STEP_DURATION, timing_log=str(log)))
+    start_node(
+        "controller",
+        *ros_args(controller="smc", wait_for_subscribers=1, wait_for_diag_subscribers=1, **STEP_CONFIG),
+    )
+    start_node("reference", *ros_args(type="step", amplitude_mm=1.0, wait_for_subscribers=2))
     assert plant.wait(60) == 0, plant.log()
-    assert wait_until(lambda: diagnostics.messages and diagnostics.messages[-1].status[0].message == "finished", 5)
-    stats = _plant_stats(diagnostics)
+    assert wait_until(lambda: any(st.message == "finished" for m in diagnostics.messages for st in m.status), 5)
+    stats = next(
+        {kv.key: float(kv.value) for kv in st.values}
+        for m in reversed(diagnostics.messages)
+        for st in m.status
+        if st.name.endswith("plant") and st.message == "finished"
+    )
+    n = round(STEP_DURATION * 1000)
+    assert states.wait_for(n + 1, 10), (len(states), stats)
     ref_by_stamp = {(m.header.stamp.sec, m.header.stamp.nanosec): m.points[0].positions[0] for m in refs.messages}
     t, e = [], []
     for m in states.messages:
@@ -150,16 +221,25 @@ def test_realtime_step_settles_in_the_band_the_offline_simulator_predicts(start_
             t.append(key[0] + key[1] * 1e-9)
             e.append((m.position[0] - ref_by_stamp[key]) * l_p)
     t, e = np.array(t), np.array(e)
-    assert len(t) > 0.9 * STEP_DURATION * 1000, (len(t), stats)
+    assert len(t) == n + 1, (len(t), stats)  # the gates: every state and every setpoint was received
     settled = np.max(np.abs(e[t >= SETTLED_AFTER]))
+
+    with np.load(log) as f:
+        timing = {k: f[k] for k in f.files}
+    computed = {stamp_ns(m) // 1_000_000 for m in diag.messages}
+    theta, omega = replay(timing, computed)
+    np.testing.assert_array_equal([m.position[0] for m in states.messages[:n]], theta)
+    np.testing.assert_array_equal([m.velocity[0] for m in states.messages[:n]], omega)
+    replayed = np.max(np.abs(theta - offline.reference)[offline.t >= SETTLED_AFTER]) * l_p
+    assert settled == replayed
+    # the delay mattered (the realtime run is no copy of the zero-delay simulation)
+    assert not np.array_equal(theta, offline.theta)
+    delays = [(j - k) + off * 1e-6 for j, off, k in timing["arrivals"]]
     print(
-        f"\nstep 1 mm, sampling-aware SMC: offline band {band * 1e6:.3f} µm (one-period delay "
-        f"{band_delayed * 1e6:.3f} µm), realtime max |e| after "
-        f"{SETTLED_AFTER} s {settled * 1e6:.3f} µm, final {e[-1] * 1e6:+.3f} µm; "
-        f"rate {stats['rate_hz']:.0f} Hz, missed {stats['missed']:.0f}, latency p50/p99 "
-        f"{stats['latency_us_p50']:.0f}/{stats['latency_us_p99']:.0f} µs"
-    )
-    assert settled <= 1.5 * band_delayed, (
-        f"realtime max |e| {settled * 1e6:.3f} µm outside 1.5 x the predicted {band_delayed * 1e6:.3f} µm; "
-        f"loop: {stats}"
+        f"\nstep 1 mm, sampling-aware SMC: realtime max |e| after {SETTLED_AFTER} s {settled * 1e6:.3f} µm "
+        f"(= offline replay with this run's timing; offline zero-delay band {band * 1e6:.3f} µm, one-period "
+        f"delay {offline_band(1.0) * 1e6:.3f} µm); final {e[-1] * 1e6:+.3f} µm; answer delay after the period "
+        f"start p50/p99 {np.percentile(delays, 50):.2f}/{np.percentile(delays, 99):.2f} T; rate "
+        f"{stats['rate_hz']:.0f} Hz, missed {stats['missed']:.0f}, watchdog {stats['timeouts']:.0f}, "
+        f"latency p50/p99 {stats['latency_us_p50']:.0f}/{stats['latency_us_p99']:.0f} µs"
     )

@@ -1,7 +1,8 @@
 """Helpers shared by the nodes: QoS profiles, declared parameters with validation, stamps, the stoppable spin loop.
 
 Topic names are relative (a namespace gives a second axis). QoS choice (figures in ``benchmarks/loop.py``): the
-1 kHz streams are RELIABLE, KEEP_LAST, VOLATILE. Over loopback shared memory a reliable sample costs the same as a
+1 kHz streams are RELIABLE, KEEP_LAST 1000 (a second of samples: a process stalled for up to a second on a
+loaded machine loses nothing), VOLATILE. Over loopback shared memory a reliable sample costs the same as a
 best-effort one when nothing is lost, and lockstep needs every sample; the ``qos`` parameter switches the streams
 to BEST_EFFORT for comparison. ``run_description`` is TRANSIENT_LOCAL so late joiners (the recorder) get it.
 """
@@ -29,7 +30,7 @@ CONTROLLER_STATE_NAMES = ("s", "s_c", "u_eq", "u_switch", "torque")
 """Order of the values in ``controller_state.position``."""
 
 QOS_CHOICES = ("reliable", "best_effort")
-STREAM_DEPTH = 100
+STREAM_DEPTH = 1000  # 1 s at 1 kHz: a process stalled for up to a second loses no sample
 
 
 def stream_qos(reliability: str = "reliable", depth: int = STREAM_DEPTH) -> QoSProfile:

@@ -42,6 +42,7 @@ from ballscrew_ros.nodes.common import (
     JOINT,
     LATCHED_QOS,
     QOS_CHOICES,
+    STREAM_DEPTH,
     Param,
     Params,
     StopFlag,
@@ -160,9 +161,10 @@ class ControllerNode(Node):
         self.T = 1.0 / self.p["rate_hz"]
         self.max_gap = round(self.p["max_gap"] / self.T)
         self.refs: dict[int, ReferenceSample] = {}
-        self.pending: tuple[int, float, float] | None = None  # state waiting for its reference
+        self.pending: dict[int, tuple[float, float]] = {}  # states waiting for their reference, answered in order
         self.pending_law: tuple[str, ControllerConfig] | None = None  # applied at the next computed sample
-        self.last_k = -1
+        self.last_k = -1  # last sample answered
+        self.last_state = -1  # last state received
         self.last_answer: tuple[float, list[float]] | None = None  # torque and diag values of last_k
         self.counts = {"samples": 0, "resets": 0, "switches": 0, "resends": 0, "nonfinite": 0}
         self.switch_sample = -1
@@ -229,8 +231,8 @@ class ControllerNode(Node):
         if k <= self.last_k and k != 0:
             return  # already used (a restart's setpoints start again at 0)
         self.refs[k] = ReferenceSample(pt.positions[0], pt.velocities[0], pt.accelerations[0])
-        if self.pending is not None and self.pending[0] == k:
-            self._answer(*self.pending)
+        if self.pending:
+            self._drain()
 
     def _on_state(self, msg: JointState) -> None:
         k = sample_index(ns_from_stamp(msg.header.stamp), self.T_ns)
@@ -238,30 +240,42 @@ class ControllerNode(Node):
             self.counts["resends"] += 1
             self._publish(k, *self.last_answer)
             return
-        if self.last_k >= 0 and (k < self.last_k or k - self.last_k > self.max_gap):
-            self._reset(k)
-        sample = (k, float(msg.position[0]), float(msg.velocity[0]))
-        if k in self.refs:
-            self._answer(*sample)
-        else:
-            self.pending = sample
+        last, self.last_state = self.last_state, k
+        if last >= 0 and (k < last or k - last > self.max_gap):
+            self._reset(k, last)
+        if not self.pending and k in self.refs:
+            self._answer(k, float(msg.position[0]), float(msg.velocity[0]))
+            return
+        self.pending[k] = (float(msg.position[0]), float(msg.velocity[0]))
+        if len(self.pending) > STREAM_DEPTH:  # a setpoint that never came (1 s): give up on the oldest state
+            oldest = min(self.pending)
+            del self.pending[oldest]
+            self.get_logger().warn(f"controller: no reference for sample {oldest}: not answered")
+        self._drain()
 
-    def _reset(self, k: int) -> None:
+    def _drain(self) -> None:
+        """Answer the pending states, oldest first, as long as their setpoints are there."""
+        while self.pending:
+            k = min(self.pending)
+            if k not in self.refs:
+                return
+            self._answer(k, *self.pending.pop(k))
+
+    def _reset(self, k: int, last: int) -> None:
         """A time jump (stamp backwards: the plant restarted; or a gap > max_gap): start the law afresh."""
-        what = "went back" if k < self.last_k else f"jumped {k - self.last_k} samples"
+        what = "went back" if k < last else f"jumped {k - last} samples"
         self.get_logger().warn(
-            f"controller: state stamp {what} from sample {self.last_k} to {k}: law reset (ξ = 0, ẑ = z_hat0)"
+            f"controller: state stamp {what} from sample {last} to {k}: law reset (ξ = 0, ẑ = z_hat0)"
         )
         self.law.reset(self.p["z_hat0"])
         self.counts["resets"] += 1
         self.last_k = -1
         self.last_answer = None
-        self.pending = None
+        self.pending.clear()
         self.refs = {j: r for j, r in self.refs.items() if j >= k}
         self._publish_status()
 
     def _answer(self, k: int, theta: float, omega: float) -> None:
-        self.pending = None
         ref = self.refs.pop(k)
         for old in [j for j in self.refs if j < k]:
             del self.refs[old]

@@ -117,6 +117,13 @@ PARAMS = (
         lo_open=True,
     ),
     Param(
+        "timing_log",
+        "",
+        "realtime: write every command arrival (period, offset ns, sample answered) and watchdog period to this "
+        ".npz at the end, for an exact offline replay; empty = off",
+        read_only=True,
+    ),
+    Param(
         "wait_for_answer",
         True,
         "realtime: start the wall-clock schedule when state 0 is answered (the loop is closed)",
@@ -132,6 +139,27 @@ def sanitize(u: float, max_torque: float) -> tuple[float, bool]:
     if not math.isfinite(u):
         return 0.0, True
     return min(max(u, -max_torque), max_torque), False
+
+
+def hold_steps(
+    held: float, segments: list[tuple[int, float]], T_ns: int, T: float
+) -> tuple[list[tuple[float, float]], float]:
+    """The ``plant.step(u, dt)`` calls of one realtime period (zero-order hold switched at arrivals).
+
+    ``segments`` are (offset ns within the period, torque from then on) in arrival order; ``held`` is the torque
+    held when the period starts. Returns the (u, dt) calls and the torque held at the end. A period without
+    arrivals is one ``step(held, T)``, exactly as in lockstep and ``sim.simulate``.
+    """
+    calls: list[tuple[float, float]] = []
+    t = 0
+    for offset, u in segments:
+        if offset > t:
+            calls.append((held, (offset - t) * 1e-9))
+            t = offset
+        held = u
+    if t < T_ns:
+        calls.append((held, T if t == 0 else (T_ns - t) * 1e-9))
+    return calls, held
 
 
 def percentiles_us(values_ns: list[int] | np.ndarray) -> dict[str, float]:
@@ -166,6 +194,7 @@ class PlantNode(Node):
         self.pub_state = self.create_publisher(JointState, "joint_states", qos)
         self.pub_clock = self.create_publisher(Clock, "/clock", qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
+        self.tracing = bool(self.p["timing_log"]) and self.p["mode"] == "realtime"
         self.sub_cmd = self.create_subscription(JointState, "torque_command", self._on_command, qos)
         self.state_msg = JointState(name=[JOINT], position=[0.0], velocity=[0.0], effort=[0.0])  # filled in place
         self.clock_msg = Clock()
@@ -190,6 +219,8 @@ class PlantNode(Node):
         self.k_wall = 0
         self.waiting_since = 0.0
         self.awaiting_answer = False  # realtime: state 0 published, schedule not started yet
+        self.trace_arrivals: list[tuple[int, int, int]] = []  # (period, offset ns, sample answered)
+        self.trace_timeouts: list[int] = []  # periods the watchdog zeroed
         # the plant is the clock source of sim time: its own timers run on the steady wall clock
         steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
         self._start_timer = self.create_timer(0.01, self._try_start, clock=steady)
@@ -272,6 +303,7 @@ class PlantNode(Node):
             return
         self.finished = True
         self.t_end_wall = time.perf_counter_ns()
+        self._write_timing_log()
         self._publish_diagnostics()
         st = self.stats()
         self.get_logger().info(
@@ -382,21 +414,20 @@ class PlantNode(Node):
                 self.last_valid_recv = recv
             offset = 0 if self.p["hold"] == "tick" else min(max(recv - start, 0), self.T_ns)
             segments.append((offset, applied))
+            if self.tracing:
+                self.trace_arrivals.append((self.k, offset, k))
         self.counts["missed"] += not on_time
         if self.last_valid_recv < 0 or end - self.last_valid_recv > self.p["command_timeout"] * 1e9:
             self.counts["timeouts"] += 1
             if self.started and self.k > 0:
                 self.get_logger().warn("command timeout: applying zero torque", throttle_duration_sec=1.0)
+            if self.tracing:
+                self.trace_timeouts.append(self.k)
             self.held = 0.0
             segments = []
-        t = 0
-        for offset, u in segments:
-            if offset > t:
-                self.plant.step(self.held, (offset - t) * 1e-9)
-                t = offset
-            self.held = u
-        if t < self.T_ns:
-            self.plant.step(self.held, self.T if t == 0 else (self.T_ns - t) * 1e-9)
+        calls, self.held = hold_steps(self.held, segments, self.T_ns, self.T)
+        for u, dt in calls:
+            self.plant.step(u, dt)
         self.applied = self.held
         self.k += 1
         self.counts["ticks"] += 1
@@ -424,12 +455,27 @@ class PlantNode(Node):
         msg.header.stamp = stamp_from_ns(self.k * self.T_ns)
         self.pub_diag.publish(msg)
 
+    def _write_timing_log(self) -> None:
+        """The realtime timing of the run (``timing_log``): what an offline replay needs to redo it exactly."""
+        if not self.tracing:
+            return
+        np.savez(
+            self.p["timing_log"],
+            arrivals=np.array(self.trace_arrivals, dtype=np.int64).reshape(-1, 3),
+            timeouts=np.array(self.trace_timeouts, dtype=np.int64),
+            samples=np.int64(self.k),
+            period_ns=np.int64(self.T_ns),
+            max_torque=np.float64(self.p["max_torque"]),
+            hold=np.array(self.p["hold"]),
+        )
+
     def close(self) -> None:
         self.stop.set()
         if self.thread is not None:
             self.thread.join(timeout=2.0)
         if not self.finished:
             self.t_end_wall = time.perf_counter_ns()
+            self._write_timing_log()
             self._publish_diagnostics()
         time.sleep(0.2)  # let the last state and diagnostics leave before the participant goes away
 
