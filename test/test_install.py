@@ -3,6 +3,9 @@
 plant runs.
 
 pip builds in an isolated environment (setuptools and wheel from the package index, as any ``pip install .``).
+Both installs are built once per session, concurrently (the ``builds`` fixture), each from its own copy of the
+sources; the tests then check their own prefix. Every executable of setup.py's EXECUTABLES is checked, so a new
+one (e.g. ``relay``) needs no change here.
 """
 
 from __future__ import annotations
@@ -13,6 +16,8 @@ import shutil
 import subprocess
 import sys
 import sysconfig
+from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -51,16 +56,57 @@ def _env(prefix: Path, extra_pythonpath: list[Path]) -> dict[str, str]:
     return env
 
 
-def _lookup(env: dict[str, str], exe: str) -> Path:
+def _lookup(env: dict[str, str], exes: list[str]) -> list[Path]:
     """Exactly what ``ros2 run`` does: get_package_prefix + lib/<package>/<exe> (run in a clean interpreter)."""
     code = (
-        "import os, sys; from ament_index_python.packages import get_package_prefix; "
-        f"p = os.path.join(get_package_prefix('ballscrew_ros'), 'lib', 'ballscrew_ros', {exe!r}); "
-        "assert os.path.isfile(p) and os.access(p, os.X_OK), p; print(p)"
+        "import os, sys; from ament_index_python.packages import get_package_prefix\n"
+        "for exe in sys.argv[1:]:\n"
+        "    p = os.path.join(get_package_prefix('ballscrew_ros'), 'lib', 'ballscrew_ros', exe)\n"
+        "    assert os.path.isfile(p) and os.access(p, os.X_OK), p\n"
+        "    print(p)\n"
     )
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
+    out = subprocess.run([sys.executable, "-c", code, *exes], env=env, capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
-    return Path(out.stdout.strip())
+    return [Path(line) for line in out.stdout.splitlines()]
+
+
+@dataclass
+class Build:
+    """One install of a copy of the sources, started in the background."""
+
+    root: Path
+    proc: subprocess.Popen[str]
+
+    def wait(self) -> None:
+        out, err = self.proc.communicate(timeout=600)
+        assert self.proc.returncode == 0, out[-3000:] + err[-3000:]
+
+
+@pytest.fixture(scope="session")
+def builds(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Build]]:
+    """``pip install --prefix`` and ``colcon build`` of the package, both started at once, once per session."""
+    pip_root = tmp_path_factory.mktemp("pip")
+    src = _copy_source(pip_root / "src")
+    pip = [sys.executable, "-m", "pip", "install", "--no-deps", "--quiet", "--prefix", str(pip_root / "prefix")]
+    colcon_root = tmp_path_factory.mktemp("colcon")
+    ws = colcon_root / "ws"
+    _copy_source(ws / "src" / "ballscrew_ros")
+    colcon = Path(sys.executable).parent / "colcon"
+    assert colcon.exists(), "colcon-common-extensions is a pinned test dependency"
+    env = dict(os.environ, PATH=os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")]))
+    cmd = [str(colcon), "build", "--packages-select", "ballscrew_ros", "--event-handlers", "console_direct-"]
+    run = {"stdout": subprocess.PIPE, "stderr": subprocess.PIPE, "text": True}
+    out = {
+        "pip": Build(pip_root, subprocess.Popen([*pip, str(src)], **run)),
+        "colcon": Build(colcon_root, subprocess.Popen(cmd, cwd=ws, env=env, **run)),
+    }
+    try:
+        yield out
+    finally:
+        for b in out.values():
+            if b.proc.poll() is None:
+                b.proc.kill()
+                b.proc.communicate()
 
 
 def _run_installed_plant(path: Path, env: dict[str, str], cwd: Path) -> str:
@@ -85,47 +131,32 @@ def test_every_executable_has_a_launcher_and_a_command() -> None:
     assert all(f'"{exe}"' in source for exe in ("plant", "controller", "reference"))
 
 
-def test_pip_install_puts_executables_where_ros2_run_looks(tmp_path: Path, ros_domain: int) -> None:
-    src = _copy_source(tmp_path / "src")
-    prefix = tmp_path / "prefix"
-    pip = [sys.executable, "-m", "pip", "install", "--no-deps", "--quiet", "--prefix"]
-    out = subprocess.run([*pip, str(prefix), str(src)], capture_output=True, text=True, timeout=300)
-    assert out.returncode == 0, out.stdout + out.stderr
+def test_pip_install_puts_executables_where_ros2_run_looks(builds: dict[str, Build], ros_domain: int) -> None:
+    build = builds["pip"]
+    build.wait()
+    prefix = build.root / "prefix"
     assert not (prefix / "bin" / "ros2").exists()
     assert not any((prefix / "bin").glob("*")) if (prefix / "bin").exists() else True  # nothing put on PATH
     env = _env(prefix, [prefix / SITE])
-    for exe in EXES:
-        assert _lookup(env, exe) == prefix / "lib" / "ballscrew_ros" / exe
-    log = _run_installed_plant(prefix / "lib" / "ballscrew_ros" / "plant", env, tmp_path)
+    assert _lookup(env, EXES) == [prefix / "lib" / "ballscrew_ros" / exe for exe in EXES]
+    log = _run_installed_plant(prefix / "lib" / "ballscrew_ros" / "plant", env, build.root)
     assert "done after 5 samples" in log
     # it ran the installed copy, not the source tree
     code = "import ballscrew_ros, sys; print(ballscrew_ros.__file__)"
-    where = subprocess.run([sys.executable, "-c", code], env=env, cwd=tmp_path, capture_output=True, text=True)
+    where = subprocess.run(
+        [sys.executable, "-c", code], env=env, cwd=build.root, capture_output=True, text=True, timeout=60
+    )
     assert where.stdout.strip().startswith(str(prefix)), where.stdout
 
 
-def test_colcon_build_installs_a_runnable_plant(tmp_path: Path, ros_domain: int) -> None:
-    colcon = Path(sys.executable).parent / "colcon"
-    assert colcon.exists(), "colcon-common-extensions is a pinned test dependency"
-    ws = tmp_path / "ws"
-    _copy_source(ws / "src" / "ballscrew_ros")
-    env = dict(os.environ, PATH=os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")]))
-    out = subprocess.run(
-        [str(colcon), "build", "--packages-select", "ballscrew_ros", "--event-handlers", "console_direct-"],
-        cwd=ws,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
-    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
-    prefix = ws / "install" / "ballscrew_ros"
-    site = prefix / SITE
-    env = _env(prefix, [site])
-    for exe in EXES:
-        assert _lookup(env, exe) == prefix / "lib" / "ballscrew_ros" / exe
+def test_colcon_build_installs_a_runnable_plant(builds: dict[str, Build], ros_domain: int) -> None:
+    build = builds["colcon"]
+    build.wait()
+    prefix = build.root / "ws" / "install" / "ballscrew_ros"
+    env = _env(prefix, [prefix / SITE])
+    assert _lookup(env, EXES) == [prefix / "lib" / "ballscrew_ros" / exe for exe in EXES]
     assert (prefix / "share" / "ballscrew_ros" / "package.xml").is_file()
     assert (prefix / "share" / "ballscrew_ros" / "launch" / "ballscrew.launch.py").is_file()
     assert list((prefix / "share" / "ballscrew_ros" / "config").glob("*.yaml"))
-    log = _run_installed_plant(prefix / "lib" / "ballscrew_ros" / "plant", env, tmp_path)
+    log = _run_installed_plant(prefix / "lib" / "ballscrew_ros" / "plant", env, build.root)
     assert "done after 5 samples" in log
