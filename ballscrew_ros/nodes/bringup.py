@@ -77,8 +77,16 @@ def node_specs(args: argparse.Namespace) -> list[NodeSpec]:
                 "wait_for_subscribers": 3,
             },
         ),
+        # each node listens on joint_states only once its outputs are matched (controller → plant; reference →
+        # controller + monitor), so the plant's start gate covers the whole graph
         NodeSpec(
-            "controller", {"controller": args.controller, "qos": args.qos, "use_sim_time": args.mode == "lockstep"}
+            "controller",
+            {
+                "controller": args.controller,
+                "qos": args.qos,
+                "use_sim_time": args.mode == "lockstep",
+                "wait_for_subscribers": 1,
+            },
         ),
         NodeSpec(
             "reference",
@@ -88,6 +96,7 @@ def node_specs(args: argparse.Namespace) -> list[NodeSpec]:
                 **({"frequency_hz": args.frequency_hz} if args.reference == "sine" else {}),
                 "qos": args.qos,
                 "use_sim_time": args.mode == "lockstep",
+                "wait_for_subscribers": 2,
             },
         ),
     ]
@@ -119,8 +128,9 @@ class Monitor:
         self.context = rclpy.Context()
         rclpy.init(context=self.context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
         self.node = rclpy.create_node("bringup_monitor", context=self.context)
-        self.refs: dict[int, float] = {}
-        self.errors: list[float] = []  # θ − θ_r per sample (rad)
+        self.refs: dict[int, float] = {}  # setpoints waiting for their state, by stamp
+        self.states: dict[int, float] = {}  # states waiting for their setpoint
+        self.errors: list[tuple[int, float]] = []  # (stamp, θ − θ_r) per sample (rad)
         self.samples = 0
         self.plant_stats: dict[str, str] = {}
         self.lock = threading.Lock()
@@ -140,17 +150,29 @@ class Monitor:
 
     def _on_ref(self, msg: Any) -> None:
         if msg.points:
-            self.refs[self._ns(msg.header.stamp)] = msg.points[0].positions[0]
+            self._match(self._ns(msg.header.stamp), theta_r=msg.points[0].positions[0])
 
     def _on_state(self, msg: Any) -> None:
-        stamp = self._ns(msg.header.stamp)
         self.samples += 1
-        theta_r = self.refs.pop(stamp, None)
-        if theta_r is not None:
+        self._match(self._ns(msg.header.stamp), theta=msg.position[0])
+
+    def _match(self, stamp: int, theta: float | None = None, theta_r: float | None = None) -> None:
+        """Pair state and setpoint of one stamp, whichever arrives first; unmatched halves expire after 1 s."""
+        if theta is not None:
+            theta_r = self.refs.pop(stamp, None)
+            if theta_r is None:
+                self.states[stamp] = theta
+        else:
+            theta = self.states.pop(stamp, None)
+            if theta is None:
+                self.refs[stamp] = theta_r
+        if theta is not None and theta_r is not None:
             with self.lock:
-                self.errors.append(msg.position[0] - theta_r)
-        for old in [s for s in self.refs if s < stamp]:
-            del self.refs[old]
+                self.errors.append((stamp, theta - theta_r))
+        for pending in (self.refs, self.states):
+            if len(pending) > 2000:
+                for old in [s for s in pending if s < stamp - 1_000_000_000]:
+                    del pending[old]
 
     def _on_diag(self, msg: Any) -> None:
         for status in msg.status:
@@ -169,7 +191,7 @@ def summary(args: argparse.Namespace, monitor: Monitor, exits: dict[str, int | N
     """The one-screen report of a run."""
     l_p = MECHANICS.l_p
     with monitor.lock:
-        errors = list(monitor.errors)
+        errors = [e for _, e in sorted(monitor.errors)]
     stats = monitor.plant_stats
 
     def stat(key: str, fmt: str = "{:.0f}") -> str:
