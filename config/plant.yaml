@@ -16,3 +16,6 @@
     hold: arrival             # realtime: apply a command when it arrives | from the next tick
     scheduler: executor       # realtime ticks from an EventsExecutor timer | a sleeping thread
     qos: reliable             # reliable | best_effort for the 1 kHz streams
+    resend_period: 0.5        # s: republish an unanswered state (lockstep; realtime state 0)
+    wait_for_answer: true     # realtime: start the 1 kHz schedule when state 0 is answered (loop closed)
+    timing_log: ""            # realtime: .npz of command arrivals + watchdog periods for an exact replay

@@ -9,3 +9,4 @@
     rate_hz: 1000.0
     lookahead: 1              # setpoints sent ahead of the latest state
     qos: reliable
+    wait_for_subscribers: 1   # listen on joint_states once reference has this many subscribers (controller)
