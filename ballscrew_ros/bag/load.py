@@ -253,6 +253,8 @@ def load(path: str | Path, namespace: str | None = None) -> Run:
     extra = custom_data(folder)
     if not descriptions and RUN_DESCRIPTION_KEY in extra:
         descriptions = _parse_descriptions(extra[RUN_DESCRIPTION_KEY], "metadata.yaml custom_data")
+        # a multi-axis recorder (``--axes``) stores each description with the namespace it came from
+        descriptions = [d for d in descriptions if d.get("namespace", namespace) == namespace]
     description = merge_descriptions(descriptions)
     if frame_id:
         description = {**description, "_frame_id": frame_id}

@@ -15,7 +15,8 @@ stored as ``custom_data`` ``ballscrew_ros.recorder_stats``. SIGINT/SIGTERM final
 ``python -m ballscrew_ros bag recover DIR``.
 
 Usage: ``python -m ballscrew_ros recorder -o DIR [--no-compress] [--chunk-kib N] [--chunk-seconds S]
-[--duration S] [--no-discover] [--executor events|single] [--ros-args -r __ns:=/x]``.
+[--duration S] [--no-discover] [--executor events|single] [--axes NS ...] [--ros-args -r __ns:=/x]``.
+``--axes x y`` records several namespaced axes of one graph into one bag (the §7 circle: ``/x/…``, ``/y/…``).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ import json
 import signal
 import sys
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -47,6 +49,11 @@ def _message_class(msgtype: str) -> Any:
         raise ValueError(f"message type {msgtype!r} is not importable here") from None
 
 
+DESCRIPTION_DEPTH = 32
+"""History of the transient-local ``run_description`` readers: every node of an axis publishes one latched
+message on the same topic, and a depth-1 reader keeps only the last that arrived before the callback ran (a bag
+twice lost the reference's); 32 holds every node of a graph."""
+
 READER_DEPTH = 10_000
 """History of each recorder reader: 10 s at 1 kHz. DDS fills it from its own (C++) receive threads, so while
 Python is starved of CPU the samples wait here instead of being overwritten (the measured cause of drops)."""
@@ -55,10 +62,27 @@ Python is starved of CPU the samples wait here instead of being overwritten (the
 def _qos(spec: TopicSpec) -> QoSProfile:
     return QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
-        depth=1 if spec.transient_local else max(spec.depth, READER_DEPTH),
+        depth=DESCRIPTION_DEPTH if spec.transient_local else max(spec.depth, READER_DEPTH),
         reliability=ReliabilityPolicy.RELIABLE if spec.reliable else ReliabilityPolicy.BEST_EFFORT,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if spec.transient_local else DurabilityPolicy.VOLATILE,
     )
+
+
+def contract_topics(
+    resolve: Callable[[str], str], axes: Sequence[str] | None = None
+) -> list[tuple[str, TopicSpec]]:
+    """(absolute topic, spec) of the contract: in the node's namespace (``resolve``), or for each of ``axes``
+    (``x`` → ``/x/joint_states``, …, and the axis's own clock ``/x/clock``, as a lockstep graph of several axes
+    remaps it)."""
+    if not axes:
+        return [(resolve(spec.name), spec) for spec in CONTRACT]
+    out = []
+    for ns in axes:
+        ns = ns.strip("/")
+        if not ns or "/" in ns or not ns.replace("_", "").isalnum():
+            raise ValueError(f"axis namespace must be one name of letters, digits and _, got {ns!r}")
+        out += [(resolve(f"/{ns}/{spec.name.lstrip('/')}"), spec) for spec in CONTRACT]
+    return out
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
@@ -71,6 +95,13 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     )
     parser.add_argument("--duration", type=float, default=0.0, help="stop after this many wall seconds (0: never)")
     parser.add_argument("--no-discover", action="store_true", help="record only the contract topics")
+    parser.add_argument(
+        "--axes",
+        nargs="+",
+        default=None,
+        metavar="NS",
+        help="record the contract of each of these namespaced axes (e.g. x y: /x/..., /y/..., clock /x/clock)",
+    )
     parser.add_argument(
         "--executor",
         choices=("single", "events"),
@@ -110,8 +141,11 @@ class RecorderNode(Node):
         self._received = [0]  # messages taken so far (one cell, bumped by every callback)
         self._specs: dict[str, tuple[TopicSpec, int, ReliabilityPolicy]] = {}
         self._descriptions: dict[str, dict[str, Any]] = {}
-        for spec in CONTRACT:
-            self._subscribe(self.resolve_topic_name(spec.name), spec)
+        # discovery stays within the recorded axes (other axes of the graph have their own recorders)
+        base = self.get_namespace().rstrip("/")
+        self._prefixes = tuple(f"{base}/{ns.strip('/')}/" for ns in args.axes) if args.axes else (base + "/",)
+        for topic, spec in contract_topics(self.resolve_topic_name, args.axes):
+            self._subscribe(topic, spec)
         if not args.no_discover:
             self.create_timer(1.0, self._discover)
         if args.duration > 0:
@@ -135,7 +169,7 @@ class RecorderNode(Node):
             def callback(data: bytes) -> None:
                 put(handle, now(), data)
                 received[0] += 1
-                self._on_description(data)
+                self._on_description(data, topic)
 
         else:
 
@@ -150,7 +184,7 @@ class RecorderNode(Node):
         offered = self.get_publishers_info_by_topic(topic)
         return bool(offered) and all(p.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for p in offered)
 
-    def _on_description(self, data: bytes) -> None:
+    def _on_description(self, data: bytes, topic: str) -> None:
         from rclpy.serialization import deserialize_message
         from std_msgs.msg import String
 
@@ -161,7 +195,12 @@ class RecorderNode(Node):
             self.get_logger().warning("run_description is not JSON; recorded as is")
             return
         if isinstance(desc, dict):
-            self._descriptions[str(desc.get("node", len(self._descriptions)))] = desc
+            # per topic and node: the x/ and y/ axes each have a "controller" (the namespace is kept with it)
+            namespace = topic.rsplit("/", 1)[0] or "/"
+            self._descriptions[f"{namespace}:{desc.get('node', len(self._descriptions))}"] = {
+                **desc,
+                "namespace": namespace,
+            }
             rate = desc.get("rate_hz")
             if isinstance(rate, (int, float)) and not isinstance(rate, bool) and rate > 0:
                 self.writer.set_period_all(round(1e9 / rate))
@@ -172,12 +211,11 @@ class RecorderNode(Node):
                 self.get_logger().info(f"{topic} is published best-effort: re-subscribing best-effort")
                 self.destroy_subscription(self._subs[topic])
                 self._subscribe(topic, spec, handle)
-        namespace = self.get_namespace().rstrip("/") + "/"
         for topic, types in self.get_topic_names_and_types():
             if (
                 topic in self._subs
                 or topic in IGNORED_TOPICS
-                or not topic.startswith(namespace)
+                or not topic.startswith(self._prefixes)
                 or len(types) != 1
             ):
                 continue

@@ -1,0 +1,218 @@
+"""Several namespaced axes as one ROS graph of processes, recorded to bags (the report's and the §7 circle's runs).
+
+Each :class:`Axis` is a node triple — ``plant``, ``controller``, ``reference`` — under its own namespace (``/x``,
+``/smc_step_1mm``, …; the relative topic names make them independent axes) with its own clock (``/clock`` remapped
+to ``/<ns>/clock``, as test/test_nodes_lockstep.py does), and each bag is one ``recorder --axes NS ...`` process,
+so a two-axis circle is one bag with ``/x`` and ``/y``. The start needs no probe: every node gates its
+``joint_states`` subscription on its matched listeners (controller: plant + recorder on ``torque_command``,
+recorder on ``controller_state``; reference: controller + recorder), and the plant waits for those three
+``joint_states`` subscribers, so every stream is recorded from the first sample. In lockstep (default) each
+axis reproduces ``sim.run(controller, reference, duration, start_on_reference=...)`` bit for bit.
+
+The graph gets a ROS_DOMAIN_ID of its own (an flock per id, shared with test/conftest.py) and
+ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST. ROS-side tool: processes only, no rclpy import here.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import math
+import os
+import random
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO, Any
+
+from ballscrew_ros.reference import Reference
+
+ROOT = Path(__file__).resolve().parents[2]
+LOCK_DIR = Path(tempfile.gettempdir()) / "ballscrew_ros_domains"  # shared with test/conftest.py
+UNLIMITED_TORQUE = 1e6
+"""The plant node's largest ``max_torque`` (N·m): no saturation, like ``sim.run``."""
+_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One namespaced axis of a graph: ``controller`` tracking ``reference`` for ``duration`` s, recorded into
+    the bag folder ``bag`` (axes that share a bag share a recorder). Sines start on the reference (plant state,
+    bristle state and the controller's friction estimate), as ``sim.run(start_on_reference=True)``."""
+
+    ns: str
+    controller: str
+    reference: Reference
+    duration: float
+    bag: Path
+
+    def __post_init__(self) -> None:
+        if not _NAME.match(self.ns):
+            raise ValueError(f"axis namespace must be a ROS name (letter, then letters/digits/_), got {self.ns!r}")
+        if not (math.isfinite(self.duration) and self.duration > 0.0):
+            raise ValueError(f"duration must be finite and > 0, got {self.duration!r}")
+
+    @property
+    def start_on_reference(self) -> bool:
+        return self.reference.kind == "sine"
+
+    def remap(self) -> list[str]:
+        return ["-r", f"__ns:=/{self.ns}", "-r", f"/clock:=/{self.ns}/clock"]
+
+    def plant_params(self, realtime: bool) -> dict[str, Any]:
+        from ballscrew_ros.physics import lugre
+        from ballscrew_ros.physics.params import TRUE
+
+        out: dict[str, Any] = {
+            "mode": "realtime" if realtime else "lockstep",
+            "duration": self.duration,
+            "wait_for_subscribers": 3,  # controller, reference, recorder
+            # the offline loop has no actuator limit; the plant node's default 100 N·m would clip the 1 kHz
+            # friction-feedforward spikes of fast circles (154 N·m at 2 Hz, R = 1 mm) and break the equality
+            "max_torque": UNLIMITED_TORQUE,
+        }
+        if self.start_on_reference:
+            r0 = self.reference.sample(0.0)
+            out.update(theta0=r0.theta, omega0=r0.omega, z0=float(lugre.steady_state_z(r0.omega, TRUE)))
+        return out
+
+    def controller_params(self, realtime: bool) -> dict[str, Any]:
+        from ballscrew_ros.physics import lugre
+        from ballscrew_ros.physics.params import NOMINAL
+
+        out: dict[str, Any] = {
+            "controller": self.controller,
+            "use_sim_time": not realtime,
+            "wait_for_subscribers": 2,  # plant + recorder on torque_command
+            "wait_for_diag_subscribers": 1,  # recorder on controller_state
+        }
+        if self.start_on_reference:
+            out["z_hat0"] = float(lugre.steady_state_z(self.reference.sample(0.0).omega, NOMINAL))
+        return out
+
+    def reference_params(self, realtime: bool) -> dict[str, Any]:
+        desc = self.reference.describe()
+        keep = ("type", "amplitude_mm", "frequency_hz", "phase", "start_time")
+        return {
+            **{k: v for k, v in desc.items() if k in keep},
+            "use_sim_time": not realtime,
+            "wait_for_subscribers": 2,  # controller + recorder
+        }
+
+
+def ros_args(params: dict[str, Any]) -> list[str]:
+    """``--ros-args -p name:=value ...`` (booleans lower-case)."""
+    out = ["--ros-args"]
+    for k, v in params.items():
+        out += ["-p", f"{k}:={str(v).lower() if isinstance(v, bool) else v}"]
+    return out
+
+
+def claim_domain() -> tuple[int, IO[str]]:
+    """A ROS_DOMAIN_ID in 1..200 no other run or test holds (flock per id); keep the file open while in use."""
+    LOCK_DIR.mkdir(exist_ok=True)
+    ids = list(range(1, 201))
+    random.shuffle(ids)
+    for domain in ids:
+        f = open(LOCK_DIR / f"{domain}.lock", "w")  # noqa: SIM115 - held for the run
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            f.close()
+            continue
+        return domain, f
+    raise RuntimeError("no free ROS_DOMAIN_ID in 1..200")
+
+
+def run_graph(
+    axes: Sequence[Axis], logs: Path, realtime: bool = False, timeout: float | None = None
+) -> list[Path]:
+    """Run ``axes`` as one graph until every plant has finished; returns the bag folders (finalized).
+
+    Existing bag folders are replaced. RuntimeError (with the log folder) if a plant fails or a node dies;
+    ``timeout`` (s) defaults to 120 s plus 40 s (lockstep) or 5 s (realtime) per simulated second.
+    """
+    if not axes:
+        raise ValueError("run_graph needs at least one axis")
+    names = [a.ns for a in axes]
+    if len(set(names)) != len(names):
+        raise ValueError(f"axis namespaces must be distinct, got {names}")
+    bags: dict[Path, list[str]] = {}
+    for a in axes:
+        bags.setdefault(Path(a.bag), []).append(a.ns)
+    logs.mkdir(parents=True, exist_ok=True)
+    for bag in bags:
+        if bag.exists():
+            shutil.rmtree(bag)
+        bag.parent.mkdir(parents=True, exist_ok=True)
+    domain, lock = claim_domain()
+    env = {
+        **os.environ,
+        "ROS_DOMAIN_ID": str(domain),
+        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+        "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
+    }
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    specs: list[tuple[str, str, list[str]]] = [
+        (f"recorder_{bag.name}", "recorder", ["-o", str(bag), "--axes", *spaces]) for bag, spaces in bags.items()
+    ]
+    for a in axes:
+        specs += [
+            (f"{a.ns}.controller", "controller", [*ros_args(a.controller_params(realtime)), *a.remap()]),
+            (f"{a.ns}.reference", "reference", [*ros_args(a.reference_params(realtime)), *a.remap()]),
+            (f"{a.ns}.plant", "plant", [*ros_args(a.plant_params(realtime)), *a.remap()]),
+        ]
+    if timeout is None:
+        timeout = 120.0 + max(a.duration for a in axes) * (5.0 if realtime else 40.0)
+    procs: dict[str, subprocess.Popen[bytes]] = {}
+    files: list[IO[bytes]] = []
+    try:
+        for label, exe, args in specs:
+            f = open(logs / f"{label}.log", "wb")  # noqa: SIM115 - closed below
+            files.append(f)
+            procs[label] = subprocess.Popen(
+                [sys.executable, "-m", "ballscrew_ros", exe, *args],
+                stdout=f,
+                stderr=subprocess.STDOUT,
+                env=env,
+                cwd=ROOT,
+                start_new_session=True,
+            )
+        plants = {label: p for label, p in procs.items() if label.endswith(".plant")}
+        deadline = time.monotonic() + timeout
+        while any(p.poll() is None for p in plants.values()):
+            dead = [n for n, p in procs.items() if n not in plants and p.poll() is not None]
+            if dead:
+                raise RuntimeError(f"{', '.join(dead)} exited during the run; logs in {logs}")
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"the graph did not finish within {timeout:g} s; logs in {logs}")
+            time.sleep(0.05)
+        failed = {n: p.returncode for n, p in plants.items() if p.returncode != 0}
+        if failed:
+            raise RuntimeError(f"plants failed {failed}; logs in {logs}")
+        others = [n for n in procs if n not in plants]
+        for n in others:  # references and controllers first, recorders last (they drain what is in flight)
+            if not n.startswith("recorder_"):
+                procs[n].send_signal(signal.SIGINT)
+        for n in others:
+            if n.startswith("recorder_"):
+                procs[n].send_signal(signal.SIGINT)
+        for n in others:
+            code = procs[n].wait(30)
+            if n.startswith("recorder_") and code != 0:
+                raise RuntimeError(f"{n} exited with {code}; logs in {logs}")
+    finally:
+        for p in procs.values():
+            if p.poll() is None:
+                p.kill()
+                p.wait(5)
+        for f in files:
+            f.close()
+        lock.close()
+    return list(bags)
