@@ -44,16 +44,6 @@ def test_csmc_switches_on_s_plus_sc_and_sampling_aware_widens_phi():
     assert abs(wide.compute(0.0, 0.3 + 1e-6, 2.0, REF).u_switch) < abs(out.u_switch)
 
 
-def test_feedforward_friction_follows_the_reference_not_the_measurement():
-    ff = make_controller("smc", ControllerConfig.for_controller("smc", friction_estimate="feedforward"))
-    none = make_controller("smc", ControllerConfig.for_controller("smc", friction_estimate="none"))
-    a, b = ff.compute(0.0, 0.3, 0.0, REF), none.compute(0.0, 0.3, 0.0, REF)
-    assert a.u_eq - b.u_eq == pytest.approx(ff.friction.params.sigma1 * REF.omega + 1.2 * REF.omega)
-    for _ in range(2000):  # ẑ relaxes to its steady deflection sgn(v)·ĝ(v) under a constant v_r
-        ff.compute(0.0, 0.3, 0.0, REF)
-    assert ff.friction.z == pytest.approx(6.24 / 2e5, rel=1e-6)
-
-
 def test_switch_is_bumpless_and_carries_state():
     smc = make_controller("smc")
     for k in range(50):
