@@ -149,7 +149,8 @@ def circle_from_axes(
     """A :class:`CirclePath` from two recorded axes (e.g. the ``x/`` and ``y/`` namespaces of a bag), in m.
 
     Rows are matched on equal time stamps (lockstep runs share them); radius, frequency and direction are read
-    off the reference path (LSQ circle about the origin, mean angular rate); ``settle`` defaults to one turn.
+    off the reference path (LSQ circle about the origin, mean angular rate); ``settle`` defaults to one turn, or
+    to the last whole turn (closed by one extra sample) when the run is shorter than two turns.
     """
     from ballscrew_ros.analysis.iso230_4 import fit_circle
 
@@ -186,8 +187,15 @@ def circle_from_axes(
         direction="ccw" if rate > 0.0 else "cw",
         controller=controller,
         rate_hz=1.0 / float(np.median(np.diff(t))),
-        settle=float(t[0] + 1.0 / frequency) if settle is None else float(settle),
+        settle=_default_settle(t, frequency) if settle is None else float(settle),
     )
+
+
+def _default_settle(t: np.ndarray, frequency: float) -> float:
+    period, dt = 1.0 / frequency, float(np.median(np.diff(t)))
+    if t[-1] - t[0] >= 2.0 * period - 1e-9:
+        return float(t[0] + period)
+    return float(max(t[0], t[-1] - period - dt))
 
 
 def simulate_circle(

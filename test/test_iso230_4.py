@@ -236,6 +236,25 @@ def test_wrong_direction_partial_turn_and_shapes_are_rejected():
         fit_circle(np.ones(20), np.ones(20))
 
 
+def lobed(direction, depth):
+    """A path that turns in ``direction`` with a 3-lobed radius R·(1 + depth·cos 3ωt)."""
+    s = 1.0 if direction == "ccw" else -1.0
+    r = R * (1.0 + depth * np.cos(3.0 * W * T))
+    return r * np.cos(W * T), s * r * np.sin(W * T)
+
+
+@pytest.mark.parametrize("direction", ["cw", "ccw"])
+def test_a_path_far_off_the_circle_is_refused_as_not_a_circle_not_as_the_wrong_direction(direction):
+    # 0.4 R off the circle: still a circle test, in the commanded direction
+    run_ = analyse_run(T, *lobed(direction, 0.4), R, direction)
+    assert run_.angular_rate == pytest.approx(W, rel=1e-3)
+    assert run_.circular_deviation == pytest.approx(0.8 * R, rel=1e-2)
+    # 0.7 R off: the path passes 0.3 R from the centre (as SMC and FSMC at 4 Hz, R = 1 mm do at 1 kHz, when a
+    # 600 N·m friction-feedforward spike throws an axis by a millimetre): refused for what it is
+    with pytest.raises(ValueError, match="not a circle of R = 10 mm: it strays 7 mm"):
+        analyse_run(T, *lobed(direction, 0.7), R, direction)
+
+
 def test_bidirectional_and_shrink_input_checks():
     (cw, p_cw), (ccw, p_ccw) = run("cw"), run("ccw")
     with pytest.raises(ValueError, match="need a cw and a ccw"):

@@ -41,6 +41,10 @@ MIN_POINTS = 16
 MAX_CLOSING_GAP = math.radians(3.6)
 """Largest shortfall of a full turn (rad, 1 %) that the resampling closes by interpolating across it."""
 
+MAX_RADIAL_FRACTION = 0.5
+"""Largest radial deviation, as a fraction of R, of a path still analysed as a circle: beyond it the path can pass
+the centre, where its polar angle (and the direction check) is meaningless (SMC/FSMC at 4 Hz, R = 1 mm, 1 kHz)."""
+
 REVERSAL_ANGLES: dict[str, tuple[float, float]] = {"x": (0.0, math.pi), "y": (0.5 * math.pi, 1.5 * math.pi)}
 """Polar angles (rad) at which each axis of x = R cos φ, y = R sin φ stops and reverses."""
 
@@ -400,7 +404,8 @@ def analyse_run(
 
     ``t`` (s), ``x``/``y`` (m) are the recorded path over one or more whole turns; ``radius`` (m) and
     ``centre`` (m) the nominal circle; ``direction`` the commanded one ('cw' or 'ccw'). The path must turn in
-    the commanded direction over at least one full turn.
+    the commanded direction over at least one full turn, and stay within ``MAX_RADIAL_FRACTION``·R of the
+    nominal radius (ValueError otherwise, with the reason).
     """
     t = _as_path("t", t)
     x = _as_path("x", x)
@@ -416,12 +421,19 @@ def analyse_run(
         raise ValueError(f"centre must be finite, got {centre!r}")
     fit = fit_circle(x, y)
     c = (fit.centre_x, fit.centre_y)
+    r = np.hypot(x - c[0], y - c[1])
+    worst = float(np.max(np.abs(r - radius)))
+    if worst > MAX_RADIAL_FRACTION * radius:
+        raise ValueError(
+            f"the path is not a circle of R = {radius * 1e3:g} mm: it strays {worst * 1e3:.3g} mm from it "
+            f"(closest to the centre {float(r.min()) * 1e3:.3g} mm; the axes lost the reference), so its polar "
+            f"angle and the direction of travel are undefined; ISO 230-4 evaluates paths near the nominal circle"
+        )
     psi = _progress(x, y, c, direction)
     rate = float(np.polyfit(t - t[0], psi, 1)[0])
     if not rate > 0.0:
         raise ValueError(f"the path does not turn {direction} (mean angular rate {rate:.3g} rad/s)")
     angles, dev = resample_deviation(x, y, c, radius, direction, points)
-    r = np.hypot(x - c[0], y - c[1])
     lag, gain = _axis_lag(t - t[0], x, y, rate, direction)
     return CircularRun(
         direction=direction,

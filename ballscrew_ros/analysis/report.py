@@ -191,6 +191,9 @@ class CircleSection:
     shrink: dict[str, dict[str, RadiusShrink]]
     verdicts: list[CircleVerdict]
     polar_png: list[bytes]
+    checks: list[dict[str, Any]] = field(default_factory=list)
+    """Per recorded circle: the bag against the offline loop (``controller``, ``circle``, ``samples``,
+    ``max_dx_um``, ``max_dy_um``, ``same_figures``)."""
 
 
 def _grade(flags: Sequence[bool]) -> str:
@@ -253,7 +256,11 @@ def circle_verdicts(
 
 
 def circle_section(
-    tests: Mapping[str, Sequence[BidirectionalTest]], rate_hz: float, source: str, scale_um: float | None = None
+    tests: Mapping[str, Sequence[BidirectionalTest]],
+    rate_hz: float,
+    source: str,
+    scale_um: float | None = None,
+    checks: Sequence[dict[str, Any]] = (),
 ) -> CircleSection:
     """Shrink, verdicts and polar plots (one PNG per feed, one panel per controller) of ``tests[controller]`` =
     one :class:`BidirectionalTest` per feed (the same radius and feeds for every controller)."""
@@ -285,6 +292,7 @@ def circle_section(
         shrink=shrink,
         verdicts=circle_verdicts(ordered, shrink),
         polar_png=pngs,
+        checks=list(checks),
     )
 
 
@@ -737,8 +745,8 @@ def _circle_section(circle: CircleSection, images: dict[str, bytes]) -> _Section
     _para(
         sec,
         f"Two independent axes (x, y: own plant and own controller each) track x = R cos ωt, y = ±R sin ωt, "
-        f"R = {circle.radius * 1e3:g} mm, CW and CCW, feeds {feeds} mm/min, {circle.source}; one run-in turn, "
-        f"then one analysed turn resampled at 0.2° (1800 points, §7.1).",
+        f"R = {circle.radius * 1e3:g} mm, CW and CCW, feeds {feeds} mm/min, {circle.source}; after the run-in, "
+        f"one analysed turn resampled at 0.2° (1800 points, §7.1).",
     )
     header = ["statement", *(c.upper() for c in circle.tests), "verdict", "figures"]
     body = [
@@ -779,6 +787,23 @@ def _circle_section(circle: CircleSection, images: dict[str, bytes]) -> _Section
             )
     sec.md += _md_table(header, body)
     sec.html.append(_html_table(header, body, "metrics"))
+    if circle.checks:
+        _para(
+            sec,
+            "Each recorded circle (one bag per direction and feed, both axes) against the same circle run offline "
+            "(ballscrew_ros.circle.simulate_circle: two independent 1 kHz loops): in lockstep the graph must "
+            "reproduce the path exactly, and with it every ISO 230-4 figure.",
+        )
+        header = ["controller", "circle", "samples", "max |Δx| µm", "max |Δy| µm", "same ISO 230-4 figures"]
+        body = [
+            [k["controller"], k["circle"], fmt(k["samples"]), fmt(k["max_dx_um"]), fmt(k["max_dy_um"]),
+             "yes" if k["same_figures"] else "no"]
+            for k in circle.checks
+        ]  # fmt: skip
+        sec.md += _md_table(header, body)
+        sec.html.append(_html_table(header, body))
+        exact = sum(1 for k in circle.checks if k["max_dx_um"] == 0.0 and k["max_dy_um"] == 0.0)
+        _para(sec, f"{exact} of {len(circle.checks)} recorded circles equal the offline loop exactly.")
     for i, png in enumerate(circle.polar_png):
         f = circle.frequencies_hz[i] * 2 * math.pi * circle.radius * 6e4
         _img(sec, images, f"dbb_{i}.png", png, f"DBB polar plot, {f:.0f} mm/min, CW (blue) and CCW (red)")

@@ -28,22 +28,52 @@ from ballscrew_ros.circle import CirclePath, analyse_circle, bidirectional, circ
 from ballscrew_ros.sim import SimulationDiverged
 
 
-def load_run(path: str, settle: float | None = None) -> CirclePath:
-    """A circle run from an ``.npz`` (:meth:`CirclePath.save`) or a two-axis bag (``x/`` and ``y/``)."""
+def circle_namespaces(spaces: list[str]) -> list[str]:
+    """Prefixes P of the circles among a bag's axes: every P with both ``P/x`` and ``P/y`` (``''``: /x, /y)."""
+    found = {s.rsplit("/", 1)[0] for s in spaces if s.endswith(("/x", "/y"))}
+    return sorted(p for p in found if f"{p}/x" in spaces and f"{p}/y" in spaces)
+
+
+def load_runs(path: str, settle: float | None = None) -> list[CirclePath]:
+    """The circle runs of an ``.npz`` (:meth:`CirclePath.save`) or a bag: one per axis pair ``P/x``, ``P/y``
+    (``/x`` and ``/y``, or ``/ccw_1hz/x`` and ``/ccw_1hz/y`` … of a graph that ran several circles)."""
     if path.endswith(".npz"):
         run = load_circle(path)
         if settle is not None:
             run = dataclasses.replace(run, settle=float(settle))
-        return run
+        return [run]
     from ballscrew_ros.bag.load import load, namespaces
 
     spaces = namespaces(path)
-    if not {"/x", "/y"} <= set(spaces):
-        raise ValueError(f"{path}: a circular test needs axes /x and /y, the bag has {spaces}")
-    ax, ay = load(path, "x"), load(path, "y")
-    return circle_from_axes(
-        ax.t, ax.x, ax.x_r, ay.t, ay.x, ay.x_r, ax.controller, settle, torque_x=ax.torque, torque_y=ay.torque
-    )
+    prefixes = circle_namespaces(spaces)
+    if not prefixes:
+        raise ValueError(f"{path}: a circular test needs an x and a y axis (/x and /y), the bag has {spaces}")
+    runs = []
+    for prefix in prefixes:
+        ax, ay = load(path, f"{prefix}/x"), load(path, f"{prefix}/y")
+        runs.append(
+            circle_from_axes(
+                ax.t,
+                ax.x,
+                ax.x_r,
+                ay.t,
+                ay.x,
+                ay.x_r,
+                ax.controller,
+                settle,
+                torque_x=ax.torque,
+                torque_y=ay.torque,
+            )
+        )
+    return runs
+
+
+def load_run(path: str, settle: float | None = None) -> CirclePath:
+    """The one circle run of ``path`` (ValueError if it holds several: use :func:`load_runs`)."""
+    runs = load_runs(path, settle)
+    if len(runs) != 1:
+        raise ValueError(f"{path} holds {len(runs)} circles; use load_runs")
+    return runs[0]
 
 
 def _key(run: CirclePath) -> tuple[str, float, float]:
@@ -135,7 +165,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.simulate:
             runs = _simulate(args)
         elif args.runs:
-            runs = [load_run(p, args.settle) for p in args.runs]
+            runs = [r for p in args.runs for r in load_runs(p, args.settle)]
         else:
             parser.error("give RUN paths or --simulate")
         results = analyse(runs)

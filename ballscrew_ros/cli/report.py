@@ -15,16 +15,12 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures as cf
-import fcntl
 import math
-import os
-import random
-import shutil
-import signal
 import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -33,12 +29,15 @@ import numpy as np
 
 from ballscrew_ros.analysis import report as rp
 from ballscrew_ros.reference import SCENARIOS
+from ballscrew_ros.sim import SCENARIO_DURATIONS
 
 ROOT = Path(__file__).resolve().parents[2]
 LOCK_DIR = Path(tempfile.gettempdir()) / "ballscrew_ros_domains"  # shared with test/conftest.py
 PLOT_POINTS = 20_000
 CIRCLE_RADIUS_MM = 1.0
-CIRCLE_FREQUENCIES_HZ = (0.25, 0.5, 1.0)
+CIRCLE_FREQUENCIES_HZ = (0.5, 1.0, 2.0)
+CIRCLE_SETTLE_TURNS = 0.5
+"""Run-in before the analysed turn: the circles start on the reference, so half a turn settles them."""
 
 
 @dataclass(frozen=True)
@@ -57,10 +56,14 @@ class Job:
     @property
     def cost(self) -> float:
         """Rough relative cost (for the progress bar and to start the longest jobs first)."""
-        if self.kind == "ros":
-            return self.duration * 1000.0 * (1.0 if self.realtime else 2.0) + 6000.0
+        if self.kind == "ros":  # one graph: every scenario of the controller as a namespaced axis
+            return (
+                sum(SCENARIO_DURATIONS.values()) * self.duration * 1000.0 * (1.0 if self.realtime else 2.0)
+                + 6000.0
+            )
         if self.kind == "circle":
-            return 4 * sum(2.0 / f for f in self.frequencies_hz) * 1000.0 * 0.05
+            turns = 4 * sum((1.0 + CIRCLE_SETTLE_TURNS) / f for f in self.frequencies_hz)
+            return turns * 1000.0 * (2.0 if self.out_dir else 0.05) + (6000.0 if self.out_dir else 0.0)
         per_step = 1.0 if self.kind == "near" else 0.05
         return self.duration * self.rate_hz * per_step * 0.01 + 50.0
 
@@ -102,65 +105,14 @@ def _offline(job: Job) -> rp.RunRecord:
     return _envelope(rp.record_from_sim(res, job.scenario, f"{label} {job.rate_hz / 1000:g} kHz"))
 
 
-def _claim_domain() -> tuple[int, Any]:
-    """A ROS_DOMAIN_ID in 1..200 no other run or test holds (flock per id, as test/conftest.py does)."""
-    LOCK_DIR.mkdir(exist_ok=True)
-    ids = list(range(1, 201))
-    random.shuffle(ids)
-    for domain in ids:
-        f = open(LOCK_DIR / f"{domain}.lock", "w")  # noqa: SIM115 - held for the run
-        try:
-            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            f.close()
-            continue
-        return domain, f
-    raise RuntimeError("no free ROS_DOMAIN_ID in 1..200")
+def _axis_ns(controller: str, scenario: str) -> str:
+    """Namespace of a §6 run in its controller's graph: ``smc_sine_0p01mm``."""
+    return f"{controller}_{scenario}".replace(".", "p")
 
 
-def _ros_args(**params: Any) -> list[str]:
-    out = ["--ros-args"]
-    for k, v in params.items():
-        out += ["-p", f"{k}:={str(v).lower() if isinstance(v, bool) else v}"]
-    return out
-
-
-# subscribers / publishers each topic must have before the plant starts (controller, reference, recorder)
-READY_SUBSCRIBERS = {"joint_states": 3, "reference": 2, "torque_command": 1, "controller_state": 1}
-READY_PUBLISHERS = {"reference": 1, "torque_command": 1, "controller_state": 1}
-
-
-def _wait_graph(domain: int, procs: dict[str, subprocess.Popen[bytes]], timeout: float = 60.0) -> None:
-    """Block until reference, controller and recorder have discovered each other (rclpy graph counts), so the
-    recorder holds every stream from the plant's first sample; RuntimeError if a node dies or time runs out."""
-    import rclpy
-
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    os.environ.pop("ROS_LOCALHOST_ONLY", None)
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    try:
-        node = rclpy.create_node("report_probe", context=ctx, start_parameter_services=False)
-        deadline = time.monotonic() + timeout
-        while True:
-            dead = [n for n, p in procs.items() if p.poll() is not None]
-            if dead:
-                raise RuntimeError(f"{', '.join(dead)} exited before the run started")
-            subs = all(node.count_subscribers(t) >= n for t, n in READY_SUBSCRIBERS.items())
-            pubs = all(node.count_publishers(t) >= n for t, n in READY_PUBLISHERS.items())
-            if subs and pubs:
-                break
-            if time.monotonic() > deadline:
-                raise RuntimeError(f"the ROS graph did not come up within {timeout:g} s")
-            time.sleep(0.05)
-        node.destroy_node()
-    finally:
-        rclpy.shutdown(context=ctx)
-    time.sleep(0.3)  # the nodes' own matching follows the probe's discovery within milliseconds
-
-
-def _ros(job: Job) -> rp.RunRecord:
-    """One run through the ROS graph, retried once if its bag lacks a stream (BagError)."""
+def _ros(job: Job) -> list[rp.RunRecord]:
+    """The four §6 runs of one controller as four namespaced axes of one ROS graph, one bag each; the graph is
+    run again once if a bag lacks a stream (BagError)."""
     from ballscrew_ros.bag import BagError
 
     try:
@@ -169,83 +121,34 @@ def _ros(job: Job) -> rp.RunRecord:
         return _ros_once(job)
 
 
-def _ros_once(job: Job) -> rp.RunRecord:
-    """One run through the ROS graph: reference, controller, recorder, then the plant; the bag is loaded back."""
-    from ballscrew_ros.bag import load
-    from ballscrew_ros.physics import lugre
-    from ballscrew_ros.physics.params import NOMINAL, TRUE
+def _ros_once(job: Job) -> list[rp.RunRecord]:
+    from ballscrew_ros.bag import BagError, load
+    from ballscrew_ros.cli.ros_graph import Axis, run_graph
 
-    ref = SCENARIOS[job.scenario]
-    bag = Path(job.out_dir) / f"{job.controller}_{job.scenario}"
-    if bag.exists():
-        shutil.rmtree(bag)
-    logs = Path(job.out_dir) / "logs"
-    logs.mkdir(parents=True, exist_ok=True)
-    domain, lock = _claim_domain()
-    env = {
-        **os.environ,
-        "ROS_DOMAIN_ID": str(domain),
-        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
-        "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
-    }
-    env.pop("ROS_LOCALHOST_ONLY", None)
-    sim_time = not job.realtime
-    desc = ref.describe()
-    ref_params = {k: v for k, v in desc.items() if k != "type"}
-    z_hat: dict[str, float] = {}
-    plant: dict[str, Any] = {
-        "mode": "realtime" if job.realtime else "lockstep",
-        "duration": job.duration,
-        "wait_for_subscribers": 3,
-    }
-    if ref.kind == "sine":  # start on the reference, as the offline runs do
-        r0 = ref.sample(0.0)
-        plant.update(theta0=r0.theta, omega0=r0.omega, z0=float(lugre.steady_state_z(r0.omega, TRUE)))
-        # the friction estimate's start on the reference (as sim.simulate does); ignored by a controller node
-        # that does not declare it
-        z_hat = {"z_hat0": float(lugre.steady_state_z(r0.omega, NOMINAL))}
-    specs = [
-        ("recorder", ["-o", str(bag)]),
-        ("controller", _ros_args(controller=job.controller, use_sim_time=sim_time, **z_hat)),
-        ("reference", _ros_args(type=desc["type"], use_sim_time=sim_time, **ref_params)),
-        ("plant", _ros_args(**plant)),
+    bags = Path(job.out_dir)
+    scale = job.duration
+    axes = [
+        Axis(
+            _axis_ns(job.controller, s),
+            job.controller,
+            ref,
+            SCENARIO_DURATIONS[s] * scale,
+            bags / f"{job.controller}_{s}",
+        )
+        for s, ref in SCENARIOS.items()
     ]
-    procs: dict[str, subprocess.Popen[bytes]] = {}
-    files = []
-    try:
-        for name, args in specs:
-            if name == "plant":
-                _wait_graph(domain, procs)
-            f = open(logs / f"{bag.name}.{name}.log", "wb")  # noqa: SIM115 - closed below
-            files.append(f)
-            procs[name] = subprocess.Popen(
-                [sys.executable, "-m", "ballscrew_ros", name, *args],
-                stdout=f,
-                stderr=subprocess.STDOUT,
-                env=env,
-                cwd=ROOT,
-                start_new_session=True,
-            )
-        limit = 120.0 + job.duration * (5.0 if job.realtime else 40.0)
-        code = procs["plant"].wait(limit)
-        if code != 0:
-            raise RuntimeError(f"plant of {bag.name} exited with {code}; log in {logs}")
-        for name in ("reference", "controller", "recorder"):
-            procs[name].send_signal(signal.SIGINT)
-        for name in ("reference", "controller", "recorder"):
-            procs[name].wait(30)
-    finally:
-        for p in procs.values():
-            if p.poll() is None:
-                p.kill()
-                p.wait(5)
-        for f in files:
-            f.close()
-        lock.close()
+    run_graph(axes, bags / "logs" / job.controller, realtime=job.realtime)
     mode = "realtime" if job.realtime else "lockstep"
-    until = (round(job.duration * 1000.0) - 0.5) / 1000.0  # the samples k < n of an offline run
-    rec = rp.record_from_bag(load(bag), f"ROS graph 1 kHz {mode}", job.scenario, until)
-    return _envelope(replace(rec, checks=_cross_check(rec, job)))
+    out = []
+    for a, s in zip(axes, SCENARIOS, strict=True):
+        until = (round(a.duration * 1000.0) - 0.5) / 1000.0  # the samples k < n of an offline run
+        rec = rp.record_from_bag(load(a.bag), f"ROS graph 1 kHz {mode}", s, until)
+        if rec.t.size < round(a.duration * 1000.0):  # the plant exited before the recorder had its last samples
+            raise BagError(f"{a.bag}: {rec.t.size} of {round(a.duration * 1000.0)} samples recorded")
+        out.append(
+            _envelope(replace(rec, checks=_cross_check(rec, replace(job, scenario=s, duration=a.duration))))
+        )
+    return out
 
 
 def _cross_check(rec: rp.RunRecord, job: Job) -> dict[str, Any]:
@@ -270,17 +173,82 @@ def _cross_check(rec: rp.RunRecord, job: Job) -> dict[str, Any]:
     }
 
 
-def _circle(job: Job) -> tuple[str, list[Any] | str]:
-    """CW + CCW circle tests of one controller at every feed; the reason instead if the analysis refuses one."""
-    from ballscrew_ros.circle import circular_test
+def _circle(job: Job) -> tuple[str, list[Any] | str, list[dict[str, Any]]]:
+    """CW + CCW circle tests of one controller at every feed: through the ROS graph (``job.out_dir``: one graph,
+    one bag per circle, each checked against the offline circle) or offline; the reason instead of the tests if
+    the ISO 230-4 analysis refuses a path."""
+    from ballscrew_ros.circle import bidirectional, simulate_circle
 
+    period = {f: 1.0 / f for f in job.frequencies_hz}
+    offline = {
+        (f, d): simulate_circle(
+            job.controller, CIRCLE_RADIUS_MM, f, d, rate_hz=job.rate_hz, settle=CIRCLE_SETTLE_TURNS * period[f]
+        )
+        for f in job.frequencies_hz
+        for d in ("cw", "ccw")
+    }
+    paths, checks = offline, []
+    if job.out_dir:
+        from ballscrew_ros.bag import BagError
+
+        try:
+            paths, checks = _circle_ros(job, offline)
+        except BagError:  # a bag lacks the end of a stream: the graph runs once more
+            paths, checks = _circle_ros(job, offline)
     try:
-        tests = [
-            circular_test(job.controller, CIRCLE_RADIUS_MM, f, rate_hz=job.rate_hz)[0] for f in job.frequencies_hz
-        ]
+        tests = [bidirectional(paths[f, "cw"], paths[f, "ccw"]) for f in job.frequencies_hz]
+        if checks:
+            same = [_same_test(bidirectional(offline[f, "cw"], offline[f, "ccw"]), t)
+                    for f, t in zip(job.frequencies_hz, tests, strict=True)]  # fmt: skip
+            for k in checks:
+                k["same_figures"] = same[job.frequencies_hz.index(k["frequency_hz"])]
     except ValueError as exc:
-        return job.controller, f"{job.controller}: {exc}"
-    return job.controller, tests
+        return job.controller, f"{job.controller}: {exc}", checks
+    return job.controller, tests, checks
+
+
+def _same_test(a: Any, b: Any) -> bool:
+    """Two BidirectionalTests with identical figures (G, G(b), H, lag, mean radius, spikes)."""
+
+    def figs(t: Any) -> list[float]:
+        out = [t.bidirectional_deviation, t.hysteresis, t.lag]
+        for r in (t.cw, t.ccw):
+            out += [r.circular_deviation, r.mean_radius_deviation, *(sp.height for sp in r.spikes)]
+        return out
+
+    return figs(a) == figs(b)
+
+
+def _circle_ros(
+    job: Job, offline: dict[tuple[float, str], Any]
+) -> tuple[dict[tuple[float, str], Any], list[dict[str, Any]]]:
+    """Every circle of ``job`` as axis pairs of one lockstep graph, one bag per circle; paths and checks."""
+    from ballscrew_ros.bag import BagError
+    from ballscrew_ros.cli.dbb import load_runs
+    from ballscrew_ros.cli.ros_graph import circle_axes, circle_namespace, run_graph
+
+    bags = Path(job.out_dir)
+    axes = circle_axes(job.controller, CIRCLE_RADIUS_MM, job.frequencies_hz, bags, CIRCLE_SETTLE_TURNS)
+    run_graph(axes, bags / "logs" / f"{job.controller}_circles", realtime=job.realtime)
+    paths, checks = {}, []
+    for f in job.frequencies_hz:
+        for d in ("cw", "ccw"):
+            ns = circle_namespace(d, f)
+            off = offline[f, d]
+            (run,) = load_runs(str(bags / f"{job.controller}_{ns}"), settle=off.settle)
+            if run.t.size < off.t.size:
+                raise BagError(f"{bags / f'{job.controller}_{ns}'}: {run.t.size} of {off.t.size} samples recorded")
+            paths[f, d] = run
+            k = np.rint(run.t * 1000.0).astype(int)
+            ok = (k >= 0) & (k < off.t.size)
+            dx = np.abs(run.x[ok] - off.x[k[ok]])
+            dy = np.abs(run.y[ok] - off.y[k[ok]])
+            checks.append({
+                "controller": job.controller, "circle": ns, "frequency_hz": f, "samples": int(ok.sum()),
+                "max_dx_um": float(dx.max() * rp.UM) if dx.size else math.nan,
+                "max_dy_um": float(dy.max() * rp.UM) if dy.size else math.nan, "same_figures": False,
+            })  # fmt: skip
+    return paths, checks
 
 
 def run_job(job: Job) -> Any:
@@ -355,8 +323,6 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 def jobs_for(args: argparse.Namespace) -> list[Job]:
     """Every job of the report, in the order they are started."""
-    from ballscrew_ros.sim import SCENARIO_DURATIONS
-
     bags = str((args.out / "bags").resolve())
     jobs = []
     for c in rp.CONTROLLERS:
@@ -365,21 +331,32 @@ def jobs_for(args: argparse.Namespace) -> list[Job]:
             jobs.append(Job("near", c, s, d, args.near_rate_hz))
             if args.no_ros:
                 jobs.append(Job("offline", c, s, d, 1000.0))
-            else:
-                jobs.append(Job("ros", c, s, d, 1000.0, args.realtime, bags))
+        if not args.no_ros:  # one graph per controller; duration = the scale of the scenario durations
+            jobs.append(Job("ros", c, "", args.duration_scale, 1000.0, args.realtime, bags))
         if not args.no_circle:
-            jobs.append(Job("circle", c, rate_hz=1000.0, frequencies_hz=args.circle_hz))
+            circle_bags = "" if args.no_ros else bags
+            jobs.append(Job("circle", c, rate_hz=1000.0, frequencies_hz=args.circle_hz, out_dir=circle_bags,
+                            realtime=args.realtime))  # fmt: skip
+
     # longest first, alternating latency-bound ROS runs with CPU-bound offline ones so they overlap
-    ros = sorted((j for j in jobs if j.kind == "ros"), key=lambda j: -j.cost)
-    cpu = sorted((j for j in jobs if j.kind != "ros"), key=lambda j: -j.cost)
+    def graph(j: Job) -> bool:
+        return j.kind == "ros" or (j.kind == "circle" and bool(j.out_dir))
+
+    ros = sorted((j for j in jobs if graph(j)), key=lambda j: -j.cost)
+    cpu = sorted((j for j in jobs if not graph(j)), key=lambda j: -j.cost)
     out = []
     for i in range(max(len(ros), len(cpu))):
         out += ros[i : i + 1] + cpu[i : i + 1]
     return out
 
 
-def _report(args: argparse.Namespace, near: list[rp.RunRecord], net: list[rp.RunRecord],
-            circles: dict[str, list[Any] | str]) -> rp.Report:  # fmt: skip
+def _report(
+    args: argparse.Namespace,
+    near: list[rp.RunRecord],
+    net: list[rp.RunRecord],
+    circles: dict[str, list[Any] | str],
+    circle_checks: Sequence[dict[str, Any]] = (),
+) -> rp.Report:
     net_label = "offline 1 kHz" if args.no_ros else f"ROS 1 kHz {'realtime' if args.realtime else 'lockstep'}"
     settings = {
         "near-continuous rate (Hz)": args.near_rate_hz,
@@ -396,8 +373,15 @@ def _report(args: argparse.Namespace, near: list[rp.RunRecord], net: list[rp.Run
         report.notes.append("§7 circular test left out: " + "; ".join(failed))
     elif circles:
         ordered = {c: circles[c] for c in rp.CONTROLLERS if c in circles}
-        source = "offline 1 kHz, two independent loops (ballscrew_ros.circle)"
-        report.circle = rp.circle_section(ordered, 1000.0, source)  # type: ignore[arg-type]
+        if args.no_ros:
+            source = "offline 1 kHz, two independent loops (ballscrew_ros.circle)"
+        else:
+            mode = "realtime" if args.realtime else "lockstep"
+            source = f"ROS graph 1 kHz {mode}, namespaced axis pairs <dir>_<f>hz/x, /y, one bag per circle"
+        source += f", run-in {CIRCLE_SETTLE_TURNS:g} turn"
+        order = {c: i for i, c in enumerate(rp.CONTROLLERS)}
+        checks = sorted(circle_checks, key=lambda k: (order.get(k["controller"], 9), k["circle"]))
+        report.circle = rp.circle_section(ordered, 1000.0, source, checks=checks)  # type: ignore[arg-type]
     return report
 
 
@@ -409,6 +393,7 @@ def main(argv: list[str] | None = None) -> int:
     near: list[rp.RunRecord] = []
     net: list[rp.RunRecord] = []
     circles: dict[str, list[Any] | str] = {}
+    circle_checks: list[dict[str, Any]] = []
     timings: dict[str, float] = {}
     ctx = __import__("multiprocessing").get_context("fork")
     try:
@@ -421,10 +406,13 @@ def main(argv: list[str] | None = None) -> int:
                     near.append(result)
                 elif job.kind == "circle":
                     circles[result[0]] = result[1]
+                    circle_checks += result[2]
+                elif job.kind == "ros":
+                    net += result
                 else:
                     net.append(result)
                 progress.advance(job.cost, f"{job.kind} {job.controller} {job.scenario}")
-            report = _report(args, near, net, circles)
+            report = _report(args, near, net, circles, circle_checks)
             t_plot = time.monotonic()
             report.png_cache.update(pool.map(rp.render_task, rp.figure_tasks(report)))
             timings["runs (parallel)"] = t_plot - t_start

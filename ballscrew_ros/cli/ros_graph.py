@@ -5,8 +5,9 @@ Each :class:`Axis` is a node triple — ``plant``, ``controller``, ``reference``
 to ``/<ns>/clock``, as test/test_nodes_lockstep.py does), and each bag is one ``recorder --axes NS ...`` process,
 so a two-axis circle is one bag with ``/x`` and ``/y``. The start needs no probe: every node gates its
 ``joint_states`` subscription on its matched listeners (controller: plant + recorder on ``torque_command``,
-recorder on ``controller_state``; reference: controller + recorder), and the plant waits for those three
-``joint_states`` subscribers, so every stream is recorded from the first sample. In lockstep (default) each
+recorder on ``controller_state``; reference: controller + recorder), the recorder adds a fourth ``joint_states``
+subscriber once its own readers are matched (``--gate``), and the plant waits for those four, so every stream
+is recorded from the first sample. In lockstep (default) each
 axis reproduces ``sim.run(controller, reference, duration, start_on_reference=...)`` bit for bit.
 
 The graph gets a ROS_DOMAIN_ID of its own (an flock per id, shared with test/conftest.py) and
@@ -37,7 +38,7 @@ ROOT = Path(__file__).resolve().parents[2]
 LOCK_DIR = Path(tempfile.gettempdir()) / "ballscrew_ros_domains"  # shared with test/conftest.py
 UNLIMITED_TORQUE = 1e6
 """The plant node's largest ``max_torque`` (N·m): no saturation, like ``sim.run``."""
-_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
+_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*(/[A-Za-z][A-Za-z0-9_]*)*$")
 
 
 @dataclass(frozen=True)
@@ -54,7 +55,9 @@ class Axis:
 
     def __post_init__(self) -> None:
         if not _NAME.match(self.ns):
-            raise ValueError(f"axis namespace must be a ROS name (letter, then letters/digits/_), got {self.ns!r}")
+            raise ValueError(
+                f"axis namespace must be ROS names (letter, then letters/digits/_) joined by '/', got {self.ns!r}"
+            )
         if not (math.isfinite(self.duration) and self.duration > 0.0):
             raise ValueError(f"duration must be finite and > 0, got {self.duration!r}")
 
@@ -72,7 +75,7 @@ class Axis:
         out: dict[str, Any] = {
             "mode": "realtime" if realtime else "lockstep",
             "duration": self.duration,
-            "wait_for_subscribers": 3,  # controller, reference, recorder
+            "wait_for_subscribers": 4,  # controller, reference, recorder and the recorder's start gate
             # the offline loop has no actuator limit; the plant node's default 100 N·m would clip the 1 kHz
             # friction-feedforward spikes of fast circles (154 N·m at 2 Hz, R = 1 mm) and break the equality
             "max_torque": UNLIMITED_TORQUE,
@@ -160,13 +163,15 @@ def run_graph(
     }
     env.pop("ROS_LOCALHOST_ONLY", None)
     specs: list[tuple[str, str, list[str]]] = [
-        (f"recorder_{bag.name}", "recorder", ["-o", str(bag), "--axes", *spaces]) for bag, spaces in bags.items()
+        (f"recorder_{bag.name}", "recorder", ["-o", str(bag), "--gate", "--axes", *spaces])
+        for bag, spaces in bags.items()
     ]
     for a in axes:
+        label = a.ns.replace("/", ".")
         specs += [
-            (f"{a.ns}.controller", "controller", [*ros_args(a.controller_params(realtime)), *a.remap()]),
-            (f"{a.ns}.reference", "reference", [*ros_args(a.reference_params(realtime)), *a.remap()]),
-            (f"{a.ns}.plant", "plant", [*ros_args(a.plant_params(realtime)), *a.remap()]),
+            (f"{label}.controller", "controller", [*ros_args(a.controller_params(realtime)), *a.remap()]),
+            (f"{label}.reference", "reference", [*ros_args(a.reference_params(realtime)), *a.remap()]),
+            (f"{label}.plant", "plant", [*ros_args(a.plant_params(realtime)), *a.remap()]),
         ]
     if timeout is None:
         timeout = 120.0 + max(a.duration for a in axes) * (5.0 if realtime else 40.0)
@@ -196,17 +201,27 @@ def run_graph(
         failed = {n: p.returncode for n, p in plants.items() if p.returncode != 0}
         if failed:
             raise RuntimeError(f"plants failed {failed}; logs in {logs}")
-        others = [n for n in procs if n not in plants]
-        for n in others:  # references and controllers first, recorders last (they drain what is in flight)
-            if not n.startswith("recorder_"):
-                procs[n].send_signal(signal.SIGINT)
-        for n in others:
-            if n.startswith("recorder_"):
-                procs[n].send_signal(signal.SIGINT)
-        for n in others:
-            code = procs[n].wait(30)
-            if n.startswith("recorder_") and code != 0:
+        # references and controllers first (they hold nothing to save; killed if slow to stop on a loaded
+        # machine), recorders last: they drain what is in flight and finalize their bags
+        nodes = [n for n in procs if n not in plants and not n.startswith("recorder_")]
+        recorders = [n for n in procs if n.startswith("recorder_")]
+        for n in nodes:
+            procs[n].send_signal(signal.SIGINT)
+        for n in recorders:
+            procs[n].send_signal(signal.SIGINT)
+        stop_by = time.monotonic() + 60.0
+        for n in recorders:
+            try:
+                code = procs[n].wait(max(stop_by - time.monotonic(), 1.0))
+            except subprocess.TimeoutExpired:
+                raise RuntimeError(f"{n} did not finalize its bag within 60 s; logs in {logs}") from None
+            if code != 0:
                 raise RuntimeError(f"{n} exited with {code}; logs in {logs}")
+        for n in nodes:
+            try:
+                procs[n].wait(max(stop_by - time.monotonic(), 1.0))
+            except subprocess.TimeoutExpired:
+                procs[n].kill()
     finally:
         for p in procs.values():
             if p.poll() is None:
@@ -216,3 +231,36 @@ def run_graph(
             f.close()
         lock.close()
     return list(bags)
+
+
+def circle_namespace(direction: str, frequency_hz: float) -> str:
+    """Namespace prefix of one circle of a graph: ``ccw_0p5hz`` → axes ``/ccw_0p5hz/x`` and ``/ccw_0p5hz/y``."""
+    return f"{direction}_{f'{frequency_hz:g}'.replace('.', 'p').replace('-', 'm')}hz"
+
+
+def circle_axes(
+    controller: str,
+    radius_mm: float,
+    frequencies_hz: Sequence[float],
+    bags: Path,
+    settle_turns: float = 1.0,
+    directions: Sequence[str] = ("cw", "ccw"),
+) -> list[Axis]:
+    """The §7 circles of one controller as axis pairs of one graph: per direction and frequency the namespaces
+    ``<dir>_<f>hz/x`` and ``/y`` (x = R cos ωt, y = ±R sin ωt, :func:`ballscrew_ros.circle.circle_references`),
+    ``settle_turns`` + 1 turns long (one extra sample closes the turn, as ``simulate_circle``), one bag per
+    circle ``bags/<controller>_<dir>_<f>hz`` with both axes."""
+    from ballscrew_ros.circle import circle_references
+
+    if not (math.isfinite(settle_turns) and settle_turns >= 0.0):
+        raise ValueError(f"settle_turns must be finite and >= 0, got {settle_turns!r}")
+    out = []
+    for f in frequencies_hz:
+        for d in directions:
+            xr, yr = circle_references(radius_mm, frequency_hz=f, direction=d)  # type: ignore[arg-type]
+            period = 1.0 / xr.frequency_hz
+            duration = settle_turns * period + period + 1.0 / 1000.0  # the float simulate_circle runs
+            ns = circle_namespace(d, f)
+            bag = bags / f"{controller}_{ns}"
+            out += [Axis(f"{ns}/x", controller, xr, duration, bag), Axis(f"{ns}/y", controller, yr, duration, bag)]
+    return out

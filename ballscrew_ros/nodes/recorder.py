@@ -35,7 +35,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.utilities import remove_ros_args
 
-from ballscrew_ros.bag.topics import CONTRACT, IGNORED_TOPICS, RUN_DESCRIPTION, TopicSpec, relative
+from ballscrew_ros.bag.topics import CONTRACT, IGNORED_TOPICS, JOINT_STATES, RUN_DESCRIPTION, TopicSpec, relative
 from ballscrew_ros.bag.writer import RUN_DESCRIPTION_KEY, BagWriter, RecordingStats
 from ballscrew_ros.nodes.common import StopFlag
 
@@ -79,8 +79,8 @@ def contract_topics(
     out = []
     for ns in axes:
         ns = ns.strip("/")
-        if not ns or "/" in ns or not ns.replace("_", "").isalnum():
-            raise ValueError(f"axis namespace must be one name of letters, digits and _, got {ns!r}")
+        if not all(part and part[0].isalpha() and part.replace("_", "").isalnum() for part in ns.split("/")):
+            raise ValueError(f"axis namespace must be names of letters, digits and _ joined by '/', got {ns!r}")
         out += [(resolve(f"/{ns}/{spec.name.lstrip('/')}"), spec) for spec in CONTRACT]
     return out
 
@@ -107,6 +107,13 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
         choices=("single", "events"),
         default="events",
         help="rclpy executor: events (EventsExecutor, ~50 µs/message) or single (SingleThreadedExecutor, ~2.5×)",
+    )
+    parser.add_argument(
+        "--gate",
+        action="store_true",
+        help="start gate: once every stream is matched to a publisher on the recorder's side, add one more "
+        "joint_states subscriber per axis (plants with wait_for_subscribers one higher then start only when "
+        "nothing of the run can be missed)",
     )
     args = parser.parse_args(argv)
     if args.output is None:
@@ -148,6 +155,9 @@ class RecorderNode(Node):
             self._subscribe(topic, spec)
         if not args.no_discover:
             self.create_timer(1.0, self._discover)
+        self._gates: list[Any] = []
+        if args.gate:
+            self._gate_timer = self.create_timer(0.02, self._open_gate)
         if args.duration > 0:
             self.create_timer(args.duration, lambda: self.stop.set())
         self.get_logger().info(f"recording {sorted(self._subs)} to {args.output}")
@@ -179,6 +189,22 @@ class RecorderNode(Node):
 
         self._subs[topic] = self.create_subscription(cls, topic, callback, qos, raw=True)
         self._specs[topic] = (spec, handle, qos.reliability)
+
+    def _open_gate(self) -> None:
+        """Once every stamped stream has a matched publisher *on this side* (DDS matches a writer to a reader
+        and the reader to the writer separately; a volatile reader that matches late misses the first samples,
+        as a bag once did), subscribe once more to each axis's joint_states: the plants' start gate."""
+        streams = [t for t, (spec, _, _) in self._specs.items() if spec.stamped and spec in CONTRACT]
+        if not all(self._subs[t].get_publisher_count() >= 1 for t in streams):
+            return
+        self._gate_timer.cancel()
+        from sensor_msgs.msg import JointState
+
+        gate_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+        for t in streams:
+            if relative(t) == JOINT_STATES.name:
+                self._gates.append(self.create_subscription(JointState, t, lambda _d: None, gate_qos, raw=True))
+        self.get_logger().info(f"start gate open: {len(self._gates)} axis/axes matched")
 
     def _best_effort_only(self, topic: str) -> bool:
         offered = self.get_publishers_info_by_topic(topic)
@@ -229,7 +255,7 @@ class RecorderNode(Node):
                 continue
             self.get_logger().info(f"discovered {topic} ({types[0]}), recording it")
 
-    def drain(self, quiet: float = 0.25, limit: float = 3.0) -> None:
+    def drain(self, quiet: float = 0.25, limit: float = 30.0) -> None:
         """Take what DDS still holds for us after the stop request: spin until ``quiet`` s pass without a
         message (at most ``limit`` s), so a recorder that lagged behind under CPU load loses nothing."""
         from rclpy.executors import SingleThreadedExecutor
