@@ -10,7 +10,7 @@ of TV(u)/s; the step's steady-state |e| (µm) and torque at rest (N·m); the wor
 k of the n runs diverged.
 
     .venv/bin/python benchmarks/fuzzy_sweep.py [--rate-hz 1000] [--seeds 2] [--time-scale 1]
-        [--s-scales 0.5 1 2 4 8] [--out-scales 5 10 20 40] [--json out.json]
+        [--s-scales 0.5 1 2 4 8] [--out-scales 5 10 20 40] [--friction-estimate none] [--json out.json]
 
 ≈ 1 min at 1 kHz with the defaults; at 100 kHz use --seeds 0 --time-scale 0.5 (≈ 10 min).
 """
@@ -46,11 +46,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--time-scale", type=float, default=1.0)
     p.add_argument("--s-scales", type=float, nargs="+", default=[0.5, 1.0, 2.0, 4.0, 8.0])
     p.add_argument("--out-scales", type=float, nargs="+", default=[5.0, 10.0, 20.0, 40.0])
+    p.add_argument("--friction-estimate", choices=("none", "feedforward"), help="f̂ (default: the config's)")
     p.add_argument("--json", help="also write all figures to this file")
     args = p.parse_args(argv)
+    extra = {"friction_estimate": args.friction_estimate} if args.friction_estimate else {}
     offsets = [0.0] + [1e-12 * float(np.random.default_rng(k).standard_normal()) for k in range(args.seeds)]
     t0 = time.perf_counter()
-    print(f"FSMC scaling sweep at {args.rate_hz:g} Hz, time scale {args.time_scale:g}, offsets "
+    f_hat = args.friction_estimate or "default"
+    print(f"FSMC scaling sweep at {args.rate_hz:g} Hz, f̂ {f_hat}, time scale {args.time_scale:g}, offsets "
           f"{', '.join(f'{o:.2g}' for o in offsets)} rad; cells: median RMS/max e µm")  # fmt: skip
     head = " ".join(f"{SHORT[s]:>12s}" for s in SCENARIO_NAMES)
     print(f"{'S':>5s} {'O':>5s} {head} {'gmean e [min,max]':>24s} {'gmean TV':>9s} {'ss|e|':>7s} "
@@ -58,7 +61,9 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     for S in args.s_scales:
         for O in args.out_scales:
-            cfg = ControllerConfig.for_controller("fsmc", fuzzy_s_scale=S, fuzzy_sc_scale=S, fuzzy_out_scale=O)
+            cfg = ControllerConfig.for_controller(
+                "fsmc", fuzzy_s_scale=S, fuzzy_sc_scale=S, fuzzy_out_scale=O, **extra
+            )
             runs = [{s: case("fsmc", s, args.rate_hz, cfg, args.time_scale, off) for s in SCENARIO_NAMES}
                     for off in offsets]  # fmt: skip
             scores = [score(r) for r in runs]

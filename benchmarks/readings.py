@@ -24,6 +24,12 @@ from ballscrew_ros.control import ControllerConfig
 from ballscrew_ros.control.config import FRICTION_ESTIMATES, READINGS
 
 LAWS = ("smc", "csmc", "fsmc")
+ESTIMATES = tuple(e for e in FRICTION_ESTIMATES if e != "auto")  # auto is one of them per law
+
+
+def is_default(law: str, reading: str, est: str, aware: bool, rate_hz: float) -> bool:
+    auto = ControllerConfig(dt=1.0 / rate_hz).friction_estimate_for(law)
+    return (reading, est, aware) == ("consistent", auto, False)
 
 
 def score(scenario: str, fig: dict) -> float:
@@ -35,7 +41,7 @@ def gmean(values: list[float]) -> float:
     return math.exp(sum(math.log(max(v, 1e-12)) for v in values) / len(values))
 
 
-def print_markdown(rows: list[dict]) -> None:
+def print_markdown(rows: list[dict], rate_hz: float) -> None:
     """The doc table: configurations stable on all 4 scenarios, then one line per group that diverged."""
     print("\n| law | reading | f̂ | SA | step max e | 0.01 sin t RMS | 5 sin t RMS | sin 2πt RMS | gmean e "
           "| gmean TV(u) |")  # fmt: skip
@@ -46,8 +52,8 @@ def print_markdown(rows: list[dict]) -> None:
             continue
         e = [score(s, x) for s, x in f.items()]
         tv = gmean([x["chatter"] for x in f.values()])
-        default = " **(default)**" if (r["reading"], r["friction_estimate"], r["sampling_aware"]) == (
-            "consistent", "feedforward", False) else ""  # fmt: skip
+        default = " **(default)**" if is_default(r["law"], r["reading"], r["friction_estimate"],
+                                                 r["sampling_aware"], rate_hz) else ""  # fmt: skip
         print(f"| {r['law']} | {r['reading']} | {r['friction_estimate']}{default} | "
               f"{'on' if r['sampling_aware'] else 'off'} | " + " | ".join(f"{v:.3g}" for v in e)
               + f" | {gmean(e):.3g} | {tv:.3g} |")  # fmt: skip
@@ -72,7 +78,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"rate {args.rate_hz:g} Hz; cells: RMS/max e µm, TV(u) N·m/s, or div@t (diverged at t)")
     head = " ".join(f"{SHORT[s]:>20s}" for s in SCENARIO_NAMES)
     print(f"{'reading':10s} {'f_hat':11s} {'SA':3s} {'law':4s} {head}")
-    for reading, est, aware, law in itertools.product(READINGS, FRICTION_ESTIMATES, (False, True), LAWS):
+    for reading, est, aware, law in itertools.product(READINGS, ESTIMATES, (False, True), LAWS):
         cfg = ControllerConfig.for_controller(law, reading=reading, friction_estimate=est, sampling_aware=aware)
         figs = {s: case(law, s, args.rate_hz, cfg, args.time_scale) for s in SCENARIO_NAMES}
         rows.append({"reading": reading, "friction_estimate": est, "sampling_aware": aware, "law": law,
@@ -89,11 +95,11 @@ def main(argv: list[str] | None = None) -> int:
              r["reading"], r["friction_estimate"], r["sampling_aware"]) for r in stable if r["law"] == law
         )  # fmt: skip
         for g, tv, reading, est, aware in ranked:
-            default = " <- default" if (reading, est, aware) == ("consistent", "feedforward", False) else ""
+            default = " <- default" if is_default(law, reading, est, aware, args.rate_hz) else ""
             print(f"  {law:4s} {reading:10s} {est:11s} SA={'on' if aware else 'off':3s} "
                   f"gmean e {g:8.3g} µm  gmean TV {tv:8.3g}{default}")  # fmt: skip
     if args.markdown:
-        print_markdown(rows)
+        print_markdown(rows, args.rate_hz)
     print(f"wall {time.perf_counter() - t0:.0f} s")
     if args.json:
         with open(args.json, "w") as fh:

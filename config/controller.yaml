@@ -4,12 +4,12 @@
   ros__parameters:
     controller: smc           # smc | csmc | fsmc
     reading: consistent       # consistent | eta_torque | literal (how the unit-gain law becomes torque)
-    friction_estimate: feedforward  # none | feedforward | observer
+    friction_estimate: auto   # auto (feedforward; none for SMC below 2 kHz) | none | feedforward | observer
     sampling_aware: false     # widen φ to c·T·K/Ĵ so the 1 kHz loop is not a relay
     sampling_c: 0.0           # 0 = the law's default c
-    fuzzy_s_scale: 2.0        # FSMC scaling of s, s_c (rad/s) and of the output (N·m)
-    fuzzy_sc_scale: 2.0
-    fuzzy_out_scale: 10.0
+    fuzzy_s_scale: 4.0        # FSMC scaling of s, s_c (rad/s) and of the output (N·m)
+    fuzzy_sc_scale: 4.0
+    fuzzy_out_scale: 20.0
     nominal: nominal          # Table 2 preset of f̂
     bound: bound              # Table 2 preset of F̃
     max_torque: 0.0           # N·m saturation inside the law; 0 = none

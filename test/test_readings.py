@@ -31,7 +31,9 @@ def test_eta_in_newton_metres_makes_smc_a_large_relay(offset):
 
 @pytest.mark.parametrize("offset", [0.0, 2e-12])
 def test_smc_tracks_the_slow_sine_better_without_the_friction_feedforward(offset):
-    """The default f̂ (feedforward, hat parameters of Table 2) costs SMC ≥ 10× in RMS error on 0.01 sin t."""
-    none = figures("smc", "sine_0.01mm", 2.0, offset, friction_estimate="none")
-    ff = figures("smc", "sine_0.01mm", 2.0, offset)
+    """The feedforward f̂ (hat parameters of Table 2) costs SMC ≥ 10× in RMS error on 0.01 sin t: why ``auto``
+    (the default) runs SMC without it."""
+    none = figures("smc", "sine_0.01mm", 2.0, offset)
+    ff = figures("smc", "sine_0.01mm", 2.0, offset, friction_estimate="feedforward")
+    assert ControllerConfig.for_controller("smc").friction_estimate_for("smc") == "none"
     assert none["rms_error_um"] < 0.1 * ff["rms_error_um"], (none["rms_error_um"], ff["rms_error_um"])

@@ -43,9 +43,12 @@ def test_rate_mismatch_is_an_error():
 
 
 def test_start_on_reference_removes_the_start_up_transient():
+    """Near-continuous SMC (no f̂) on 5 sin t: from rest, ė(0) = −θ̇_r(0) winds up ξ (≈ 16 µm); on the reference,
+    none. (At 1 kHz the loop's own chatter, 20–50 µm max, hides the start either way.)"""
     ref = SCENARIOS["sine_5mm"]
-    on = run("csmc", ref, 0.1, 1000.0, start_on_reference=True)
-    rest = run("csmc", ref, 0.1, 1000.0)
+    cfg = ControllerConfig.for_controller("smc", friction_estimate="none", dt=1e-5)
+    on = run("smc", ref, 0.05, 100_000.0, cfg, start_on_reference=True)
+    rest = run("smc", ref, 0.05, 100_000.0, cfg)
     assert on.error[0] == 0.0 and np.max(np.abs(on.error_travel)) < 0.2 * np.max(np.abs(rest.error_travel))
 
 

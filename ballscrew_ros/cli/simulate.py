@@ -16,13 +16,13 @@ def add_config_arguments(p: argparse.ArgumentParser) -> None:
     """Options shared by ``simulate`` and ``compare`` that map onto :class:`ControllerConfig`."""
     p.add_argument("--rate-hz", type=float, default=1000.0, help="control sample rate (default 1000)")
     p.add_argument("--reading", choices=READINGS, help="scaling of the law to torque (default consistent)")
-    p.add_argument("--friction-estimate", choices=FRICTION_ESTIMATES, help="f̂ (default feedforward)")
+    p.add_argument("--friction-estimate", choices=FRICTION_ESTIMATES, help="f̂ (default auto: per law)")
     p.add_argument("--bound-velocity", choices=BOUND_VELOCITIES, help="velocity of F̃ (default reference)")
     p.add_argument("--sampling-aware", action="store_true", help="widen φ to what the sample period allows")
     p.add_argument("--max-torque", type=float, help="torque saturation (N·m)")
-    p.add_argument("--fuzzy-s-scale", type=float, help="FSMC input scale of s (rad/s, default 2)")
-    p.add_argument("--fuzzy-sc-scale", type=float, help="FSMC input scale of s_c (rad/s, default 2)")
-    p.add_argument("--fuzzy-out-scale", type=float, help="FSMC output scale (N·m, default 10)")
+    p.add_argument("--fuzzy-s-scale", type=float, help="FSMC input scale of s (rad/s, default 4)")
+    p.add_argument("--fuzzy-sc-scale", type=float, help="FSMC input scale of s_c (rad/s, default 4)")
+    p.add_argument("--fuzzy-out-scale", type=float, help="FSMC output scale (N·m, default 20)")
 
 
 def config_overrides(args: argparse.Namespace) -> dict[str, object]:
@@ -71,8 +71,9 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps({"controller": args.controller, "reference": ref.describe(), "rate_hz": args.rate_hz,
                           "config": cfg.as_dict(), "figures": figs}, indent=2))  # fmt: skip
     else:
+        f_hat = cfg.friction_estimate_for(args.controller)
         print(f"{args.controller} on {ref.describe()} at {args.rate_hz:g} Hz, reading={cfg.reading}, "
-              f"f_hat={cfg.friction_estimate}, sampling_aware={cfg.sampling_aware}")  # fmt: skip
+              f"f_hat={f_hat}, sampling_aware={cfg.sampling_aware}")  # fmt: skip
         for k, v in figs.items():
             print(f"  {k:28s} {v:.4g}")
     return 0

@@ -65,7 +65,7 @@ class Controller(ABC):
         if not isinstance(config, ControllerConfig):
             raise ValueError(f"config must be a ControllerConfig, got {type(config).__name__}")
         self.config = config
-        self.friction = FrictionEstimate(config.friction_estimate, config.nominal_params, config.dt)
+        self.friction = FrictionEstimate(config.friction_estimate_for(self.name), config.nominal_params, config.dt)
         self._bound = config.bound_params
         self._lam = config.lam
         self._J = config.law_inertia

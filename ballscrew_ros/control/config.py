@@ -20,7 +20,12 @@ from typing import Any, ClassVar
 from ballscrew_ros.physics.params import MECHANICS, PRESETS, FrictionParams, get_preset
 
 READINGS: tuple[str, ...] = ("consistent", "eta_torque", "literal")
-FRICTION_ESTIMATES: tuple[str, ...] = ("none", "feedforward", "observer")
+FRICTION_ESTIMATES: tuple[str, ...] = ("auto", "none", "feedforward", "observer")
+AUTO_SMC_FEEDFORWARD_MIN_RATE_HZ: float = 2000.0
+"""``friction_estimate="auto"`` (the default) is the chapter's −f̂ (``feedforward``) for every law, except SMC
+sampled slower than this (T > 0.5 ms, e.g. the 1 kHz ROS graph), which runs ``none``: measured in
+doc/control_design.md, SMC's sampled relay tracks 0.01 sin t 300× better without the copy of the hat parameters
+at 1 kHz (and wins at 0.5-1.5 kHz), while from 2 kHz on the feedforward wins for SMC too, as for CSMC and FSMC."""
 BOUND_VELOCITIES: tuple[str, ...] = ("reference", "measured")
 
 Triangle = tuple[float, float, float]
@@ -66,7 +71,8 @@ class ControllerConfig:
 
     lam, eta, phi: λ (1/s), η (rad/s² in ``consistent``, N·m otherwise), boundary layer φ (rad/s), eqs (8)-(15).
     reading: see module docstring. friction_estimate: f̂ of eq (10) from ``none``, ``feedforward`` (LuGre copy
-    driven by the reference velocity) or ``observer`` (driven by the measured velocity).
+    driven by the reference velocity) or ``observer`` (driven by the measured velocity); ``auto`` (default) is
+    ``feedforward``, or ``none`` for SMC sampled slower than 2 kHz (:meth:`friction_estimate_for`).
     sampling_aware: widen the boundary layer to φ_eff = max(φ, c·T·K/Ĵ) (and the fuzzy s, s_c scales alike) so
     the sampled loop is not a relay; ``sampling_c`` overrides c (default 1 SMC, 2 CSMC, 2 FSMC).
     fuzzy_*: FSMC scaling factors (s, s_c in rad/s; output in N·m) and MF triangles on [−1, 1] (eq 17, Figs 8-10).
@@ -78,13 +84,13 @@ class ControllerConfig:
     eta: float = 120.0
     phi: float = 0.1
     reading: str = "consistent"
-    friction_estimate: str = "feedforward"
+    friction_estimate: str = "auto"
     bound_velocity: str = "reference"
     sampling_aware: bool = False
     sampling_c: float | None = None
-    fuzzy_s_scale: float = 2.0
-    fuzzy_sc_scale: float = 2.0
-    fuzzy_out_scale: float = 10.0
+    fuzzy_s_scale: float = 4.0
+    fuzzy_sc_scale: float = 4.0
+    fuzzy_out_scale: float = 20.0
     fuzzy_input_mf: tuple[Triangle, ...] = field(default=DEFAULT_INPUT_MF)
     fuzzy_output_mf: tuple[Triangle, ...] = field(default=DEFAULT_OUTPUT_MF)
     nominal: str = "nominal"
@@ -162,6 +168,16 @@ class ControllerConfig:
         out["fuzzy_input_mf"] = [list(t) for t in self.fuzzy_input_mf]
         out["fuzzy_output_mf"] = [list(t) for t in self.fuzzy_output_mf]
         return out
+
+    def friction_estimate_for(self, law: str) -> str:
+        """The f̂ mode law ``law`` runs: ``friction_estimate``, or for ``auto`` ``none`` if ``law`` is SMC and
+        1/dt < :data:`AUTO_SMC_FEEDFORWARD_MIN_RATE_HZ`, else ``feedforward``."""
+        if law not in CHAPTER_GAINS:
+            raise ValueError(f"unknown controller {law!r}; choose one of {sorted(CHAPTER_GAINS)}")
+        if self.friction_estimate != "auto":
+            return self.friction_estimate
+        slow = self.dt * AUTO_SMC_FEEDFORWARD_MIN_RATE_HZ > 1.0 + 1e-9
+        return "none" if law == "smc" and slow else "feedforward"
 
     @property
     def nominal_params(self) -> FrictionParams:

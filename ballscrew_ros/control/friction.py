@@ -57,7 +57,11 @@ def hold_average(z: float, v: float, dt: float, p: FrictionParams) -> Hold:
 
 
 class FrictionEstimate:
-    """LuGre copy with nominal parameters; ``mode`` is ``none``, ``feedforward`` or ``observer``."""
+    """LuGre copy with nominal parameters; ``mode`` is ``none``, ``feedforward`` or ``observer``.
+
+    ``none`` applies no torque but keeps the copy running on θ̇_r, so a bumpless switch to a law with the
+    feedforward (``auto`` mixes them at 1 kHz: SMC none, CSMC/FSMC feedforward) hands over the ẑ built up.
+    """
 
     def __init__(self, mode: str, params: FrictionParams, dt: float) -> None:
         if mode not in ("none", "feedforward", "observer"):
@@ -70,8 +74,8 @@ class FrictionEstimate:
         self.z = 0.0
 
     def velocity(self, omega: float, omega_ref: float) -> float:
-        """The velocity that drives the copy: θ̇_r (feedforward) or the measured ω (observer)."""
-        return omega_ref if self.mode == "feedforward" else omega
+        """The velocity that drives the copy: the measured ω (observer), else θ̇_r."""
+        return omega if self.mode == "observer" else omega_ref
 
     def torque(self, v: float) -> float:
         """F̂ to hold over the next sample: eq (2) with hats averaged over the hold (N·m); 0 for ``none``."""
@@ -80,7 +84,5 @@ class FrictionEstimate:
         return hold_average(self.z, v, self.dt, self.params).torque
 
     def advance(self, v: float) -> None:
-        """ẑ to the end of the hold: the exact solution of eq (1) over dt with v frozen."""
-        if self.mode == "none":
-            return
+        """ẑ to the end of the hold: the exact solution of eq (1) over dt with v frozen (in every mode)."""
         self.z = hold_average(self.z, v, self.dt, self.params).z_next

@@ -56,6 +56,7 @@ from ballscrew_ros.nodes.common import (
 from ballscrew_ros.physics.params import PRESETS
 from ballscrew_ros.reference import ReferenceSample
 
+_CC = ControllerConfig()  # the law parameters' defaults are ControllerConfig's: one place
 PARAMS = (
     Param("controller", "smc", "active law; switch at run time, bumpless", choices=tuple(CONTROLLERS)),
     Param(
@@ -72,13 +73,13 @@ PARAMS = (
     Param(
         "phi", None, "boundary layer φ (rad/s); unset = §6 value (0.1)", lo=0.0, hi=1e6, lo_open=True, type_=float
     ),
-    Param("reading", "consistent", "how the unit-gain law becomes torque", choices=READINGS),
-    Param("friction_estimate", "feedforward", "f̂ of eq (10)", choices=FRICTION_ESTIMATES),
+    Param("reading", _CC.reading, "how the unit-gain law becomes torque", choices=READINGS),
+    Param("friction_estimate", _CC.friction_estimate, "f̂ of eq (10); auto: per law", choices=FRICTION_ESTIMATES),
     Param("sampling_aware", False, "widen φ to c·T·K/Ĵ so the sampled loop is no relay"),
     Param("sampling_c", 0.0, "c of the sampling-aware layer; 0 = law default", lo=0.0, hi=1e3),
-    Param("fuzzy_s_scale", 2.0, "FSMC input scale of s (rad/s)", lo=0.0, hi=1e6, lo_open=True),
-    Param("fuzzy_sc_scale", 2.0, "FSMC input scale of s_c (rad/s)", lo=0.0, hi=1e6, lo_open=True),
-    Param("fuzzy_out_scale", 10.0, "FSMC output scale (N·m)", lo=0.0, hi=1e6, lo_open=True),
+    Param("fuzzy_s_scale", _CC.fuzzy_s_scale, "FSMC input scale of s (rad/s)", lo=0.0, hi=1e6, lo_open=True),
+    Param("fuzzy_sc_scale", _CC.fuzzy_sc_scale, "FSMC input scale of s_c (rad/s)", lo=0.0, hi=1e6, lo_open=True),
+    Param("fuzzy_out_scale", _CC.fuzzy_out_scale, "FSMC output scale (N·m)", lo=0.0, hi=1e6, lo_open=True),
     Param("nominal", "nominal", "Table 2 preset of f̂ (hat values)", choices=tuple(PRESETS)),
     Param("bound", "bound", "Table 2 preset of F̃ (tilde values)", choices=tuple(PRESETS)),
     Param("max_torque", 0.0, "saturation in the law (N·m); 0 = none (the plant saturates too)", lo=0.0, hi=1e9),
