@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -105,6 +105,12 @@ class CirclePath:
             )
         keep = (self.t >= self.settle - 1e-9) & (self.t <= self.settle + turns * period + 1e-9)
         return self.t[keep], self.x[keep], self.y[keep]
+
+    def until(self, t_end: float) -> CirclePath:
+        """The path up to and including ``t_end`` (s): e.g. a recorded run cut at its axes' duration."""
+        keep = self.t <= t_end + 1e-9
+        cut = {k: getattr(self, k)[keep] for k in ("t", "x", "y", "x_ref", "y_ref", "torque_x", "torque_y")}
+        return replace(self, **cut)
 
     def describe(self) -> dict[str, Any]:
         return {

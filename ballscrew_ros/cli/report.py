@@ -236,6 +236,7 @@ def _circle_ros(
             ns = circle_namespace(d, f)
             off = offline[f, d]
             (run,) = load_runs(str(bags / f"{job.controller}_{ns}"), settle=off.settle)
+            run = run.until(off.t[-1] + 1e-3)  # the plant's margin cut off: state n answers the offline run's last
             if run.t.size < off.t.size:
                 raise BagError(f"{bags / f'{job.controller}_{ns}'}: {run.t.size} of {off.t.size} samples recorded")
             paths[f, d] = run

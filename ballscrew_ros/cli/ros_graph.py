@@ -68,13 +68,13 @@ class Axis:
     def remap(self) -> list[str]:
         return ["-r", f"__ns:=/{self.ns}", "-r", f"/clock:=/{self.ns}/clock"]
 
-    def plant_params(self, realtime: bool) -> dict[str, Any]:
+    def plant_params(self, realtime: bool, margin: float = 0.0) -> dict[str, Any]:
         from ballscrew_ros.physics import lugre
         from ballscrew_ros.physics.params import TRUE
 
         out: dict[str, Any] = {
             "mode": "realtime" if realtime else "lockstep",
-            "duration": self.duration,
+            "duration": self.duration + margin,
             "wait_for_subscribers": 4,  # controller, reference, recorder and the recorder's start gate
             # the offline loop has no actuator limit; the plant node's default 100 N·m would clip the 1 kHz
             # friction-feedforward spikes of fast circles (154 N·m at 2 Hz, R = 1 mm) and break the equality
@@ -133,14 +133,29 @@ def claim_domain() -> tuple[int, IO[str]]:
     raise RuntimeError("no free ROS_DOMAIN_ID in 1..200")
 
 
+PLANT_MARGIN = 0.5
+"""Simulated seconds each plant runs beyond its axis's ``duration``. A plant process exits 0.2 s after its last
+sample, and what a lagging recorder (CPU-starved on a loaded machine) has not yet taken from that plant's DDS
+writer is lost with it: measured up to 0.44 s of samples. The margin's samples are the ones at risk; readers cut
+the bags at ``duration`` (the plant node should rather wait for its samples to be acknowledged)."""
+
+
 def run_graph(
-    axes: Sequence[Axis], logs: Path, realtime: bool = False, timeout: float | None = None
+    axes: Sequence[Axis],
+    logs: Path,
+    realtime: bool = False,
+    timeout: float | None = None,
+    margin: float = PLANT_MARGIN,
 ) -> list[Path]:
     """Run ``axes`` as one graph until every plant has finished; returns the bag folders (finalized).
 
-    Existing bag folders are replaced. RuntimeError (with the log folder) if a plant fails or a node dies;
-    ``timeout`` (s) defaults to 120 s plus 40 s (lockstep) or 5 s (realtime) per simulated second.
+    Each plant runs ``margin`` s beyond its axis's duration (:data:`PLANT_MARGIN`; in lockstep the samples up to
+    the duration are unchanged by it). Existing bag folders are replaced. RuntimeError (with the log folder) if a
+    plant fails or a node dies; ``timeout`` (s) defaults to 120 s plus 40 s (lockstep) or 5 s (realtime) per
+    simulated second.
     """
+    if not (math.isfinite(margin) and margin >= 0.0):
+        raise ValueError(f"margin must be finite and >= 0, got {margin!r}")
     if not axes:
         raise ValueError("run_graph needs at least one axis")
     names = [a.ns for a in axes]
@@ -171,10 +186,10 @@ def run_graph(
         specs += [
             (f"{label}.controller", "controller", [*ros_args(a.controller_params(realtime)), *a.remap()]),
             (f"{label}.reference", "reference", [*ros_args(a.reference_params(realtime)), *a.remap()]),
-            (f"{label}.plant", "plant", [*ros_args(a.plant_params(realtime)), *a.remap()]),
+            (f"{label}.plant", "plant", [*ros_args(a.plant_params(realtime, margin)), *a.remap()]),
         ]
     if timeout is None:
-        timeout = 120.0 + max(a.duration for a in axes) * (5.0 if realtime else 40.0)
+        timeout = 120.0 + (max(a.duration for a in axes) + margin) * (5.0 if realtime else 40.0)
     procs: dict[str, subprocess.Popen[bytes]] = {}
     files: list[IO[bytes]] = []
     try:
