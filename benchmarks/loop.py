@@ -2,12 +2,15 @@
 
     .venv/bin/python benchmarks/loop.py                     # 60 s realtime (reliable, then best-effort) + lockstep
     .venv/bin/python benchmarks/loop.py --duration 10 --qos reliable --lockstep-duration 2
+    .venv/bin/python benchmarks/loop.py --duration 0 --lockstep-runs 3   # lockstep only, with / without sim time
 
 Realtime: achieved plant rate, period jitter p50/p99/max (µs late against the 1 kHz schedule), state → command
 latency p50/p99/max (plant publishes state k → plant receives the command stamped t_k), missed samples (no
 answer within the period), late answers, watchdog ticks, CPU per process (% of one core, from /proc).
-Lockstep: simulated steps per wall second. Targets (issue 4): ≥ 995 Hz, 0 lost, p99 < 1 ms; ≥ 2,000 steps/s.
-The machine is shared: compare figures measured in one run.
+Lockstep: simulated steps per wall second and CPU µs per step of each process, with controller and reference on
+sim time (``use_sim_time``, as bringup runs them: each also handles every /clock message) and without.
+Targets (issue 4): ≥ 995 Hz, 0 lost, p99 < 1 ms; ≥ 2,000 steps/s. The machine is shared: the load average is
+printed before and after each run; compare figures measured in one run.
 """
 
 from __future__ import annotations
@@ -34,33 +37,46 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / TICK
 
 
-def run_graph(mode: str, duration: float, qos: str, controller: str) -> tuple[dict[str, str], dict[str, float]]:
-    """One run; the plant's final diagnostics and the CPU % (of one core) of each process."""
+def run_graph(
+    mode: str, duration: float, qos: str, controller: str, sim_time: bool = False
+) -> tuple[dict[str, str], dict[str, float]]:
+    """One run; the plant's final diagnostics and the CPU seconds of each process over the run."""
     specs = [
         NodeSpec("plant", {"mode": mode, "duration": duration, "qos": qos, "wait_for_subscribers": 3}),
-        NodeSpec("controller", {"controller": controller, "qos": qos, "sampling_aware": True}),
-        NodeSpec("reference", {"type": "sine", "amplitude_mm": 5.0, "qos": qos}),
+        NodeSpec(
+            "controller",
+            {
+                "controller": controller,
+                "qos": qos,
+                "sampling_aware": True,
+                "wait_for_subscribers": 1,
+                "use_sim_time": sim_time,
+            },
+        ),
+        NodeSpec(
+            "reference",
+            {"type": "sine", "amplitude_mm": 5.0, "qos": qos, "wait_for_subscribers": 2, "use_sim_time": sim_time},
+        ),
     ]
     monitor = Monitor(qos)
     procs = {s.executable: subprocess.Popen(s.argv(), stderr=subprocess.DEVNULL) for s in specs}
     try:
-        deadline = time.monotonic() + 30
+        deadline = time.monotonic() + 60
         while not monitor.samples and time.monotonic() < deadline:  # wait for the start
             time.sleep(0.01)
-        t0 = time.monotonic()
         cpu0 = {name: cpu_seconds(p.pid) for name, p in procs.items()}
         cpu0["monitor (this process)"] = time.process_time()
-        cpu = {}
+        cpu = dict(cpu0)
+        t0 = time.monotonic()
         while procs["plant"].poll() is None and time.monotonic() - t0 < duration * 20 + 60:
             time.sleep(0.05)
             for name, p in procs.items():
                 if p.poll() is None:
                     cpu[name] = cpu_seconds(p.pid)
-        wall = time.monotonic() - t0
         cpu["monitor (this process)"] = time.process_time()
         time.sleep(0.3)
         stats = dict(monitor.plant_stats)
-        return stats, {name: 100.0 * (cpu[name] - cpu0[name]) / wall for name in cpu}
+        return stats, {name: cpu[name] - cpu0[name] for name in cpu}
     finally:
         for p in procs.values():
             if p.poll() is None:
@@ -73,6 +89,10 @@ def run_graph(mode: str, duration: float, qos: str, controller: str) -> tuple[di
         monitor.close()
 
 
+def load() -> str:
+    return f"load {os.getloadavg()[0]:.2f}"
+
+
 def f(stats: dict[str, str], key: str) -> float:
     try:
         return float(stats[key])
@@ -82,8 +102,9 @@ def f(stats: dict[str, str], key: str) -> float:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--duration", type=float, default=60.0, help="realtime run length (s), default 60")
-    ap.add_argument("--lockstep-duration", type=float, default=5.0, help="simulated s of the lockstep run")
+    ap.add_argument("--duration", type=float, default=60.0, help="realtime run length (s), default 60; 0 = none")
+    ap.add_argument("--lockstep-duration", type=float, default=5.0, help="simulated s of each lockstep run")
+    ap.add_argument("--lockstep-runs", type=int, default=1, help="lockstep runs of each kind (alternated)")
     ap.add_argument("--qos", nargs="+", default=["reliable", "best_effort"], choices=["reliable", "best_effort"])
     ap.add_argument("--controller", default="smc")
     args = ap.parse_args(argv)
@@ -91,12 +112,16 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
     print(
         f"ballscrew_ros loop benchmark: {args.controller} (sampling-aware) on sine 5 mm, {os.cpu_count()} cores, "
-        f"load {os.getloadavg()[0]:.2f}"
+        f"{load()}"
     )
-    for qos in args.qos:
+    for qos in args.qos if args.duration > 0 else []:
+        before = load()
         stats, cpu = run_graph("realtime", args.duration, qos, args.controller)
-        print(f"\nrealtime {args.duration:g} s, qos {qos}")
-        print(f"  plant rate        {f(stats, 'rate_hz'):.1f} Hz ({f(stats, 'samples'):.0f} samples)")
+        wall = f(stats, "wall_time")
+        lost = f(stats, "missed") + f(stats, "samples") - f(stats, "answered")
+        print(f"\nrealtime {args.duration:g} s, qos {qos} ({before} before, {load()} after)")
+        samples = f(stats, "samples")
+        print(f"  plant rate        {f(stats, 'rate_hz'):.1f} Hz ({samples:.0f} samples in {wall:.2f} s)")
         print(
             f"  period jitter µs  p50 {f(stats, 'jitter_us_p50'):.0f}  p99 {f(stats, 'jitter_us_p99'):.0f}  "
             f"max {f(stats, 'jitter_us_max'):.0f}"
@@ -106,17 +131,21 @@ def main(argv: list[str] | None = None) -> int:
             f"max {f(stats, 'latency_us_max'):.0f}"
         )
         print(
-            f"  samples           missed {f(stats, 'missed'):.0f}  late {f(stats, 'late'):.0f}  "
-            f"never answered {f(stats, 'samples') - f(stats, 'answered'):.0f}  watchdog {f(stats, 'timeouts'):.0f}"
+            f"  samples           lost {lost:.0f} (missed {f(stats, 'missed'):.0f}: no answer within the period; "
+            f"never answered {f(stats, 'samples') - f(stats, 'answered'):.0f})  late {f(stats, 'late'):.0f}  "
+            f"overruns {f(stats, 'overruns'):.0f}  watchdog {f(stats, 'timeouts'):.0f}"
         )
-        print("  CPU % of a core   " + "  ".join(f"{n} {v:.0f}" for n, v in cpu.items()))
-    stats, cpu = run_graph("lockstep", args.lockstep_duration, "reliable", args.controller)
-    steps = f(stats, "samples") / f(stats, "wall_time")
-    print(
-        f"\nlockstep {args.lockstep_duration:g} s simulated: {steps:.0f} steps/s "
-        f"({f(stats, 'samples'):.0f} steps in {f(stats, 'wall_time'):.2f} s)"
-    )
-    print("  CPU % of a core   " + "  ".join(f"{n} {v:.0f}" for n, v in cpu.items()))
+        print("  CPU % of a core   " + "  ".join(f"{n} {100 * v / wall:.0f}" for n, v in cpu.items()))
+    for _ in range(args.lockstep_runs):
+        for sim_time in (True, False):
+            before = load()
+            stats, cpu = run_graph("lockstep", args.lockstep_duration, "reliable", args.controller, sim_time)
+            n, wall = f(stats, "samples"), f(stats, "wall_time")
+            print(
+                f"\nlockstep {args.lockstep_duration:g} s simulated, use_sim_time {str(sim_time).lower()}: "
+                f"{n / wall:.0f} steps/s ({n:.0f} steps in {wall:.2f} s; {before} before, {load()} after)"
+            )
+            print("  CPU µs per step   " + "  ".join(f"{k} {1e6 * v / n:.0f}" for k, v in cpu.items()))
     return 0
 
 

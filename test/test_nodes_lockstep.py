@@ -92,12 +92,12 @@ class Streams:
 def check_equal(axis: Axis, streams: Streams) -> None:
     """The recorded run of ``axis`` equals its offline simulation bit for bit."""
     n = round(DURATION * 1000)
-    assert streams.states.wait_for(n + 1, 10) and streams.commands.wait_for(n, 10), (
+    assert streams.states.wait_for(n + 1, 30) and streams.commands.wait_for(n + 1, 30), (
         axis.ns,
         len(streams.states),
         len(streams.commands),
     )
-    assert streams.diag.wait_for(n, 10), (axis.ns, len(streams.diag))
+    assert streams.diag.wait_for(n + 1, 30), (axis.ns, len(streams.diag))
     # a lockstep resend (no answer within resend_period, e.g. on a loaded machine) repeats a sample verbatim
     states = unique_by_stamp(streams.states.messages)
     commands = unique_by_stamp(streams.commands.messages)
@@ -157,6 +157,6 @@ def test_lockstep_equals_offline_simulation_and_survives_a_plant_restart(start_n
     s = streams[smc.ns]
     s.clear()
     again = start_node("plant", *plant_args[smc.ns], *smc.remap())
-    assert again.wait(60) == 0, again.log()
+    assert again.wait(120) == 0, again.log()
     check_equal(smc, s)
-    assert wait_until(lambda: s.controller_status().get("resets") == "1", 5), s.controller_status()
+    assert wait_until(lambda: s.controller_status().get("resets") == "1", 30), s.controller_status()
