@@ -222,16 +222,18 @@ def _same_test(a: Any, b: Any) -> bool:
 def _circle_ros(
     job: Job, offline: dict[tuple[float, str], Any]
 ) -> tuple[dict[tuple[float, str], Any], list[dict[str, Any]]]:
-    """Every circle of ``job`` as axis pairs of one lockstep graph, one bag per circle; paths and checks."""
+    """Every circle of ``job`` as axis pairs, one lockstep graph per feed, one bag per circle; paths, checks."""
     from ballscrew_ros.bag import BagError
     from ballscrew_ros.cli.dbb import load_runs
     from ballscrew_ros.cli.ros_graph import circle_axes, circle_namespace, run_graph
 
     bags = Path(job.out_dir)
-    axes = circle_axes(job.controller, CIRCLE_RADIUS_MM, job.frequencies_hz, bags, CIRCLE_SETTLE_TURNS)
-    run_graph(axes, bags / "logs" / f"{job.controller}_circles", realtime=job.realtime)
     paths, checks = {}, []
     for f in job.frequencies_hz:
+        # one graph per feed (CW + CCW: 4 axes, 14 processes): a 12-axis graph of 42 processes once stalled in
+        # discovery on a loaded 2-core machine (controllers that never saw their listeners)
+        axes = circle_axes(job.controller, CIRCLE_RADIUS_MM, [f], bags, CIRCLE_SETTLE_TURNS)
+        run_graph(axes, bags / "logs" / f"{job.controller}_circle_{f:g}hz", realtime=job.realtime)
         for d in ("cw", "ccw"):
             ns = circle_namespace(d, f)
             off = offline[f, d]
