@@ -7,7 +7,7 @@ the median [min, max] over the runs of RMS e and max e (µm; the step's max afte
 claim how many runs gave each verdict (``claims.evaluate``).
 
     .venv/bin/python benchmarks/spread.py [--rate-hz 1000] [--seeds 5] [--time-scale 1]
-        [--friction-estimate feedforward] [--reading consistent] [--sampling-aware] [--json out.json]
+        [--friction-estimate auto] [--reading consistent] [--sampling-aware] [--json out.json]
 
 About 20 s at 1 kHz for 6 runs of the table; ≈ 6 min at 100 kHz with --time-scale 0.5.
 """
@@ -58,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seeds", type=int, default=5)
     p.add_argument("--time-scale", type=float, default=1.0)
     p.add_argument("--reading", choices=READINGS, default="consistent")
-    p.add_argument("--friction-estimate", choices=FRICTION_ESTIMATES, default="feedforward")
+    p.add_argument("--friction-estimate", choices=FRICTION_ESTIMATES, default="auto")
     p.add_argument("--sampling-aware", action="store_true")
     p.add_argument("--json", help="also write every run's table and verdicts to this file")
     args = p.parse_args(argv)

@@ -24,11 +24,22 @@ def test_fsmc_input_is_smoothest_at_1khz(table_1khz):
         assert tv["fsmc"] < 0.2 * min(tv["smc"], tv["csmc"]), (s, tv)
 
 
-def test_high_frequency_sine_is_hardest_for_smc_and_csmc_at_1khz(table_1khz):
-    """Not for FSMC: its 0.01 sin t run crawls in a slow limit cycle that can be worse (see the doc)."""
-    for c in ("smc", "csmc"):
+def test_high_frequency_sine_is_hardest_at_1khz(table_1khz):
+    """sin 2πt has the largest RMS error of the sines for every law (with S = 4, O = 20 also FSMC's; with the old
+    S = 2, O = 10 FSMC's 0.01 sin t crawl was worse). The amplitude half of the claim is the verdict's."""
+    for c in ("smc", "csmc", "fsmc"):
         hf = table_1khz[c]["sine_1mm_1hz"]["rms_error_um"]
         assert hf > max(table_1khz[c][s]["rms_error_um"] for s in ("sine_0.01mm", "sine_5mm")), c
+
+
+def test_fsmc_tracks_the_fast_sines_best_at_1khz(table_1khz):
+    """Refutes the ranking SMC > CSMC > FSMC only in part at 1 kHz: FSMC has the smallest RMS error on 5 sin t and
+    sin 2πt (robust over the perturbed runs of benchmarks/spread.py), SMC (f̂ = none) the smallest on 0.01 sin t."""
+    for s in ("sine_5mm", "sine_1mm_1hz"):
+        rms = {c: table_1khz[c][s]["rms_error_um"] for c in ("smc", "csmc", "fsmc")}
+        assert rms["fsmc"] < 0.8 * min(rms["smc"], rms["csmc"]), (s, rms)
+    slow = {c: table_1khz[c]["sine_0.01mm"]["rms_error_um"] for c in ("smc", "csmc", "fsmc")}
+    assert slow["smc"] < min(slow["csmc"], slow["fsmc"]), slow
 
 
 def test_near_continuous_smc_has_no_steady_state_error_and_keeps_torque_at_rest():
