@@ -194,10 +194,16 @@ def _circle(job: Job) -> tuple[str, list[Any] | str, list[dict[str, Any]]]:
         try:
             paths, checks = _circle_ros(job, offline)
         except BagError:  # a bag lacks the end of a stream: the graph runs once more
-            paths, checks = _circle_ros(job, offline)
+            try:
+                paths, checks = _circle_ros(job, offline)
+            except BagError as exc:  # twice: show the offline circles and say why (README's first command)
+                checks = [{"controller": job.controller, "circle": f"bag incomplete, offline circles shown: {exc}",
+                           "frequency_hz": math.nan, "samples": 0, "max_dx_um": math.nan, "max_dy_um": math.nan,
+                           "same_figures": False}]  # fmt: skip
+    recorded = paths is not offline
     try:
         tests = [bidirectional(paths[f, "cw"], paths[f, "ccw"]) for f in job.frequencies_hz]
-        if checks:
+        if recorded:
             same = [_same_test(bidirectional(offline[f, "cw"], offline[f, "ccw"]), t)
                     for f, t in zip(job.frequencies_hz, tests, strict=True)]  # fmt: skip
             for k in checks:
