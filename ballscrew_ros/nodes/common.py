@@ -290,7 +290,7 @@ def run_node(factory: Callable[[StopFlag], Node], args: list[str] | None = None)
         node = factory(stop)
         spin_until_stopped(node, stop)
         return int(getattr(node, "exit_code", 0))
-    except ValueError as exc:  # bad parameters at start-up: a clear message, not a traceback
+    except (ValueError, rclpy.exceptions.ParameterException) as exc:  # bad start-up parameters: a clear message
         print(f"error: {exc}", file=sys.stderr)
         return 2
     finally:

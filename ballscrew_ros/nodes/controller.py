@@ -167,7 +167,7 @@ class ControllerNode(Node):
         self.last_k = -1  # last sample answered
         self.last_state = -1  # last state received
         self.last_answer: tuple[float, list[float]] | None = None  # torque and diag values of last_k
-        self.counts = {"samples": 0, "resets": 0, "switches": 0, "resends": 0, "nonfinite": 0}
+        self.counts = {"samples": 0, "resets": 0, "switches": 0, "resends": 0, "nonfinite": 0, "unanswered": 0}
         self.switch_sample = -1
         # pre-built messages: one sample fills fields in place (no per-sample message construction)
         self.cmd = JointState(name=[JOINT], effort=[0.0])
@@ -259,7 +259,13 @@ class ControllerNode(Node):
         while self.pending:
             k = min(self.pending)
             if k not in self.refs:
-                return
+                if not self.refs or max(self.refs) < k:
+                    return  # its setpoint is still on its way
+                # setpoints arrive in stamp order: a later one is here, so this one was sent before we listened
+                del self.pending[k]
+                self.counts["unanswered"] += 1
+                self.get_logger().warn(f"controller: no setpoint for sample {k}: not answered")
+                continue
             self._answer(k, *self.pending.pop(k))
 
     def _reset(self, k: int, last: int) -> None:

@@ -2,7 +2,9 @@
 
 Publishes ``joint_states`` (θ, ω, effort = torque held over the interval that ended at the sample; stamp = sample
 time t_k = k·T), subscribes ``torque_command`` (stamp = the sample it answers), publishes ``diagnostics``
-(rate, jitter, latency, missed samples, watchdog count) once a second and at the end.
+(rate, jitter, latency, missed samples, watchdog count) once a second and at the end. A command whose effort is
+not exactly one value is ``malformed`` and no answer; in lockstep an answer to an already stepped sample is
+``stale`` and ignored; both are counted and warned about.
 
 Start gate: the plant starts once ``joint_states`` has ``wait_for_subscribers`` matched subscribers and its own
 ``torque_command`` subscription is matched to a publisher (controllers and references that gate their own
@@ -199,9 +201,8 @@ class PlantNode(Node):
         self.state_msg = JointState(name=[JOINT], position=[0.0], velocity=[0.0], effort=[0.0])  # filled in place
         self.clock_msg = Clock()
         # statistics: missed = a sample not answered within its period; overruns = wall-clock ticks skipped
-        self.counts = collections.Counter(
-            ticks=0, missed=0, late=0, overruns=0, timeouts=0, nonfinite=0, saturated=0, resends=0
-        )
+        names = ("ticks", "missed", "late", "overruns", "timeouts", "nonfinite", "saturated", "resends")
+        self.counts = collections.Counter(dict.fromkeys((*names, "malformed", "stale"), 0))
         self.jitter_ns: list[int] = []
         self.latency_ns: list[int] = []
         self.published_at = np.zeros(RING, dtype=np.int64)
@@ -296,6 +297,9 @@ class PlantNode(Node):
             self.get_logger().warn(f"non-finite torque command {u!r} replaced by 0", throttle_duration_sec=1.0)
         elif applied != u:
             self.counts["saturated"] += 1
+            self.get_logger().warn(
+                f"torque command {u:g} N·m saturated to {applied:g} N·m", throttle_duration_sec=1.0
+            )
         return applied
 
     def _finish(self) -> None:
@@ -316,8 +320,12 @@ class PlantNode(Node):
 
     def _on_command(self, msg: JointState) -> None:
         recv = time.perf_counter_ns()
-        if not msg.effort:
-            self.get_logger().warn("torque_command without effort ignored", throttle_duration_sec=1.0)
+        if len(msg.effort) != 1:  # malformed: no answer at all
+            self.counts["malformed"] += 1
+            self.get_logger().warn(
+                f"malformed torque_command (effort of length {len(msg.effort)}, not 1) ignored",
+                throttle_duration_sec=1.0,
+            )
             return
         stamp = ns_from_stamp(msg.header.stamp)
         k = sample_index(stamp, self.T_ns)
@@ -337,7 +345,10 @@ class PlantNode(Node):
     # ---------------------------------------------------------------------------------------- lockstep
     def _lockstep_answer(self, k: int, u: float) -> None:
         if self.finished or k != self.k:
-            return  # a duplicate (after a resend) or stale answer
+            if k < self.k:  # a duplicate (after a resend) or an answer to a sample already stepped
+                self.counts["stale"] += 1
+                self.get_logger().warn(f"stale torque_command for sample {k} ignored", throttle_duration_sec=1.0)
+            return
         self.applied = self._apply(u)
         self.plant.step(self.applied, self.T)
         self.k += 1
