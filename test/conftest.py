@@ -67,6 +67,7 @@ class NodeProcess:
         self.argv = argv
         self.log_path = log_path
         self._log = open(log_path, "wb")  # noqa: SIM115 - closed in stop()
+        self._interrupted = False
         self.proc = subprocess.Popen(
             argv, stdout=self._log, stderr=subprocess.STDOUT, env=env, cwd=ROOT, start_new_session=True
         )
@@ -88,11 +89,13 @@ class NodeProcess:
     def signal(self, signum: int = signal.SIGINT) -> None:
         if self.proc.poll() is None:
             self.proc.send_signal(signum)
+            self._interrupted |= signum == signal.SIGINT
 
     def stop(self, timeout: float = 10.0) -> int:
-        """SIGINT (like Ctrl-C), then SIGKILL after ``timeout`` s; the exit code (negative = killed)."""
+        """SIGINT (like Ctrl-C; once), then SIGKILL after ``timeout`` s; the exit code (negative = killed)."""
         if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
+            if not self._interrupted:
+                self.proc.send_signal(signal.SIGINT)
             try:
                 self.proc.wait(timeout)
             except subprocess.TimeoutExpired:
@@ -120,6 +123,8 @@ def start_node(ros_domain: int, tmp_path: Path) -> Iterator[Callable[..., NodePr
         return proc
 
     yield start
+    for proc in reversed(started):  # all at once: a graph of many nodes stops in the time of the slowest
+        proc.signal(signal.SIGINT)
     for proc in reversed(started):
         proc.stop()
 
