@@ -124,7 +124,8 @@ def simulate(
         plant.reset((theta0 + initial_offset, omega0, z0), plant.t)
     t0 = plant.t
     out = np.empty((12, n))
-    what = f"{controller.name} (reading={cfg.reading}, f_hat={controller.friction.mode}, rate={rate_hz:g} Hz)"
+    f_hat = cfg.friction_estimate_for(controller.name)
+    what = f"{controller.name} (reading={cfg.reading}, f_hat={f_hat}, rate={rate_hz:g} Hz)"
     compute, step, sample = controller.compute, plant.step, reference.sample
     for k in range(n):
         t = t0 + k * dt
