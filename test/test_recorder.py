@@ -144,7 +144,8 @@ def test_recorded_stream_equals_what_was_published(start_node, ros_node, tmp_pat
     stats = json.loads(meta["custom_data"][RECORDER_STATS_KEY])
     assert stats["missing"] == 0
     assert stats["topics"]["/joint_states"]["expected"] == N == stats["topics"]["/joint_states"]["received"]
-    assert json.loads(meta["custom_data"][RUN_DESCRIPTION_KEY]) == [DESCRIPTION]
+    # kept with the namespace it came from (a multi-axis recorder has a "controller" per axis)
+    assert json.loads(meta["custom_data"][RUN_DESCRIPTION_KEY]) == [{**DESCRIPTION, "namespace": "/"}]
     _check_contents(bag, N)
 
 

@@ -53,9 +53,14 @@ def test_report_has_every_section_from_ros_bags(report_dir: Path) -> None:
     for anchor in SECTIONS:
         assert f'<a id="{anchor}"></a>' in md
         assert f'<section id="{anchor}">' in page
-    # one real bag per controller × scenario, recorded by the recorder process
+    # one real bag per controller × scenario and per controller × circle (direction, feed: both axes), recorded
+    # by recorder processes
     bags = sorted(p.name for p in (report_dir / "bags").iterdir() if (p / "metadata.yaml").is_file())
-    assert bags == sorted(f"{c}_{s}" for c in rp.CONTROLLERS for s in SCENARIOS)
+    circles = [f"{c}_{d}_{f}hz" for c in rp.CONTROLLERS for d in ("cw", "ccw") for f in (1, 2)]
+    assert bags == sorted([f"{c}_{s}" for c in rp.CONTROLLERS for s in SCENARIOS] + circles)
+    # the recorded circles equal the offline circles sample for sample, and so do their ISO 230-4 figures
+    assert "12 of 12 recorded circles equal the offline loop exactly." in md
+    assert md.count(" | yes |") == 12
     # every §6 claim has a computed verdict in both columns (and the offline 1 kHz check's), every §7 statement
     # one per controller and one overall
     verdicts = re.findall(r'<td class="v-(confirmed|partly|refuted)">', page)

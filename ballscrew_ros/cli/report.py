@@ -214,7 +214,8 @@ def _circle(job: Job) -> tuple[str, list[Any] | str, list[dict[str, Any]]]:
 
 
 def _same_test(a: Any, b: Any) -> bool:
-    """Two BidirectionalTests with identical figures (G, G(b), H, lag, mean radius, spikes)."""
+    """Two BidirectionalTests with the same figures (G, G(b), H, lag, mean radius, spikes) to 1e-12: the paths
+    are equal bit for bit, but a bag's times are stamps / 1e9, the offline loop's k·T (the lag moves 1e-22 s)."""
 
     def figs(t: Any) -> list[float]:
         out = [t.bidirectional_deviation, t.hysteresis, t.lag]
@@ -222,7 +223,7 @@ def _same_test(a: Any, b: Any) -> bool:
             out += [r.circular_deviation, r.mean_radius_deviation, *(sp.height for sp in r.spikes)]
         return out
 
-    return figs(a) == figs(b)
+    return all(math.isclose(u, v, rel_tol=1e-12, abs_tol=1e-18) for u, v in zip(figs(a), figs(b), strict=True))
 
 
 def _circle_ros(
@@ -245,6 +246,8 @@ def _circle_ros(
             off = offline[f, d]
             (run,) = load_runs(str(bags / f"{job.controller}_{ns}"), settle=off.settle)
             run = run.until(off.t[-1] + 1e-3)  # the plant's margin cut off: state n answers the offline run's last
+            # the commanded circle (circle_from_axes estimates R and f from the reference path, to the last bit)
+            run = replace(run, radius=off.radius, frequency_hz=off.frequency_hz)
             if run.t.size < off.t.size:
                 raise BagError(f"{bags / f'{job.controller}_{ns}'}: {run.t.size} of {off.t.size} samples recorded")
             paths[f, d] = run
