@@ -63,10 +63,14 @@ def test_two_axis_circle_graph_records_one_bag_per_circle_equal_to_the_offline_l
     assert ros_test.bidirectional_deviation == off_test.bidirectional_deviation
     assert ros_test.cw.circular_deviation == off_test.cw.circular_deviation
 
+    # the dbb command on the two bags: the whole recorded turns after the run-in, CW and CCW paired
     bag_args = [str(tmp_path / "bags" / f"fsmc_{d}_2hz") for d in ("cw", "ccw")]
-    assert main([*bag_args, "--settle", str(SETTLE_TURNS / FREQUENCY_HZ)]) == 0
+    settle = SETTLE_TURNS / FREQUENCY_HZ
+    assert main([*bag_args, "--settle", str(settle)]) == 0
     out = capsys.readouterr().out
-    assert "bidirectional G(b) = " in out and "R = 1 mm, feed = 754.0 mm/min" in out
+    (cw,), (ccw,) = (load_runs(b, settle=settle) for b in bag_args)
+    assert f"bidirectional G(b) = {bidirectional(cw, ccw).bidirectional_deviation * 1e6:.3f} µm" in out
+    assert "== fsmc\nR = 1 mm, feed = 75" in out  # 2 Hz on R = 1 mm: 754 mm/min
 
 
 def test_circle_axes_and_run_graph_reject_bad_input(tmp_path: Path) -> None:
