@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from ballscrew_ros.analysis.iso230_4 import REVERSAL_ANGLES, analyse_run
+from ballscrew_ros.analysis.iso230_4 import analyse_run
 from ballscrew_ros.circle import (
     analyse_circle,
     bidirectional,
@@ -73,18 +73,17 @@ def test_circular_test_gives_finite_figures_and_spikes_after_the_reversals(circl
         figures += [run.circular_deviation, run.mean_radius_deviation, *run.centre_offset, run.feed]
         figures += [v for sp in run.spikes for v in (sp.height, sp.width, sp.depth, sp.peak_angle)]
         assert np.all(np.isfinite(run.deviation))
-        assert run.feed == pytest.approx(2 * math.pi * 1e-3, rel=1e-3)
+        # the feed is measured (R·mean angular rate of the path), so a lag that changes across the window moves it
+        assert run.feed == pytest.approx(2 * math.pi * 1e-3, rel=2e-3)
         assert run.turns == pytest.approx(1.0, abs=0.01)
-        # stick motion: the path's largest outward excursion comes just after an axis reverses, in the
-        # direction of travel (the stuck axis lags while the other one carries on)
+        # stick motion: at every axis reversal the path bulges outward *after* the reversal, in the direction of
+        # travel (the stuck axis lags while the other one carries on). The search zone also covers 10° before
+        # the reversal, so a spike that peaked before it, or no spike at all, fails here.
         sign = 1.0 if run.direction == "ccw" else -1.0
-        phi = run.angles[np.argmax(run.deviation)]
-        after = [
-            math.degrees(sign * ((phi - a + math.pi) % (2 * math.pi) - math.pi))
-            for pair in REVERSAL_ANGLES.values()
-            for a in pair
-        ]
-        assert any(0.0 < a <= 35.0 for a in after), after
+        assert len(run.spikes) == 4
+        for sp in run.spikes:
+            after = math.degrees(sign * ((sp.peak_angle - sp.reversal_angle + math.pi) % (2 * math.pi) - math.pi))
+            assert sp.height > 0.0 and 0.0 < after <= 35.0, (sp, after)
     assert np.all(np.isfinite(figures))
 
 
