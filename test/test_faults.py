@@ -334,7 +334,8 @@ def test_recorder_stopped_mid_run_by_sigint_sigterm_sigkill(start_node, ros_node
     from ballscrew_ros.bag import load
     from ballscrew_ros.bag.recover import read_complete
 
-    duration = 2.0
+    # long enough that the run is still going when the last signal is sent, even with lockstep at > 1,000 steps/s
+    duration = 8.0
     bags = {name: tmp_path / name for name in ("SIGINT", "SIGTERM", "SIGKILL")}
     states = Collector(ros_node, JointState, "joint_states")
     recorders = {
@@ -366,10 +367,10 @@ def test_recorder_stopped_mid_run_by_sigint_sigterm_sigkill(start_node, ros_node
     assert wait_until(lambda: flushed_k() >= k_mark, 20, interval=0.1), "the recorder never flushed sample K"
     seen["SIGKILL"] = k_mark
     recorders["SIGKILL"].signal(signal.SIGKILL)
-    assert recorders["SIGINT"].wait(20) == 0, recorders["SIGINT"].log()
-    assert recorders["SIGTERM"].wait(20) == 0, recorders["SIGTERM"].log()
+    k_signals = _last_k(states)  # all three signals are out by this sample
+    assert recorders["SIGINT"].wait(40) == 0, recorders["SIGINT"].log()
+    assert recorders["SIGTERM"].wait(40) == 0, recorders["SIGTERM"].log()
     assert recorders["SIGKILL"].wait(10) == -signal.SIGKILL
-    k_signals = _last_k(states)
     assert plant.wait(60) == 0, plant.log()
     assert k_signals < duration / T - 100, "the run had ended before the recorders were stopped: not mid-run"
 
@@ -384,8 +385,9 @@ def test_recorder_stopped_mid_run_by_sigint_sigterm_sigkill(start_node, ros_node
         k_end = len(run.stamps_ns) - 1
         np.testing.assert_array_equal(run.stamps_ns, np.arange(k_end + 1) * T_NS, err_msg=name)
         assert k_end >= seen[name], f"{name}: the bag ends at {k_end}, the test had seen {seen[name]}"
-        np.testing.assert_array_equal(run.theta, offline.theta[: k_end + 1], err_msg=name)
-        np.testing.assert_array_equal(run.u[:k_end], offline.torque[:k_end], err_msg=name)
+        m = min(k_end + 1, offline.theta.size)  # the plant also publishes the state after its last step
+        np.testing.assert_array_equal(run.theta[:m], offline.theta[:m], err_msg=name)
+        np.testing.assert_array_equal(run.u[: m - 1], offline.torque[: m - 1], err_msg=name)
         if name == "SIGKILL":
             assert int(match[1]) == sum(load_counts(path).values()), out.stdout  # the reported count is the bag
             continue
