@@ -418,6 +418,14 @@ class PlantNode(Node):
         while self.arrivals and self.arrivals[0][0] <= end:
             recv, stamp, u = self.arrivals.popleft()
             k = sample_index(stamp, self.T_ns)
+            if (self.k - k) * self.T > self.p["command_timeout"]:
+                # an answer older than the watchdog's timeout (a controller catching up on a backlog, a
+                # reordered message): as good as none, so it never reaches the physics nor feeds the watchdog
+                self.counts["stale"] += 1
+                self.get_logger().warn(
+                    f"stale torque_command for sample {k} ignored at sample {self.k}", throttle_duration_sec=1.0
+                )
+                continue
             on_time |= k == self.k
             self.counts["late"] += k < self.k  # answers a sample whose period is already over
             applied = self._apply(u)  # non-finite → 0 N·m, and it does not feed the watchdog
