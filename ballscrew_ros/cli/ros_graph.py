@@ -76,8 +76,8 @@ class Axis:
             "mode": "realtime" if realtime else "lockstep",
             "duration": self.duration + margin,
             "wait_for_subscribers": 4,  # controller, reference, recorder and the recorder's start gate
-            # the offline loop has no actuator limit; the plant node's default 100 N·m would clip the 1 kHz
-            # friction-feedforward spikes of fast circles (154 N·m at 2 Hz, R = 1 mm) and break the equality
+            # the offline loop has no actuator limit; the plant node's default 100 N·m could clip a transient
+            # of a fast 1 kHz loop and break the bit-for-bit equality with it
             "max_torque": UNLIMITED_TORQUE,
         }
         if self.start_on_reference:
