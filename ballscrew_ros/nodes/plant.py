@@ -34,6 +34,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock as RclpyClock
 from rclpy.clock import ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -496,7 +497,11 @@ class PlantNode(Node):
             self.t_end_wall = time.perf_counter_ns()
             self._write_timing_log()
             self._publish_diagnostics()
-        time.sleep(0.2)  # let the last state and diagnostics leave before the participant goes away
+        # the last state and /clock must reach every reliable reader (controller, recorders) before the
+        # participant goes away, or a loaded reader loses the run's tail
+        for pub in (self.pub_state, self.pub_clock):
+            pub.wait_for_all_acked(Duration(seconds=2.0))
+        time.sleep(0.2)  # and the diagnostics
 
 
 def main(args: list[str] | None = None) -> int:
