@@ -179,7 +179,8 @@ def test_killed_controller_watchdog_restart_and_the_bag_keeps_the_whole_episode(
         k_held -= 1
     assert k_held > k_last_old - 5, f"torque {held} held since sample {k_held}, before the kill at {k_last_old}"
     assert k_zero - k_held <= math.floor(COMMAND_TIMEOUT / T) + 1, (k_held, k_zero)
-    assert np.all(effort[k_zero : k_first_new + 1] == 0.0), "the zero torque did not hold until the restart"
+    # until the new controller's first answer (which may take effect within its own period: hold:=arrival)
+    assert np.all(effort[k_zero:k_first_new] == 0.0), "the zero torque did not hold until the restart"
     # the loop resumed: the new controller drives the axis to the 2 mm setpoint and holds it in the band the
     # first controller held the 1 mm setpoint in, over a window as long, as long after the (re)start — a band
     # measured in this run, so CPU starvation by other processes affects both alike

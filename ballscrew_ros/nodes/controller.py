@@ -279,7 +279,9 @@ class ControllerNode(Node):
         self.last_k = -1
         self.last_answer = None
         self.pending.clear()
-        self.refs = {j: r for j, r in self.refs.items() if j >= k}
+        # keep setpoints of the new timeline only: after a restart (k < last) those beyond ``last`` are the old
+        # run's lookahead and would make the new run's first states look already missed
+        self.refs = {j: r for j, r in self.refs.items() if j >= k and (k > last or j <= last)}
         self._publish_status()
 
     def _answer(self, k: int, theta: float, omega: float) -> None:
