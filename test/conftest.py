@@ -12,13 +12,10 @@
 
 from __future__ import annotations
 
-import fcntl
 import os
-import random
 import signal
 import subprocess
 import sys
-import tempfile
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -27,30 +24,15 @@ from typing import Any
 
 import pytest
 
+from ballscrew_ros.cli.ros_graph import claim_domain
+
 ROOT = Path(__file__).resolve().parents[1]
 PYTHON = sys.executable
-LOCK_DIR = Path(tempfile.gettempdir()) / "ballscrew_ros_domains"
-
-
-def _claim_domain() -> tuple[int, Any]:
-    """A free ROS_DOMAIN_ID in 1..200 (Fast DDS ports stay valid), held by an flock until released."""
-    LOCK_DIR.mkdir(exist_ok=True)
-    ids = list(range(1, 201))
-    random.shuffle(ids)
-    for domain in ids:
-        f = open(LOCK_DIR / f"{domain}.lock", "w")  # noqa: SIM115 - held open for the lock's lifetime
-        try:
-            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            f.close()
-            continue
-        return domain, f
-    raise RuntimeError("no free ROS_DOMAIN_ID in 1..200")
 
 
 @pytest.fixture
 def ros_domain(monkeypatch: pytest.MonkeyPatch) -> Iterator[int]:
-    domain, lock = _claim_domain()
+    domain, lock = claim_domain()
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     monkeypatch.delenv("ROS_LOCALHOST_ONLY", raising=False)

@@ -18,9 +18,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from conftest import PYTHON, ROOT, Collector, NodeProcess, _claim_domain, ros_args, unique_by_stamp, wait_until
+from conftest import PYTHON, ROOT, Collector, NodeProcess, ros_args, unique_by_stamp, wait_until
 
 from ballscrew_ros import sim
+from ballscrew_ros.cli.ros_graph import claim_domain
 from ballscrew_ros.control import ControllerConfig, make_controller
 from ballscrew_ros.physics.params import MECHANICS
 from ballscrew_ros.physics.plant import BallScrewPlant
@@ -467,7 +468,7 @@ def test_two_domains_on_one_machine_do_not_see_each_other(start_node, ros_node, 
     domain is seen at once."""
     from sensor_msgs.msg import JointState
 
-    other, lock = _claim_domain()
+    other, lock = claim_domain()
     try:
         assert other != ros_domain
         states = Collector(ros_node, JointState, "joint_states")
