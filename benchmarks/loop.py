@@ -1,6 +1,7 @@
 """Benchmark of the ROS loop: plant, controller, reference as processes over real DDS (prints figures).
 
-    .venv/bin/python benchmarks/loop.py                     # 60 s realtime (reliable, then best-effort) + lockstep
+    .venv/bin/python benchmarks/loop.py                     # 60 s realtime (reliable, best-effort; without and
+                                                            # with a 1 kHz observer) + lockstep
     .venv/bin/python benchmarks/loop.py --duration 10 --qos reliable --lockstep-duration 2
     .venv/bin/python benchmarks/loop.py --duration 0 --lockstep-runs 3   # lockstep only, with / without sim time
 
@@ -38,11 +39,17 @@ def cpu_seconds(pid: int) -> float:
 
 
 def run_graph(
-    mode: str, duration: float, qos: str, controller: str, sim_time: bool = False
+    mode: str, duration: float, qos: str, controller: str, sim_time: bool = False, observer: bool = False
 ) -> tuple[dict[str, str], dict[str, float]]:
-    """One run; the plant's final diagnostics and the CPU seconds of each process over the run."""
+    """One run; the plant's final diagnostics and the CPU seconds of each process over the run.
+
+    ``observer``: this process also subscribes to joint_states and reference at the loop rate (bringup's tracking
+    monitor, a load like a recorder's); else it reads only the plant's 1 Hz diagnostics.
+    """
     specs = [
-        NodeSpec("plant", {"mode": mode, "duration": duration, "qos": qos, "wait_for_subscribers": 3}),
+        NodeSpec(
+            "plant", {"mode": mode, "duration": duration, "qos": qos, "wait_for_subscribers": 2 + int(observer)}
+        ),
         NodeSpec(
             "controller",
             {
@@ -58,11 +65,11 @@ def run_graph(
             {"type": "sine", "amplitude_mm": 5.0, "qos": qos, "wait_for_subscribers": 2, "use_sim_time": sim_time},
         ),
     ]
-    monitor = Monitor(qos)
+    monitor = Monitor(qos, track=observer)
     procs = {s.executable: subprocess.Popen(s.argv(), stderr=subprocess.DEVNULL) for s in specs}
     try:
         deadline = time.monotonic() + 60
-        while not monitor.samples and time.monotonic() < deadline:  # wait for the start
+        while not (monitor.samples or monitor.started) and time.monotonic() < deadline:  # wait for the start
             time.sleep(0.01)
         cpu0 = {name: cpu_seconds(p.pid) for name, p in procs.items()}
         cpu0["monitor (this process)"] = time.process_time()
@@ -107,6 +114,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--lockstep-runs", type=int, default=1, help="lockstep runs of each kind (alternated)")
     ap.add_argument("--qos", nargs="+", default=["reliable", "best_effort"], choices=["reliable", "best_effort"])
     ap.add_argument("--controller", default="smc")
+    ap.add_argument(
+        "--observer",
+        nargs="+",
+        default=["none", "tracking"],
+        choices=["none", "tracking"],
+        help="runs without / with a 1 kHz observer (this process) subscribed to joint_states and reference",
+    )
     args = ap.parse_args(argv)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
@@ -114,12 +128,13 @@ def main(argv: list[str] | None = None) -> int:
         f"ballscrew_ros loop benchmark: {args.controller} (sampling-aware) on sine 5 mm, {os.cpu_count()} cores, "
         f"{load()}"
     )
-    for qos in args.qos if args.duration > 0 else []:
+    runs = [(qos, obs) for obs in args.observer for qos in args.qos] if args.duration > 0 else []
+    for qos, obs in runs:
         before = load()
-        stats, cpu = run_graph("realtime", args.duration, qos, args.controller)
+        stats, cpu = run_graph("realtime", args.duration, qos, args.controller, observer=obs == "tracking")
         wall = f(stats, "wall_time")
         lost = f(stats, "missed") + f(stats, "samples") - f(stats, "answered")
-        print(f"\nrealtime {args.duration:g} s, qos {qos} ({before} before, {load()} after)")
+        print(f"\nrealtime {args.duration:g} s, qos {qos}, observer {obs} ({before} before, {load()} after)")
         samples = f(stats, "samples")
         print(f"  plant rate        {f(stats, 'rate_hz'):.1f} Hz ({samples:.0f} samples in {wall:.2f} s)")
         print(
@@ -137,12 +152,15 @@ def main(argv: list[str] | None = None) -> int:
         )
         print("  CPU % of a core   " + "  ".join(f"{n} {100 * v / wall:.0f}" for n, v in cpu.items()))
     for _ in range(args.lockstep_runs):
-        for sim_time in (True, False):
+        for sim_time, obs in ((s, o) for o in args.observer for s in (True, False)):
             before = load()
-            stats, cpu = run_graph("lockstep", args.lockstep_duration, "reliable", args.controller, sim_time)
+            stats, cpu = run_graph(
+                "lockstep", args.lockstep_duration, "reliable", args.controller, sim_time, obs == "tracking"
+            )
             n, wall = f(stats, "samples"), f(stats, "wall_time")
             print(
-                f"\nlockstep {args.lockstep_duration:g} s simulated, use_sim_time {str(sim_time).lower()}: "
+                f"\nlockstep {args.lockstep_duration:g} s simulated, use_sim_time {str(sim_time).lower()}, "
+                f"observer {obs}: "
                 f"{n / wall:.0f} steps/s ({n:.0f} steps in {wall:.2f} s; {before} before, {load()} after)"
             )
             print("  CPU µs per step   " + "  ".join(f"{k} {1e6 * v / n:.0f}" for k, v in cpu.items()))

@@ -198,12 +198,56 @@ def test_killed_controller_watchdog_restart_and_the_bag_keeps_the_whole_episode(
     # resumed: from the 1 mm it was off at the restart back to within 2 % of that move. Not "within the band
     # before": at 1 kHz SMC is a relay whose limit cycle is anywhere from the sub-µm hunting to ±9 µm depending on
     # the realtime timing (numerics.md; measured here 0.4-9 µm after restarts), so the first band bounds nothing.
-    if after > 0.02 * e[k_new]:
-        # Known open defect (see the issue 7 note), reported as XFAIL rather than hidden: a controller restarted
-        # into a running realtime loop first answers a backlog of states; the plant now drops answers older than
-        # command_timeout, but the 1-5 ms old ones it still applies are dead time the §6 SMC does not survive
-        # (offline sweep: unstable from 0.5 ms), so some restarts diverge. Everything above is asserted strictly.
-        pytest.xfail(f"restarted controller diverged: max |e| {after * 1e6:.1f} µm (known open defect)")
+    # A restarted controller reads joint_states with queue depth 1, so it answers the newest state, never a backlog
+    # of late ones (dead time the §6 SMC does not survive: offline, unstable from 0.5 ms), and it loads the
+    # compiled laws before it subscribes.
+    assert after < 0.02 * e[k_new], f"restarted controller diverged: max |e| {after * 1e6:.1f} µm"
+
+
+# ------------------------------------------------------------------------------------ controller stalled
+
+STALL = 0.05  # s the controller process is stopped (SIGSTOP) while the realtime loop runs
+
+
+def _stalled_run(start_node, ros_node, state_depth: int) -> tuple[dict[str, float], dict[str, float]]:
+    """A realtime loop whose controller is SIGSTOPped for STALL s mid-run; final plant and controller stats."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+
+    diagnostics = Collector(ros_node, DiagnosticArray, "diagnostics")
+    states = Collector(ros_node, JointState, "joint_states")
+    controller = start_node("controller", *ros_args(controller="smc", state_depth=state_depth, **RT_CONFIG))
+    start_node("reference", *ros_args(type="step", amplitude_mm=1.0))
+    plant = start_node("plant", *ros_args(wait_for_subscribers=3))
+    assert states.wait_for(500, 30), plant.log()
+    controller.signal(signal.SIGSTOP)
+    time.sleep(STALL)
+    controller.signal(signal.SIGCONT)
+    k = _last_k(states)
+    assert wait_until(lambda: _last_k(states) > k + 500, 20), plant.log()
+    plant.signal(signal.SIGINT)
+    assert plant.wait(20) == 0, plant.log()
+    controller.signal(signal.SIGINT)
+    assert controller.wait(20) == 0, controller.log()
+    assert wait_until(lambda: _final_stats(diagnostics, "controller"), 5)
+    time.sleep(0.3)
+    return _final_stats(diagnostics, "plant"), _final_stats(diagnostics, "controller")
+
+
+def test_stalled_controller_answers_the_newest_state_not_its_backlog(start_node, ros_node) -> None:
+    """Must survive: the controller process stopped for 50 ms in a running realtime loop (a stalled CPU, a
+    debugger, a swap-out). With its joint_states queue of depth 1 (the default) it skips the states it missed and
+    answers the newest, so the plant gets no answer older than command_timeout (its ``stale`` count); with a
+    1000-deep queue — the contrast that shows the check can fail — it answers the whole backlog, late."""
+    n_stall = round(STALL / T)
+    plant, controller = _stalled_run(start_node, ros_node, state_depth=1)
+    print(f"\nstalled {STALL:g} s, depth 1: plant {plant}\n  controller {controller}")
+    assert controller["skipped"] >= 0.2 * n_stall, controller  # the plant may publish fewer (its own overruns)
+    assert plant["stale"] <= 3, plant
+    plant, controller = _stalled_run(start_node, ros_node, state_depth=1000)
+    print(f"depth 1000: plant {plant}\n  controller {controller}")
+    assert controller["skipped"] == 0, controller
+    assert plant["stale"] >= 0.2 * n_stall, plant
 
 
 # ------------------------------------------------------------------------------------ malformed commands

@@ -226,7 +226,8 @@ def test_realtime_step_is_the_offline_simulation_with_the_measured_timing(start_
 
     with np.load(log) as f:
         timing = {k: f[k] for k in f.files}
-    computed = {stamp_ns(m) // 1_000_000 for m in diag.messages}
+    # the samples the law computed: every answer the plant logged, and every controller_state this test saw
+    computed = {stamp_ns(m) // 1_000_000 for m in diag.messages} | {int(k) for _, _, k in timing["arrivals"]}
     theta, omega = replay(timing, computed)
     np.testing.assert_array_equal([m.position[0] for m in states.messages[:n]], theta)
     np.testing.assert_array_equal([m.velocity[0] for m in states.messages[:n]], omega)

@@ -5,7 +5,7 @@ Pure Python/numpy (numba for the fuzzy inference); no rclpy. See ``doc/control_d
 
 from ballscrew_ros.control.base import Controller, ControllerState, ControlOutput, limit_torque
 from ballscrew_ros.control.config import ControllerConfig
-from ballscrew_ros.control.registry import CONTROLLERS, make_controller, switch_controller
+from ballscrew_ros.control.registry import CONTROLLERS, make_controller, switch_controller, warm_up
 
 __all__ = [
     "CONTROLLERS",
@@ -16,4 +16,5 @@ __all__ = [
     "limit_torque",
     "make_controller",
     "switch_controller",
+    "warm_up",
 ]

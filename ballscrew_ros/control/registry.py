@@ -7,6 +7,7 @@ from ballscrew_ros.control.config import ControllerConfig
 from ballscrew_ros.control.csmc import CSMC
 from ballscrew_ros.control.fsmc import FSMC
 from ballscrew_ros.control.smc import SMC
+from ballscrew_ros.reference import ReferenceSample
 
 CONTROLLERS: dict[str, type[Controller]] = {cls.name: cls for cls in (SMC, CSMC, FSMC)}
 """``smc``, ``csmc``, ``fsmc``."""
@@ -31,3 +32,12 @@ def switch_controller(current: Controller, name: str, config: ControllerConfig |
         raise ValueError(f"switch must keep dt={current.config.dt}, got {new.config.dt}")
     new.load_state(current.state)
     return new
+
+
+def warm_up(dt: float) -> None:
+    """Run one sample of every law on a throw-away instance, so the first real sample (or a run-time switch) does
+    not pay the one-off cost of loading the compiled fuzzy inference (≈ 1 s here) while the loop waits."""
+    for name in CONTROLLERS:
+        law = make_controller(name, ControllerConfig.for_controller(name, dt=dt))
+        law.compute(0.0, 0.0, 0.0, ReferenceSample(0.0, 0.0, 0.0))
+        law.compute(dt, 1e-6, 1e-3, ReferenceSample(0.0, 0.0, 0.0))

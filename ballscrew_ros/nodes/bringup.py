@@ -114,9 +114,12 @@ def node_specs(args: argparse.Namespace) -> list[NodeSpec]:
 
 
 class Monitor:
-    """In-process rclpy node: tracking error per sample (state k vs reference k) and the plant's diagnostics."""
+    """In-process rclpy node: tracking error per sample (state k vs reference k) and the plant's diagnostics.
 
-    def __init__(self, qos: str) -> None:
+    ``track=False``: the plant's diagnostics only (no 1 kHz subscription, so it adds no load to the loop).
+    """
+
+    def __init__(self, qos: str, track: bool = True) -> None:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from sensor_msgs.msg import JointState
@@ -132,11 +135,13 @@ class Monitor:
         self.states: dict[int, float] = {}  # states waiting for their setpoint
         self.errors: list[tuple[int, float]] = []  # (stamp, θ − θ_r) per sample (rad)
         self.samples = 0
+        self.started = False  # the plant's diagnostics report a started loop
         self.plant_stats: dict[str, str] = {}
         self.lock = threading.Lock()
         q = stream_qos(qos, depth=1000)
-        self.node.create_subscription(JointTrajectory, "reference", self._on_ref, q)
-        self.node.create_subscription(JointState, "joint_states", self._on_state, q)
+        if track:
+            self.node.create_subscription(JointTrajectory, "reference", self._on_ref, q)
+            self.node.create_subscription(JointState, "joint_states", self._on_state, q)
         self.node.create_subscription(DiagnosticArray, "diagnostics", self._on_diag, 10)
         self.executor = make_executor(self.context)
         self.executor.add_node(self.node)
@@ -178,6 +183,7 @@ class Monitor:
         for status in msg.status:
             if status.name.endswith("plant"):
                 self.plant_stats = {kv.key: kv.value for kv in status.values}
+                self.started = self.started or status.message != "waiting"
 
     def close(self) -> None:
         self.stop.set()

@@ -11,6 +11,12 @@ from ControllerConfig's own validation; the old law stays) and applied at the st
 computes, bumplessly (:func:`switch_controller` carries ξ, e_{k−1} and ẑ over): that sample k is the first whose
 ``controller_state`` names the new law, and it is logged and reported as ``switch_sample`` in ``diagnostics``.
 
+Backlog: ``joint_states`` is read with queue depth ``state_depth`` (default 1), so a controller that fell behind
+(a restart into a running realtime loop, a stalled process) answers the newest state and skips the older ones
+(counted as ``skipped``) instead of answering them late — a late answer is dead time the plant would apply. In
+lockstep only one state is ever outstanding, so nothing is skipped. Every law is run once at start-up
+(:func:`warm_up`), so neither the first sample nor a switch waits for the compiled fuzzy inference to load.
+
 Time jumps: a state stamp going backwards (the plant restarted) or jumping forward by more than ``max_gap``
 resets the law (ξ = 0, ẑ = ``z_hat0``) instead of integrating across the jump; each reset is logged and counted
 (``resets`` in ``diagnostics``, once a second and on every reset or switch).
@@ -35,7 +41,7 @@ from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
 from ballscrew_ros import __version__
-from ballscrew_ros.control import CONTROLLERS, ControllerConfig, make_controller, switch_controller
+from ballscrew_ros.control import CONTROLLERS, ControllerConfig, make_controller, switch_controller, warm_up
 from ballscrew_ros.control.config import FRICTION_ESTIMATES, READINGS
 from ballscrew_ros.nodes.common import (
     CONTROLLER_STATE_NAMES,
@@ -99,6 +105,14 @@ PARAMS = (
         lo=0.0,
         hi=1e6,
         lo_open=True,
+    ),
+    Param(
+        "state_depth",
+        1,
+        "joint_states queue depth; 1 = answer the newest state only (a backlog is skipped, never answered late)",
+        lo=1,
+        hi=STREAM_DEPTH,
+        read_only=True,
     ),
     Param(
         "wait_for_subscribers",
@@ -167,12 +181,21 @@ class ControllerNode(Node):
         self.last_k = -1  # last sample answered
         self.last_state = -1  # last state received
         self.last_answer: tuple[float, list[float]] | None = None  # torque and diag values of last_k
-        self.counts = {"samples": 0, "resets": 0, "switches": 0, "resends": 0, "nonfinite": 0, "unanswered": 0}
+        self.counts = {
+            "samples": 0,
+            "resets": 0,
+            "switches": 0,
+            "resends": 0,
+            "nonfinite": 0,
+            "unanswered": 0,
+            "skipped": 0,
+        }
         self.switch_sample = -1
         # pre-built messages: one sample fills fields in place (no per-sample message construction)
         self.cmd = JointState(name=[JOINT], effort=[0.0])
         self.diag = JointState(name=list(CONTROLLER_STATE_NAMES), position=[0.0] * len(CONTROLLER_STATE_NAMES))
         self.qos = stream_qos(self.p["qos"])
+        self.state_qos = stream_qos(self.p["qos"], depth=self.p["state_depth"])
         self.pub_cmd = self.create_publisher(JointState, "torque_command", self.qos)
         self.pub_diag = self.create_publisher(JointState, "controller_state", self.qos)
         self.pub_desc = self.create_publisher(String, "run_description", LATCHED_QOS)
@@ -182,7 +205,10 @@ class ControllerNode(Node):
         steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
         self._gate = self.create_timer(0.01, self._subscribe_when_ready, clock=steady)
         self.create_timer(1.0, self._publish_status, clock=steady)
+        self.diag_wanted = True  # controller_state is serialized only while someone listens (20 Hz check)
+        self.create_timer(0.05, self._check_diag_listeners, clock=steady)
         self._describe()
+        warm_up(self.T)  # the first sample and a run-time switch must not stall the loop (numba cache load)
         self.get_logger().info(f"controller: {self.law.name} {self._gains()}")
         self._subscribe_when_ready()
 
@@ -195,8 +221,12 @@ class ControllerNode(Node):
         ):
             return
         self._gate.cancel()
-        self.sub_state = self.create_subscription(JointState, "joint_states", self._on_state, self.qos)
+        self._check_diag_listeners()
+        self.sub_state = self.create_subscription(JointState, "joint_states", self._on_state, self.state_qos)
         self.get_logger().info("controller: ready, listening on joint_states")
+
+    def _check_diag_listeners(self) -> None:
+        self.diag_wanted = self.pub_diag.get_subscription_count() > 0
 
     def _gains(self, law: Any = None) -> str:
         c = (law or self.law).config
@@ -244,6 +274,8 @@ class ControllerNode(Node):
         last, self.last_state = self.last_state, k
         if last >= 0 and (k < last or k - last > self.max_gap):
             self._reset(k, last)
+        elif last >= 0 and k > last + 1:  # states overwritten in the depth-``state_depth`` queue: never answered
+            self.counts["skipped"] += k - last - 1
         if not self.pending and k in self.refs:
             self._answer(k, float(msg.position[0]), float(msg.velocity[0]))
             return
@@ -312,13 +344,15 @@ class ControllerNode(Node):
         self._publish(k, torque, values)
 
     def _publish(self, k: int, torque: float, values: list[float]) -> None:
-        """torque_command first (the plant waits for it), then controller_state; both stamped t_k."""
+        """torque_command first (the plant waits for it), then controller_state if listened to; stamped t_k."""
         sec, nanosec = divmod(k * self.T_ns, 1_000_000_000)
         cmd, diag = self.cmd, self.diag
         cmd.header.stamp.sec = sec
         cmd.header.stamp.nanosec = nanosec
         cmd.effort[0] = torque
         self.pub_cmd.publish(cmd)
+        if not self.diag_wanted:
+            return
         diag.header.stamp.sec = sec
         diag.header.stamp.nanosec = nanosec
         diag.header.frame_id = self.law.name
