@@ -19,7 +19,8 @@ Model, on the sample grid t_k = k·T (integer nanoseconds, so equal times compar
 With no impairment (zero delay, jitter and loss) every state is answered and command k is applied over
 [t_k, t_{k+1}): exactly the sequence of ``sim.simulate``. Draws are made per path, per sample index, in blocks of
 fixed size from ``numpy.random.default_rng([seed, path])``, so they depend only on (seed, path, k) — not on how
-or in what order they are queried.
+or in what order they are queried. The realtime ``relay`` takes the same draws message by message
+(:class:`MessageDraws`: the n-th message of a path gets the draw of sample n) and applies them on the wall clock.
 """
 
 from __future__ import annotations
@@ -156,6 +157,35 @@ class DelayLine:
     @property
     def max_latency_ns(self) -> int:
         return self._delay_ns + self._jitter_ns
+
+
+class MessageDraws:
+    """The draws of :class:`DelayLine` taken message by message, in order, in constant memory: :meth:`next`
+    gives the one-way latency (ns) of message n = 0, 1, 2, … of the path, or :data:`LOST` — the same values as
+    ``DelayLine(path, seed, stream).arrival_ns(n, 0)`` (same generator, same blocks), with only the current
+    block kept. The per-message draw of the realtime ``relay``, which runs for as long as the graph does."""
+
+    def __init__(self, path: PathImpairment, seed: int, stream: int) -> None:
+        self.path = path
+        self._delay_ns = round(path.delay * NS)
+        self._jitter_ns = round(path.jitter * NS)
+        self._rng = np.random.default_rng([seed, stream])
+        self._lost: list[bool] = []
+        self._extra_ns: list[int] = []
+        self._i = _BLOCK
+        self.n = 0
+        """Messages drawn so far."""
+
+    def next(self) -> int:
+        if self._i == _BLOCK:
+            u = self._rng.random((2, _BLOCK))
+            self._lost = (u[0] < self.path.loss).tolist()
+            self._extra_ns = np.rint(u[1] * self._jitter_ns).astype(np.int64).tolist()
+            self._i = 0
+        i = self._i
+        self._i += 1
+        self.n += 1
+        return LOST if self._lost[i] else self._delay_ns + self._extra_ns[i]
 
 
 class Link:

@@ -8,7 +8,16 @@ import pytest
 
 from ballscrew_ros import sim
 from ballscrew_ros.control import ControllerConfig, make_controller
-from ballscrew_ros.impairment import LOST, DelayLine, ImpairedPlant, Impairment, Link, PathImpairment, impair
+from ballscrew_ros.impairment import (
+    LOST,
+    DelayLine,
+    ImpairedPlant,
+    Impairment,
+    Link,
+    MessageDraws,
+    PathImpairment,
+    impair,
+)
 from ballscrew_ros.reference import SCENARIOS, Step
 
 T_NS = 1_000_000
@@ -81,6 +90,18 @@ def test_loss_is_seeded_and_near_its_rate() -> None:
     sigma = np.sqrt(p * (1 - p) / n)
     assert abs(lost_a.mean() - p) < 5 * sigma, lost_a.mean()
     assert a.arrival_ns(int(np.argmax(lost_a)), 0) == LOST
+
+
+def test_message_draws_are_the_delay_line_draws_in_order() -> None:
+    """The realtime relay's per-message draw: message n gets sample n's latency or loss, across block edges."""
+    path = PathImpairment(delay=2e-3, jitter=1e-3, loss=0.2)
+    for stream in (0, 1):
+        line, draws = DelayLine(path, seed=3, stream=stream), MessageDraws(path, seed=3, stream=stream)
+        n = 2500  # more than two blocks
+        assert [draws.next() for _ in range(n)] == [line.arrival_ns(k, 0) for k in range(n)]
+        assert draws.n == n
+    ideal = MessageDraws(PathImpairment(), seed=0, stream=0)
+    assert {ideal.next() for _ in range(100)} == {0}
 
 
 def test_state_and_command_paths_draw_independently() -> None:

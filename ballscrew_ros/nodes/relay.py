@@ -2,24 +2,52 @@
 
 Sits on the plant's ``joint_states`` / ``torque_command`` and talks to the controller on ``impaired/joint_states``
 / ``impaired/torque_command`` (start the controller with ``--ros-args -r joint_states:=impaired/joint_states
--r torque_command:=impaired/torque_command``; the reference node stays on the plant's ``joint_states``).
+-r torque_command:=impaired/torque_command``; the reference node stays on the plant's ``joint_states``). It
+subscribes to the plant only once the controller is connected. Parameters: ``delay_ms``, ``jitter_ms``, ``loss``,
+``paths`` (state | command | both), ``seed`` as in the offline sweep; ``mode`` says which plant it serves (no
+auto-detection: set it to the plant's mode; default lockstep).
 
-Lockstep (the plant in ``mode:=lockstep``), deterministic: the relay answers every plant sample k itself, with
-the torque the :class:`~ballscrew_ros.impairment.Link` says the plant holds over [t_k, t_{k+1}); it forwards state
-k to the controller only if the link delivers it in order, and then waits for the controller's answer before
-answering the plant. Delay, jitter and loss are in simulated time, so the run equals the offline sweep run with
-the same seed bit for bit. Counts (lost, stale, timeouts) go to the log at the end and to ``diagnostics``.
+``mode:=lockstep`` (the plant in ``mode:=lockstep``), deterministic: the relay answers every plant sample k
+itself, with the torque the :class:`~ballscrew_ros.impairment.Link` says the plant holds over [t_k, t_{k+1}); it
+forwards state k to the controller only if the link delivers it in order, and then waits for the controller's
+answer before answering the plant. Delay, jitter and loss are in simulated time, so the run equals the offline
+sweep run with the same seed bit for bit. Counts (lost, stale, timeouts) go to the log at the end and to
+``diagnostics``.
+
+``mode:=realtime`` (the plant in ``mode:=realtime``): a delay line on the wall clock. Each message on an impaired
+path is lost with probability ``loss`` or published after ``delay + U[0, jitter]`` from its arrival at the relay;
+the n-th message of a path takes the draw of sample n of the offline link (:class:`MessageDraws`, same seed and
+streams), so the drop pattern and the delays repeat given the same message sequence. Messages leave in the order
+of their due times, so jitter reorders them as a network would; ``reorder`` says what becomes of a message
+overtaken by a newer stamp of its path already delivered: ``drop`` (default) discards it, as the offline link's
+receivers do and as DDS itself does between a writer and a best-effort reader (so the sweep's stability figures
+apply); ``deliver`` publishes it late (the plant applies a late command if it is within its
+``command_timeout``; the controller takes a state stamped before one it answered for a plant restart and resets
+its law). Either way it is counted ``reordered``. Due messages are published by a dedicated thread that sleeps
+to the earliest perf_counter_ns deadline of a heap (the executor only enqueues); the unimpaired direction is
+forwarded at once from the callback. Messages are forwarded serialized and untouched (raw subscriptions; only
+the stamp is read). Per path, ``<path>_sent`` / ``_delivered`` / ``_lost`` / ``_reordered`` /
+``_in_flight`` and the publish lateness past the due time (µs) go to ``diagnostics`` (1 Hz) and the close log.
+The plant's ``command_timeout`` must exceed the round trip (2·delay + jitter + transport), or its watchdog and
+stale check discard the delayed answers.
 """
 
 from __future__ import annotations
 
+import heapq
 import math
+import struct
+import threading
+import time
+from collections import deque
+from typing import Any
 
+import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from ballscrew_ros.impairment import Impairment, Link
+from ballscrew_ros.impairment import LOST, Impairment, Link, MessageDraws, PathImpairment
 from ballscrew_ros.nodes.common import (
     JOINT,
     QOS_CHOICES,
@@ -36,6 +64,14 @@ from ballscrew_ros.nodes.common import (
 
 PARAMS = (
     Param(
+        "mode",
+        "lockstep",
+        "the plant's mode: lockstep (answer each sample from the seeded link, sim time) or realtime (wall-clock "
+        "delay line)",
+        choices=("lockstep", "realtime"),
+        read_only=True,
+    ),
+    Param(
         "delay_ms", 0.0, "minimum one-way delay (ms) of each impaired path", lo=0.0, hi=60_000.0, read_only=True
     ),
     Param("jitter_ms", 0.0, "uniform extra delay in [0, jitter] (ms)", lo=0.0, hi=60_000.0, read_only=True),
@@ -45,14 +81,29 @@ PARAMS = (
     Param(
         "command_timeout",
         0.0,
-        "plant-side watchdog (s): zero torque after this silence; 0 = none",
+        "lockstep: plant-side watchdog of the link (s), zero torque after this silence; 0 = none (realtime: the "
+        "plant's own command_timeout applies)",
         lo=0.0,
         hi=60.0,
         read_only=True,
     ),
     Param("rate_hz", 1000.0, "sample rate (Hz); must equal the plant's", lo=1.0, hi=100_000.0, read_only=True),
     Param("qos", "reliable", "reliability of the 1 kHz streams", choices=QOS_CHOICES, read_only=True),
+    Param(
+        "reorder",
+        "drop",
+        "realtime: a message overtaken by a newer one of its path is dropped or delivered late (both counted)",
+        choices=("drop", "deliver"),
+        read_only=True,
+    ),
 )
+
+
+def cdr_stamp_ns(data: bytes) -> int:
+    """``header.stamp`` (ns) of a serialized stamped message: its first field, right after the 4-byte CDR
+    encapsulation header (an odd representation id is little-endian)."""
+    sec, nanosec = struct.unpack_from("<iI" if data[1] & 1 else ">iI", data, 4)
+    return sec * 1_000_000_000 + nanosec
 
 
 def impairment_from_params(values: dict) -> Impairment:
@@ -67,13 +118,69 @@ def impairment_from_params(values: dict) -> Impairment:
     )
 
 
+class DelayQueue:
+    """One impaired path of the realtime relay, free of ROS: :meth:`offer` message n of the path (the n-th
+    offered) received at ``recv_ns`` (perf_counter_ns) is lost, or due at ``recv_ns`` + its drawn latency
+    (:class:`MessageDraws`); :meth:`pop_due` returns the messages due by ``now_ns`` in due order (ties in
+    arrival order). A message whose sample index ``k`` is below that of the newest one delivered was overtaken:
+    counted ``reordered`` and dropped (``reorder='drop'``) or delivered all the same (``'deliver'``). A k = 0
+    after later samples is a plant restart, not a reorder. Not thread-safe: the node holds a lock around it."""
+
+    def __init__(self, path: PathImpairment, seed: int, stream: int, reorder: str = "drop") -> None:
+        if reorder not in ("drop", "deliver"):
+            raise ValueError(f"reorder must be 'drop' or 'deliver', got {reorder!r}")
+        self.draws = MessageDraws(path, seed, stream)
+        self.reorder = reorder
+        self.heap: list[tuple[int, int, int, Any]] = []  # (due ns, message number, sample k, item)
+        self.newest = -1  # sample index of the newest message delivered
+        self.counts = dict.fromkeys(("sent", "delivered", "lost", "reordered"), 0)
+
+    def offer(self, recv_ns: int, k: int, item: Any) -> int:
+        """Enqueue ``item`` (sample ``k``) received at ``recv_ns``; its due time (ns), or :data:`LOST`."""
+        self.counts["sent"] += 1
+        latency = self.draws.next()
+        if latency == LOST:
+            self.counts["lost"] += 1
+            return LOST
+        due = recv_ns + latency
+        heapq.heappush(self.heap, (due, self.draws.n, k, item))  # message numbers are unique: items never compared
+        return due
+
+    def next_due(self) -> int | None:
+        return self.heap[0][0] if self.heap else None
+
+    def pop_due(self, now_ns: int) -> list[tuple[int, Any]]:
+        """(due ns, item) of the messages to publish now, oldest due first."""
+        out = []
+        while self.heap and self.heap[0][0] <= now_ns:
+            due, _, k, item = heapq.heappop(self.heap)
+            if k == 0 and self.newest > 0:
+                self.newest = -1  # the plant restarted
+            if k < self.newest:
+                self.counts["reordered"] += 1
+                if self.reorder == "drop":
+                    continue
+            else:
+                self.newest = k
+            self.counts["delivered"] += 1
+            out.append((due, item))
+        return out
+
+    @property
+    def in_flight(self) -> int:
+        return len(self.heap)
+
+
 class RelayNode(Node):
     def __init__(self, stop: StopFlag) -> None:
         super().__init__("relay")
         self.stop = stop
+        self.exit_code = 0
         self.p = Params(self, PARAMS)
         self.T_ns = period_ns(self.p["rate_hz"])
-        self.link = Link(impairment_from_params(self.p.values), self.T_ns)
+        self.impairment = impairment_from_params(self.p.values)
+        self.realtime = self.p["mode"] == "realtime"
+        self.link = None if self.realtime else Link(self.impairment, self.T_ns)
         self.k = -1  # last plant sample handled
         self.waiting: JointState | None = None  # state forwarded to the controller, answer pending
         self.last_reply: JointState | None = None
@@ -81,20 +188,27 @@ class RelayNode(Node):
         self.to_plant = self.create_publisher(JointState, "torque_command", qos)
         self.to_ctrl = self.create_publisher(JointState, "impaired/joint_states", qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
-        self.create_subscription(JointState, "impaired/torque_command", self._on_command, qos)
+        # realtime: the relay forwards the serialized messages untouched (raw), reading only their stamps
+        on_command = self._rt_on_command if self.realtime else self._on_command
+        self.create_subscription(JointState, "impaired/torque_command", on_command, qos, raw=self.realtime)
         self._qos = qos
+        self.thread: threading.Thread | None = None
+        if self.realtime:
+            self._setup_realtime()
         self.create_timer(1.0, self._publish_diagnostics)
         # subscribe to the plant only once the controller is connected: the plant starts when it has its
         # subscribers, and a state forwarded to no one would stall the lockstep until the plant's resend
         self._gate = self.create_timer(0.01, self._connect)
-        self.get_logger().info(f"relay: {self.link.impairment.as_dict()}")
+        self.get_logger().info(f"relay: mode={self.p['mode']} {self.impairment.as_dict()}")
 
     def _connect(self) -> None:
         if self.to_ctrl.get_subscription_count() >= 1 and self.count_publishers("impaired/torque_command") >= 1:
             self._gate.cancel()
-            self.create_subscription(JointState, "joint_states", self._on_state, self._qos)
+            on_state = self._rt_on_state if self.realtime else self._on_state
+            self.create_subscription(JointState, "joint_states", on_state, self._qos, raw=self.realtime)
             self.get_logger().info("relay: controller connected, relaying")
 
+    # ---------------------------------------------------------------------------------------- lockstep
     def _on_state(self, msg: JointState) -> None:
         k = sample_index(ns_from_stamp(msg.header.stamp), self.T_ns)
         if k == self.k:  # a lockstep resend: repeat what we did
@@ -103,6 +217,12 @@ class RelayNode(Node):
             elif self.last_reply is not None:
                 self.to_plant.publish(self.last_reply)
             return
+        if self.waiting is not None and k == self.k + 1:  # a lockstep plant waits for our answer: never happens
+            self.get_logger().warn(
+                f"relay: plant sample {k} before sample {self.k} was answered: is the plant in realtime mode? "
+                "then start the relay with mode:=realtime",
+                throttle_duration_sec=5.0,
+            )
         if k == 0 and self.k > 0:
             self.get_logger().info("relay: plant restarted at t = 0, new link run")
             self.link.reset()
@@ -133,16 +253,111 @@ class RelayNode(Node):
         self.last_reply = cmd
         self.to_plant.publish(cmd)
 
+    # ---------------------------------------------------------------------------------------- realtime
+    def _setup_realtime(self) -> None:
+        paths, imp, reorder = self.p["paths"], self.impairment, self.p["reorder"]
+        # per path: the delay queue (None = unimpaired, forwarded at once) and where it goes
+        self.queues: dict[str, DelayQueue | None] = {
+            "states": DelayQueue(imp.state, imp.seed, 0, reorder) if paths in ("state", "both") else None,
+            "commands": DelayQueue(imp.command, imp.seed, 1, reorder) if paths in ("command", "both") else None,
+        }
+        self.outputs = {"states": self.to_ctrl, "commands": self.to_plant}
+        self.forwarded = {"states": 0, "commands": 0}  # unimpaired path: messages forwarded at once
+        self.lateness_ns: deque[int] = deque(maxlen=100_000)  # wake-up past the due time, last 100,000
+        self._cv = threading.Condition()
+        self._closing = False
+        self.thread = threading.Thread(target=self._delay_loop, name="relay-delay-line", daemon=True)
+        self.thread.start()
+
+    def _rt_on_state(self, data: bytes) -> None:
+        recv = time.perf_counter_ns()
+        self.k = sample_index(cdr_stamp_ns(data), self.T_ns)
+        self._rt_offer("states", recv, self.k, data)
+
+    def _rt_on_command(self, data: bytes) -> None:
+        recv = time.perf_counter_ns()
+        self._rt_offer("commands", recv, sample_index(cdr_stamp_ns(data), self.T_ns), data)
+
+    def _rt_offer(self, path: str, recv: int, k: int, msg: bytes) -> None:
+        """Executor side: forward an unimpaired message at once, or enqueue it (never blocks on the delay)."""
+        queue = self.queues[path]
+        if queue is None:
+            self.forwarded[path] += 1
+            self.outputs[path].publish(msg)
+            return
+        with self._cv:
+            due = queue.offer(recv, k, msg)
+            if due != LOST and due == self._next_due():  # the new head: the thread may sleep past it
+                self._cv.notify()
+
+    def _next_due(self) -> int | None:
+        dues = [d for q in self.queues.values() if q is not None and (d := q.next_due()) is not None]
+        return min(dues) if dues else None
+
+    def _delay_loop(self) -> None:
+        try:
+            self._delay_loop_inner()
+        except Exception as exc:  # a dead delay line must not leave a silent, healthy-looking node
+            self.get_logger().error(f"relay: delay line failed: {exc!r}")
+            self.exit_code = 1
+            self.stop.set()
+
+    def _delay_loop_inner(self) -> None:
+        """Sleep to the earliest deadline (perf_counter_ns), publish what is due, in due order."""
+        paths = [p for p, q in self.queues.items() if q is not None]
+        while True:
+            with self._cv:
+                while True:
+                    if self._closing:
+                        return
+                    now = time.perf_counter_ns()
+                    due = self._next_due()
+                    if due is not None and due <= now:
+                        break
+                    self._cv.wait(0.1 if due is None else (due - now) * 1e-9)
+                batch = [(d, p, item) for p in paths for d, item in self.queues[p].pop_due(now)]
+                batch.sort(key=lambda entry: entry[0])  # stable: arrival order within a path on equal due times
+                self.lateness_ns.extend(now - d for d, _, _ in batch)
+            for _, path, msg in batch:
+                self.outputs[path].publish(msg)
+
+    def realtime_counts(self) -> dict[str, Any]:
+        """Per path sent / delivered / lost / reordered / in_flight, and the publish lateness (µs)."""
+        out: dict[str, Any] = {}
+        with self._cv:
+            for path, queue in self.queues.items():
+                if queue is None:
+                    n = self.forwarded[path]
+                    counts = {"sent": n, "delivered": n, "lost": 0, "reordered": 0, "in_flight": 0}
+                else:
+                    counts = {**queue.counts, "in_flight": queue.in_flight}
+                out.update({f"{path}_{key}": value for key, value in counts.items()})
+            lateness = np.array(self.lateness_ns, dtype=float) * 1e-3
+        if len(lateness):
+            p50, p99 = np.percentile(lateness, [50, 99])
+            out.update(lateness_us_p50=round(float(p50), 1), lateness_us_p99=round(float(p99), 1))
+            out["lateness_us_max"] = round(float(lateness.max()), 1)
+        return out
+
+    # ------------------------------------------------------------------------------------------ common
+    def counts(self) -> dict[str, Any]:
+        return self.realtime_counts() if self.realtime else dict(self.link.counts)
+
     def _publish_diagnostics(self) -> None:
         status = DiagnosticStatus(name=f"{self.get_namespace().rstrip('/')}/relay", hardware_id="ballscrew_ros")
-        status.message = f"sample {self.k}"
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in self.link.counts.items()]
+        status.message = f"{'realtime, ' if self.realtime else ''}sample {self.k}"
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in self.counts().items()]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = stamp_from_ns(max(self.k, 0) * self.T_ns)
         self.pub_diag.publish(msg)
 
     def close(self) -> None:
-        self.get_logger().info(f"relay: done at sample {self.k}: {self.link.counts}")
+        if self.thread is not None:
+            with self._cv:
+                self._closing = True
+                self._cv.notify()
+            self.thread.join(timeout=2.0)
+        self.get_logger().info(f"relay: done at sample {self.k}: {self.counts()}")
 
 
 def main(args: list[str] | None = None) -> int:
