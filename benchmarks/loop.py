@@ -39,7 +39,13 @@ def cpu_seconds(pid: int) -> float:
 
 
 def run_graph(
-    mode: str, duration: float, qos: str, controller: str, sim_time: bool = False, observer: bool = False
+    mode: str,
+    duration: float,
+    qos: str,
+    controller: str,
+    sim_time: bool = False,
+    observer: bool = False,
+    plant_params: dict[str, str] | None = None,
 ) -> tuple[dict[str, str], dict[str, float]]:
     """One run; the plant's final diagnostics and the CPU seconds of each process over the run.
 
@@ -48,7 +54,14 @@ def run_graph(
     """
     specs = [
         NodeSpec(
-            "plant", {"mode": mode, "duration": duration, "qos": qos, "wait_for_subscribers": 2 + int(observer)}
+            "plant",
+            {
+                "mode": mode,
+                "duration": duration,
+                "qos": qos,
+                "wait_for_subscribers": 2 + int(observer),
+                **(plant_params or {}),
+            },
         ),
         NodeSpec(
             "controller",
@@ -62,7 +75,13 @@ def run_graph(
         ),
         NodeSpec(
             "reference",
-            {"type": "sine", "amplitude_mm": 5.0, "qos": qos, "wait_for_subscribers": 2, "use_sim_time": sim_time},
+            {
+                "type": "sine",
+                "amplitude_mm": 5.0,
+                "qos": qos,
+                "wait_for_subscribers": 1 + int(observer),
+                "use_sim_time": sim_time,
+            },
         ),
     ]
     monitor = Monitor(qos, track=observer)
@@ -83,6 +102,7 @@ def run_graph(
         cpu["monitor (this process)"] = time.process_time()
         time.sleep(0.3)
         stats = dict(monitor.plant_stats)
+        stats.update({f"controller_{k}": v for k, v in monitor.controller_stats.items()})
         return stats, {name: cpu[name] - cpu0[name] for name in cpu}
     finally:
         for p in procs.values():
@@ -121,6 +141,13 @@ def main(argv: list[str] | None = None) -> int:
         choices=["none", "tracking"],
         help="runs without / with a 1 kHz observer (this process) subscribed to joint_states and reference",
     )
+    ap.add_argument(
+        "--plant-param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="extra plant parameter of the realtime runs, e.g. scheduler=thread (repeatable)",
+    )
     args = ap.parse_args(argv)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
@@ -128,10 +155,13 @@ def main(argv: list[str] | None = None) -> int:
         f"ballscrew_ros loop benchmark: {args.controller} (sampling-aware) on sine 5 mm, {os.cpu_count()} cores, "
         f"{load()}"
     )
+    plant_params = dict(p.split("=", 1) for p in args.plant_param)
     runs = [(qos, obs) for obs in args.observer for qos in args.qos] if args.duration > 0 else []
     for qos, obs in runs:
         before = load()
-        stats, cpu = run_graph("realtime", args.duration, qos, args.controller, observer=obs == "tracking")
+        stats, cpu = run_graph(
+            "realtime", args.duration, qos, args.controller, observer=obs == "tracking", plant_params=plant_params
+        )
         wall = f(stats, "wall_time")
         lost = f(stats, "missed") + f(stats, "samples") - f(stats, "answered")
         print(f"\nrealtime {args.duration:g} s, qos {qos}, observer {obs} ({before} before, {load()} after)")
@@ -148,7 +178,8 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"  samples           lost {lost:.0f} (missed {f(stats, 'missed'):.0f}: no answer within the period; "
             f"never answered {f(stats, 'samples') - f(stats, 'answered'):.0f})  late {f(stats, 'late'):.0f}  "
-            f"overruns {f(stats, 'overruns'):.0f}  watchdog {f(stats, 'timeouts'):.0f}"
+            f"overruns {f(stats, 'overruns'):.0f}  watchdog {f(stats, 'timeouts'):.0f}  "
+            f"skipped by the controller {f(stats, 'controller_skipped'):.0f}"
         )
         print("  CPU % of a core   " + "  ".join(f"{n} {100 * v / wall:.0f}" for n, v in cpu.items()))
     for _ in range(args.lockstep_runs):

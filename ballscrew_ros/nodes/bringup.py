@@ -136,6 +136,7 @@ class Monitor:
         self.errors: list[tuple[int, float]] = []  # (stamp, θ − θ_r) per sample (rad)
         self.samples = 0
         self.started = False  # the plant's diagnostics report a started loop
+        self.controller_stats: dict[str, str] = {}
         self.plant_stats: dict[str, str] = {}
         self.lock = threading.Lock()
         q = stream_qos(qos, depth=1000)
@@ -184,6 +185,8 @@ class Monitor:
             if status.name.endswith("plant"):
                 self.plant_stats = {kv.key: kv.value for kv in status.values}
                 self.started = self.started or status.message != "waiting"
+            elif status.name.endswith("controller"):
+                self.controller_stats = {kv.key: kv.value for kv in status.values}
 
     def close(self) -> None:
         self.stop.set()
