@@ -65,3 +65,26 @@ def test_guard_and_bad_measurements():
     assert abs(c.compute(0.0, 0.0, 0.0, ReferenceSample(0.628, 0.0, 0.0)).torque) == 5.0
     with pytest.raises(ValueError, match="omega"):
         c.compute(0.0, 0.0, math.inf, REF)
+
+
+@pytest.mark.parametrize("name", ["smc", "csmc", "fsmc"])
+def test_skipped_samples_integrate_over_the_gap(name):
+    """compute(..., steps=n): ξ's trapezoid and ẑ's frozen-velocity hold span n·T (a controller that skipped
+    states); steps=1 is the plain call, bit for bit."""
+    T = 1e-3
+    ref = ReferenceSample(0.0, 0.2, 0.0)
+    plain, gap = (make_controller(name, ControllerConfig.for_controller(name)) for _ in range(2))
+    for law in (plain, gap):
+        law.compute(0.0, 1e-5, 0.1, ref)
+    a = plain.compute(T, 2e-5, 0.1, ref)
+    assert gap.compute(T, 2e-5, 0.1, ref, 1) == a and gap.state == plain.state
+    z = gap.friction.z
+    gap.compute(4 * T, 3e-5, 0.1, ref, steps=3)
+    assert gap.xi == pytest.approx(plain.xi + 0.5 * 3 * T * (2e-5 + 3e-5), rel=1e-12)
+    one = make_controller(name, ControllerConfig.for_controller(name))
+    one.friction.z = z
+    for _ in range(3):  # frozen v over 3 holds = one hold of 3T (the exact solution of eq (1))
+        one.friction.advance(0.2)
+    assert gap.friction.z == pytest.approx(one.friction.z, rel=1e-12)
+    with pytest.raises(ValueError, match="steps"):
+        gap.compute(5 * T, 0.0, 0.0, ref, steps=0)

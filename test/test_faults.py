@@ -23,6 +23,7 @@ from conftest import PYTHON, ROOT, Collector, NodeProcess, ros_args, unique_by_s
 from ballscrew_ros import sim
 from ballscrew_ros.cli.ros_graph import claim_domain
 from ballscrew_ros.control import ControllerConfig, make_controller
+from ballscrew_ros.nodes.common import stream_qos
 from ballscrew_ros.physics.params import MECHANICS
 from ballscrew_ros.physics.plant import BallScrewPlant
 from ballscrew_ros.reference import Step
@@ -206,48 +207,68 @@ def test_killed_controller_watchdog_restart_and_the_bag_keeps_the_whole_episode(
 
 # ------------------------------------------------------------------------------------ controller stalled
 
-STALL = 0.05  # s the controller process is stopped (SIGSTOP) while the realtime loop runs
+BACKLOG = 50  # states published while the controller process is stopped
 
 
-def _stalled_run(start_node, ros_node, state_depth: int) -> tuple[dict[str, float], dict[str, float]]:
-    """A realtime loop whose controller is SIGSTOPped for STALL s mid-run; final plant and controller stats."""
+def _stalled_answers(start_node, ros_node, state_depth: int) -> tuple[set[int], dict[str, float]]:
+    """This test plays the plant: state 0, then BACKLOG states while the controller is SIGSTOPped, then one more
+    after SIGCONT. Returns the samples answered among the backlog, and the controller's final counts."""
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
 
     diagnostics = Collector(ros_node, DiagnosticArray, "diagnostics")
-    states = Collector(ros_node, JointState, "joint_states")
-    controller = start_node("controller", *ros_args(controller="smc", state_depth=state_depth, **RT_CONFIG))
-    start_node("reference", *ros_args(type="step", amplitude_mm=1.0))
-    plant = start_node("plant", *ros_args(wait_for_subscribers=3))
-    assert states.wait_for(500, 30), plant.log()
+    commands = Collector(ros_node, JointState, "torque_command")
+    pub = ros_node.create_publisher(JointState, "joint_states", stream_qos())
+    controller = start_node(
+        "controller", *ros_args(controller="smc", state_depth=state_depth, wait_for_subscribers=1)
+    )
+    reference = start_node("reference", *ros_args(type="step", amplitude_mm=1.0, wait_for_subscribers=1))
+
+    def state(k: int) -> None:
+        msg = JointState(name=["screw"], position=[0.0], velocity=[0.0], effort=[0.0])
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * T_NS, 1_000_000_000)
+        pub.publish(msg)
+
+    def answered_0() -> bool:  # state 0 resent until answered, as the plant does: the loop is closed
+        state(0)
+        return wait_until(lambda: len(commands) >= 1, 0.2)
+
+    assert wait_until(answered_0, 30), controller.log()
     controller.signal(signal.SIGSTOP)
-    time.sleep(STALL)
-    controller.signal(signal.SIGCONT)
-    k = _last_k(states)
-    assert wait_until(lambda: _last_k(states) > k + 500, 20), plant.log()
-    plant.signal(signal.SIGINT)
-    assert plant.wait(20) == 0, plant.log()
-    controller.signal(signal.SIGINT)
-    assert controller.wait(20) == 0, controller.log()
-    assert wait_until(lambda: _final_stats(diagnostics, "controller"), 5)
-    time.sleep(0.3)
-    return _final_stats(diagnostics, "plant"), _final_stats(diagnostics, "controller")
+    try:
+        for k in range(1, BACKLOG + 1):
+            state(k)
+            time.sleep(T)
+        time.sleep(0.2)  # the reference's setpoints and the states reach (the buffers of) the stopped process
+    finally:
+        controller.signal(signal.SIGCONT)
+    time.sleep(0.5)
+    state(BACKLOG + 1)
+    assert wait_until(lambda: _last_k(commands) == BACKLOG + 1, 10), controller.log()
+    for proc in (controller, reference):
+        proc.signal(signal.SIGINT)
+        assert proc.wait(20) == 0, proc.log()
+    assert wait_until(lambda: _final_stats(diagnostics, "controller").get("samples", 0) >= 2, 5)
+    ros_node.destroy_publisher(pub)
+    for collector in (diagnostics, commands):
+        ros_node.destroy_subscription(collector.sub)
+    answered = {_stamp_k(m) for m in commands.messages} & set(range(1, BACKLOG + 1))
+    return answered, _final_stats(diagnostics, "controller")
 
 
 def test_stalled_controller_answers_the_newest_state_not_its_backlog(start_node, ros_node) -> None:
-    """Must survive: the controller process stopped for 50 ms in a running realtime loop (a stalled CPU, a
-    debugger, a swap-out). With its joint_states queue of depth 1 (the default) it skips the states it missed and
-    answers the newest, so the plant gets no answer older than command_timeout (its ``stale`` count); with a
-    1000-deep queue — the contrast that shows the check can fail — it answers the whole backlog, late."""
-    n_stall = round(STALL / T)
-    plant, controller = _stalled_run(start_node, ros_node, state_depth=1)
-    print(f"\nstalled {STALL:g} s, depth 1: plant {plant}\n  controller {controller}")
-    assert controller["skipped"] >= 0.2 * n_stall, controller  # the plant may publish fewer (its own overruns)
-    assert plant["stale"] <= 3, plant
-    plant, controller = _stalled_run(start_node, ros_node, state_depth=1000)
-    print(f"depth 1000: plant {plant}\n  controller {controller}")
-    assert controller["skipped"] == 0, controller
-    assert plant["stale"] >= 0.2 * n_stall, plant
+    """Must survive: the controller process stopped while states keep coming (a stalled CPU, a debugger, a
+    swap-out). With its joint_states queue of depth 1 (the default) it skips the states it missed and answers the
+    newest: in a realtime loop an answer to an old state is dead time the plant applies. A 1000-deep queue is
+    the contrast that shows the check can fail: it answers the whole backlog."""
+    answered, counts = _stalled_answers(start_node, ros_node, state_depth=1)
+    print(f"\ndepth 1: answered {sorted(answered)} of the {BACKLOG}-state backlog; controller {counts}")
+    assert BACKLOG in answered  # the newest state of the backlog is answered
+    assert len(answered) <= 5, answered  # and (almost) nothing older
+    assert counts["skipped"] == BACKLOG - len(answered), counts
+    answered, counts = _stalled_answers(start_node, ros_node, state_depth=1000)
+    print(f"depth 1000: answered {len(answered)} of the backlog; controller {counts}")
+    assert answered == set(range(1, BACKLOG + 1)) and counts["skipped"] == 0, counts
 
 
 # ------------------------------------------------------------------------------------ malformed commands

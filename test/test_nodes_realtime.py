@@ -159,10 +159,12 @@ def replay(timing: dict[str, np.ndarray], computed: set[int]) -> tuple[np.ndarra
     law = make_controller("smc", ControllerConfig.for_controller("smc", **STEP_CONFIG))
     plant, ref, held, u = BallScrewPlant(), Step(amplitude_mm=1.0), 0.0, {}
     theta, omega = np.empty(n), np.empty(n)
+    last = -1
     for j in range(n):
         theta[j], omega[j], _ = plant.state
-        if j in computed:
-            u[j] = law.compute(j * T, theta[j], omega[j], ref.sample(j * T)).torque
+        if j in computed:  # a state the controller skipped makes its next sample span the gap, as in the node
+            u[j] = law.compute(j * T, theta[j], omega[j], ref.sample(j * T), j - last if last >= 0 else 1).torque
+            last = j
         if j in timeouts:  # the watchdog: zero torque over the whole period, arrivals ignored
             held, segments = 0.0, []
         else:

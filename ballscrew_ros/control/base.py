@@ -103,8 +103,14 @@ class Controller(ABC):
     def robust(self, s: float, s_c: float, v: float) -> float:
         """The robust part as a torque (N·m): −K·sat(s/φ) (11), −K·sat((s+s_c)/φ) (15) or K_f(s, s_c) (17)."""
 
-    def compute(self, t: float, theta: float, omega: float, ref: ReferenceSample) -> ControlOutput:
-        """One sample: torque for [t, t+T) from measured θ (rad), ω (rad/s) and the reference sample."""
+    def compute(self, t: float, theta: float, omega: float, ref: ReferenceSample, steps: int = 1) -> ControlOutput:
+        """One sample: torque for [t, t+T) from measured θ (rad), ω (rad/s) and the reference sample.
+
+        ``steps``: periods since the previous computed sample (> 1 when samples were skipped, e.g. by a controller
+        that fell behind a realtime loop): ξ's trapezoid and ẑ's hold then span steps·T.
+        """
+        if not (isinstance(steps, int) and steps >= 1):
+            raise ValueError(f"{self.name}: steps must be an integer >= 1, got {steps!r}")
         for label, value in (
             ("t", t),
             ("theta", theta),
@@ -117,7 +123,7 @@ class Controller(ABC):
         e = theta - ref.theta
         ed = omega - ref.omega
         if not math.isnan(self.e_prev):
-            self.xi += 0.5 * self.config.dt * (self.e_prev + e)
+            self.xi += 0.5 * self.config.dt * steps * (self.e_prev + e)
         self.e_prev = e
         xi = self.xi
         s = ed + 2.0 * lam * e + lam * lam * xi
@@ -128,5 +134,5 @@ class Controller(ABC):
         )
         u_sw = self.robust(s, s_c, ref.omega if self._bound_on_ref else omega)
         torque = limit_torque(u_eq + u_sw, self.config.max_torque)
-        self.friction.advance(v_f)
+        self.friction.advance(v_f, steps)
         return ControlOutput(torque, s, s_c, u_eq, u_sw)

@@ -83,6 +83,6 @@ class FrictionEstimate:
             return 0.0
         return hold_average(self.z, v, self.dt, self.params).torque
 
-    def advance(self, v: float) -> None:
-        """ẑ to the end of the hold: the exact solution of eq (1) over dt with v frozen (in every mode)."""
-        self.z = hold_average(self.z, v, self.dt, self.params).z_next
+    def advance(self, v: float, steps: int = 1) -> None:
+        """ẑ to the end of the hold: the exact solution of eq (1) over steps·dt with v frozen (in every mode)."""
+        self.z = hold_average(self.z, v, self.dt * steps, self.params).z_next

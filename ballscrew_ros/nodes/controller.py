@@ -13,9 +13,10 @@ computes, bumplessly (:func:`switch_controller` carries ξ, e_{k−1} and ẑ ov
 
 Backlog: ``joint_states`` is read with queue depth ``state_depth`` (default 1), so a controller that fell behind
 (a restart into a running realtime loop, a stalled process) answers the newest state and skips the older ones
-(counted as ``skipped``) instead of answering them late — a late answer is dead time the plant would apply. In
-lockstep only one state is ever outstanding, so nothing is skipped. Every law is run once at start-up
-(:func:`warm_up`), so neither the first sample nor a switch waits for the compiled fuzzy inference to load.
+(counted as ``skipped``; ξ and ẑ then integrate over the gap) instead of answering them late — a late answer is
+dead time the plant would apply. In lockstep only one state is ever outstanding, so nothing is skipped. Every
+law is run once at start-up (:func:`warm_up`), so neither the first sample nor a switch waits for the compiled
+fuzzy inference to load.
 
 Time jumps: a state stamp going backwards (the plant restarted) or jumping forward by more than ``max_gap``
 resets the law (ξ = 0, ẑ = ``z_hat0``) instead of integrating across the jump; each reset is logged and counted
@@ -330,7 +331,8 @@ class ControllerNode(Node):
             self._describe()
             self._publish_status()
         try:
-            out = self.law.compute(k * self.T, theta, omega, ref)
+            steps = k - self.last_k if 0 <= self.last_k < k else 1  # > 1: skipped states (ξ, ẑ span the gap)
+            out = self.law.compute(k * self.T, theta, omega, ref, steps)
             values = [out.s, out.s_c, out.u_eq, out.u_switch, out.torque]
             torque = out.torque
         except ValueError as exc:  # non-finite input: no torque from this law (the plant's guard holds 0)
