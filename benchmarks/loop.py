@@ -116,6 +116,17 @@ def run_graph(
         monitor.close()
 
 
+def run_graph_retry(*args, **kwargs) -> tuple[dict[str, str], dict[str, float]]:
+    """run_graph, once more if this process saw none of the plant's diagnostics (a discovery that came too late
+    on a loaded machine); the figures all come from those diagnostics."""
+    for attempt in range(2):
+        stats, cpu = run_graph(*args, **kwargs)
+        if "samples" in stats:
+            return stats, cpu
+        print("  (no plant diagnostics received: run repeated)" if attempt == 0 else "  (no plant diagnostics)")
+    return stats, cpu
+
+
 def load() -> str:
     return f"load {os.getloadavg()[0]:.2f}"
 
@@ -159,7 +170,7 @@ def main(argv: list[str] | None = None) -> int:
     runs = [(qos, obs) for obs in args.observer for qos in args.qos] if args.duration > 0 else []
     for qos, obs in runs:
         before = load()
-        stats, cpu = run_graph(
+        stats, cpu = run_graph_retry(
             "realtime", args.duration, qos, args.controller, observer=obs == "tracking", plant_params=plant_params
         )
         wall = f(stats, "wall_time")
@@ -185,7 +196,7 @@ def main(argv: list[str] | None = None) -> int:
     for _ in range(args.lockstep_runs):
         for sim_time, obs in ((s, o) for o in args.observer for s in (True, False)):
             before = load()
-            stats, cpu = run_graph(
+            stats, cpu = run_graph_retry(
                 "lockstep", args.lockstep_duration, "reliable", args.controller, sim_time, obs == "tracking"
             )
             n, wall = f(stats, "samples"), f(stats, "wall_time")
