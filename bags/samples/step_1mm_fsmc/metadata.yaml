@@ -3,53 +3,54 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data:
     ballscrew_ros.recorder_stats: '{"path": "/work/main/bags/samples/step_1mm_fsmc",
-      "topics": {"/joint_states": {"topic": "/joint_states", "received": 2003, "distinct_stamps":
-      2001, "duplicates": 2, "first_stamp_ns": 0, "last_stamp_ns": 2000000000, "period_ns":
+      "topics": {"/joint_states": {"topic": "/joint_states", "received": 2001, "distinct_stamps":
+      2001, "duplicates": 0, "first_stamp_ns": 0, "last_stamp_ns": 2000000000, "period_ns":
       1000000, "expected": 2001, "missing": 0}, "/reference": {"topic": "/reference",
-      "received": 2006, "distinct_stamps": 2002, "duplicates": 4, "first_stamp_ns":
+      "received": 2002, "distinct_stamps": 2002, "duplicates": 0, "first_stamp_ns":
       0, "last_stamp_ns": 2001000000, "period_ns": 1000000, "expected": 2002, "missing":
-      0}, "/torque_command": {"topic": "/torque_command", "received": 2003, "distinct_stamps":
-      2001, "duplicates": 2, "first_stamp_ns": 0, "last_stamp_ns": 2000000000, "period_ns":
+      0}, "/torque_command": {"topic": "/torque_command", "received": 2001, "distinct_stamps":
+      2001, "duplicates": 0, "first_stamp_ns": 0, "last_stamp_ns": 2000000000, "period_ns":
       1000000, "expected": 2001, "missing": 0}, "/controller_state": {"topic": "/controller_state",
-      "received": 2001, "distinct_stamps": 2001, "duplicates": 0, "first_stamp_ns":
-      0, "last_stamp_ns": 2000000000, "period_ns": 1000000, "expected": 2001, "missing":
-      0}, "/clock": {"topic": "/clock", "received": 2001, "distinct_stamps": 2001,
-      "duplicates": 0, "first_stamp_ns": 0, "last_stamp_ns": 2000000000, "period_ns":
+      "received": 1953, "distinct_stamps": 1953, "duplicates": 0, "first_stamp_ns":
+      48000000, "last_stamp_ns": 2000000000, "period_ns": 1000000, "expected": 1953,
+      "missing": 0}, "/clock": {"topic": "/clock", "received": 2001, "distinct_stamps":
+      2001, "duplicates": 0, "first_stamp_ns": 0, "last_stamp_ns": 2000000000, "period_ns":
       1000000, "expected": 2001, "missing": 0}, "/run_description": {"topic": "/run_description",
       "received": 2, "distinct_stamps": 0, "duplicates": 0, "first_stamp_ns": null,
       "last_stamp_ns": null, "period_ns": null, "expected": null, "missing": null},
-      "/diagnostics": {"topic": "/diagnostics", "received": 14, "distinct_stamps":
+      "/diagnostics": {"topic": "/diagnostics", "received": 7, "distinct_stamps":
       0, "duplicates": 0, "first_stamp_ns": null, "last_stamp_ns": null, "period_ns":
-      null, "expected": null, "missing": null}}, "messages": 10030, "bytes": 793564,
-      "wall_s": 26.486053416000004, "max_backlog": 44, "missing": 0}'
+      null, "expected": null, "missing": null}}, "messages": 9967, "bytes": 781308,
+      "wall_s": 8.427657934000308, "max_backlog": 252, "missing": 0}'
     ballscrew_ros.run_description: '[{"node": "reference", "reference": {"type": "step",
-      "amplitude_mm": 1.0, "start_time": 0.0}, "version": "0.1.0"}, {"node": "controller",
-      "controller": "fsmc", "config": {"lam": 150.0, "eta": 0.0, "phi": 0.1, "reading":
-      "consistent", "friction_estimate": "feedforward", "bound_velocity": "reference",
-      "sampling_aware": false, "sampling_c": null, "fuzzy_s_scale": 2.0, "fuzzy_sc_scale":
-      2.0, "fuzzy_out_scale": 10.0, "fuzzy_input_mf": [[-1.0, -1.0, 0.0], [-1.0, 0.0,
-      1.0], [0.0, 1.0, 1.0]], "fuzzy_output_mf": [[-1.0, -1.0, -0.5], [-1.0, -0.5,
-      0.0], [-0.5, 0.0, 0.5], [0.0, 0.5, 1.0], [0.5, 1.0, 1.0]], "nominal": "nominal",
-      "bound": "bound", "inertia": 0.000370210163696, "max_torque": "inf", "dt": 0.001},
-      "version": "0.1.0"}]'
+      "amplitude_mm": 1.0, "start_time": 0.0}, "version": "0.1.0", "namespace": "/"},
+      {"node": "controller", "controller": "fsmc", "config": {"lam": 150.0, "eta":
+      0.0, "phi": 0.1, "reading": "consistent", "friction_estimate": "auto", "bound_velocity":
+      "reference", "sampling_aware": false, "sampling_c": null, "fuzzy_s_scale": 4.0,
+      "fuzzy_sc_scale": 4.0, "fuzzy_out_scale": 20.0, "fuzzy_input_mf": [[-1.0, -1.0,
+      0.0], [-1.0, 0.0, 1.0], [0.0, 1.0, 1.0]], "fuzzy_output_mf": [[-1.0, -1.0, -0.5],
+      [-1.0, -0.5, 0.0], [-0.5, 0.0, 0.5], [0.0, 0.5, 1.0], [0.5, 1.0, 1.0]], "nominal":
+      "nominal", "bound": "bound", "inertia": 0.000370210163696, "max_torque": "inf",
+      "dt": 0.001}, "z_hat0": 0.0, "switch_sample": -1, "version": "0.1.0", "namespace":
+      "/"}]'
   duration:
-    nanoseconds: 16573840787
+    nanoseconds: 5170743466
   files:
   - duration:
-      nanoseconds: 16573840787
-    message_count: 10030
+      nanoseconds: 5170743466
+    message_count: 9967
     path: step_1mm_fsmc.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797148896048712280
-  message_count: 10030
+      nanoseconds_since_epoch: 1797160833053425025
+  message_count: 9967
   relative_file_paths:
   - step_1mm_fsmc.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 1797148896048712280
+    nanoseconds_since_epoch: 1797160833053425025
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 2003
+  - message_count: 2001
     topic_metadata:
       name: /joint_states
       offered_qos_profiles:
@@ -72,7 +73,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/JointState
       type_description_hash: 
         RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-  - message_count: 2006
+  - message_count: 2002
     topic_metadata:
       name: /reference
       offered_qos_profiles:
@@ -95,7 +96,7 @@ rosbag2_bagfile_information:
       type: trajectory_msgs/msg/JointTrajectory
       type_description_hash: 
         RIHS01_179b33eba59d676f6d967ac71fe35e7ca2f64b2f3928f4a018cec115e213796e
-  - message_count: 2003
+  - message_count: 2001
     topic_metadata:
       name: /torque_command
       offered_qos_profiles:
@@ -118,7 +119,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/JointState
       type_description_hash: 
         RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-  - message_count: 2001
+  - message_count: 1953
     topic_metadata:
       name: /controller_state
       offered_qos_profiles:
@@ -187,7 +188,7 @@ rosbag2_bagfile_information:
       type: std_msgs/msg/String
       type_description_hash: 
         RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18
-  - message_count: 14
+  - message_count: 7
     topic_metadata:
       name: /diagnostics
       offered_qos_profiles:

@@ -3,53 +3,54 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data:
     ballscrew_ros.recorder_stats: '{"path": "/work/main/bags/samples/step_1mm_smc",
-      "topics": {"/joint_states": {"topic": "/joint_states", "received": 2002, "distinct_stamps":
-      2001, "duplicates": 1, "first_stamp_ns": 0, "last_stamp_ns": 2000000000, "period_ns":
+      "topics": {"/joint_states": {"topic": "/joint_states", "received": 2001, "distinct_stamps":
+      2001, "duplicates": 0, "first_stamp_ns": 0, "last_stamp_ns": 2000000000, "period_ns":
       1000000, "expected": 2001, "missing": 0}, "/reference": {"topic": "/reference",
-      "received": 2004, "distinct_stamps": 2002, "duplicates": 2, "first_stamp_ns":
+      "received": 2002, "distinct_stamps": 2002, "duplicates": 0, "first_stamp_ns":
       0, "last_stamp_ns": 2001000000, "period_ns": 1000000, "expected": 2002, "missing":
       0}, "/torque_command": {"topic": "/torque_command", "received": 2001, "distinct_stamps":
       2001, "duplicates": 0, "first_stamp_ns": 0, "last_stamp_ns": 2000000000, "period_ns":
       1000000, "expected": 2001, "missing": 0}, "/controller_state": {"topic": "/controller_state",
-      "received": 2001, "distinct_stamps": 2001, "duplicates": 0, "first_stamp_ns":
-      0, "last_stamp_ns": 2000000000, "period_ns": 1000000, "expected": 2001, "missing":
-      0}, "/clock": {"topic": "/clock", "received": 2001, "distinct_stamps": 2001,
-      "duplicates": 0, "first_stamp_ns": 0, "last_stamp_ns": 2000000000, "period_ns":
+      "received": 1971, "distinct_stamps": 1971, "duplicates": 0, "first_stamp_ns":
+      30000000, "last_stamp_ns": 2000000000, "period_ns": 1000000, "expected": 1971,
+      "missing": 0}, "/clock": {"topic": "/clock", "received": 2001, "distinct_stamps":
+      2001, "duplicates": 0, "first_stamp_ns": 0, "last_stamp_ns": 2000000000, "period_ns":
       1000000, "expected": 2001, "missing": 0}, "/run_description": {"topic": "/run_description",
       "received": 2, "distinct_stamps": 0, "duplicates": 0, "first_stamp_ns": null,
       "last_stamp_ns": null, "period_ns": null, "expected": null, "missing": null},
       "/diagnostics": {"topic": "/diagnostics", "received": 8, "distinct_stamps":
       0, "duplicates": 0, "first_stamp_ns": null, "last_stamp_ns": null, "period_ns":
-      null, "expected": null, "missing": null}}, "messages": 10019, "bytes": 773976,
-      "wall_s": 18.704814650000117, "max_backlog": 161, "missing": 0}'
+      null, "expected": null, "missing": null}}, "messages": 9986, "bytes": 768664,
+      "wall_s": 8.156443959000171, "max_backlog": 928, "missing": 0}'
     ballscrew_ros.run_description: '[{"node": "reference", "reference": {"type": "step",
-      "amplitude_mm": 1.0, "start_time": 0.0}, "version": "0.1.0"}, {"node": "controller",
-      "controller": "smc", "config": {"lam": 150.0, "eta": 120.0, "phi": 0.1, "reading":
-      "consistent", "friction_estimate": "feedforward", "bound_velocity": "reference",
-      "sampling_aware": false, "sampling_c": null, "fuzzy_s_scale": 2.0, "fuzzy_sc_scale":
-      2.0, "fuzzy_out_scale": 10.0, "fuzzy_input_mf": [[-1.0, -1.0, 0.0], [-1.0, 0.0,
-      1.0], [0.0, 1.0, 1.0]], "fuzzy_output_mf": [[-1.0, -1.0, -0.5], [-1.0, -0.5,
-      0.0], [-0.5, 0.0, 0.5], [0.0, 0.5, 1.0], [0.5, 1.0, 1.0]], "nominal": "nominal",
-      "bound": "bound", "inertia": 0.000370210163696, "max_torque": "inf", "dt": 0.001},
-      "version": "0.1.0"}]'
+      "amplitude_mm": 1.0, "start_time": 0.0}, "version": "0.1.0", "namespace": "/"},
+      {"node": "controller", "controller": "smc", "config": {"lam": 150.0, "eta":
+      120.0, "phi": 0.1, "reading": "consistent", "friction_estimate": "auto", "bound_velocity":
+      "reference", "sampling_aware": false, "sampling_c": null, "fuzzy_s_scale": 4.0,
+      "fuzzy_sc_scale": 4.0, "fuzzy_out_scale": 20.0, "fuzzy_input_mf": [[-1.0, -1.0,
+      0.0], [-1.0, 0.0, 1.0], [0.0, 1.0, 1.0]], "fuzzy_output_mf": [[-1.0, -1.0, -0.5],
+      [-1.0, -0.5, 0.0], [-0.5, 0.0, 0.5], [0.0, 0.5, 1.0], [0.5, 1.0, 1.0]], "nominal":
+      "nominal", "bound": "bound", "inertia": 0.000370210163696, "max_torque": "inf",
+      "dt": 0.001}, "z_hat0": 0.0, "switch_sample": -1, "version": "0.1.0", "namespace":
+      "/"}]'
   duration:
-    nanoseconds: 10734071296
+    nanoseconds: 5055263797
   files:
   - duration:
-      nanoseconds: 10734071296
-    message_count: 10019
+      nanoseconds: 5055263797
+    message_count: 9986
     path: step_1mm_smc.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797148855769071777
-  message_count: 10019
+      nanoseconds_since_epoch: 1797160815123839297
+  message_count: 9986
   relative_file_paths:
   - step_1mm_smc.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 1797148855769071777
+    nanoseconds_since_epoch: 1797160815123839297
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 2002
+  - message_count: 2001
     topic_metadata:
       name: /joint_states
       offered_qos_profiles:
@@ -72,7 +73,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/JointState
       type_description_hash: 
         RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-  - message_count: 2004
+  - message_count: 2002
     topic_metadata:
       name: /reference
       offered_qos_profiles:
@@ -118,7 +119,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/JointState
       type_description_hash: 
         RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-  - message_count: 2001
+  - message_count: 1971
     topic_metadata:
       name: /controller_state
       offered_qos_profiles:
