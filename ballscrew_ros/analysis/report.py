@@ -255,34 +255,63 @@ def circle_verdicts(
     return out
 
 
+def _by_feed(tests: Mapping[str, Sequence[BidirectionalTest]]) -> dict[str, list[BidirectionalTest]]:
+    """``tests[controller]`` sorted by feed; ValueError unless every controller has the same number (>= 1)."""
+    if not tests:
+        raise ValueError("circle_section needs at least one controller")
+    counts = {len(ts) for ts in tests.values()}
+    if len(counts) != 1 or counts == {0}:
+        raise ValueError(f"every controller needs the same number (>= 1) of feeds, got {counts}")
+    return {c: sorted(ts, key=lambda t: t.cw.feed) for c, ts in tests.items()}
+
+
+def polar_tasks(
+    tests: Mapping[str, Sequence[BidirectionalTest]], source: str, scale_um: float | None = None
+) -> list[tuple[dict[str, BidirectionalTest], str, float | None]]:
+    """(panels, title, scale) of every polar plot of :func:`circle_section`: one per feed, one panel per
+    controller. Each is :func:`render_polar`; a caller may render them in parallel and pass the PNGs on."""
+    ordered = _by_feed(tests)
+    first = next(iter(ordered.values()))
+    return [
+        (
+            {c.upper(): ts[i] for c, ts in ordered.items()},
+            f"ΔR(φ), R = {t0.cw.nominal_radius * 1e3:g} mm, {t0.cw.feed * 6e4:.0f} mm/min, {source}",
+            scale_um,
+        )
+        for i, t0 in enumerate(first)
+    ]
+
+
+def render_polar(task: tuple[dict[str, BidirectionalTest], str, float | None]) -> bytes:
+    """PNG of one :func:`polar_tasks` entry (module-level, so worker processes can run it)."""
+    from ballscrew_ros.analysis.dbb_plot import dbb_png
+
+    panels, title, scale_um = task
+    return dbb_png(panels, title=title, scale_um=scale_um)
+
+
 def circle_section(
     tests: Mapping[str, Sequence[BidirectionalTest]],
     rate_hz: float,
     source: str,
     scale_um: float | None = None,
     checks: Sequence[dict[str, Any]] = (),
+    polar_png: Sequence[bytes] | None = None,
 ) -> CircleSection:
     """Shrink, verdicts and polar plots (one PNG per feed, one panel per controller) of ``tests[controller]`` =
-    one :class:`BidirectionalTest` per feed (the same radius and feeds for every controller)."""
-    from ballscrew_ros.analysis.dbb_plot import dbb_png
-
-    if not tests:
-        raise ValueError("circle_section needs at least one controller")
-    counts = {len(ts) for ts in tests.values()}
-    if len(counts) != 1 or counts == {0}:
-        raise ValueError(f"every controller needs the same number (>= 1) of feeds, got {counts}")
-    ordered = {c: sorted(ts, key=lambda t: t.cw.feed) for c, ts in tests.items()}
+    one :class:`BidirectionalTest` per feed (the same radius and feeds for every controller). ``polar_png``:
+    the plots already rendered (:func:`polar_tasks` of the same tests, source and scale, in order)."""
+    ordered = _by_feed(tests)
     first = next(iter(ordered.values()))
     shrink: dict[str, dict[str, RadiusShrink]] = {}
     if len(first) >= 2:
         shrink = {
             c: {d: radius_shrink([getattr(t, d) for t in ts]) for d in ("cw", "ccw")} for c, ts in ordered.items()
         }
-    pngs = []
-    for i, t0 in enumerate(first):
-        panels = {c.upper(): ts[i] for c, ts in ordered.items()}
-        title = f"ΔR(φ), R = {t0.cw.nominal_radius * 1e3:g} mm, {t0.cw.feed * 6e4:.0f} mm/min, {source}"
-        pngs.append(dbb_png(panels, title=title, scale_um=scale_um))
+    if polar_png is None:
+        polar_png = [render_polar(task) for task in polar_tasks(ordered, source, scale_um)]
+    elif len(polar_png) != len(first):
+        raise ValueError(f"{len(polar_png)} polar plots given for {len(first)} feeds")
     return CircleSection(
         radius=first[0].cw.nominal_radius,
         frequencies_hz=tuple(t.cw.angular_rate / (2 * math.pi) for t in first),
@@ -291,7 +320,7 @@ def circle_section(
         tests=ordered,
         shrink=shrink,
         verdicts=circle_verdicts(ordered, shrink),
-        polar_png=pngs,
+        polar_png=list(polar_png),
         checks=list(checks),
     )
 

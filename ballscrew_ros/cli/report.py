@@ -111,44 +111,62 @@ def _axis_ns(controller: str, scenario: str) -> str:
 
 
 def _ros(job: Job) -> list[rp.RunRecord]:
-    """The four §6 runs of one controller as four namespaced axes of one ROS graph, one bag each; the graph is
-    run again once if a bag lacks a stream (BagError)."""
+    """The four §6 runs of one controller as four namespaced axes run together, each its own graph (plant,
+    controller, reference, recorder in a DDS domain of their own), one bag each. A run whose bag lacks samples
+    (BagError) is run once more on its own (``checks["rerun"]`` says why); twice incomplete raises BagError."""
     from ballscrew_ros.bag import BagError
-
-    try:
-        return _ros_once(job)
-    except BagError:
-        return _ros_once(job)
-
-
-def _ros_once(job: Job) -> list[rp.RunRecord]:
-    from ballscrew_ros.bag import BagError, load
-    from ballscrew_ros.cli.ros_graph import Axis, run_graph
+    from ballscrew_ros.cli.ros_graph import Axis
 
     bags = Path(job.out_dir)
-    scale = job.duration
-    axes = [
-        Axis(
-            _axis_ns(job.controller, s),
-            job.controller,
-            ref,
-            SCENARIO_DURATIONS[s] * scale,
-            bags / f"{job.controller}_{s}",
-        )
+    axes = {
+        s: Axis(_axis_ns(job.controller, s), job.controller, ref, SCENARIO_DURATIONS[s] * job.duration,
+                bags / f"{job.controller}_{s}")
         for s, ref in SCENARIOS.items()
-    ]
-    run_graph(axes, bags / "logs" / job.controller, realtime=job.realtime)
+    }  # fmt: skip
+    out: dict[str, rp.RunRecord] = {}
+    reruns: dict[str, str] = {}
+    pending = list(axes)
+    for attempt in range(2):
+        _run_graph([axes[s] for s in pending], bags / "logs" / (job.controller + ".rerun" * attempt), job.realtime)
+        failed = []
+        for s in pending:
+            try:
+                out[s] = _ros_record(job, s, axes[s])
+            except BagError as exc:
+                if attempt:
+                    raise
+                failed.append(s)
+                reruns[s] = str(exc).rsplit(": ", 1)[-1]
+        pending = failed
+        if not pending:
+            break
+    return [replace(out[s], checks={**out[s].checks, "rerun": reruns[s]}) if s in reruns else out[s] for s in axes]
+
+
+def _run_graph(axes: Sequence[Any], logs: Path, realtime: bool) -> None:
+    """``axes`` through :func:`ballscrew_ros.cli.ros_graph.run_graph` as the report runs them: nodes forked from
+    this (preloaded) worker, no plant margin, one DDS domain per bag."""
+    from ballscrew_ros.cli.ros_graph import preload, run_graph
+
+    preload()
+    run_graph(axes, logs, realtime=realtime, margin=0.0, fork=True, domain_per_bag=True)
+
+
+def _ros_record(job: Job, scenario: str, axis: Any) -> rp.RunRecord:
+    """The recorded §6 run of ``axis``: its figures, checked against the offline loop; BagError unless the bag
+    holds every sample k < n (error and torque) of the offline run."""
+    from ballscrew_ros.bag import BagError, load
+
     mode = "realtime" if job.realtime else "lockstep"
-    out = []
-    for a, s in zip(axes, SCENARIOS, strict=True):
-        until = (round(a.duration * 1000.0) - 0.5) / 1000.0  # the samples k < n of an offline run
-        rec = rp.record_from_bag(load(a.bag), f"ROS graph 1 kHz {mode}", s, until)
-        if rec.t.size < round(a.duration * 1000.0):  # the plant exited before the recorder had its last samples
-            raise BagError(f"{a.bag}: {rec.t.size} of {round(a.duration * 1000.0)} samples recorded")
-        out.append(
-            _envelope(replace(rec, checks=_cross_check(rec, replace(job, scenario=s, duration=a.duration))))
-        )
-    return out
+    n = round(axis.duration * 1000.0)
+    until = (n - 0.5) / 1000.0  # the samples k < n of an offline run
+    rec = rp.record_from_bag(load(axis.bag), f"ROS graph 1 kHz {mode}", scenario, until)
+    k = np.rint(rec.t * 1000.0)
+    if k.size != n or not np.array_equal(k, np.arange(n)):  # a recorder lost samples (it fell behind)
+        raise BagError(f"{axis.bag}: {np.unique(k).size} of {n} samples recorded")
+    return _envelope(
+        replace(rec, checks=_cross_check(rec, replace(job, scenario=scenario, duration=axis.duration)))
+    )
 
 
 def _cross_check(rec: rp.RunRecord, job: Job) -> dict[str, Any]:
@@ -174,9 +192,9 @@ def _cross_check(rec: rp.RunRecord, job: Job) -> dict[str, Any]:
 
 
 def _circle(job: Job) -> tuple[str, list[Any] | str, list[dict[str, Any]]]:
-    """CW + CCW circle tests of one controller at every feed: through the ROS graph (``job.out_dir``: one graph,
-    one bag per circle, each checked against the offline circle) or offline; the reason instead of the tests if
-    the ISO 230-4 analysis refuses a path."""
+    """CW + CCW circle tests of one controller at every feed: through the ROS graph (``job.out_dir``: one graph
+    and one bag per circle, all run together, each checked against the offline circle) or offline; the reason
+    instead of the tests if the ISO 230-4 analysis refuses a path."""
     from ballscrew_ros.circle import bidirectional, simulate_circle
 
     period = {f: 1.0 / f for f in job.frequencies_hz}
@@ -193,13 +211,10 @@ def _circle(job: Job) -> tuple[str, list[Any] | str, list[dict[str, Any]]]:
 
         try:
             paths, checks = _circle_ros(job, offline)
-        except BagError:  # a bag lacks the end of a stream: the graph runs once more
-            try:
-                paths, checks = _circle_ros(job, offline)
-            except BagError as exc:  # twice: show the offline circles and say why (README's first command)
-                checks = [{"controller": job.controller, "circle": f"bag incomplete, offline circles shown: {exc}",
-                           "frequency_hz": math.nan, "samples": 0, "max_dx_um": math.nan, "max_dy_um": math.nan,
-                           "same_figures": False}]  # fmt: skip
+        except BagError as exc:  # a circle twice incomplete: show the offline circles and say why
+            checks = [{"controller": job.controller, "circle": f"bag incomplete, offline circles shown: {exc}",
+                       "frequency_hz": math.nan, "samples": 0, "max_dx_um": math.nan, "max_dy_um": math.nan,
+                       "same_figures": False}]  # fmt: skip
     recorded = paths is not offline
     try:
         tests = [bidirectional(paths[f, "cw"], paths[f, "ccw"]) for f in job.frequencies_hz]
@@ -229,38 +244,63 @@ def _same_test(a: Any, b: Any) -> bool:
 def _circle_ros(
     job: Job, offline: dict[tuple[float, str], Any]
 ) -> tuple[dict[tuple[float, str], Any], list[dict[str, Any]]]:
-    """Every circle of ``job`` as axis pairs, one lockstep graph per feed, one bag per circle; paths, checks."""
+    """Every circle of ``job`` (CW and CCW at every feed) as axis pairs run together, each circle its own graph
+    (x and y axes and their recorder in one DDS domain), one bag per circle; paths, checks. A circle whose bag
+    lacks samples is run once more on its own (``rerun`` in its check); twice incomplete raises BagError."""
     from ballscrew_ros.bag import BagError
-    from ballscrew_ros.cli.dbb import load_runs
-    from ballscrew_ros.cli.ros_graph import circle_axes, circle_namespace, run_graph
+    from ballscrew_ros.cli.ros_graph import circle_axes, circle_namespace
 
     bags = Path(job.out_dir)
-    paths, checks = {}, []
-    for f in job.frequencies_hz:
-        # one graph per feed (CW + CCW: 4 axes, 14 processes): a 12-axis graph of 42 processes once stalled in
-        # discovery on a loaded 2-core machine (controllers that never saw their listeners)
-        axes = circle_axes(job.controller, CIRCLE_RADIUS_MM, [f], bags, CIRCLE_SETTLE_TURNS)
-        run_graph(axes, bags / "logs" / f"{job.controller}_circle_{f:g}hz", realtime=job.realtime)
-        for d in ("cw", "ccw"):
-            ns = circle_namespace(d, f)
-            off = offline[f, d]
-            (run,) = load_runs(str(bags / f"{job.controller}_{ns}"), settle=off.settle)
-            run = run.until(off.t[-1] + 1e-3)  # the plant's margin cut off: state n answers the offline run's last
-            # the commanded circle (circle_from_axes estimates R and f from the reference path, to the last bit)
-            run = replace(run, radius=off.radius, frequency_hz=off.frequency_hz)
-            if run.t.size < off.t.size:
-                raise BagError(f"{bags / f'{job.controller}_{ns}'}: {run.t.size} of {off.t.size} samples recorded")
-            paths[f, d] = run
-            k = np.rint(run.t * 1000.0).astype(int)
-            ok = (k >= 0) & (k < off.t.size)
-            dx = np.abs(run.x[ok] - off.x[k[ok]])
-            dy = np.abs(run.y[ok] - off.y[k[ok]])
-            checks.append({
-                "controller": job.controller, "circle": ns, "frequency_hz": f, "samples": int(ok.sum()),
-                "max_dx_um": float(dx.max() * rp.UM) if dx.size else math.nan,
-                "max_dy_um": float(dy.max() * rp.UM) if dy.size else math.nan, "same_figures": False,
-            })  # fmt: skip
-    return paths, checks
+    circles = [(f, d) for f in job.frequencies_hz for d in ("cw", "ccw")]
+    axes = {(f, d): circle_axes(job.controller, CIRCLE_RADIUS_MM, [f], bags, CIRCLE_SETTLE_TURNS, directions=(d,))
+            for f, d in circles}  # fmt: skip
+    paths, checks = {}, {}
+    reruns: dict[tuple[float, str], str] = {}
+    pending = circles
+    for attempt in range(2):
+        logs = bags / "logs" / (f"{job.controller}_circle" + ".rerun" * attempt)
+        _run_graph([a for c in pending for a in axes[c]], logs, job.realtime)
+        failed = []
+        for f, d in pending:
+            try:
+                ns = circle_namespace(d, f)
+                paths[f, d], checks[f, d] = _circle_record(
+                    job, bags / f"{job.controller}_{ns}", ns, f, offline[f, d]
+                )
+            except BagError as exc:
+                if attempt:
+                    raise
+                failed.append((f, d))
+                reruns[f, d] = str(exc).rsplit(": ", 1)[-1]
+        pending = failed
+        if not pending:
+            break
+    for c, reason in reruns.items():
+        checks[c]["rerun"] = reason
+    return paths, [checks[c] for c in circles]
+
+
+def _circle_record(job: Job, bag: Path, ns: str, f: float, off: Any) -> tuple[Any, dict[str, Any]]:
+    """The recorded circle of ``bag`` and its check against the offline circle ``off``; BagError unless the bag
+    holds every sample k <= n of both axes (state n answers the offline run's last command)."""
+    from ballscrew_ros.bag import BagError
+    from ballscrew_ros.cli.dbb import load_runs
+
+    (run,) = load_runs(str(bag), settle=off.settle)
+    run = run.until(off.t[-1] + 1e-3)
+    # the commanded circle (circle_from_axes estimates R and f from the reference path, to the last bit)
+    run = replace(run, radius=off.radius, frequency_hz=off.frequency_hz)
+    k = np.rint(run.t * 1000.0).astype(int)
+    if k.size != off.t.size + 1 or not np.array_equal(k, np.arange(off.t.size + 1)):
+        raise BagError(f"{bag}: {np.unique(k).size} of {off.t.size + 1} samples recorded")
+    ok = k < off.t.size
+    dx = np.abs(run.x[ok] - off.x[k[ok]])
+    dy = np.abs(run.y[ok] - off.y[k[ok]])
+    return run, {
+        "controller": job.controller, "circle": ns, "frequency_hz": f, "samples": int(ok.sum()),
+        "max_dx_um": float(dx.max() * rp.UM) if dx.size else math.nan,
+        "max_dy_um": float(dy.max() * rp.UM) if dy.size else math.nan, "same_figures": False,
+    }  # fmt: skip
 
 
 def run_job(job: Job) -> Any:
@@ -362,14 +402,31 @@ def jobs_for(args: argparse.Namespace) -> list[Job]:
     return out
 
 
+def _labels(args: argparse.Namespace) -> tuple[str, str]:
+    """The near-continuous and networked column labels."""
+    net = "offline 1 kHz" if args.no_ros else f"ROS 1 kHz {'realtime' if args.realtime else 'lockstep'}"
+    return f"{args.near_rate_hz / 1000:g} kHz offline", net
+
+
+def _circle_source(args: argparse.Namespace) -> str:
+    """Where the §7 circles come from (the circle section's text and its polar plots' titles)."""
+    if args.no_ros:
+        source = "offline 1 kHz, two independent loops (ballscrew_ros.circle)"
+    else:
+        mode = "realtime" if args.realtime else "lockstep"
+        source = f"ROS graph 1 kHz {mode}, namespaced axis pairs <dir>_<f>hz/x, /y, one graph and bag per circle"
+    return source + f", run-in {CIRCLE_SETTLE_TURNS:g} turn"
+
+
 def _report(
     args: argparse.Namespace,
     near: list[rp.RunRecord],
     net: list[rp.RunRecord],
     circles: dict[str, list[Any] | str],
     circle_checks: Sequence[dict[str, Any]] = (),
+    polar_png: Sequence[bytes] | None = None,
 ) -> rp.Report:
-    net_label = "offline 1 kHz" if args.no_ros else f"ROS 1 kHz {'realtime' if args.realtime else 'lockstep'}"
+    near_label, net_label = _labels(args)
     settings = {
         "near-continuous rate (Hz)": args.near_rate_hz,
         "networked": net_label,
@@ -378,23 +435,45 @@ def _report(
         "sines": "start on the reference (plant state and friction estimate)",
         "step": "raw 1 mm step from rest",
     }
-    report = rp.Report(near=near, networked=net, near_label=f"{args.near_rate_hz / 1000:g} kHz offline",
-                       networked_label=net_label, settings=settings)  # fmt: skip
+    report = rp.Report(near=near, networked=net, near_label=near_label, networked_label=net_label,
+                       settings=settings)  # fmt: skip
+    reruns = [f"{r.controller} {r.scenario} ({r.checks['rerun']})" for r in net if "rerun" in r.checks]
+    reruns += [f"{k['controller']} {k['circle']} ({k['rerun']})" for k in circle_checks if "rerun" in k]
+    if reruns:
+        report.notes.append(
+            "run twice, the first bag being incomplete (a recorder fell behind the lockstep loop): "
+            + "; ".join(reruns)
+        )
     failed = [v for v in circles.values() if isinstance(v, str)]
     if failed:
         report.notes.append("§7 circular test left out: " + "; ".join(failed))
     elif circles:
-        ordered = {c: circles[c] for c in rp.CONTROLLERS if c in circles}
-        if args.no_ros:
-            source = "offline 1 kHz, two independent loops (ballscrew_ros.circle)"
-        else:
-            mode = "realtime" if args.realtime else "lockstep"
-            source = f"ROS graph 1 kHz {mode}, namespaced axis pairs <dir>_<f>hz/x, /y, one bag per circle"
-        source += f", run-in {CIRCLE_SETTLE_TURNS:g} turn"
+        ordered: dict[str, Any] = {c: circles[c] for c in rp.CONTROLLERS if c in circles}
         order = {c: i for i, c in enumerate(rp.CONTROLLERS)}
         checks = sorted(circle_checks, key=lambda k: (order.get(k["controller"], 9), k["circle"]))
-        report.circle = rp.circle_section(ordered, 1000.0, source, checks=checks)  # type: ignore[arg-type]
+        report.circle = rp.circle_section(
+            ordered, 1000.0, _circle_source(args), checks=checks, polar_png=polar_png
+        )
     return report
+
+
+def _ready_figures(
+    args: argparse.Namespace, near: list[rp.RunRecord], net: list[rp.RunRecord], done: set[str]
+) -> list[tuple[str, list[rp.RunRecord], str]]:
+    """The Figs 11–14 tasks (:func:`ballscrew_ros.analysis.report.figure_tasks`) whose runs are all in (every
+    controller's) and that are not in ``done``: they can be rendered while other runs go on."""
+    near_label, net_label = _labels(args)
+    partial = rp.Report(near=near, networked=net, near_label=near_label, networked_label=net_label)
+    return [
+        task
+        for task in rp.figure_tasks(partial)
+        if task[0] not in done and {r.controller for r in task[1]} >= set(rp.CONTROLLERS)
+    ]
+
+
+def _render_polars(tasks: Sequence[Any]) -> list[bytes]:
+    """Every §7 polar plot (:func:`ballscrew_ros.analysis.report.render_polar`), in a worker."""
+    return [rp.render_polar(t) for t in tasks]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -408,27 +487,59 @@ def main(argv: list[str] | None = None) -> int:
     circle_checks: list[dict[str, Any]] = []
     timings: dict[str, float] = {}
     ctx = __import__("multiprocessing").get_context("fork")
+    # at most one task per worker in flight, so that a figure whose runs are all in is rendered next while the
+    # remaining runs go on (and the polar plots once the circles are in), not after the last run
+    queue = list(jobs)
+    pngs: dict[str, bytes] = {}
+    polar: list[bytes] | None = None
+    polar_due = not args.no_circle
+    t_runs = t_start
     try:
         with cf.ProcessPoolExecutor(max_workers=args.jobs, mp_context=ctx) as pool:
-            futures = {pool.submit(run_job, j): (j, time.monotonic()) for j in jobs}
-            for fut in cf.as_completed(futures):
-                job, _ = futures[fut]
-                result = fut.result()
-                if job.kind == "near":
-                    near.append(result)
-                elif job.kind == "circle":
-                    circles[result[0]] = result[1]
-                    circle_checks += result[2]
-                elif job.kind == "ros":
-                    net += result
-                else:
-                    net.append(result)
-                progress.advance(job.cost, f"{job.kind} {job.controller} {job.scenario}")
-            report = _report(args, near, net, circles, circle_checks)
-            t_plot = time.monotonic()
-            report.png_cache.update(pool.map(rp.render_task, rp.figure_tasks(report)))
-            timings["runs (parallel)"] = t_plot - t_start
-            timings["figures (parallel)"] = time.monotonic() - t_plot
+            running: dict[cf.Future[Any], tuple[str, Any]] = {}
+            while True:
+                while len(running) < args.jobs:
+                    busy = {name for kind, name in running.values() if kind == "figure"}
+                    figures = _ready_figures(args, near, net, set(pngs) | busy)
+                    if polar_due and len(circles) == len(rp.CONTROLLERS):
+                        polar_due = False
+                        if not any(isinstance(v, str) for v in circles.values()):
+                            tests: dict[str, Any] = {c: circles[c] for c in rp.CONTROLLERS}
+                            tasks = rp.polar_tasks(tests, _circle_source(args))
+                            running[pool.submit(_render_polars, tasks)] = ("polar", None)
+                    elif figures:
+                        running[pool.submit(rp.render_task, figures[0])] = ("figure", figures[0][0])
+                    elif queue:
+                        job = queue.pop(0)
+                        running[pool.submit(run_job, job)] = ("job", job)
+                    else:
+                        break
+                if not running:
+                    break
+                finished, _ = cf.wait(running, return_when=cf.FIRST_COMPLETED)
+                for fut in finished:
+                    kind, job = running.pop(fut)
+                    result = fut.result()
+                    if kind == "figure":
+                        pngs[result[0]] = result[1]
+                    elif kind == "polar":
+                        polar = result
+                    else:
+                        if job.kind == "near":
+                            near.append(result)
+                        elif job.kind == "circle":
+                            circles[result[0]] = result[1]
+                            circle_checks += result[2]
+                        elif job.kind == "ros":
+                            net += result
+                        else:
+                            net.append(result)
+                        progress.advance(job.cost, f"{job.kind} {job.controller} {job.scenario}")
+                        t_runs = time.monotonic()
+            timings["runs (parallel, figures as their runs are in)"] = t_runs - t_start
+            timings["figures after the last run"] = time.monotonic() - t_runs
+            report = _report(args, near, net, circles, circle_checks, polar)
+            report.png_cache.update(pngs)
     except (RuntimeError, ValueError, subprocess.TimeoutExpired) as exc:
         progress.close()
         print(f"error: {exc}", file=sys.stderr)
