@@ -55,15 +55,17 @@ class Job:
 
     @property
     def cost(self) -> float:
-        """Rough relative cost (for the progress bar and to start the longest jobs first)."""
-        if self.kind == "ros":  # one graph: every scenario of the controller as a namespaced axis
-            return (
-                sum(SCENARIO_DURATIONS.values()) * self.duration * 1000.0 * (1.0 if self.realtime else 2.0)
-                + 6000.0
-            )
+        """Rough wall time alone in ms (for the progress bar and to start the longest jobs first): a lockstep
+        graph takes about 0.7 ms per axis-sample (its axes share the CPU), a realtime one its longest axis, plus
+        about 1.5 s to start and stop; a circle job also analyses its six bags."""
+        if self.kind == "ros":  # every scenario of the controller as its own axis, all at once
+            durations = [d * self.duration for d in SCENARIO_DURATIONS.values()]
+            return (max(durations) * 1000.0 if self.realtime else sum(durations) * 700.0) + 1500.0
         if self.kind == "circle":
-            turns = 4 * sum((1.0 + CIRCLE_SETTLE_TURNS) / f for f in self.frequencies_hz)
-            return turns * 1000.0 * (2.0 if self.out_dir else 0.05) + (6000.0 if self.out_dir else 0.0)
+            turns = [(1.0 + CIRCLE_SETTLE_TURNS) / f for f in self.frequencies_hz]
+            if not self.out_dir:
+                return 4 * sum(turns) * 50.0
+            return (max(turns) * 1000.0 if self.realtime else 4 * sum(turns) * 700.0) + 1500.0 + 4000.0
         per_step = 1.0 if self.kind == "near" else 0.05
         return self.duration * self.rate_hz * per_step * 0.01 + 50.0
 
