@@ -109,3 +109,32 @@ def test_report_html_renders_in_chromium(report_dir: Path, tmp_path: Path) -> No
         assert complete, name
         assert (width, height) == _png_size(report_dir / "figures" / name), name
     assert "§6 claims" in proc.stdout and "Near-continuous vs 1 kHz" in proc.stdout
+
+
+def test_figures_are_ready_once_every_controllers_run_is_in() -> None:
+    """The report renders a Figs 11–14 plot while other runs go on, once all three controllers' runs are in."""
+    from ballscrew_ros import sim
+    from ballscrew_ros.cli import report as cli
+
+    args = cli.parse_args([])
+    runs = [rp.record_from_sim(sim.run(c, SCENARIOS["step_1mm"], 0.01), "step_1mm") for c in rp.CONTROLLERS]
+    assert cli._ready_figures(args, runs[:2], [], set()) == []
+    ready = cli._ready_figures(args, runs, [], set())
+    assert [name for name, _, _ in ready] == ["step_1mm_near.png"]
+    assert [r.controller for r in ready[0][1]] == list(rp.CONTROLLERS)
+    assert cli._ready_figures(args, runs, [], {"step_1mm_near.png"}) == []
+
+
+def test_polar_plots_rendered_apart_equal_the_circle_sections_own() -> None:
+    from ballscrew_ros.circle import bidirectional, simulate_circle
+
+    tests = {
+        c: [bidirectional(*(simulate_circle(c, 1.0, 2.0, d, settle=0.125) for d in ("cw", "ccw")))]
+        for c in ("smc", "fsmc")
+    }
+    own = rp.circle_section(tests, 1000.0, "offline")
+    apart = [rp.render_polar(task) for task in rp.polar_tasks(tests, "offline")]
+    assert len(own.polar_png) == 1
+    assert rp.circle_section(tests, 1000.0, "offline", polar_png=apart).polar_png == own.polar_png == apart
+    with pytest.raises(ValueError, match="polar plots"):
+        rp.circle_section(tests, 1000.0, "offline", polar_png=[])

@@ -6,7 +6,10 @@ default 100 kHz, standing in for the chapter's Simulink runs) and networked at 1
 one bag per run under ``OUT/bags``) — plus the §7 two-axis circular test, and writes ``OUT/report.html``
 (self-contained) and ``OUT/report.md`` with ``OUT/figures``. ``--no-ros`` runs the 1 kHz column offline instead
 (same code path as the lockstep graph). Runs are spread over ``--jobs`` worker processes (default 2); each ROS
-run has its own ROS_DOMAIN_ID. A progress bar goes to stderr.
+run (a §6 run, or a circle's two axes) is its own graph with its own ROS_DOMAIN_ID, a controller's runs start
+together, and their nodes are forked from the worker (``ros_graph.run_graph(fork=True)``: the same executables,
+without an interpreter start each). Figures are rendered in the workers as soon as their runs are in. A progress
+bar goes to stderr.
 
 Usage: ``python -m ballscrew_ros report [--out report/] [--realtime] [--duration-scale X] [--no-ros]``.
 """

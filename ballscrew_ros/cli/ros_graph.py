@@ -10,7 +10,9 @@ subscriber once its own readers are matched (``--gate``), and the plant waits fo
 is recorded from the first sample. In lockstep (default) each
 axis reproduces ``sim.run(controller, reference, duration, start_on_reference=...)`` bit for bit.
 
-The graph gets a ROS_DOMAIN_ID of its own (an flock per id, shared with test/conftest.py) and
+The graph gets a ROS_DOMAIN_ID of its own (an flock per id, shared with test/conftest.py) — or, with
+``domain_per_bag=True``, each bag's axes and recorder get one, so the runs of one call are separate graphs that
+run side by side (no process discovers another run's participants) — and
 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, and (unless the caller set a Fast DDS profile file) a profile with a
 :data:`HEARTBEAT_PERIOD` of 0.1 s for every writer: a plant's close() waits until its last state is acknowledged,
 and with Fast DDS's 3 s default heartbeat that wait ran into its 2 s timeout at the end of every graph.
@@ -186,10 +188,16 @@ NODE_MODULES = {
 }
 
 
+_preloaded = False
+
+
 def preload() -> None:
     """Import the graph's node executables and load what they load at start (the numba-compiled plant
     integrator and fuzzy inference, the message type supports), so that ``run_graph(fork=True)`` children start
-    warm. Idempotent; rclpy is imported, not initialised."""
+    warm. Once per process (later calls return at once); rclpy is imported, not initialised."""
+    global _preloaded
+    if _preloaded:
+        return
     for module in NODE_MODULES.values():
         importlib.import_module(module)
     from diagnostic_msgs.msg import DiagnosticArray
@@ -209,6 +217,7 @@ def preload() -> None:
         for _ in range(20):
             plant.step(u, 1e-3)
     gc.collect()  # the children start with a clean heap (frozen at each fork)
+    _preloaded = True
 
 
 def _fork_safe() -> bool:
