@@ -142,10 +142,22 @@ def _ros(job: Job) -> list[rp.RunRecord]:
                     raise
                 failed.append(s)
                 reruns[s] = str(exc).rsplit(": ", 1)[-1]
+                _keep(axes[s].bag, bags / "logs" / job.controller)
         pending = failed
         if not pending:
             break
     return [replace(out[s], checks={**out[s].checks, "rerun": reruns[s]}) if s in reruns else out[s] for s in axes]
+
+
+def _keep(bag: Path, logs: Path) -> None:
+    """Move an incomplete bag next to the logs of the graph that recorded it (its run is repeated)."""
+    import shutil
+
+    target = logs / f"{bag.name}.incomplete"
+    if target.exists():
+        shutil.rmtree(target)
+    if bag.exists():
+        shutil.move(str(bag), str(target))
 
 
 def _run_graph(axes: Sequence[Any], logs: Path, realtime: bool) -> None:
@@ -168,10 +180,21 @@ def _ros_record(job: Job, scenario: str, axis: Any) -> rp.RunRecord:
     rec = rp.record_from_bag(load(axis.bag), f"ROS graph 1 kHz {mode}", scenario, until)
     k = np.rint(rec.t * 1000.0)
     if k.size != n or not np.array_equal(k, np.arange(n)):  # a recorder lost samples (it fell behind)
-        raise BagError(f"{axis.bag}: {np.unique(k).size} of {n} samples recorded")
+        raise BagError(f"{axis.bag}: {_missing(k, n)}")
     return _envelope(
         replace(rec, checks=_cross_check(rec, replace(job, scenario=scenario, duration=axis.duration)))
     )
+
+
+def _missing(k: np.ndarray, n: int) -> str:
+    """What a bag with samples ``k`` lacks of the samples 0..n−1: ``2722 of 3002 samples recorded, k = 1200–1479
+    missing``."""
+    gone = np.setdiff1d(np.arange(n), k)
+    runs = np.split(gone, np.nonzero(np.diff(gone) != 1)[0] + 1) if gone.size else []
+    spans = ", ".join(f"{r[0]}" if r.size == 1 else f"{r[0]}–{r[-1]}" for r in runs[:4]) + (
+        ", …" if len(runs) > 4 else ""
+    )
+    return f"{n - gone.size} of {n} samples recorded" + (f", k = {spans} missing" if gone.size else "")
 
 
 def _cross_check(rec: rp.RunRecord, job: Job) -> dict[str, Any]:
@@ -277,6 +300,7 @@ def _circle_ros(
                     raise
                 failed.append((f, d))
                 reruns[f, d] = str(exc).rsplit(": ", 1)[-1]
+                _keep(bags / f"{job.controller}_{circle_namespace(d, f)}", logs)
         pending = failed
         if not pending:
             break
@@ -297,7 +321,7 @@ def _circle_record(job: Job, bag: Path, ns: str, f: float, off: Any) -> tuple[An
     run = replace(run, radius=off.radius, frequency_hz=off.frequency_hz)
     k = np.rint(run.t * 1000.0).astype(int)
     if k.size != off.t.size + 1 or not np.array_equal(k, np.arange(off.t.size + 1)):
-        raise BagError(f"{bag}: {np.unique(k).size} of {off.t.size + 1} samples recorded")
+        raise BagError(f"{bag}: {_missing(k, off.t.size + 1)}")
     ok = k < off.t.size
     dx = np.abs(run.x[ok] - off.x[k[ok]])
     dy = np.abs(run.y[ok] - off.y[k[ok]])
@@ -419,7 +443,7 @@ def _circle_source(args: argparse.Namespace) -> str:
         source = "offline 1 kHz, two independent loops (ballscrew_ros.circle)"
     else:
         mode = "realtime" if args.realtime else "lockstep"
-        source = f"ROS graph 1 kHz {mode}, namespaced axis pairs <dir>_<f>hz/x, /y, one graph and bag per circle"
+        source = f"ROS graph 1 kHz {mode}, namespaced axis pairs <dir>_<f>hz/x, /y, one bag per circle"
     return source + f", run-in {CIRCLE_SETTLE_TURNS:g} turn"
 
 
