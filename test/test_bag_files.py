@@ -194,3 +194,22 @@ def test_namespaced_axis_is_found_and_selected(tmp_path: Path) -> None:
     assert load(tmp_path / "x", namespace="x").namespace == "/x"
     with pytest.raises(BagError, match="no joint_states in namespace '/y'"):
         load(tmp_path / "x", namespace="/y")
+
+
+def test_torque_of_an_unanswered_sample_is_what_the_plant_applied(tmp_path) -> None:
+    """A realtime bag: samples the controller skipped (or the watchdog zeroed) have no finite command; the control
+    input there is the torque the plant held over the period, the effort of the next state."""
+    import numpy as np
+
+    from ballscrew_ros.bag import load
+    from ballscrew_ros.bag.export import write_run
+
+    n = 10
+    u = np.linspace(1.0, 2.0, n)
+    u[[3, 4]] = np.nan
+    effort = 10.0 + np.arange(n)  # effort of sample k = torque held over [t_k−1, t_k)
+    write_run(tmp_path / "b", np.arange(n) / 1000, np.zeros(n), np.zeros(n), u, effort=effort)
+    torque = load(tmp_path / "b").torque
+    np.testing.assert_array_equal(torque[[3, 4]], effort[[4, 5]])
+    keep = np.isfinite(u)
+    np.testing.assert_array_equal(torque[keep], u[keep])

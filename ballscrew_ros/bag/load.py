@@ -82,8 +82,14 @@ class Run:
 
     @property
     def torque(self) -> np.ndarray:
-        """The control input: commanded torque where recorded, else the applied torque (N·m)."""
-        return self.u if np.isfinite(self.u).any() else self.effort
+        """The control input u_k over [t_k, t_k+1) (N·m): the commanded torque where sample k was answered, else
+        what the plant applied over that period (the effort of sample k+1: a state the controller skipped, a
+        watchdog period); the applied torques alone in a bag without commands."""
+        u, effort = self.u, self.effort
+        if not np.isfinite(u).any():
+            return effort
+        applied = np.append(effort[1:], np.nan)  # effort of sample k+1 = torque held over [t_k, t_k+1)
+        return np.where(np.isfinite(u), u, applied)
 
     @property
     def s(self) -> np.ndarray:
