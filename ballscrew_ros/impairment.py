@@ -295,19 +295,24 @@ class ImpairedController:
         self.name = inner.name
         self.config = inner.config
         self.k = 0
+        self.computed = -1  # last sample computed
         self.last = None
 
     def reset(self, z_hat: float = 0.0) -> None:
         self.inner.reset(z_hat)
         self.link.reset()
         self.k = 0
+        self.computed = -1
         self.last = None
 
     def compute(self, t: float, theta: float, omega: float, ref: Any) -> Any:
         k = self.k
         self.k += 1
         if self.link.state_answered(k):
-            self.last = self.inner.compute(t, theta, omega, ref)
+            # like the node: after states that never arrived, ξ and ẑ integrate over the gap
+            steps = k - self.computed if self.computed >= 0 else 1
+            self.computed = k
+            self.last = self.inner.compute(t, theta, omega, ref, steps)
             self.link.send_command(k, self.last.torque)
         elif self.last is None:
             from ballscrew_ros.control.base import ControlOutput
