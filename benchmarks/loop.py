@@ -17,10 +17,13 @@ printed before and after each run; compare figures measured in one run.
 from __future__ import annotations
 
 import argparse
+import math
 import os
+import re
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -85,11 +88,21 @@ def run_graph(
         ),
     ]
     monitor = Monitor(qos, track=observer)
-    procs = {s.executable: subprocess.Popen(s.argv(), stderr=subprocess.DEVNULL) for s in specs}
+    plant_log = tempfile.TemporaryFile()  # noqa: SIM115 - read back after the run, closed with the process
+    quiet = subprocess.DEVNULL
+    procs = {
+        s.executable: subprocess.Popen(
+            s.argv(), stderr=plant_log if s.executable == "plant" else quiet, stdout=quiet
+        )
+        for s in specs
+    }
     try:
         deadline = time.monotonic() + 60
         while not (monitor.samples or monitor.started) and time.monotonic() < deadline:  # wait for the start
+            if procs["plant"].poll() is not None:
+                break
             time.sleep(0.01)
+        seen_start = bool(monitor.samples or monitor.started)
         cpu0 = {name: cpu_seconds(p.pid) for name, p in procs.items()}
         cpu0["monitor (this process)"] = time.process_time()
         cpu = dict(cpu0)
@@ -102,8 +115,13 @@ def run_graph(
         cpu["monitor (this process)"] = time.process_time()
         time.sleep(0.3)
         stats = dict(monitor.plant_stats)
+        if "samples" not in stats:  # diagnostics missed (discovered too late): the plant's last log line says it
+            plant_log.seek(0)
+            text = plant_log.read().decode(errors="replace")
+            stats = stats_from_log(text)
         stats.update({f"controller_{k}": v for k, v in monitor.controller_stats.items()})
-        return stats, {name: cpu[name] - cpu0[name] for name in cpu}
+        # CPU over the run only if its start was seen (else the baseline was taken after it)
+        return stats, {name: cpu[name] - cpu0[name] if seen_start else math.nan for name in cpu}
     finally:
         for p in procs.values():
             if p.poll() is None:
@@ -114,6 +132,24 @@ def run_graph(
             except subprocess.TimeoutExpired:
                 p.kill()
         monitor.close()
+
+
+DONE_LINE = re.compile(
+    r"plant: done after (?P<samples>\d+) samples .*?: (?P<rate_hz>[\d.]+) Hz, missed (?P<missed>\d+), "
+    r"late (?P<late>\d+), watchdog (?P<timeouts>\d+), latency p50/p99 (?P<latency_us_p50>[\w.]+)/"
+    r"(?P<latency_us_p99>[\w.]+) µs, jitter p99 (?P<jitter_us_p99>[\w.]+) µs"
+)
+
+
+def stats_from_log(text: str) -> dict[str, str]:
+    """The figures of the plant's final log line (what its last diagnostics also carry)."""
+    matches = list(DONE_LINE.finditer(text))
+    if not matches:
+        return {}
+    stats = matches[-1].groupdict()
+    stats["wall_time"] = str(float(stats["samples"]) / float(stats["rate_hz"]))
+    stats["answered"] = stats["samples"]
+    return stats
 
 
 def run_graph_retry(*args, **kwargs) -> tuple[dict[str, str], dict[str, float]]:
