@@ -134,6 +134,7 @@ PARAMS = (
     ),
 )
 
+ACK_TIMEOUT = 5.0  # s the plant's close() waits for its last samples to be acknowledged
 RING = 1 << 14  # per-sample bookkeeping (publish and answer times) in a ring of this many samples
 
 
@@ -506,9 +507,10 @@ class PlantNode(Node):
             self._write_timing_log()
             self._publish_diagnostics()
         # the last state and /clock must reach every reliable reader (controller, recorders) before the
-        # participant goes away, or a loaded reader loses the run's tail
+        # participant goes away, or a loaded reader loses the run's tail. A reader acknowledges in answer to the
+        # writer's heartbeat, every 3 s by Fast DDS's default, so the wait allows for more than one period.
         for pub in (self.pub_state, self.pub_clock):
-            pub.wait_for_all_acked(Duration(seconds=2.0))
+            pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT))
         time.sleep(0.2)  # and the diagnostics
 
 
