@@ -88,7 +88,7 @@ def run_graph(
         ),
     ]
     monitor = Monitor(qos, track=observer)
-    plant_log = tempfile.TemporaryFile()  # noqa: SIM115 - read back after the run, closed with the process
+    plant_log = tempfile.TemporaryFile()  # noqa: SIM115 - read back after the run, closed in ``finally``
     quiet = subprocess.DEVNULL
     procs = {
         s.executable: subprocess.Popen(
@@ -115,7 +115,7 @@ def run_graph(
         cpu["monitor (this process)"] = time.process_time()
         time.sleep(0.3)
         stats = dict(monitor.plant_stats)
-        if "samples" not in stats:  # diagnostics missed (discovered too late): the plant's last log line says it
+        if "samples" not in stats:  # diagnostics missed (discovered too late): the plant's last log line has them
             plant_log.seek(0)
             text = plant_log.read().decode(errors="replace")
             stats = stats_from_log(text)
@@ -132,6 +132,7 @@ def run_graph(
             except subprocess.TimeoutExpired:
                 p.kill()
         monitor.close()
+        plant_log.close()
 
 
 DONE_LINE = re.compile(
@@ -150,17 +151,6 @@ def stats_from_log(text: str) -> dict[str, str]:
     stats["wall_time"] = str(float(stats["samples"]) / float(stats["rate_hz"]))
     stats["answered"] = stats["samples"]
     return stats
-
-
-def run_graph_retry(*args, **kwargs) -> tuple[dict[str, str], dict[str, float]]:
-    """run_graph, once more if this process saw none of the plant's diagnostics (a discovery that came too late
-    on a loaded machine); the figures all come from those diagnostics."""
-    for attempt in range(2):
-        stats, cpu = run_graph(*args, **kwargs)
-        if "samples" in stats:
-            return stats, cpu
-        print("  (no plant diagnostics received: run repeated)" if attempt == 0 else "  (no plant diagnostics)")
-    return stats, cpu
 
 
 def load() -> str:
@@ -206,7 +196,7 @@ def main(argv: list[str] | None = None) -> int:
     runs = [(qos, obs) for obs in args.observer for qos in args.qos] if args.duration > 0 else []
     for qos, obs in runs:
         before = load()
-        stats, cpu = run_graph_retry(
+        stats, cpu = run_graph(
             "realtime", args.duration, qos, args.controller, observer=obs == "tracking", plant_params=plant_params
         )
         wall = f(stats, "wall_time")
@@ -232,7 +222,7 @@ def main(argv: list[str] | None = None) -> int:
     for _ in range(args.lockstep_runs):
         for sim_time, obs in ((s, o) for o in args.observer for s in (True, False)):
             before = load()
-            stats, cpu = run_graph_retry(
+            stats, cpu = run_graph(
                 "lockstep", args.lockstep_duration, "reliable", args.controller, sim_time, obs == "tracking"
             )
             n, wall = f(stats, "samples"), f(stats, "wall_time")

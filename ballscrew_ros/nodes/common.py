@@ -19,6 +19,8 @@ from typing import Any
 import rclpy
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.clock import Clock as RclpyClock
+from rclpy.clock import ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -212,6 +214,19 @@ class Params:
 # --------------------------------------------------------------------------------------- spin and main
 
 
+class Listened:
+    """Whether ``publisher`` has matched subscribers (:attr:`value`), re-checked at 20 Hz on the steady clock: a
+    1 kHz stream nobody reads is not serialized. :meth:`refresh` checks at once (at a start gate)."""
+
+    def __init__(self, node: Node, publisher: Any, period: float = 0.05) -> None:
+        self._publisher = publisher
+        self.value = True
+        node.create_timer(period, self.refresh, clock=RclpyClock(clock_type=ClockType.STEADY_TIME))
+
+    def refresh(self) -> None:
+        self.value = self._publisher.get_subscription_count() > 0
+
+
 def make_executor(context: rclpy.context.Context | None = None) -> rclpy.executors.Executor:
     """rclpy's EventsExecutor where it exists (it holds 1 kHz across processes on 2 cores), else the default."""
     try:
@@ -250,8 +265,6 @@ def spin_until_stopped(node: Node, stop: StopFlag, executor: rclpy.executors.Exe
     signal handlers. One ``spin_until_future_complete`` costs less CPU per event than a ``spin_once`` loop
     (measured ≈ 15-20 % per received message, ``benchmarks/loop.py``).
     """
-    from rclpy.clock import Clock as RclpyClock
-    from rclpy.clock import ClockType
     from rclpy.task import Future
 
     executor = executor or make_executor(node.context)

@@ -50,6 +50,7 @@ from ballscrew_ros.nodes.common import (
     LATCHED_QOS,
     QOS_CHOICES,
     STREAM_DEPTH,
+    Listened,
     Param,
     Params,
     StopFlag,
@@ -206,8 +207,7 @@ class ControllerNode(Node):
         steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
         self._gate = self.create_timer(0.01, self._subscribe_when_ready, clock=steady)
         self.create_timer(1.0, self._publish_status, clock=steady)
-        self.diag_wanted = True  # controller_state is serialized only while someone listens (20 Hz check)
-        self.create_timer(0.05, self._check_diag_listeners, clock=steady)
+        self.diag_listened = Listened(self, self.pub_diag)  # controller_state is serialized only if listened to
         self._describe()
         warm_up(self.T)  # the first sample and a run-time switch must not stall the loop (numba cache load)
         self.get_logger().info(f"controller: {self.law.name} {self._gains()}")
@@ -222,12 +222,9 @@ class ControllerNode(Node):
         ):
             return
         self._gate.cancel()
-        self._check_diag_listeners()
+        self.diag_listened.refresh()
         self.sub_state = self.create_subscription(JointState, "joint_states", self._on_state, self.state_qos)
         self.get_logger().info("controller: ready, listening on joint_states")
-
-    def _check_diag_listeners(self) -> None:
-        self.diag_wanted = self.pub_diag.get_subscription_count() > 0
 
     def _gains(self, law: Any = None) -> str:
         c = (law or self.law).config
@@ -353,7 +350,7 @@ class ControllerNode(Node):
         cmd.header.stamp.nanosec = nanosec
         cmd.effort[0] = torque
         self.pub_cmd.publish(cmd)
-        if not self.diag_wanted:
+        if not self.diag_listened.value:
             return
         diag.header.stamp.sec = sec
         diag.header.stamp.nanosec = nanosec

@@ -42,6 +42,7 @@ from sensor_msgs.msg import JointState
 from ballscrew_ros.nodes.common import (
     JOINT,
     QOS_CHOICES,
+    Listened,
     Param,
     Params,
     StopFlag,
@@ -229,8 +230,7 @@ class PlantNode(Node):
         self._start_timer = self.create_timer(0.01, self._try_start, clock=steady)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         self.create_timer(self.p["resend_period"] / 2, self._resend, clock=steady)
-        self.clock_wanted = True  # /clock is serialized only while someone listens (20 Hz check)
-        self.create_timer(0.05, self._check_clock_listeners, clock=steady)
+        self.clock_listened = Listened(self, self.pub_clock)  # /clock is serialized only if listened to
         self.get_logger().info(
             f"plant: mode={self.p['mode']} rate={self.p['rate_hz']:g} Hz preset={self.p['preset']} "
             f"waiting for {self.p['wait_for_subscribers']} subscriber(s) of joint_states"
@@ -253,11 +253,8 @@ class PlantNode(Node):
         self.answered[self.k % RING] = False
         self.pub_state.publish(msg)
 
-    def _check_clock_listeners(self) -> None:
-        self.clock_wanted = self.pub_clock.get_subscription_count() > 0
-
     def _publish_clock(self) -> None:
-        if not self.clock_wanted:
+        if not self.clock_listened.value:
             return
         clock = self.clock_msg.clock
         clock.sec, clock.nanosec = divmod(self.k * self.T_ns, 1_000_000_000)
@@ -274,7 +271,7 @@ class PlantNode(Node):
             return
         self.started = True
         self._start_timer.cancel()
-        self._check_clock_listeners()
+        self.clock_listened.refresh()
         self.t_start_wall = time.perf_counter_ns()
         self.get_logger().info("plant: starting")
         self._publish_clock()
