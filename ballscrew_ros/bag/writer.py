@@ -216,6 +216,11 @@ class BagWriter:
             self._thread = threading.Thread(target=self._run, name="bag-writer", daemon=True)
             self._thread.start()
 
+    @property
+    def thread_id(self) -> int | None:
+        """Kernel thread id of the writer thread (None if unthreaded)."""
+        return self._thread.native_id if self._thread is not None else None
+
     # --- registration -------------------------------------------------------------------------------------
     def add_topic(
         self,

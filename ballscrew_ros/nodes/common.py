@@ -18,12 +18,20 @@ from typing import Any
 
 import rclpy
 from builtin_interfaces.msg import Time
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    ParameterType,
+    SetParametersResult,
+)
 from rclpy.clock import Clock as RclpyClock
 from rclpy.clock import ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from ballscrew_ros import realtime
 
 JOINT = "screw"
 """The one joint of the axis in joint_states, reference and torque_command."""
@@ -32,6 +40,10 @@ CONTROLLER_STATE_NAMES = ("s", "s_c", "u_eq", "u_switch", "torque")
 """Order of the values in ``controller_state.position``."""
 
 QOS_CHOICES = ("reliable", "best_effort")
+CLOCK_RATE_HZ = 100.0
+"""Default rate of the plant's ``/clock`` (simulated time). gazebo_ros publishes 10 Hz; the graph's sim-time
+nodes only need it to follow the run, and a 1 kHz clock cost each of them a delivery per sample (README
+"Benchmarks")."""
 STREAM_DEPTH = 1000  # 1 s at 1 kHz: a process stalled for up to a second loses no sample
 
 
@@ -126,7 +138,9 @@ class Param:
             additional_constraints="; ".join(constraints),
             read_only=self.read_only,
         )
-        if self.kind is float:
+        if self.kind is list:
+            d.type = ParameterType.PARAMETER_INTEGER_ARRAY
+        elif self.kind is float:
             d.dynamic_typing = True  # accept `-p lam:=50` as well as `50.0`; coerced and checked below
             if self.lo is not None and self.hi is not None:
                 d.floating_point_range = [FloatingPointRange(from_value=self.lo, to_value=self.hi, step=0.0)]
@@ -137,6 +151,10 @@ class Param:
     def check(self, value: Any) -> str | None:
         """The reason ``value`` is invalid, or None."""
         if value is None and self.default is None:
+            return None
+        if self.kind is list:
+            if not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
+                return f"{self.name} must be a list of integers, got {value!r}"
             return None
         if self.kind is float:
             if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -176,7 +194,8 @@ class Params:
         self.values: dict[str, Any] = {}
         for p in specs:
             # default None: an optional (dynamically typed) parameter that stays unset until given a value
-            declared = node.declare_parameter(p.name, p.default, p.descriptor()).value
+            default = Parameter.Type.INTEGER_ARRAY if p.kind is list else p.default
+            declared = node.declare_parameter(p.name, default, p.descriptor()).value
             reason = p.check(declared)
             if reason:
                 raise ValueError(f"invalid start-up parameter: {reason}")
@@ -188,6 +207,8 @@ class Params:
 
     @staticmethod
     def _coerce(spec: Param, value: Any) -> Any:
+        if spec.kind is list:
+            return [int(v) for v in value or ()]
         return float(value) if spec.kind is float and value is not None else value
 
     def _validate(self, params: list[Parameter]) -> SetParametersResult:
@@ -209,6 +230,70 @@ class Params:
                 return SetParametersResult(successful=False, reason=str(exc))
         self.values.update(changes)
         return SetParametersResult(successful=True)
+
+
+# ------------------------------------------------------------------------------------ real-time loop
+
+REALTIME_PARAMS = (
+    Param(
+        "thread_priority",
+        50,
+        "SCHED_FIFO priority of the process's threads (1-99, as ros2_control's controller_manager); 0 = normal "
+        "scheduling. Refused without CAP_SYS_NICE or an rtprio limit: then a warning and normal priority",
+        lo=0,
+        hi=99,
+        read_only=True,
+    ),
+    Param("cpu_affinity", None, "CPUs the process may run on; empty = any", type_=list, read_only=True),
+    Param("lock_memory", False, "lock the process's memory (mlockall) against page faults", read_only=True),
+)
+"""The real-time parameters of every loop node (plant, controller, reference, relay)."""
+
+
+class LoopProcess:
+    """The real-time state of a loop node's process: the policy applied (:func:`realtime.apply`) and the GC
+    pauses since start-up (:class:`realtime.GcWatch`, after :func:`realtime.freeze_heap`).
+
+    Built at the end of a node's ``__init__``, once its start-up work is done: what start-up allocated is frozen
+    out of the collections, and the DDS threads rclpy created with the node get the policy with the main thread.
+    ``exclude`` are kernel thread ids to leave at normal priority (a disk writer).
+    """
+
+    def __init__(self, node: Node, values: dict[str, Any], exclude: Sequence[int] = ()) -> None:
+        policy = realtime.Policy(
+            priority=values["thread_priority"],
+            cpus=tuple(values["cpu_affinity"] or ()),
+            lock_memory=values["lock_memory"],
+        )
+        self.frozen = realtime.freeze_heap()
+        self.gc = realtime.GcWatch()
+        self.applied = realtime.apply(policy, exclude)
+        if self.applied.warning:
+            node.get_logger().warning(self.applied.warning)
+        a = self.applied
+        node.get_logger().info(
+            f"{node.get_name()}: {a.scheduling} priority {a.priority} on {a.threads} threads, "
+            f"CPUs {a.cpus}, memory {'locked' if a.memory_locked else 'pageable'}"
+        )
+
+    def describe(self) -> dict[str, Any]:
+        """The applied policy, for ``run_description``."""
+        return self.applied.as_dict()
+
+    def stats(self) -> dict[str, Any]:
+        """Policy and GC figures, for ``diagnostics``."""
+        return {**self.applied.as_dict(), **self.gc.stats()}
+
+    def gc_summary(self) -> str:
+        g = self.gc.stats()
+        return f"GC {g['gc_collections']:.0f} collections, longest {g['gc_longest_us']:.0f} µs"
+
+
+def sim_time_by_default(node: Node) -> None:
+    """Run ``node`` on sim time (the plant's ``/clock``) unless ``use_sim_time`` was given on the command line or
+    in a params file: a simulator's nodes are expected on sim time (gazebo_ros)."""
+    if "use_sim_time" not in node._parameter_overrides:  # what --ros-args / --params-file set for this node
+        node.set_parameters([Parameter("use_sim_time", Parameter.Type.BOOL, True)])
 
 
 # --------------------------------------------------------------------------------------- spin and main

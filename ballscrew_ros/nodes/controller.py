@@ -49,8 +49,10 @@ from ballscrew_ros.nodes.common import (
     JOINT,
     LATCHED_QOS,
     QOS_CHOICES,
+    REALTIME_PARAMS,
     STREAM_DEPTH,
     Listened,
+    LoopProcess,
     Param,
     Params,
     StopFlag,
@@ -58,6 +60,7 @@ from ballscrew_ros.nodes.common import (
     period_ns,
     run_node,
     sample_index,
+    sim_time_by_default,
     stamp_from_ns,
     stream_qos,
 )
@@ -132,6 +135,7 @@ PARAMS = (
         hi=1000,
         read_only=True,
     ),
+    *REALTIME_PARAMS,
 )
 
 
@@ -170,6 +174,7 @@ def _jsonable(value: Any) -> Any:
 class ControllerNode(Node):
     def __init__(self, stop: StopFlag) -> None:
         super().__init__("controller")
+        sim_time_by_default(self)
         self.stop = stop
         self.p = Params(self, PARAMS, on_change=self._reconfigure)
         self.law = make_controller(self.p["controller"], config_from_params(self.p.values))
@@ -208,8 +213,9 @@ class ControllerNode(Node):
         self._gate = self.create_timer(0.01, self._subscribe_when_ready, clock=steady)
         self.create_timer(1.0, self._publish_status, clock=steady)
         self.diag_listened = Listened(self, self.pub_diag)  # controller_state is serialized only if listened to
-        self._describe()
         warm_up(self.T)  # the first sample and a run-time switch must not stall the loop (numba cache load)
+        self.loop = LoopProcess(self, self.p.values)
+        self._describe()
         self.get_logger().info(f"controller: {self.law.name} {self._gains()}")
         self._subscribe_when_ready()
 
@@ -237,6 +243,7 @@ class ControllerNode(Node):
             "config": _jsonable(self.law.config.as_dict()),
             "z_hat0": self.p["z_hat0"],
             "switch_sample": self.switch_sample,
+            "realtime": self.loop.describe(),
             "version": __version__,
         }
         self.pub_desc.publish(String(data=json.dumps(desc)))
@@ -366,7 +373,12 @@ class ControllerNode(Node):
         )
         status.level = DiagnosticStatus.OK
         status.message = self.law.name
-        values = {**self.counts, "last_sample": self.last_k, "switch_sample": self.switch_sample}
+        values = {
+            **self.counts,
+            "last_sample": self.last_k,
+            "switch_sample": self.switch_sample,
+            **self.loop.stats(),
+        }
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = stamp_from_ns(max(self.last_k, 0) * self.T_ns)
@@ -376,7 +388,8 @@ class ControllerNode(Node):
         self._publish_status()
         c = self.counts
         self.get_logger().info(
-            f"controller: done, {c['samples']} samples, {c['resets']} resets, {c['switches']} switches"
+            f"controller: done, {c['samples']} samples, {c['resets']} resets, {c['switches']} switches; "
+            f"{self.loop.gc_summary()}"
         )
 
 

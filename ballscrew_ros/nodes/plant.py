@@ -25,6 +25,7 @@ zero torque; torque saturates at ±``max_torque``.
 from __future__ import annotations
 
 import collections
+import json
 import math
 import threading
 import time
@@ -36,13 +37,19 @@ from rclpy.clock import Clock as RclpyClock
 from rclpy.clock import ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 
+from ballscrew_ros import __version__
 from ballscrew_ros.nodes.common import (
+    CLOCK_RATE_HZ,
     JOINT,
+    LATCHED_QOS,
     QOS_CHOICES,
-    Listened,
+    REALTIME_PARAMS,
+    LoopProcess,
     Param,
     Params,
     StopFlag,
@@ -133,7 +140,24 @@ PARAMS = (
         "realtime: start the wall-clock schedule when state 0 is answered (the loop is closed)",
         read_only=True,
     ),
+    Param(
+        "clock_rate_hz",
+        CLOCK_RATE_HZ,
+        "rate of /clock in simulated time (Hz; must divide rate_hz); 0 = no /clock (a second axis of a graph)",
+        lo=0.0,
+        hi=100_000.0,
+        read_only=True,
+    ),
+    *REALTIME_PARAMS,
 )
+
+CLOCK_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+"""QoS of ``/clock``, as gazebo_ros's simulator offers it: a late joiner gets the current time at once."""
 
 ACK_TIMEOUT = 5.0  # s the plant's close() waits for its last samples to be acknowledged
 RING = 1 << 14  # per-sample bookkeeping (publish and answer times) in a ring of this many samples
@@ -167,6 +191,16 @@ def hold_steps(
     return calls, held
 
 
+def clock_period(rate_hz: float, clock_rate_hz: float) -> int:
+    """Samples between two /clock messages (0: no /clock); the clock rate must divide the sample rate."""
+    if clock_rate_hz == 0:
+        return 0
+    every = round(rate_hz / clock_rate_hz)
+    if every < 1 or abs(every * clock_rate_hz - rate_hz) > 1e-9 * rate_hz:
+        raise ValueError(f"clock_rate_hz={clock_rate_hz:g} must divide rate_hz={rate_hz:g} (e.g. 10, 100, 1000)")
+    return every
+
+
 def percentiles_us(values_ns: list[int] | np.ndarray) -> dict[str, float]:
     """p50 / p99 / max of a list of ns durations, in µs (NaN when empty)."""
     if len(values_ns) == 0:
@@ -197,7 +231,9 @@ class PlantNode(Node):
         self.applied = 0.0  # torque held over the last interval (effort of the state message)
         qos = stream_qos(self.p["qos"])
         self.pub_state = self.create_publisher(JointState, "joint_states", qos)
-        self.pub_clock = self.create_publisher(Clock, "/clock", qos)
+        self.clock_every = clock_period(self.p["rate_hz"], self.p["clock_rate_hz"])
+        self.pub_clock = self.create_publisher(Clock, "/clock", CLOCK_QOS) if self.clock_every else None
+        self.pub_desc = self.create_publisher(String, "run_description", LATCHED_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self.tracing = bool(self.p["timing_log"]) and self.p["mode"] == "realtime"
         self.sub_cmd = self.create_subscription(JointState, "torque_command", self._on_command, qos)
@@ -230,7 +266,8 @@ class PlantNode(Node):
         self._start_timer = self.create_timer(0.01, self._try_start, clock=steady)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         self.create_timer(self.p["resend_period"] / 2, self._resend, clock=steady)
-        self.clock_listened = Listened(self, self.pub_clock)  # /clock is serialized only if listened to
+        self.loop = LoopProcess(self, self.p.values)
+        self._describe()
         self.get_logger().info(
             f"plant: mode={self.p['mode']} rate={self.p['rate_hz']:g} Hz preset={self.p['preset']} "
             f"waiting for {self.p['wait_for_subscribers']} subscriber(s) of joint_states"
@@ -253,8 +290,21 @@ class PlantNode(Node):
         self.answered[self.k % RING] = False
         self.pub_state.publish(msg)
 
+    def _describe(self) -> None:
+        desc = {
+            "node": "plant",
+            "mode": self.p["mode"],
+            "rate_hz": self.p["rate_hz"],
+            "preset": self.p["preset"],
+            "clock_rate_hz": self.p["clock_rate_hz"],
+            "realtime": self.loop.describe(),
+            "version": __version__,
+        }
+        self.pub_desc.publish(String(data=json.dumps(desc)))
+
     def _publish_clock(self) -> None:
-        if not self.clock_listened.value:
+        """/clock t_k at every ``clock_every``-th sample (and at the first and the last)."""
+        if self.pub_clock is None or (self.k % self.clock_every and self.k != self.n_steps):
             return
         clock = self.clock_msg.clock
         clock.sec, clock.nanosec = divmod(self.k * self.T_ns, 1_000_000_000)
@@ -271,7 +321,6 @@ class PlantNode(Node):
             return
         self.started = True
         self._start_timer.cancel()
-        self.clock_listened.refresh()
         self.t_start_wall = time.perf_counter_ns()
         self.get_logger().info("plant: starting")
         self._publish_clock()
@@ -321,7 +370,7 @@ class PlantNode(Node):
             f"plant: done after {self.k} samples ({self.k * self.T:g} s simulated): {st['rate_hz']:.1f} Hz, "
             f"missed {st['missed']}, late {st['late']}, watchdog {st['timeouts']}, "
             f"latency p50/p99 {st['latency_us_p50']:.0f}/{st['latency_us_p99']:.0f} µs, "
-            f"jitter p99 {st['jitter_us_p99']:.0f} µs"
+            f"jitter p99 {st['jitter_us_p99']:.0f} µs; {self.loop.gc_summary()}"
         )
         self.stop.set()
 
@@ -408,11 +457,11 @@ class PlantNode(Node):
         self.jitter_ns.append(now - deadline)
         self._realtime_step(deadline - T_ns, deadline)
         self.k_wall += 1
+        self._publish_state()
+        self._publish_clock()
         if self.k == self.n_steps:
-            self._publish_state()
             self._finish()
             return
-        self._publish_state()
         behind = (time.perf_counter_ns() - self.origin) // T_ns - self.k_wall
         if behind > 0:  # overrun of more than a period: skip those wall-clock ticks (sim time does not jump)
             self.counts["overruns"] += int(behind)
@@ -465,6 +514,7 @@ class PlantNode(Node):
         elapsed = (end - self.t_start_wall) * 1e-9 if self.started else 0.0
         out: dict[str, Any] = dict(self.counts)
         out.update(samples=self.k, sim_time=self.k * self.T, wall_time=elapsed)
+        out.update(self.loop.stats())
         out["rate_hz"] = self.counts["ticks"] / elapsed if elapsed > 0 else 0.0
         out["answered"] = len(self.latency_ns)
         for name, values in (("jitter_us", self.jitter_ns), ("latency_us", self.latency_ns)):
@@ -507,7 +557,8 @@ class PlantNode(Node):
         # participant goes away, or a loaded reader loses the run's tail. A reader acknowledges in answer to the
         # writer's heartbeat, every 3 s by Fast DDS's default, so the wait allows for more than one period.
         for pub in (self.pub_state, self.pub_clock):
-            pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT))
+            if pub is not None:
+                pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT))
         time.sleep(0.2)  # and the diagnostics
 
 

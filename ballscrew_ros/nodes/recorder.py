@@ -1,8 +1,12 @@
 """``recorder`` node: every topic of the axis graph, as serialized bytes, into a rosbag2 MCAP bag folder.
 
 Raw subscriptions (``raw=True``): the CDR bytes DDS delivered go to :class:`~ballscrew_ros.bag.BagWriter`
-unchanged (never re-serialized), with the wall-clock receive time as log time, as ``ros2 bag record`` does. The
-callbacks only enqueue; compression and disk writes run on the writer thread. The contract topics (README "Topic
+unchanged (never re-serialized). Log time: on sim time (``use_sim_time``, the default, as every node of the graph)
+a stamped message's own stamp (its simulated time), any other message the latest simulated time received, so
+``ros2 bag play --clock`` replays a clock that matches the data; with ``-p use_sim_time:=false`` the wall-clock
+receive time, as ``ros2 bag record`` does. The callbacks only enqueue; compression and disk writes run on the
+writer thread, which stays at normal priority while the receiving threads run SCHED_FIFO (``--thread-priority``,
+as the loop nodes' ``thread_priority``). The contract topics (README "Topic
 contract", resolved in the node's namespace) are subscribed at start; other topics that appear in the namespace
 (e.g. the plant's ``diagnostics``) are added when discovered (every second). Readers are RELIABLE (best effort
 if a publisher offers only that) with a 10 000-deep history, spun by rclpy's EventsExecutor; on a stop request
@@ -15,7 +19,8 @@ stored as ``custom_data`` ``ballscrew_ros.recorder_stats``. SIGINT/SIGTERM final
 ``python -m ballscrew_ros bag recover DIR``.
 
 Usage: ``python -m ballscrew_ros recorder -o DIR [--no-compress] [--chunk-kib N] [--chunk-seconds S]
-[--duration S] [--no-discover] [--executor events|single] [--axes NS ...] [--ros-args -r __ns:=/x]``.
+[--duration S] [--no-discover] [--executor events|single] [--axes NS ...] [--thread-priority P]
+[--cpu-affinity CPU ...] [--lock-memory] [--ros-args -r __ns:=/x]``.
 ``--axes x y`` records several namespaced axes of one graph into one bag (the §7 circle: ``/x/…``, ``/y/…``).
 """
 
@@ -31,13 +36,16 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from rclpy.clock import Clock as RclpyClock
+from rclpy.clock import ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.utilities import remove_ros_args
 
 from ballscrew_ros.bag.topics import CONTRACT, IGNORED_TOPICS, JOINT_STATES, RUN_DESCRIPTION, TopicSpec, relative
-from ballscrew_ros.bag.writer import RUN_DESCRIPTION_KEY, BagWriter, RecordingStats
-from ballscrew_ros.nodes.common import StopFlag
+from ballscrew_ros.bag.writer import RUN_DESCRIPTION_KEY, BagWriter, RecordingStats, cdr_stamp_ns
+from ballscrew_ros.nodes.common import LoopProcess, StopFlag, sim_time_by_default
+from ballscrew_ros.realtime import Policy
 
 
 def _message_class(msgtype: str) -> Any:
@@ -115,7 +123,19 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
         "joint_states subscriber per axis (plants with wait_for_subscribers one higher then start only when "
         "nothing of the run can be missed)",
     )
+    parser.add_argument(
+        "--thread-priority",
+        type=int,
+        default=50,
+        help="SCHED_FIFO priority of the receiving threads (1-99; 0 = normal); the disk writer stays normal",
+    )
+    parser.add_argument("--cpu-affinity", type=int, nargs="+", default=[], metavar="CPU", help="CPUs to run on")
+    parser.add_argument("--lock-memory", action="store_true", help="lock the process's memory (mlockall)")
     args = parser.parse_args(argv)
+    try:
+        Policy(args.thread_priority, tuple(args.cpu_affinity), args.lock_memory)
+    except ValueError as exc:
+        parser.error(str(exc))
     if args.output is None:
         args.output = Path(time.strftime("bags/run_%Y%m%d_%H%M%S"))
     if args.output.exists():
@@ -134,6 +154,9 @@ class RecorderNode(Node):
 
     def __init__(self, stop: StopFlag, args: argparse.Namespace) -> None:
         super().__init__("recorder")
+        sim_time_by_default(self)
+        self.sim_time = bool(self.get_parameter("use_sim_time").value)
+        self._sim_now = [0]  # latest simulated time received (ns): the log time of unstamped messages
         self.stop = stop
         self.exit_code = 0
         args.output.parent.mkdir(parents=True, exist_ok=True)
@@ -153,14 +176,26 @@ class RecorderNode(Node):
         self._prefixes = tuple(f"{base}/{ns.strip('/')}/" for ns in args.axes) if args.axes else (base + "/",)
         for topic, spec in contract_topics(self.resolve_topic_name, args.axes):
             self._subscribe(topic, spec)
+        steady = RclpyClock(clock_type=ClockType.STEADY_TIME)  # sim time may not run yet (or ever)
         if not args.no_discover:
-            self.create_timer(1.0, self._discover)
+            self.create_timer(1.0, self._discover, clock=steady)
         self._gates: list[Any] = []
         if args.gate:
-            self._gate_timer = self.create_timer(0.02, self._open_gate)
+            self._gate_timer = self.create_timer(0.02, self._open_gate, clock=steady)
         if args.duration > 0:
-            self.create_timer(args.duration, lambda: self.stop.set())
-        self.get_logger().info(f"recording {sorted(self._subs)} to {args.output}")
+            self.create_timer(args.duration, lambda: self.stop.set(), clock=steady)
+        values = {
+            "thread_priority": args.thread_priority,
+            "cpu_affinity": args.cpu_affinity,
+            "lock_memory": args.lock_memory,
+        }
+        writer_tid = self.writer.thread_id
+        self.loop = LoopProcess(self, values, exclude=[writer_tid] if writer_tid else [])
+        self.get_logger().info(
+            f"recording {sorted(self._subs)} to {args.output}; log time = "
+            f"{'message stamps (sim time)' if self.sim_time else 'wall-clock receive time'}; "
+            f"disk writer thread {writer_tid} at normal priority"
+        )
 
     def _subscribe(self, topic: str, spec: TopicSpec, handle: int | None = None) -> None:
         """Raw subscription to ``topic``; reliable unless a publisher offers only best effort (then it would
@@ -172,23 +207,40 @@ class RecorderNode(Node):
         if handle is None:
             handle = self.writer.add_topic(topic, spec.msgtype, qos=spec.qos(), stamped=spec.stamped)
         put = self.writer.put
-        now = time.time_ns
         received = self._received
+        log_time = self._log_time(spec)
         if relative(topic) == RUN_DESCRIPTION.name:
 
             def callback(data: bytes) -> None:
-                put(handle, now(), data)
+                put(handle, log_time(data), data)
                 received[0] += 1
                 self._on_description(data, topic)
 
         else:
 
             def callback(data: bytes) -> None:
-                put(handle, now(), data)
+                put(handle, log_time(data), data)
                 received[0] += 1
 
         self._subs[topic] = self.create_subscription(cls, topic, callback, qos, raw=True)
         self._specs[topic] = (spec, handle, qos.reliability)
+
+    def _log_time(self, spec: TopicSpec) -> Callable[[bytes], int]:
+        """The log time of a message of ``spec``: wall-clock receive time, or on sim time its stamp (stamped
+        topics; the latest simulated time then advances with it) or the latest simulated time (the others)."""
+        if not self.sim_time:
+            return lambda _data: time.time_ns()
+        sim_now = self._sim_now
+        if not spec.stamped:
+            return lambda _data: sim_now[0]
+
+        def stamp(data: bytes) -> int:
+            t = cdr_stamp_ns(data)
+            if t > sim_now[0]:
+                sim_now[0] = t
+            return t
+
+        return stamp
 
     def _open_gate(self) -> None:
         """Once every stamped stream has a matched publisher *on this side* (DDS matches a writer to a reader

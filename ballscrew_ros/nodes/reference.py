@@ -28,6 +28,8 @@ from ballscrew_ros.nodes.common import (
     JOINT,
     LATCHED_QOS,
     QOS_CHOICES,
+    REALTIME_PARAMS,
+    LoopProcess,
     Param,
     Params,
     StopFlag,
@@ -35,6 +37,7 @@ from ballscrew_ros.nodes.common import (
     period_ns,
     run_node,
     sample_index,
+    sim_time_by_default,
     stamp_from_ns,
     stream_qos,
 )
@@ -57,6 +60,7 @@ PARAMS = (
         hi=1000,
         read_only=True,
     ),
+    *REALTIME_PARAMS,
 )
 
 
@@ -87,6 +91,7 @@ def reference_msg(ref: Reference, k: int, T_ns: int, T: float) -> JointTrajector
 class ReferenceNode(Node):
     def __init__(self, stop: StopFlag) -> None:
         super().__init__("reference")
+        sim_time_by_default(self)
         self.stop = stop
         self.p = Params(self, PARAMS, on_change=self._rebuild)
         self.ref = build_reference(self.p.values)
@@ -101,6 +106,7 @@ class ReferenceNode(Node):
         self.sub_state = None
         steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
         self._gate = self.create_timer(0.01, self._subscribe_when_ready, clock=steady)
+        self.loop = LoopProcess(self, self.p.values)
         self._describe()
         self._subscribe_when_ready()
 
@@ -111,11 +117,16 @@ class ReferenceNode(Node):
 
     def _rebuild(self, values: dict[str, Any]) -> None:
         self.ref = build_reference(values)  # raises ValueError → the change is rejected, old reference stays
-        if hasattr(self, "pub_desc"):
+        if hasattr(self, "loop"):
             self._describe()
 
     def _describe(self) -> None:
-        desc = {"node": "reference", "reference": self.ref.describe(), "version": __version__}
+        desc = {
+            "node": "reference",
+            "reference": self.ref.describe(),
+            "realtime": self.loop.describe(),
+            "version": __version__,
+        }
         self.pub_desc.publish(String(data=json.dumps(desc)))
 
     def _on_state(self, msg: JointState) -> None:

@@ -44,6 +44,8 @@ from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock as RclpyClock
+from rclpy.clock import ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -51,6 +53,8 @@ from ballscrew_ros.impairment import LOST, Impairment, Link, MessageDraws, PathI
 from ballscrew_ros.nodes.common import (
     JOINT,
     QOS_CHOICES,
+    REALTIME_PARAMS,
+    LoopProcess,
     Param,
     Params,
     StopFlag,
@@ -58,6 +62,7 @@ from ballscrew_ros.nodes.common import (
     period_ns,
     run_node,
     sample_index,
+    sim_time_by_default,
     stamp_from_ns,
     stream_qos,
 )
@@ -96,6 +101,7 @@ PARAMS = (
         choices=("drop", "deliver"),
         read_only=True,
     ),
+    *REALTIME_PARAMS,
 )
 
 
@@ -174,6 +180,7 @@ class DelayQueue:
 class RelayNode(Node):
     def __init__(self, stop: StopFlag) -> None:
         super().__init__("relay")
+        sim_time_by_default(self)
         self.stop = stop
         self.exit_code = 0
         self.p = Params(self, PARAMS)
@@ -195,10 +202,12 @@ class RelayNode(Node):
         self.thread: threading.Thread | None = None
         if self.realtime:
             self._setup_realtime()
-        self.create_timer(1.0, self._publish_diagnostics)
+        steady = RclpyClock(clock_type=ClockType.STEADY_TIME)  # sim time runs only once the plant has started
+        self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         # subscribe to the plant only once the controller is connected: the plant starts when it has its
         # subscribers, and a state forwarded to no one would stall the lockstep until the plant's resend
-        self._gate = self.create_timer(0.01, self._connect)
+        self._gate = self.create_timer(0.01, self._connect, clock=steady)
+        self.loop = LoopProcess(self, self.p.values)
         self.get_logger().info(f"relay: mode={self.p['mode']} {self.impairment.as_dict()}")
 
     def _connect(self) -> None:
@@ -346,7 +355,8 @@ class RelayNode(Node):
     def _publish_diagnostics(self) -> None:
         status = DiagnosticStatus(name=f"{self.get_namespace().rstrip('/')}/relay", hardware_id="ballscrew_ros")
         status.message = f"{'realtime, ' if self.realtime else ''}sample {self.k}"
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in self.counts().items()]
+        values = {**self.counts(), **self.loop.stats()}
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = stamp_from_ns(max(self.k, 0) * self.T_ns)
         self.pub_diag.publish(msg)
@@ -357,7 +367,7 @@ class RelayNode(Node):
                 self._closing = True
                 self._cv.notify()
             self.thread.join(timeout=2.0)
-        self.get_logger().info(f"relay: done at sample {self.k}: {self.counts()}")
+        self.get_logger().info(f"relay: done at sample {self.k}: {self.counts()}; {self.loop.gc_summary()}")
 
 
 def main(args: list[str] | None = None) -> int:

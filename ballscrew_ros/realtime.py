@@ -1,0 +1,196 @@
+"""Real-time scheduling of a loop process, as ros2_control's controller_manager does it, and its GC pauses.
+
+No ROS import: the nodes call :func:`apply` once their start-up work is done (integrator compiled, laws warmed
+up, DDS participant created) and before they spin. Every thread the process has then (the Python main thread
+and the DDS threads) gets ``SCHED_FIFO`` at ``priority``; threads created later inherit the policy from their
+creator. ``priority`` 0 keeps the normal policy (``SCHED_OTHER``). Where the kernel refuses (no CAP_SYS_NICE,
+RLIMIT_RTPRIO below the priority) the process keeps running at normal priority and :attr:`Applied.warning` says
+how to grant it. A SCHED_FIFO thread must never spin: the loops here only sleep or wait.
+
+:class:`GcWatch` times every cyclic-GC collection (``gc.callbacks``) and :func:`freeze_heap` moves the objects of
+start-up into the permanent generation (``gc.freeze``), so the collections of the loop scan only what the loop
+allocates.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import ctypes.util
+import gc
+import os
+import time
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+GRANT_HINT = (
+    "to grant it, add the user to a group 'realtime' with '@realtime - rtprio 98' and '@realtime - memlock "
+    "unlimited' in /etc/security/limits.conf (then log in again), or give the process CAP_SYS_NICE; in docker: "
+    "--cap-add=sys_nice --ulimit rtprio=99 --ulimit memlock=-1"
+)
+
+_MCL_CURRENT, _MCL_FUTURE = 1, 2
+
+
+@dataclass(frozen=True)
+class Policy:
+    """What a loop process asks for: SCHED_FIFO ``priority`` (1-99; 0 = normal), ``cpus`` (empty = any),
+    ``lock_memory`` (mlockall of current and future pages)."""
+
+    priority: int = 50
+    cpus: tuple[int, ...] = ()
+    lock_memory: bool = False
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.priority <= 99:
+            raise ValueError(f"thread_priority must be 0 (normal) or 1-99 (SCHED_FIFO), got {self.priority}")
+        allowed = os.sched_getaffinity(0)
+        bad = sorted(set(self.cpus) - allowed)
+        if bad:
+            raise ValueError(f"cpu_affinity {list(self.cpus)}: CPUs {bad} not allowed {sorted(allowed)}")
+
+
+@dataclass
+class Applied:
+    """What the process got: ``scheduling`` SCHED_FIFO / SCHED_OTHER, its ``priority``, ``cpus``, whether memory is
+    locked, how many threads were set, and the reason (with how to grant it) when a request was refused."""
+
+    scheduling: str = "SCHED_OTHER"
+    priority: int = 0
+    cpus: list[int] = field(default_factory=list)
+    memory_locked: bool = False
+    threads: int = 0
+    warning: str = ""
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "scheduling": self.scheduling,
+            "priority": self.priority,
+            "cpus": self.cpus,
+            "memory_locked": self.memory_locked,
+        }
+
+
+def thread_ids() -> list[int]:
+    """Kernel thread ids of this process (``/proc/self/task``)."""
+    return sorted(int(t) for t in os.listdir("/proc/self/task"))
+
+
+def _set_all(setter: Any, exclude: Iterable[int]) -> int:
+    """Call ``setter(tid)`` on every thread until no new thread appears (one may start meanwhile)."""
+    done: set[int] = set(exclude)
+    while True:
+        todo = [t for t in thread_ids() if t not in done]
+        if not todo:
+            return len(done) - len(set(exclude))
+        for tid in todo:
+            with contextlib.suppress(ProcessLookupError):  # the thread ended meanwhile
+                setter(tid)
+            done.add(tid)
+
+
+def apply(policy: Policy, exclude: Sequence[int] = ()) -> Applied:
+    """Give every thread of the process (but the kernel thread ids in ``exclude``) the requested policy.
+
+    Never raises for a refused permission: the process keeps the normal policy and ``warning`` says why.
+    """
+    out = Applied(cpus=sorted(os.sched_getaffinity(0)))
+    problems: list[str] = []
+    if policy.cpus:
+        cpus = set(policy.cpus)
+        _set_all(lambda tid: os.sched_setaffinity(tid, cpus), exclude)
+        out.cpus = sorted(cpus)
+    if policy.priority > 0:
+        param = os.sched_param(policy.priority)
+        try:
+            out.threads = _set_all(lambda tid: os.sched_setscheduler(tid, os.SCHED_FIFO, param), exclude)
+            out.scheduling, out.priority = "SCHED_FIFO", policy.priority
+        except PermissionError:
+            soft, _ = _rtprio_limit()
+            problems.append(
+                f"SCHED_FIFO priority {policy.priority} refused (no CAP_SYS_NICE, RLIMIT_RTPRIO {soft}): running "
+                "at normal priority"
+            )
+            _set_all(lambda tid: os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0)), exclude)
+            out.threads = 0
+    if policy.lock_memory:
+        libc = ctypes.CDLL(ctypes.util.find_library("c"), use_errno=True)
+        if libc.mlockall(_MCL_CURRENT | _MCL_FUTURE) == 0:
+            out.memory_locked = True
+        else:
+            problems.append(f"mlockall refused ({os.strerror(ctypes.get_errno())}): memory stays pageable")
+    if problems:
+        out.warning = "; ".join(problems) + "; " + GRANT_HINT
+    return out
+
+
+def normal_scheduling() -> None:
+    """Put the calling thread back on SCHED_OTHER (e.g. a disk writer beside a SCHED_FIFO receiver)."""
+    os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+
+
+def _rtprio_limit() -> tuple[int, int]:
+    import resource
+
+    soft, hard = resource.getrlimit(resource.RLIMIT_RTPRIO)
+    return int(soft), int(hard)
+
+
+def thread_policies(pid: int | None = None) -> dict[int, tuple[str, int]]:
+    """(policy name, priority) of every thread of ``pid`` (default: this process), by kernel thread id."""
+    names = {os.SCHED_OTHER: "SCHED_OTHER", os.SCHED_FIFO: "SCHED_FIFO", os.SCHED_RR: "SCHED_RR"}
+    names.update({getattr(os, n): n for n in ("SCHED_BATCH", "SCHED_IDLE") if hasattr(os, n)})
+    out = {}
+    for t in os.listdir(f"/proc/{pid or 'self'}/task"):
+        with contextlib.suppress(ProcessLookupError):
+            tid = int(t)
+            out[tid] = (names.get(os.sched_getscheduler(tid), "?"), os.sched_getparam(tid).sched_priority)
+    return out
+
+
+# ------------------------------------------------------------------------------------------------- GC
+
+
+class GcWatch:
+    """Times every cyclic-GC collection of this process (``gc.callbacks``): count and longest, per generation."""
+
+    def __init__(self) -> None:
+        self.count = [0, 0, 0]
+        self.longest_ns = [0, 0, 0]
+        self._t0 = 0
+        gc.callbacks.append(self._callback)
+
+    def _callback(self, phase: str, info: dict[str, int]) -> None:
+        if phase == "start":
+            self._t0 = time.perf_counter_ns()
+            return
+        gen = info["generation"]
+        dt = time.perf_counter_ns() - self._t0
+        self.count[gen] += 1
+        if dt > self.longest_ns[gen]:
+            self.longest_ns[gen] = dt
+
+    def stats(self) -> dict[str, float]:
+        """``gc_collections`` and ``gc_longest_us`` (all generations) and the same per generation."""
+        out: dict[str, float] = {
+            "gc_collections": float(sum(self.count)),
+            "gc_longest_us": max(self.longest_ns) / 1e3,
+        }
+        for g in range(3):
+            out[f"gc{g}_collections"] = float(self.count[g])
+            out[f"gc{g}_longest_us"] = self.longest_ns[g] / 1e3
+        return out
+
+    def close(self) -> None:
+        if self._callback in gc.callbacks:
+            gc.callbacks.remove(self._callback)
+
+
+def freeze_heap() -> int:
+    """Collect once, then move every surviving object to the permanent generation (``gc.freeze``): the loop's
+    collections no longer traverse start-up's objects (modules, message classes, numba dispatchers). Returns the
+    number of objects frozen."""
+    gc.collect()
+    gc.freeze()
+    return gc.get_freeze_count()
