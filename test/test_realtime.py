@@ -1,0 +1,156 @@
+"""Real-time scheduling of the loop processes: every thread SCHED_FIFO at the requested priority, a refused
+permission warned about once (the node runs on), the recorder's disk writer left at normal priority."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+import textwrap
+
+import pytest
+from conftest import PYTHON, ROOT, Collector, NodeProcess, ros_args, wait_until
+
+from ballscrew_ros import realtime
+
+# without CAP_SYS_NICE (and root's RLIMIT_RTPRIO is 0): what an unprivileged user has
+NO_SYS_NICE = ["setpriv", "--bounding-set=-sys_nice", "--inh-caps=-sys_nice"]
+
+
+def _run(code: str, prefix: list[str] | None = None) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [*(prefix or []), PYTHON, "-c", textwrap.dedent(code)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=ROOT,
+    )
+
+
+def test_policy_rejects_invalid_requests() -> None:
+    with pytest.raises(ValueError, match="thread_priority must be 0"):
+        realtime.Policy(priority=100)
+    with pytest.raises(ValueError, match="cpu_affinity"):
+        realtime.Policy(cpus=(os.cpu_count() + 7,))
+
+
+APPLY = """
+    import json, threading, time
+    from ballscrew_ros import realtime
+    stop = threading.Event()
+    before = [threading.Thread(target=stop.wait) for _ in range(3)]
+    for t in before: t.start()
+    applied = realtime.apply(realtime.Policy(priority=33))
+    after = threading.Thread(target=stop.wait); after.start()   # created later: inherits the policy
+    time.sleep(0.05)
+    policies = realtime.thread_policies()
+    stop.set()
+    print(json.dumps({"applied": applied.as_dict(), "threads": applied.threads, "warning": applied.warning,
+                      "policies": sorted(set(map(tuple, policies.values()))), "n": len(policies)}))
+"""
+
+
+def test_apply_sets_every_thread_and_new_threads_inherit() -> None:
+    out = json.loads(_run(APPLY).stdout)
+    assert out["applied"]["scheduling"] == "SCHED_FIFO" and out["applied"]["priority"] == 33
+    assert out["threads"] == 4 and out["n"] == 5  # main + 3 before; the later one inherited
+    assert out["policies"] == [["SCHED_FIFO", 33]]
+    assert out["warning"] == ""
+
+
+def test_apply_without_permission_warns_and_stays_normal() -> None:
+    out = json.loads(_run(APPLY, prefix=NO_SYS_NICE).stdout)
+    assert out["applied"]["scheduling"] == "SCHED_OTHER"
+    assert out["policies"] == [["SCHED_OTHER", 0]]
+    assert "refused" in out["warning"] and "limits.conf" in out["warning"] and "sys_nice" in out["warning"]
+
+
+def _policies_when_up(proc: NodeProcess, pattern: str, timeout: float = 60.0) -> dict[int, tuple[str, int]]:
+    assert wait_until(lambda: re.search(pattern, proc.log()) or proc.poll() is not None, timeout), proc.log()
+    assert proc.poll() is None, proc.log()
+    return realtime.thread_policies(proc.pid)
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize(
+    ("executable", "params"),
+    [
+        ("plant", {"mode": "lockstep", "wait_for_subscribers": 5}),
+        ("controller", {}),
+        ("reference", {}),
+        ("relay", {}),
+    ],
+)
+def test_every_thread_of_a_loop_node_runs_sched_fifo(start_node, ros_node, executable, params) -> None:
+    from std_msgs.msg import String
+
+    from ballscrew_ros.nodes.common import LATCHED_QOS
+
+    descriptions: list[str] = []
+    ros_node.create_subscription(String, "run_description", lambda m: descriptions.append(m.data), LATCHED_QOS)
+    proc = start_node(executable, *ros_args(thread_priority=37, **params))
+    policies = _policies_when_up(proc, f"{executable}: SCHED_FIFO priority 37 on \\d+ threads")
+    assert len(policies) > 5  # the Python thread and the DDS threads
+    assert set(policies.values()) == {("SCHED_FIFO", 37)}, policies
+    assert proc.log().count("refused") == 0
+    if executable != "relay":  # the relay describes no run
+        assert wait_until(lambda: any(f'"node": "{executable}"' in d for d in descriptions), 20)
+        desc = next(json.loads(d) for d in descriptions if f'"node": "{executable}"' in d)
+        assert desc["realtime"]["scheduling"] == "SCHED_FIFO" and desc["realtime"]["priority"] == 37
+
+
+@pytest.mark.ros
+def test_thread_priority_zero_keeps_normal_scheduling(start_node) -> None:
+    proc = start_node("controller", *ros_args(thread_priority=0))
+    policies = _policies_when_up(proc, "controller: SCHED_OTHER priority 0")
+    assert set(policies.values()) == {("SCHED_OTHER", 0)}
+
+
+@pytest.mark.ros
+def test_a_node_refused_the_priority_warns_once_and_runs(ros_domain, tmp_path, ros_node) -> None:
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    argv = [
+        *NO_SYS_NICE,
+        PYTHON,
+        "-m",
+        "ballscrew_ros",
+        "plant",
+        *ros_args(mode="lockstep", wait_for_subscribers=5),
+    ]
+    proc = NodeProcess(argv, tmp_path / "plant.log", env=dict(os.environ))
+    diags = Collector(ros_node, DiagnosticArray, "diagnostics", depth=10)
+    try:
+        policies = _policies_when_up(proc, "plant: SCHED_OTHER priority 0")
+        assert set(policies.values()) == {("SCHED_OTHER", 0)}
+        assert proc.log().count("SCHED_FIFO priority 50 refused") == 1, proc.log()
+        assert "limits.conf" in proc.log() and "--cap-add=sys_nice" in proc.log()
+        assert diags.wait_for(1, 20), "no diagnostics: the node did not keep running"
+        values = {kv.key: kv.value for kv in diags.messages[-1].status[0].values}
+        assert values["scheduling"] == repr("SCHED_OTHER")
+        assert proc.poll() is None
+    finally:
+        assert proc.stop() == 0, proc.log()
+
+
+@pytest.mark.ros
+def test_recorder_receives_sched_fifo_and_writes_at_normal_priority(start_node, tmp_path) -> None:
+    proc = start_node("recorder", "-o", str(tmp_path / "bag"), "--thread-priority", "41")
+    policies = _policies_when_up(proc, r"disk writer thread \d+ at normal priority")
+    writer = int(re.search(r"disk writer thread (\d+)", proc.log()).group(1))
+    assert policies.pop(writer) == ("SCHED_OTHER", 0)
+    assert set(policies.values()) == {("SCHED_FIFO", 41)}, policies
+    assert proc.stop() == 0
+
+
+def test_recorder_rejects_an_invalid_priority(tmp_path) -> None:
+    out = subprocess.run(
+        [sys.executable, "-m", "ballscrew_ros", "recorder", "-o", str(tmp_path / "b"), "--thread-priority", "120"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=ROOT,
+    )
+    assert out.returncode == 2 and "thread_priority must be 0" in out.stderr
