@@ -101,6 +101,7 @@ def apply(policy: Policy, exclude: Sequence[int] = ()) -> Applied:
         cpus = set(policy.cpus)
         _set_all(lambda tid: os.sched_setaffinity(tid, cpus), exclude)
         out.cpus = sorted(cpus)
+    normal = os.sched_param(0)
     if policy.priority > 0:
         param = os.sched_param(policy.priority)
         try:
@@ -112,8 +113,8 @@ def apply(policy: Policy, exclude: Sequence[int] = ()) -> Applied:
                 f"SCHED_FIFO priority {policy.priority} refused (no CAP_SYS_NICE, RLIMIT_RTPRIO {soft}): running "
                 "at normal priority"
             )
-            _set_all(lambda tid: os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0)), exclude)
-            out.threads = 0
+    if out.scheduling == "SCHED_OTHER":  # asked for, or the fallback (also under an inherited `chrt -f`)
+        out.threads = _set_all(lambda tid: os.sched_setscheduler(tid, os.SCHED_OTHER, normal), exclude)
     if policy.lock_memory:
         libc = ctypes.CDLL(ctypes.util.find_library("c"), use_errno=True)
         if libc.mlockall(_MCL_CURRENT | _MCL_FUTURE) == 0:

@@ -1,22 +1,34 @@
 """Benchmark of the ROS loop: plant, controller, reference as processes over real DDS (prints figures).
 
     .venv/bin/python benchmarks/loop.py                     # 60 s realtime (reliable, best-effort; without and
-                                                            # with a 1 kHz observer) + lockstep
-    .venv/bin/python benchmarks/loop.py --duration 10 --qos reliable --lockstep-duration 2
+                                                            # with a 1 kHz observer), each + its floor; lockstep
+    .venv/bin/python benchmarks/loop.py --duration 60 --qos reliable --observer none --priority 0 50  # A/B
+    .venv/bin/python benchmarks/loop.py --duration 60 --qos reliable --observer none --hogs 2        # loaded
     .venv/bin/python benchmarks/loop.py --duration 0 --lockstep-runs 3   # lockstep only, with / without sim time
 
+Every run is done once per ``--priority`` value (default 50), passed as ``thread_priority`` to plant, controller
+and reference: SCHED_FIFO at that priority for every thread of each process, 0 = normal scheduling (refused
+without CAP_SYS_NICE; the scheduling each node got is printed from its diagnostics).
+
 Realtime: achieved plant rate, period jitter p50/p99/max (µs late against the 1 kHz schedule), state → command
-latency p50/p99/max (plant publishes state k → plant receives the command stamped t_k), missed samples (no
-answer within the period), late answers, watchdog ticks, CPU per process (% of one core, from /proc).
+latency p50/p99/max (plant publishes state k → plant receives the command stamped t_k), lost samples (the
+plant's ``missed``: no answer within the period, never answered included), late answers, watchdog ticks, CPU
+per process (% of one core, from /proc), GC (count and longest cyclic-GC pause of plant and controller).
+``--hogs N`` runs N busy-looping processes at normal priority during each realtime run and its floor run.
+Floor (``--no-floor`` to skip): right after each realtime run, ``dds_floor.py``'s bare rclpy ping-pong for the
+same duration, at the same priority and hogs; the loop's lost fraction is compared with the floor's missed one.
 Lockstep: simulated steps per wall second and CPU µs per step of each process, with controller and reference on
-sim time (``use_sim_time``, as bringup runs them: each also handles every /clock message) and without.
-Targets (issue 4): ≥ 995 Hz, 0 lost, p99 < 1 ms; ≥ 2,000 steps/s. The machine is shared: the load average is
+sim time (``use_sim_time`` true, their default: the plant publishes /clock at ``clock_rate_hz``, default 100 Hz,
+not every sample) and without (``use_sim_time`` false); the value is passed explicitly either way.
+Targets (issue 11): realtime 60 s idle ≥ 999 Hz, latency p99 < 1 ms, lost ≤ 1.5× the floor's; with 2 hogs
+≥ 995 Hz, lost ≤ 1 %; lockstep ≥ 4,000 steps/s with sim time on. The machine is shared: the load average is
 printed before and after each run; compare figures measured in one run.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
 import re
@@ -28,16 +40,53 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import dds_floor
 
 from ballscrew_ros.nodes.bringup import Monitor, NodeSpec
 
 TICK = os.sysconf("SC_CLK_TCK")
 
+# a CPU hog: normal scheduling whatever its parent has, killed by the kernel if its parent dies (PR_SET_PDEATHSIG)
+HOG = (
+    "import ctypes, os, signal; os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0)); "
+    "ctypes.CDLL(None).prctl(1, signal.SIGKILL)\nwhile True: pass"
+)
+
+
+@contextlib.contextmanager
+def hogs(n: int):
+    """``n`` busy-looping processes at normal priority for the duration of the block, each in its own session,
+    their process groups killed at the end."""
+    procs: list[subprocess.Popen] = []
+    try:
+        for _ in range(n):
+            procs.append(
+                subprocess.Popen(
+                    [sys.executable, "-c", HOG],
+                    start_new_session=True,
+                    stdin=subprocess.DEVNULL,
+                    stdout=subprocess.DEVNULL,
+                )
+            )
+        yield procs
+    finally:
+        for p in procs:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(p.pid, signal.SIGKILL)
+        for p in procs:
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                p.wait(5)
+
 
 def cpu_seconds(pid: int) -> float:
-    """utime + stime of a process (s)."""
-    with open(f"/proc/{pid}/stat") as f:
-        fields = f.read().rsplit(")", 1)[1].split()
+    """utime + stime of a process (s); NaN once it is gone (reaped by a ``poll()``)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+    except (FileNotFoundError, ProcessLookupError):
+        return math.nan
     return (int(fields[11]) + int(fields[12])) / TICK
 
 
@@ -49,8 +98,11 @@ def run_graph(
     sim_time: bool = False,
     observer: bool = False,
     plant_params: dict[str, str] | None = None,
+    priority: int = 50,
 ) -> tuple[dict[str, str], dict[str, float]]:
     """One run; the plant's final diagnostics and the CPU seconds of each process over the run.
+
+    ``priority``: ``thread_priority`` of plant, controller and reference (SCHED_FIFO priority, 0 = normal).
 
     ``observer``: this process also subscribes to joint_states and reference at the loop rate (bringup's tracking
     monitor, a load like a recorder's); else it reads only the plant's 1 Hz diagnostics.
@@ -63,6 +115,7 @@ def run_graph(
                 "duration": duration,
                 "qos": qos,
                 "wait_for_subscribers": 2 + int(observer),
+                "thread_priority": priority,
                 **(plant_params or {}),
             },
         ),
@@ -74,6 +127,7 @@ def run_graph(
                 "sampling_aware": True,
                 "wait_for_subscribers": 1,
                 "use_sim_time": sim_time,
+                "thread_priority": priority,
             },
         ),
         NodeSpec(
@@ -84,6 +138,7 @@ def run_graph(
                 "qos": qos,
                 "wait_for_subscribers": 1 + int(observer),
                 "use_sim_time": sim_time,
+                "thread_priority": priority,
             },
         ),
     ]
@@ -110,8 +165,9 @@ def run_graph(
         while procs["plant"].poll() is None and time.monotonic() - t0 < duration * 20 + 60:
             time.sleep(0.05)
             for name, p in procs.items():
-                if p.poll() is None:
-                    cpu[name] = cpu_seconds(p.pid)
+                c = cpu_seconds(p.pid) if p.poll() is None else math.nan
+                if not math.isnan(c):
+                    cpu[name] = c
         cpu["monitor (this process)"] = time.process_time()
         time.sleep(0.3)
         stats = dict(monitor.plant_stats)
@@ -139,6 +195,7 @@ DONE_LINE = re.compile(
     r"plant: done after (?P<samples>\d+) samples .*?: (?P<rate_hz>[\d.]+) Hz, missed (?P<missed>\d+), "
     r"late (?P<late>\d+), watchdog (?P<timeouts>\d+), latency p50/p99 (?P<latency_us_p50>[\w.]+)/"
     r"(?P<latency_us_p99>[\w.]+) µs, jitter p99 (?P<jitter_us_p99>[\w.]+) µs"
+    r"(?:; GC (?P<gc_collections>\d+) collections, longest (?P<gc_longest_us>[\w.]+) µs)?"
 )
 
 
@@ -147,7 +204,7 @@ def stats_from_log(text: str) -> dict[str, str]:
     matches = list(DONE_LINE.finditer(text))
     if not matches:
         return {}
-    stats = matches[-1].groupdict()
+    stats = {k: v for k, v in matches[-1].groupdict().items() if v is not None}
     stats["wall_time"] = str(float(stats["samples"]) / float(stats["rate_hz"]))
     stats["answered"] = stats["samples"]
     return stats
@@ -162,6 +219,26 @@ def f(stats: dict[str, str], key: str) -> float:
         return float(stats[key])
     except (KeyError, ValueError):
         return float("nan")
+
+
+def sval(stats: dict[str, str], key: str) -> str:
+    """A string value of the diagnostics (the plant sends repr()s, the controller str()s)."""
+    return stats.get(key, "n/a").strip("'\"")
+
+
+def mark(ok: bool | None) -> str:
+    return "n/a" if ok is None else ("met" if ok else "NOT met")
+
+
+def realtime_extras(stats: dict[str, str]) -> list[str]:
+    """The scheduling each node got and its GC figures, from the diagnostics (n/a when they were missed)."""
+    return [
+        f"  scheduling        plant {sval(stats, 'scheduling')} priority {sval(stats, 'priority')}  "
+        f"controller {sval(stats, 'controller_scheduling')} priority {sval(stats, 'controller_priority')}",
+        f"  GC                plant {f(stats, 'gc_collections'):.0f} collections, longest "
+        f"{f(stats, 'gc_longest_us'):.0f} µs  controller {f(stats, 'controller_gc_collections'):.0f} collections, "
+        f"longest {f(stats, 'controller_gc_longest_us'):.0f} µs",
+    ]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -185,7 +262,27 @@ def main(argv: list[str] | None = None) -> int:
         metavar="NAME=VALUE",
         help="extra plant parameter of the realtime runs, e.g. scheduler=thread (repeatable)",
     )
+    ap.add_argument(
+        "--priority",
+        type=int,
+        nargs="+",
+        default=[50],
+        metavar="P",
+        help="thread_priority of plant, controller, reference: each run once per value (0 = normal; default 50)",
+    )
+    ap.add_argument("--hogs", type=int, default=0, help="CPU-hog processes during each realtime and floor run")
+    ap.add_argument(
+        "--floor",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="after each realtime run, dds_floor.py's ping-pong for the same time, priority and hogs",
+    )
     args = ap.parse_args(argv)
+    for p in args.priority:
+        if not 0 <= p <= 99:
+            ap.error(f"--priority must be 0-99, got {p}")
+    if args.hogs < 0:
+        ap.error("--hogs must be >= 0")
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
     print(
@@ -193,45 +290,96 @@ def main(argv: list[str] | None = None) -> int:
         f"{load()}"
     )
     plant_params = dict(p.split("=", 1) for p in args.plant_param)
-    runs = [(qos, obs) for obs in args.observer for qos in args.qos] if args.duration > 0 else []
-    for qos, obs in runs:
-        before = load()
-        stats, cpu = run_graph(
-            "realtime", args.duration, qos, args.controller, observer=obs == "tracking", plant_params=plant_params
-        )
-        wall = f(stats, "wall_time")
-        lost = f(stats, "missed") + f(stats, "samples") - f(stats, "answered")
-        print(f"\nrealtime {args.duration:g} s, qos {qos}, observer {obs} ({before} before, {load()} after)")
-        samples = f(stats, "samples")
-        print(f"  plant rate        {f(stats, 'rate_hz'):.1f} Hz ({samples:.0f} samples in {wall:.2f} s)")
-        print(
-            f"  period jitter µs  p50 {f(stats, 'jitter_us_p50'):.0f}  p99 {f(stats, 'jitter_us_p99'):.0f}  "
-            f"max {f(stats, 'jitter_us_max'):.0f}"
-        )
-        print(
-            f"  latency µs        p50 {f(stats, 'latency_us_p50'):.0f}  p99 {f(stats, 'latency_us_p99'):.0f}  "
-            f"max {f(stats, 'latency_us_max'):.0f}"
-        )
-        print(
-            f"  samples           lost {lost:.0f} (missed {f(stats, 'missed'):.0f}: no answer within the period; "
-            f"never answered {f(stats, 'samples') - f(stats, 'answered'):.0f})  late {f(stats, 'late'):.0f}  "
-            f"overruns {f(stats, 'overruns'):.0f}  watchdog {f(stats, 'timeouts'):.0f}  "
-            f"skipped by the controller {f(stats, 'controller_skipped'):.0f}"
-        )
-        print("  CPU % of a core   " + "  ".join(f"{n} {100 * v / wall:.0f}" for n, v in cpu.items()))
-    for _ in range(args.lockstep_runs):
-        for sim_time, obs in ((s, o) for o in args.observer for s in (True, False)):
+    runs = [(qos, obs, prio) for obs in args.observer for qos in args.qos for prio in args.priority]
+    for qos, obs, prio in runs if args.duration > 0 else []:
+        with hogs(args.hogs):
             before = load()
             stats, cpu = run_graph(
-                "lockstep", args.lockstep_duration, "reliable", args.controller, sim_time, obs == "tracking"
+                "realtime",
+                args.duration,
+                qos,
+                args.controller,
+                observer=obs == "tracking",
+                plant_params=plant_params,
+                priority=prio,
+            )
+            after = load()
+            wall = f(stats, "wall_time")
+            samples = f(stats, "samples")
+            lost = f(stats, "missed")  # every period without an on-time answer, never answered included
+            never = samples - f(stats, "answered")
+            lost_frac = lost / samples if samples > 0 else math.nan
+            print(
+                f"\nrealtime {args.duration:g} s, qos {qos}, observer {obs}, priority {prio}, hogs {args.hogs} "
+                f"({before} before, {after} after)"
+            )
+            print(f"  plant rate        {f(stats, 'rate_hz'):.1f} Hz ({samples:.0f} samples in {wall:.2f} s)")
+            print(
+                f"  period jitter µs  p50 {f(stats, 'jitter_us_p50'):.0f}  p99 {f(stats, 'jitter_us_p99'):.0f}  "
+                f"max {f(stats, 'jitter_us_max'):.0f}"
+            )
+            print(
+                f"  latency µs        p50 {f(stats, 'latency_us_p50'):.0f}  p99 {f(stats, 'latency_us_p99'):.0f}  "
+                f"max {f(stats, 'latency_us_max'):.0f}"
+            )
+            print(
+                f"  samples           lost {lost:.0f} ({100 * lost_frac:.2f} %: no answer within the period, "
+                f"never answered {never:.0f} included)  late {f(stats, 'late'):.0f}  "
+                f"overruns {f(stats, 'overruns'):.0f}  watchdog {f(stats, 'timeouts'):.0f}  "
+                f"skipped by the controller {f(stats, 'controller_skipped'):.0f}"
+            )
+            print("  CPU % of a core   " + "  ".join(f"{n} {100 * v / wall:.0f}" for n, v in cpu.items()))
+            print("\n".join(realtime_extras(stats)))
+            floor = None
+            if args.floor:
+                before = load()
+                floor = dds_floor.measure(args.duration, qos, prio)
+                print(
+                    f"  floor (bare rclpy ping-pong, same priority and hogs; {before} before, {load()} after)\n"
+                    + "\n".join(dds_floor.report(floor, indent="    "))
+                )
+        rate, p99 = f(stats, "rate_hz"), f(stats, "latency_us_p99")
+        ratio = math.nan
+        if floor is not None:
+            fl = floor["lost_fraction"]
+            ratio = lost_frac / fl if fl > 0 else (0.0 if lost_frac == 0 else math.inf)
+            print(
+                f"  loop vs floor     loop lost {lost:.0f} ({100 * lost_frac:.2f} %)  floor missed "
+                f"{floor['missed']} ({100 * fl:.2f} %)  ratio {ratio:.2f}"
+            )
+        within_floor = None if math.isnan(ratio) or math.isnan(lost_frac) else ratio <= 1.5
+        ok_rate = None if math.isnan(rate) else rate >= (995.0 if args.hogs else 999.0)
+        if args.hogs:
+            ok_lost = None if math.isnan(lost_frac) else lost_frac <= 0.01
+            print(f"  targets (hogs)    ≥ 995 Hz: {mark(ok_rate)}  lost ≤ 1 %: {mark(ok_lost)}")
+        else:
+            ok_p99 = None if math.isnan(p99) else p99 < 1000.0
+            print(
+                f"  targets (60 s idle)  ≥ 999 Hz: {mark(ok_rate)}  latency p99 < 1 ms: {mark(ok_p99)}  "
+                f"lost ≤ 1.5× floor: {mark(within_floor)}"
+            )
+    lockstep = [(s, o, p) for o in args.observer for s in (True, False) for p in args.priority]
+    for _ in range(args.lockstep_runs):
+        for sim_time, obs, prio in lockstep:
+            before = load()
+            stats, cpu = run_graph(
+                "lockstep",
+                args.lockstep_duration,
+                "reliable",
+                args.controller,
+                sim_time,
+                obs == "tracking",
+                priority=prio,
             )
             n, wall = f(stats, "samples"), f(stats, "wall_time")
+            target = f"  (target ≥ 4,000: {mark(n / wall >= 4000 if wall > 0 else None)})" if sim_time else ""
             print(
                 f"\nlockstep {args.lockstep_duration:g} s simulated, use_sim_time {str(sim_time).lower()}, "
-                f"observer {obs}: "
-                f"{n / wall:.0f} steps/s ({n:.0f} steps in {wall:.2f} s; {before} before, {load()} after)"
+                f"observer {obs}, priority {prio}: "
+                f"{n / wall:.0f} steps/s ({n:.0f} steps in {wall:.2f} s; {before} before, {load()} after){target}"
             )
             print("  CPU µs per step   " + "  ".join(f"{k} {1e6 * v / n:.0f}" for k, v in cpu.items()))
+            print("\n".join(realtime_extras(stats)))
     return 0
 
 

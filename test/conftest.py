@@ -140,9 +140,15 @@ def ros_node(ros_domain: int) -> Iterator[Any]:
 
     thread = threading.Thread(target=spin, daemon=True)
     thread.start()
+    # the test observes the graph like its recorder: at the nodes' default SCHED_FIFO priority, or a lockstep
+    # graph (SCHED_FIFO, > 3,000 steps/s) runs more than the writers' 1,000-sample history ahead of it
+    from ballscrew_ros import realtime
+
+    realtime.apply(realtime.Policy(priority=50))
     try:
         yield node
     finally:
+        realtime.apply(realtime.Policy(priority=0))
         stop.set()
         thread.join(5)
         executor.shutdown(timeout_sec=1.0)
@@ -191,6 +197,18 @@ def unique_by_stamp(messages: list[Any]) -> list[Any]:
         else:
             first[key] = m
     return [first[k] for k in sorted(first)]
+
+
+def numeric_values(status: Any) -> dict[str, float]:
+    """The numeric key/values of a diagnostic_msgs/DiagnosticStatus (the scheduling policy, a CPU list, ...
+    are text and left out)."""
+    out = {}
+    for kv in status.values:
+        try:
+            out[kv.key] = float(kv.value)
+        except ValueError:
+            continue
+    return out
 
 
 def wait_until(predicate: Callable[[], bool], timeout: float, interval: float = 0.02) -> bool:

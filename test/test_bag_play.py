@@ -20,7 +20,8 @@ def test_played_bag_recorded_again_equals_the_input(start_node, tmp_path: Path) 
     write_run(src, k / 1000, 1e-3 * k, 2e-3 * k, np.sin(k), omega=np.cos(k), controller_state={"s": -1.0 * k},
               description={"controller": "smc"})  # fmt: skip
     out = tmp_path / "out"
-    rec = start_node("recorder", "-o", str(out), "--no-discover")
+    # wall-clock log times (not the sim-time default): they show play's pacing
+    rec = start_node("recorder", "-o", str(out), "--no-discover", "--ros-args", "-p", "use_sim_time:=false")
     play = start_node("play", str(src), "--rate", "2", "--wait-for-subscribers", "20", "--delay", "1",
                       "--topics", "joint_states", "reference", "torque_command", "run_description")  # fmt: skip
     assert play.wait(60) == 0, play.log()

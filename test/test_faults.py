@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from conftest import PYTHON, ROOT, Collector, NodeProcess, ros_args, unique_by_stamp, wait_until
+from conftest import PYTHON, ROOT, Collector, NodeProcess, numeric_values, ros_args, unique_by_stamp, wait_until
 
 from ballscrew_ros import sim
 from ballscrew_ros.cli.ros_graph import claim_domain
@@ -49,7 +49,7 @@ def _final_stats(diagnostics: Collector, node_name: str = "plant") -> dict[str, 
     for msg in reversed(diagnostics.messages):
         for status in msg.status:
             if status.name.endswith(node_name):
-                return {kv.key: float(kv.value) for kv in status.values}
+                return numeric_values(status)
     return {}
 
 
@@ -367,7 +367,9 @@ def test_invalid_runtime_parameters_are_rejected_and_the_run_is_untouched(start_
     """
     from sensor_msgs.msg import JointState
 
-    duration, n = 1.0, 1000
+    # long enough to be still running when the test (at normal priority) has set the values, even with the
+    # SCHED_FIFO lockstep at > 3,000 steps/s
+    duration, n = 4.0, 4000
     states = Collector(ros_node, JointState, "joint_states")
     start_node("controller", *ros_args(controller="smc"))
     start_node("reference", *ros_args(type="step", amplitude_mm=1.0))
@@ -409,8 +411,9 @@ def test_recorder_stopped_mid_run_by_sigint_sigterm_sigkill(start_node, ros_node
     from ballscrew_ros.bag import load
     from ballscrew_ros.bag.recover import read_complete
 
-    # long enough that the run is still going when the last signal is sent, even with lockstep at > 1,000 steps/s
-    duration = 8.0
+    # long enough that the run is still going when the last signal is sent, even with the SCHED_FIFO lockstep at
+    # > 3,000 steps/s and this test at normal priority
+    duration = 20.0
     bags = {name: tmp_path / name for name in ("SIGINT", "SIGTERM", "SIGKILL")}
     states = Collector(ros_node, JointState, "joint_states")
     recorders = {

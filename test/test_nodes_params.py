@@ -100,7 +100,7 @@ def test_runtime_swap_is_bumpless_and_matches_offline_switch(start_node, ros_nod
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
 
-    duration, n = 1.0, 1000
+    duration, n = 4.0, 4000  # still running when the test (normal priority) asks, at > 3,000 steps/s
     states = Collector(ros_node, JointState, "joint_states")
     diag = Collector(ros_node, JointState, "controller_state")
     status = Collector(ros_node, DiagnosticArray, "diagnostics")

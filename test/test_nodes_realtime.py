@@ -14,7 +14,7 @@ import signal
 
 import numpy as np
 import pytest
-from conftest import Collector, ros_args, stamp_ns, wait_until
+from conftest import Collector, numeric_values, ros_args, stamp_ns, wait_until
 
 from ballscrew_ros import sim
 from ballscrew_ros.control import ControllerConfig
@@ -29,7 +29,7 @@ def _plant_stats(diagnostics: Collector) -> dict[str, float]:
     for msg in reversed(diagnostics.messages):
         for st in msg.status:
             if st.name.endswith("plant"):
-                return {kv.key: float(kv.value) for kv in st.values}
+                return numeric_values(st)
     return {}
 
 
@@ -208,7 +208,7 @@ def test_realtime_step_is_the_offline_simulation_with_the_measured_timing(start_
     assert plant.wait(60) == 0, plant.log()
     assert wait_until(lambda: any(st.message == "finished" for m in diagnostics.messages for st in m.status), 5)
     stats = next(
-        {kv.key: float(kv.value) for kv in st.values}
+        numeric_values(st)
         for m in reversed(diagnostics.messages)
         for st in m.status
         if st.name.endswith("plant") and st.message == "finished"

@@ -15,8 +15,8 @@ from conftest import PYTHON, ROOT, Collector, NodeProcess, ros_args, wait_until
 
 from ballscrew_ros import realtime
 
-# without CAP_SYS_NICE (and root's RLIMIT_RTPRIO is 0): what an unprivileged user has
-NO_SYS_NICE = ["setpriv", "--bounding-set=-sys_nice", "--inh-caps=-sys_nice"]
+# started at normal priority without CAP_SYS_NICE (and root's RLIMIT_RTPRIO is 0): what an unprivileged user has
+NO_SYS_NICE = ["chrt", "--other", "0", "setpriv", "--bounding-set=-sys_nice", "--inh-caps=-sys_nice"]
 
 
 def _run(code: str, prefix: list[str] | None = None) -> subprocess.CompletedProcess[str]:

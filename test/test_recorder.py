@@ -22,7 +22,8 @@ from rosbags.highlevel import AnyReader
 
 from ballscrew_ros.bag import BagError, load
 from ballscrew_ros.bag.recover import read_complete
-from ballscrew_ros.bag.writer import RECORDER_STATS_KEY, RUN_DESCRIPTION_KEY
+from ballscrew_ros.bag.writer import RECORDER_STATS_KEY, RUN_DESCRIPTION_KEY, cdr_stamp_ns
+from ballscrew_ros.nodes.common import CLOCK_RATE_HZ
 
 pytestmark = pytest.mark.ros
 ROOT = Path(__file__).resolve().parents[1]
@@ -57,7 +58,9 @@ class FakeGraph:
         self.desc.publish(String(data=json.dumps(DESCRIPTION)))
 
     def wait_for_recorder(self, timeout: float = 20.0) -> None:
-        ok = wait_until(lambda: all(p.get_subscription_count() > 0 for p in self.pubs.values()), timeout)
+        # on sim time the recorder's time source reads /clock too: its recording reader is the second
+        want = {name: 2 if name == "/clock" else 1 for name in self.pubs}
+        ok = wait_until(lambda: all(p.get_subscription_count() >= want[n] for n, p in self.pubs.items()), timeout)
         assert ok, "the recorder never subscribed"
 
     def publish(self, n: int, rate_hz: float = 1000.0) -> None:
@@ -192,6 +195,8 @@ def test_real_lockstep_graph_is_recorded_whole(start_node, ros_node, tmp_path: P
                       and ros_node.count_publishers("controller_state") >= 1, 30)  # fmt: skip
     time.sleep(0.5)  # let the recorder's reliable readers finish matching the controller's writers
     plant = start_node("plant", *ros_args(mode="lockstep", duration=duration, wait_for_subscribers=3))
+    assert wait_until(lambda: ros_node.count_publishers("/clock") >= 1, 20)
+    assert ros_node.count_publishers("/clock") == 1  # the plant only: one clock per graph
     assert plant.wait(60) == 0, plant.log()
     time.sleep(0.3)
     rec.signal()
@@ -207,5 +212,13 @@ def test_real_lockstep_graph_is_recorded_whole(start_node, ros_node, tmp_path: P
     np.testing.assert_array_equal(run.s[:n], offline.s)
     assert run.controller == "csmc" and run_figures(run)["max_torque"] > 0
     with AnyReader([bag]) as reader:
-        clock = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages() if c.topic == "/clock"]
-    assert sorted({m.clock.sec * 10**9 + m.clock.nanosec for m in clock}) == list(np.arange(n + 1) * T_NS)
+        messages = [(c.topic, log_time, raw) for c, log_time, raw in reader.messages()]
+        clock = [reader.deserialize(raw, "rosgraph_msgs/msg/Clock") for t, _, raw in messages if t == "/clock"]
+    # the plant's /clock: every 10th sample (clock_rate_hz 100), t = 0 included, stamps = the samples' times
+    every = round(1000 / CLOCK_RATE_HZ)
+    assert [m.clock.sec * 10**9 + m.clock.nanosec for m in clock] == list(np.arange(0, n + 1, every) * T_NS)
+    # sim time (the recorder's default): the log time of a stamped message is its stamp, exactly
+    contract = {"/joint_states", "/reference", "/torque_command", "/controller_state", "/clock"}
+    stamped = [(t, log_time, cdr_stamp_ns(raw)) for t, log_time, raw in messages if t in contract]
+    assert {t for t, _, _ in stamped} == contract
+    assert all(log_time == stamp for _, log_time, stamp in stamped)

@@ -13,7 +13,7 @@ import re
 
 import numpy as np
 import pytest
-from conftest import Collector, ros_args, stamp_ns, wait_until
+from conftest import Collector, numeric_values, ros_args, stamp_ns, wait_until
 
 from ballscrew_ros.impairment import LOST, DelayLine, MessageDraws, PathImpairment
 from ballscrew_ros.physics.params import MECHANICS
@@ -84,7 +84,7 @@ def _status(diagnostics: Collector, suffix: str, message: str | None = None) -> 
     for msg in reversed(diagnostics.messages):
         for st in msg.status:
             if st.name.endswith(suffix) and (message is None or st.message == message):
-                return {kv.key: float(kv.value) for kv in st.values}
+                return numeric_values(st)
     return {}
 
 

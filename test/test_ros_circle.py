@@ -38,11 +38,13 @@ def test_two_axis_circle_graph_records_one_bag_per_circle_equal_to_the_offline_l
     for direction in ("cw", "ccw"):
         bag = tmp_path / "bags" / f"fsmc_{direction}_2hz"
         assert namespaces(bag) == [f"/{direction}_2hz/x", f"/{direction}_2hz/y"]
-        # every node's latched run description (controller and reference of both axes) reached the metadata
+        # every node's latched run description (plant, controller and reference of both axes) reached the metadata
         meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
         descs = json.loads(meta["custom_data"][RUN_DESCRIPTION_KEY])
         got = sorted((d["namespace"], d["node"]) for d in descs)
-        assert got == [(f"/{direction}_2hz/{a}", n) for a in "xy" for n in ("controller", "reference")], got
+        assert got == [(f"/{direction}_2hz/{a}", n) for a in "xy" for n in ("controller", "plant", "reference")], (
+            got
+        )
         offline = simulate_circle(
             CONTROLLER, RADIUS_MM, FREQUENCY_HZ, direction, settle=SETTLE_TURNS / FREQUENCY_HZ
         )

@@ -259,6 +259,13 @@ class BagWriter:
                 if counter is not None:
                     counter.period_ns = int(period_ns)
 
+    def set_period(self, handle: int, period_ns: int) -> None:
+        """The stamp period of one stamped topic (``/clock`` runs slower than the samples)."""
+        with self._lock:
+            counter = self._counters[handle]
+            if counter is not None:
+                counter.period_ns = int(period_ns)
+
     # --- writing ------------------------------------------------------------------------------------------
     def put(self, handle: int, log_time_ns: int, data: bytes) -> None:
         """Enqueue one serialized CDR message (thread-safe, returns at once)."""

@@ -49,6 +49,7 @@ from ballscrew_ros.nodes.common import (
     LATCHED_QOS,
     QOS_CHOICES,
     REALTIME_PARAMS,
+    STREAM_DEPTH,
     LoopProcess,
     Param,
     Params,
@@ -151,13 +152,18 @@ PARAMS = (
     *REALTIME_PARAMS,
 )
 
-CLOCK_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=10,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
-"""QoS of ``/clock``, as gazebo_ros's simulator offers it: a late joiner gets the current time at once."""
+
+def clock_qos(clock_every: int) -> QoSProfile:
+    """QoS of ``/clock``: transient local, as gazebo_ros's simulator offers it (a late joiner gets the current
+    time at once), reliable, and a history of one second of samples like the streams (gazebo keeps 10), so a
+    lockstep run far faster than real time does not overwrite clock messages a recorder has yet to take."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=max(10, STREAM_DEPTH // clock_every),
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    )
+
 
 ACK_TIMEOUT = 5.0  # s the plant's close() waits for its last samples to be acknowledged
 RING = 1 << 14  # per-sample bookkeeping (publish and answer times) in a ring of this many samples
@@ -232,7 +238,9 @@ class PlantNode(Node):
         qos = stream_qos(self.p["qos"])
         self.pub_state = self.create_publisher(JointState, "joint_states", qos)
         self.clock_every = clock_period(self.p["rate_hz"], self.p["clock_rate_hz"])
-        self.pub_clock = self.create_publisher(Clock, "/clock", CLOCK_QOS) if self.clock_every else None
+        self.pub_clock = (
+            self.create_publisher(Clock, "/clock", clock_qos(self.clock_every)) if self.clock_every else None
+        )
         self.pub_desc = self.create_publisher(String, "run_description", LATCHED_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self.tracing = bool(self.p["timing_log"]) and self.p["mode"] == "realtime"
@@ -303,8 +311,8 @@ class PlantNode(Node):
         self.pub_desc.publish(String(data=json.dumps(desc)))
 
     def _publish_clock(self) -> None:
-        """/clock t_k at every ``clock_every``-th sample (and at the first and the last)."""
-        if self.pub_clock is None or (self.k % self.clock_every and self.k != self.n_steps):
+        """/clock t_k at every ``clock_every``-th sample (t = 0 included)."""
+        if self.pub_clock is None or self.k % self.clock_every:
             return
         clock = self.clock_msg.clock
         clock.sec, clock.nanosec = divmod(self.k * self.T_ns, 1_000_000_000)

@@ -42,10 +42,22 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.utilities import remove_ros_args
 
-from ballscrew_ros.bag.topics import CONTRACT, IGNORED_TOPICS, JOINT_STATES, RUN_DESCRIPTION, TopicSpec, relative
+from ballscrew_ros.bag.topics import (
+    CLOCK,
+    CONTRACT,
+    IGNORED_TOPICS,
+    JOINT_STATES,
+    RUN_DESCRIPTION,
+    TopicSpec,
+    relative,
+)
 from ballscrew_ros.bag.writer import RUN_DESCRIPTION_KEY, BagWriter, RecordingStats, cdr_stamp_ns
 from ballscrew_ros.nodes.common import LoopProcess, StopFlag, sim_time_by_default
 from ballscrew_ros.realtime import Policy
+
+
+def _positive(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and value > 0
 
 
 def _message_class(msgtype: str) -> Any:
@@ -171,6 +183,7 @@ class RecorderNode(Node):
         self._received = [0]  # messages taken so far (one cell, bumped by every callback)
         self._specs: dict[str, tuple[TopicSpec, int, ReliabilityPolicy]] = {}
         self._descriptions: dict[str, dict[str, Any]] = {}
+        self._clock_rate: float | None = None  # the plant's clock_rate_hz, from its run_description
         # discovery stays within the recorded axes (other axes of the graph have their own recorders)
         base = self.get_namespace().rstrip("/")
         self._prefixes = tuple(f"{base}/{ns.strip('/')}/" for ns in args.axes) if args.axes else (base + "/",)
@@ -280,8 +293,14 @@ class RecorderNode(Node):
                 "namespace": namespace,
             }
             rate = desc.get("rate_hz")
-            if isinstance(rate, (int, float)) and not isinstance(rate, bool) and rate > 0:
+            if _positive(rate):
                 self.writer.set_period_all(round(1e9 / rate))
+            clock_rate = desc.get("clock_rate_hz", self._clock_rate)
+            if _positive(clock_rate):  # the plant's /clock runs at its own rate (set again after set_period_all)
+                self._clock_rate = clock_rate
+                for spec, handle, _ in self._specs.values():
+                    if spec == CLOCK:
+                        self.writer.set_period(handle, round(1e9 / clock_rate))
 
     def _discover(self) -> None:
         for topic, (spec, handle, reliability) in list(self._specs.items()):
