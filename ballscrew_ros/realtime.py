@@ -32,6 +32,13 @@ GRANT_HINT = (
 
 _MCL_CURRENT, _MCL_FUTURE = 1, 2
 
+NORMAL_THREADS = ("dds.asyn",)
+"""Name prefixes of threads kept at normal priority: Fast DDS's asynchronous writer thread (resends and
+late-joiner data; publishing itself is synchronous in Jazzy) can busy-loop on a writer mutex it fails to take
+(ros2/rmw_fastrtps#666, eProsima/Fast-DDS#5272: 92 % CPU in ``dds.asyn.0.0`` of a SCHED_FIFO process that then
+stopped). Seen here too: under SCHED_FIFO two such threads took both cores and the graph stalled; at normal
+priority a spin only costs CPU time the SCHED_FIFO threads preempt."""
+
 
 @dataclass(frozen=True)
 class Policy:
@@ -77,6 +84,15 @@ def thread_ids() -> list[int]:
     return sorted(int(t) for t in os.listdir("/proc/self/task"))
 
 
+def thread_name(tid: int, pid: int | str = "self") -> str:
+    """The kernel name of a thread (``comm``), "" if it has ended."""
+    try:
+        with open(f"/proc/{pid}/task/{tid}/comm") as f:
+            return f.read().strip()
+    except OSError:
+        return ""
+
+
 def _set_all(setter: Any, exclude: Iterable[int]) -> int:
     """Call ``setter(tid)`` on every thread until no new thread appears (one may start meanwhile)."""
     done: set[int] = set(exclude)
@@ -93,9 +109,15 @@ def _set_all(setter: Any, exclude: Iterable[int]) -> int:
 def apply(policy: Policy, exclude: Sequence[int] = ()) -> Applied:
     """Give every thread of the process (but the kernel thread ids in ``exclude``) the requested policy.
 
-    Never raises for a refused permission: the process keeps the normal policy and ``warning`` says why.
+    Threads named like :data:`NORMAL_THREADS` are put on the normal policy. Never raises for a refused
+    permission: the process keeps the normal policy and ``warning`` says why.
     """
     out = Applied(cpus=sorted(os.sched_getaffinity(0)))
+    normal_tids = [t for t in thread_ids() if thread_name(t).startswith(NORMAL_THREADS)]
+    for tid in normal_tids:
+        with contextlib.suppress(ProcessLookupError):
+            os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
+    fifo_exclude = [*exclude, *normal_tids]
     problems: list[str] = []
     if policy.cpus:
         cpus = set(policy.cpus)
@@ -105,7 +127,7 @@ def apply(policy: Policy, exclude: Sequence[int] = ()) -> Applied:
     if policy.priority > 0:
         param = os.sched_param(policy.priority)
         try:
-            out.threads = _set_all(lambda tid: os.sched_setscheduler(tid, os.SCHED_FIFO, param), exclude)
+            out.threads = _set_all(lambda tid: os.sched_setscheduler(tid, os.SCHED_FIFO, param), fifo_exclude)
             out.scheduling, out.priority = "SCHED_FIFO", policy.priority
         except PermissionError:
             soft, _ = _rtprio_limit()
@@ -114,7 +136,7 @@ def apply(policy: Policy, exclude: Sequence[int] = ()) -> Applied:
                 "at normal priority"
             )
     if out.scheduling == "SCHED_OTHER":  # asked for, or the fallback (also under an inherited `chrt -f`)
-        out.threads = _set_all(lambda tid: os.sched_setscheduler(tid, os.SCHED_OTHER, normal), exclude)
+        out.threads = _set_all(lambda tid: os.sched_setscheduler(tid, os.SCHED_OTHER, normal), fifo_exclude)
     if policy.lock_memory:
         libc = ctypes.CDLL(ctypes.util.find_library("c"), use_errno=True)
         if libc.mlockall(_MCL_CURRENT | _MCL_FUTURE) == 0:

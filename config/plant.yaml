@@ -19,3 +19,6 @@
     resend_period: 0.5        # s: republish an unanswered state (lockstep; realtime state 0)
     wait_for_answer: true     # realtime: start the 1 kHz schedule when state 0 is answered (loop closed)
     timing_log: ""            # realtime: .npz of command arrivals + watchdog periods for an exact replay
+    clock_rate_hz: 100.0      # /clock rate in simulated time (must divide rate_hz); 0 = none (a second axis)
+    thread_priority: 50       # SCHED_FIFO priority of every thread (1-99); 0 = normal. Needs CAP_SYS_NICE or rtprio
+    lock_memory: false        # mlockall; cpu_affinity: [0, 1] pins the process (default: any CPU)

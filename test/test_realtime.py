@@ -68,9 +68,15 @@ def test_apply_without_permission_warns_and_stays_normal() -> None:
 
 
 def _policies_when_up(proc: NodeProcess, pattern: str, timeout: float = 60.0) -> dict[int, tuple[str, int]]:
+    """The node's thread policies once its log matches ``pattern``; Fast DDS's asynchronous writer thread
+    (``realtime.NORMAL_THREADS``) must be at normal priority, and is left out of the result."""
     assert wait_until(lambda: re.search(pattern, proc.log()) or proc.poll() is not None, timeout), proc.log()
     assert proc.poll() is None, proc.log()
-    return realtime.thread_policies(proc.pid)
+    policies = realtime.thread_policies(proc.pid)
+    normal = {t for t in policies if realtime.thread_name(t, proc.pid).startswith(realtime.NORMAL_THREADS)}
+    assert normal, "no Fast DDS asynchronous writer thread found"
+    assert {policies.pop(t) for t in normal} == {("SCHED_OTHER", 0)}
+    return policies
 
 
 @pytest.mark.ros

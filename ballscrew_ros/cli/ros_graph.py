@@ -99,13 +99,12 @@ class Axis:
             out.update(theta0=r0.theta, omega0=r0.omega, z0=float(lugre.steady_state_z(r0.omega, TRUE)))
         return out
 
-    def controller_params(self, realtime: bool) -> dict[str, Any]:
+    def controller_params(self) -> dict[str, Any]:
         from ballscrew_ros.physics import lugre
         from ballscrew_ros.physics.params import NOMINAL
 
         out: dict[str, Any] = {
             "controller": self.controller,
-            "use_sim_time": not realtime,
             "wait_for_subscribers": 2,  # plant + recorder on torque_command
             "wait_for_diag_subscribers": 1,  # recorder on controller_state
         }
@@ -113,12 +112,11 @@ class Axis:
             out["z_hat0"] = float(lugre.steady_state_z(self.reference.sample(0.0).omega, NOMINAL))
         return out
 
-    def reference_params(self, realtime: bool) -> dict[str, Any]:
+    def reference_params(self) -> dict[str, Any]:
         desc = self.reference.describe()
         keep = ("type", "amplitude_mm", "frequency_hz", "phase", "start_time")
         return {
             **{k: v for k, v in desc.items() if k in keep},
-            "use_sim_time": not realtime,
             "wait_for_subscribers": 2,  # controller + recorder
         }
 
@@ -173,12 +171,14 @@ _FASTDDS_PROFILE = f"""<?xml version="1.0" encoding="UTF-8" ?>
 _PROFILE_VARIABLES = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
 
 LOCKSTEP_NICE = 5
-"""Niceness of the forked plants, controllers and references of a lockstep graph (recorders keep the caller's).
-Nothing waits for a recorder: a lockstep loop runs as fast as the CPU lets it, and a recorder that falls more than
-a writer's history (1000 samples, ≈ 1 s) behind loses samples for good, and the run is repeated. Giving the
-recorders the larger CPU share when the graph competes with itself slows the loop instead (measured on the
-loaded 2-core box: 5 of 21 four-axis graphs lost samples at niceness 0, 1 of 39 at 5). The lockstep samples do
-not depend on timing; realtime graphs are never reniced."""
+LOCKSTEP_PRIORITY = 49
+"""Scheduling of the plants, controllers and references of a lockstep graph against its recorders: SCHED_FIFO
+one level below the recorders' default 50 (and, for a graph run at normal priority, niceness 5). Nothing waits
+for a recorder: a lockstep loop runs as fast as the CPU lets it, and a recorder that falls more than a writer's
+history (1000 samples, ≈ 1 s) behind loses samples for good, and the run is repeated; so when the graph competes
+with itself the recorders get the CPU first (measured with niceness on the loaded 2-core box: 5 of 21 four-axis
+graphs lost samples at niceness 0, 1 of 39 at 5). The lockstep samples do not depend on timing; realtime graphs
+run every node at the same priority."""
 
 NODE_MODULES = {
     "plant": "ballscrew_ros.nodes.plant",
@@ -378,13 +378,14 @@ def run_graph(
         (f"recorder_{bag.name}", "recorder", ["-o", str(bag), "--gate", "--axes", *spaces], envs.get(bag, first))
         for bag, spaces in bags.items()
     ]
+    below = [] if realtime else ["-p", f"thread_priority:={LOCKSTEP_PRIORITY}"]
     for a in axes:
         label = a.ns.replace("/", ".")
         env = envs.get(Path(a.bag), first)
         specs += [
-            (f"{label}.controller", "controller", [*ros_args(a.controller_params(realtime)), *a.remap()], env),
-            (f"{label}.reference", "reference", [*ros_args(a.reference_params(realtime)), *a.remap()], env),
-            (f"{label}.plant", "plant", [*ros_args(a.plant_params(realtime, margin)), *a.remap()], env),
+            (f"{label}.controller", "controller", [*ros_args(a.controller_params()), *a.remap(), *below], env),
+            (f"{label}.reference", "reference", [*ros_args(a.reference_params()), *a.remap(), *below], env),
+            (f"{label}.plant", "plant", [*ros_args(a.plant_params(realtime, margin)), *a.remap(), *below], env),
         ]
     if timeout is None:
         timeout = 120.0 + (max(a.duration for a in axes) + margin) * (5.0 if realtime else 40.0)

@@ -58,10 +58,32 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         metavar="NODE:NAME=VALUE",
         help="extra ROS parameter for one node, e.g. controller:sampling_aware=true (repeatable)",
     )
+    ap.add_argument(
+        "--thread-priority",
+        type=int,
+        default=50,
+        help="SCHED_FIFO priority of every node (and of this monitor), 1-99; 0 = normal scheduling (default 50)",
+    )
+    ap.add_argument("--cpu-affinity", type=int, nargs="+", default=[], metavar="CPU", help="CPUs of the nodes")
+    ap.add_argument("--lock-memory", action="store_true", help="lock the nodes' memory (mlockall)")
     args = ap.parse_args(argv)
+    try:
+        from ballscrew_ros.realtime import Policy
+
+        Policy(args.thread_priority, tuple(args.cpu_affinity), args.lock_memory)
+    except ValueError as exc:
+        ap.error(str(exc))
     if not (math.isfinite(args.duration) and args.duration > 0):
         ap.error(f"--duration must be > 0, got {args.duration}")
     return args
+
+
+def realtime_params(args: argparse.Namespace) -> dict[str, Any]:
+    """The nodes' real-time parameters from ``--thread-priority`` / ``--cpu-affinity`` / ``--lock-memory``."""
+    out: dict[str, Any] = {"thread_priority": args.thread_priority, "lock_memory": args.lock_memory}
+    if args.cpu_affinity:
+        out["cpu_affinity"] = "[" + ",".join(map(str, args.cpu_affinity)) + "]"
+    return out
 
 
 def node_specs(args: argparse.Namespace) -> list[NodeSpec]:
@@ -84,7 +106,6 @@ def node_specs(args: argparse.Namespace) -> list[NodeSpec]:
             {
                 "controller": args.controller,
                 "qos": args.qos,
-                "use_sim_time": args.mode == "lockstep",
                 "wait_for_subscribers": 1,
             },
         ),
@@ -95,11 +116,12 @@ def node_specs(args: argparse.Namespace) -> list[NodeSpec]:
                 "amplitude_mm": args.amplitude_mm,
                 **({"frequency_hz": args.frequency_hz} if args.reference == "sine" else {}),
                 "qos": args.qos,
-                "use_sim_time": args.mode == "lockstep",
                 "wait_for_subscribers": 2,
             },
         ),
     ]
+    for spec in specs:  # every loop process on the same real-time policy (the nodes run on sim time by default)
+        spec.params.update(realtime_params(args))
     by_name = {s.executable: s for s in specs}
     for item in args.param:
         try:
@@ -246,6 +268,12 @@ def run(specs: list[NodeSpec], args: argparse.Namespace) -> int:
 
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     monitor = Monitor(args.qos)
+    from ballscrew_ros import realtime
+
+    # the monitor reads joint_states and reference at 1 kHz: on the nodes' policy, or it lags behind them
+    applied = realtime.apply(realtime.Policy(args.thread_priority, tuple(args.cpu_affinity)))
+    if applied.warning:
+        print(f"warning: {applied.warning}", file=sys.stderr)
     procs: dict[str, subprocess.Popen] = {}
     died: list[str] = []
     t0 = time.monotonic()
