@@ -148,6 +148,89 @@ def apply(policy: Policy, exclude: Sequence[int] = ()) -> Applied:
     return out
 
 
+class SpinGuard:
+    """Never let a SCHED_FIFO thread of this process spin: a watchdog thread, one priority level above the
+    process's, checks every ``period`` s how much CPU each thread used over the last ``window`` s; a SCHED_FIFO
+    thread above ``limit`` of a core (a loop here uses < 30 %) puts every thread of the process back on the
+    normal policy, and ``on_trip(message)`` is called once. A spinning SCHED_FIFO thread would otherwise take its
+    core from everything at normal priority (the kernel's RT throttling leaves them 5 %); seen here once in a
+    2-core lockstep test, with the whole machine stalled for minutes."""
+
+    def __init__(
+        self,
+        priority: int,
+        on_trip: Any,
+        period: float = 0.25,
+        window: float = 2.0,
+        limit: float = 0.9,
+    ) -> None:
+        import threading
+
+        self.priority = min(99, priority + 1)
+        self.on_trip = on_trip
+        self.period, self.window, self.limit = period, window, limit
+        self.tripped = ""
+        self._stop = threading.Event()
+        self._tick = os.sysconf("SC_CLK_TCK")
+        self._thread = threading.Thread(target=self._run, name="spin-guard", daemon=True)
+        self._thread.start()
+
+    def _cpu(self) -> dict[int, float]:
+        out = {}
+        for tid in thread_ids():
+            try:
+                with open(f"/proc/self/task/{tid}/stat") as f:
+                    fields = f.read().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            out[tid] = (int(fields[11]) + int(fields[12])) / self._tick
+        return out
+
+    def _run(self) -> None:
+        import collections
+
+        own = threading_native_id()
+        with contextlib.suppress(PermissionError):
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.priority))
+        history: collections.deque[tuple[float, dict[int, float]]] = collections.deque()
+        while not self._stop.wait(self.period):
+            now = time.monotonic()
+            history.append((now, self._cpu()))
+            while now - history[0][0] > self.window + 1e-3:
+                history.popleft()
+            t0, first = history[0]
+            if now - t0 < self.window - self.period / 2:
+                continue
+            last = history[-1][1]
+            for tid, cpu in last.items():
+                used = (cpu - first.get(tid, cpu)) / (now - t0)
+                if tid == own or used < self.limit:
+                    continue
+                try:
+                    if os.sched_getscheduler(tid) != os.SCHED_FIFO:
+                        continue
+                except ProcessLookupError:
+                    continue
+                name = thread_name(tid)
+                apply(Policy(priority=0), exclude=[own])
+                self.tripped = (
+                    f"thread {tid} ({name}) used {100 * used:.0f} % of a core for {now - t0:.1f} s under "
+                    "SCHED_FIFO: every thread of the process is back on normal scheduling"
+                )
+                self.on_trip(self.tripped)
+                return
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+
+
+def threading_native_id() -> int:
+    import threading
+
+    return threading.get_native_id()
+
+
 def normal_scheduling() -> None:
     """Put the calling thread back on SCHED_OTHER (e.g. a disk writer beside a SCHED_FIFO receiver)."""
     os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
