@@ -411,9 +411,9 @@ def test_recorder_stopped_mid_run_by_sigint_sigterm_sigkill(start_node, ros_node
     from ballscrew_ros.bag import load
     from ballscrew_ros.bag.recover import read_complete
 
-    # long enough that the run is still going when the last signal is sent, even with the SCHED_FIFO lockstep at
-    # > 3,000 steps/s and this test at normal priority
-    duration = 20.0
+    # long enough that the run is still going when the last signal is sent, even with lockstep at > 3,000 steps/s,
+    # and short enough to end within the stopped recorders' 30 s drain
+    duration = 8.0
     bags = {name: tmp_path / name for name in ("SIGINT", "SIGTERM", "SIGKILL")}
     states = Collector(ros_node, JointState, "joint_states")
     recorders = {
