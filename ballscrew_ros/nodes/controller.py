@@ -42,6 +42,7 @@ from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
 from ballscrew_ros import __version__
+from ballscrew_ros.cdr import CdrError, JointStateWriter, read_joint_state, read_trajectory
 from ballscrew_ros.control import CONTROLLERS, ControllerConfig, make_controller, switch_controller, warm_up
 from ballscrew_ros.control.config import FRICTION_ESTIMATES, READINGS
 from ballscrew_ros.nodes.common import (
@@ -56,7 +57,6 @@ from ballscrew_ros.nodes.common import (
     Param,
     Params,
     StopFlag,
-    ns_from_stamp,
     period_ns,
     run_node,
     sample_index,
@@ -196,18 +196,19 @@ class ControllerNode(Node):
             "nonfinite": 0,
             "unanswered": 0,
             "skipped": 0,
+            "malformed": 0,
         }
         self.switch_sample = -1
-        # pre-built messages: one sample fills fields in place (no per-sample message construction)
-        self.cmd = JointState(name=[JOINT], effort=[0.0])
-        self.diag = JointState(name=list(CONTROLLER_STATE_NAMES), position=[0.0] * len(CONTROLLER_STATE_NAMES))
+        # the hot path is raw CDR (ballscrew_ros.cdr): pre-encoded messages re-filled in place per sample
+        self.cmd = JointStateWriter([JOINT], n_effort=1)
+        self.diag: dict[str, JointStateWriter] = {}  # per law: frame_id names it
         self.qos = stream_qos(self.p["qos"])
         self.state_qos = stream_qos(self.p["qos"], depth=self.p["state_depth"])
         self.pub_cmd = self.create_publisher(JointState, "torque_command", self.qos)
         self.pub_diag = self.create_publisher(JointState, "controller_state", self.qos)
         self.pub_desc = self.create_publisher(String, "run_description", LATCHED_QOS)
         self.pub_status = self.create_publisher(DiagnosticArray, "diagnostics", 10)
-        self.create_subscription(JointTrajectory, "reference", self._on_reference, self.qos)
+        self.create_subscription(JointTrajectory, "reference", self._on_reference, self.qos, raw=True)
         self.sub_state = None
         steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
         self._gate = self.create_timer(0.01, self._subscribe_when_ready, clock=steady)
@@ -229,7 +230,9 @@ class ControllerNode(Node):
             return
         self._gate.cancel()
         self.diag_listened.refresh()
-        self.sub_state = self.create_subscription(JointState, "joint_states", self._on_state, self.state_qos)
+        self.sub_state = self.create_subscription(
+            JointState, "joint_states", self._on_state, self.state_qos, raw=True
+        )
         self.get_logger().info("controller: ready, listening on joint_states")
 
     def _gains(self, law: Any = None) -> str:
@@ -259,19 +262,35 @@ class ControllerNode(Node):
         self.max_gap = round(values["max_gap"] / self.T)
 
     # ----------------------------------------------------------------------------------------- samples
-    def _on_reference(self, msg: JointTrajectory) -> None:
-        if not msg.points:
+    def _malformed(self, topic: str, reason: str) -> None:
+        self.counts["malformed"] += 1
+        self.get_logger().warn(f"malformed {topic} ({reason}) ignored", throttle_duration_sec=1.0)
+
+    def _on_reference(self, data: bytes) -> None:
+        try:
+            stamp, points = read_trajectory(data)
+        except CdrError as exc:
+            return self._malformed("reference", str(exc))
+        if not points:
             return
-        pt = msg.points[0]
-        k = sample_index(ns_from_stamp(msg.header.stamp), self.T_ns)
+        _, positions, velocities, accelerations = points[0]
+        if not (positions and velocities and accelerations):
+            return self._malformed("reference", "a point without position, velocity and acceleration")
+        k = sample_index(stamp, self.T_ns)
         if k <= self.last_k and k != 0:
             return  # already used (a restart's setpoints start again at 0)
-        self.refs[k] = ReferenceSample(pt.positions[0], pt.velocities[0], pt.accelerations[0])
+        self.refs[k] = ReferenceSample(positions[0], velocities[0], accelerations[0])
         if self.pending:
             self._drain()
 
-    def _on_state(self, msg: JointState) -> None:
-        k = sample_index(ns_from_stamp(msg.header.stamp), self.T_ns)
+    def _on_state(self, data: bytes) -> None:
+        try:
+            stamp, _, position, velocity, _ = read_joint_state(data)
+        except CdrError as exc:
+            return self._malformed("joint_states", str(exc))
+        if not (position and velocity):
+            return self._malformed("joint_states", "no position or velocity")
+        k = sample_index(stamp, self.T_ns)
         if k == self.last_k and self.last_answer is not None:  # a resend: answer again, do not compute twice
             self.counts["resends"] += 1
             self._publish(k, *self.last_answer)
@@ -282,9 +301,9 @@ class ControllerNode(Node):
         elif last >= 0 and k > last + 1:  # states overwritten in the depth-``state_depth`` queue: never answered
             self.counts["skipped"] += k - last - 1
         if not self.pending and k in self.refs:
-            self._answer(k, float(msg.position[0]), float(msg.velocity[0]))
+            self._answer(k, position[0], velocity[0])
             return
-        self.pending[k] = (float(msg.position[0]), float(msg.velocity[0]))
+        self.pending[k] = (position[0], velocity[0])
         if len(self.pending) > STREAM_DEPTH:  # a setpoint that never came (1 s): give up on the oldest state
             oldest = min(self.pending)
             del self.pending[oldest]
@@ -351,21 +370,16 @@ class ControllerNode(Node):
 
     def _publish(self, k: int, torque: float, values: list[float]) -> None:
         """torque_command first (the plant waits for it), then controller_state if listened to; stamped t_k."""
-        sec, nanosec = divmod(k * self.T_ns, 1_000_000_000)
-        cmd, diag = self.cmd, self.diag
-        cmd.header.stamp.sec = sec
-        cmd.header.stamp.nanosec = nanosec
-        cmd.effort[0] = torque
-        self.pub_cmd.publish(cmd)
+        stamp = k * self.T_ns
+        self.pub_cmd.publish(self.cmd.write(stamp, effort=(torque,)))
         if not self.diag_listened.value:
             return
-        diag.header.stamp.sec = sec
-        diag.header.stamp.nanosec = nanosec
-        diag.header.frame_id = self.law.name
-        position = diag.position
-        for i, v in enumerate(values):
-            position[i] = v
-        self.pub_diag.publish(diag)
+        diag = self.diag.get(self.law.name)
+        if diag is None:  # frame_id = the active law
+            diag = self.diag[self.law.name] = JointStateWriter(
+                CONTROLLER_STATE_NAMES, len(CONTROLLER_STATE_NAMES), frame_id=self.law.name
+            )
+        self.pub_diag.publish(diag.write(stamp, values))
 
     def _publish_status(self) -> None:
         status = DiagnosticStatus(

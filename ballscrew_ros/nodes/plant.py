@@ -43,6 +43,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from ballscrew_ros import __version__
+from ballscrew_ros.cdr import CdrError, JointStateWriter, read_joint_state
 from ballscrew_ros.nodes.common import (
     CLOCK_RATE_HZ,
     JOINT,
@@ -54,7 +55,6 @@ from ballscrew_ros.nodes.common import (
     Param,
     Params,
     StopFlag,
-    ns_from_stamp,
     period_ns,
     run_node,
     sample_index,
@@ -244,8 +244,9 @@ class PlantNode(Node):
         self.pub_desc = self.create_publisher(String, "run_description", LATCHED_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self.tracing = bool(self.p["timing_log"]) and self.p["mode"] == "realtime"
-        self.sub_cmd = self.create_subscription(JointState, "torque_command", self._on_command, qos)
-        self.state_msg = JointState(name=[JOINT], position=[0.0], velocity=[0.0], effort=[0.0])  # filled in place
+        # the hot path is raw CDR (ballscrew_ros.cdr): no message objects built or converted per sample
+        self.sub_cmd = self.create_subscription(JointState, "torque_command", self._on_command, qos, raw=True)
+        self.state_writer = JointStateWriter([JOINT], 1, 1, 1)
         self.clock_msg = Clock()
         # statistics: missed = a sample not answered within its period; overruns = wall-clock ticks skipped
         names = ("ticks", "missed", "late", "overruns", "timeouts", "nonfinite", "saturated", "resends")
@@ -282,21 +283,18 @@ class PlantNode(Node):
         )
 
     # ------------------------------------------------------------------------------------------ common
-    def _state_msg(self) -> JointState:
-        """State k (θ encoder-quantized, ω, effort = torque held over the last interval), stamped t_k."""
+    def _state_bytes(self) -> bytes:
+        """State k (θ encoder-quantized, ω, effort = torque held over the last interval), stamped t_k, as CDR."""
         theta, omega, _ = self.plant.state
-        msg = self.state_msg
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(self.k * self.T_ns, 1_000_000_000)
-        msg.position[0] = quantize(theta, self.p["encoder_resolution"])
-        msg.velocity[0] = omega
-        msg.effort[0] = self.applied
-        return msg
+        return self.state_writer.write(
+            self.k * self.T_ns, (quantize(theta, self.p["encoder_resolution"]),), (omega,), (self.applied,)
+        )
 
     def _publish_state(self) -> None:
-        msg = self._state_msg()
+        data = self._state_bytes()
         self.published_at[self.k % RING] = time.perf_counter_ns()
         self.answered[self.k % RING] = False
-        self.pub_state.publish(msg)
+        self.pub_state.publish(data)
 
     def _describe(self) -> None:
         desc = {
@@ -382,29 +380,31 @@ class PlantNode(Node):
         )
         self.stop.set()
 
-    def _on_command(self, msg: JointState) -> None:
+    def _on_command(self, data: bytes) -> None:
         recv = time.perf_counter_ns()
-        if len(msg.effort) != 1:  # malformed: no answer at all
+        try:
+            stamp, _, _, _, effort = read_joint_state(data)
+            reason = "" if len(effort) == 1 else f"effort of length {len(effort)}, not 1"
+        except CdrError as exc:
+            reason = str(exc)
+        if reason:  # malformed: no answer at all
             self.counts["malformed"] += 1
-            self.get_logger().warn(
-                f"malformed torque_command (effort of length {len(msg.effort)}, not 1) ignored",
-                throttle_duration_sec=1.0,
-            )
+            self.get_logger().warn(f"malformed torque_command ({reason}) ignored", throttle_duration_sec=1.0)
             return
-        stamp = ns_from_stamp(msg.header.stamp)
+        u = effort[0]
         k = sample_index(stamp, self.T_ns)
         if 0 <= self.k - k < RING and not self.answered[k % RING]:
             self.answered[k % RING] = True
             self.latency_ns.append(recv - int(self.published_at[k % RING]))
         if self.p["mode"] == "lockstep":
-            self._lockstep_answer(k, float(msg.effort[0]))
+            self._lockstep_answer(k, u)
         elif self.awaiting_answer:
             if k == 0:  # the loop is closed: start the wall clock at this answer, applied from t = 0
                 self.awaiting_answer = False
-                self.arrivals.append((recv, stamp, float(msg.effort[0])))
+                self.arrivals.append((recv, stamp, u))
                 self._start_schedule(recv)
         else:
-            self.arrivals.append((recv, stamp, float(msg.effort[0])))
+            self.arrivals.append((recv, stamp, u))
 
     # ---------------------------------------------------------------------------------------- lockstep
     def _lockstep_answer(self, k: int, u: float) -> None:
@@ -434,7 +434,7 @@ class PlantNode(Node):
             self.get_logger().warn(f"no answer to sample {self.k} yet: republishing it", throttle_duration_sec=5.0)
             self.waiting_since = time.monotonic()
             self.counts["resends"] += 1
-            self.pub_state.publish(self._state_msg())
+            self.pub_state.publish(self._state_bytes())
 
     # ---------------------------------------------------------------------------------------- realtime
     def _realtime_loop(self) -> None:

@@ -21,9 +21,10 @@ from rclpy.clock import ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from trajectory_msgs.msg import JointTrajectory
 
 from ballscrew_ros import __version__
+from ballscrew_ros.cdr import CdrError, TrajectoryPointWriter, stamp_ns
 from ballscrew_ros.nodes.common import (
     JOINT,
     LATCHED_QOS,
@@ -33,12 +34,10 @@ from ballscrew_ros.nodes.common import (
     Param,
     Params,
     StopFlag,
-    ns_from_stamp,
     period_ns,
     run_node,
     sample_index,
     sim_time_by_default,
-    stamp_from_ns,
     stream_qos,
 )
 from ballscrew_ros.reference import REFERENCES, Reference, make_reference
@@ -78,16 +77,6 @@ def build_reference(values: dict[str, Any]) -> Reference:
     )
 
 
-def reference_msg(ref: Reference, k: int, T_ns: int, T: float) -> JointTrajectory:
-    """The setpoint of sample k (time k·T) as a one-point JointTrajectory stamped t_k."""
-    theta, omega, alpha = ref.sample(k * T)
-    msg = JointTrajectory()
-    msg.header.stamp = stamp_from_ns(k * T_ns)
-    msg.joint_names = [JOINT]
-    msg.points = [JointTrajectoryPoint(positions=[theta], velocities=[omega], accelerations=[alpha])]
-    return msg
-
-
 class ReferenceNode(Node):
     def __init__(self, stop: StopFlag) -> None:
         super().__init__("reference")
@@ -99,7 +88,7 @@ class ReferenceNode(Node):
         self.T = 1.0 / self.p["rate_hz"]
         self.lookahead = self.p["lookahead"]
         self.next_k: int | None = None  # first sample not yet published
-        self.msg = reference_msg(self.ref, 0, self.T_ns, self.T)  # re-filled in place for every sample
+        self.writer = TrajectoryPointWriter(JOINT)  # raw CDR, re-filled in place for every sample
         self.qos = stream_qos(self.p["qos"])
         self.pub = self.create_publisher(JointTrajectory, "reference", self.qos)
         self.pub_desc = self.create_publisher(String, "run_description", LATCHED_QOS)
@@ -113,7 +102,9 @@ class ReferenceNode(Node):
     def _subscribe_when_ready(self) -> None:
         if self.sub_state is None and self.pub.get_subscription_count() >= self.p["wait_for_subscribers"]:
             self._gate.cancel()
-            self.sub_state = self.create_subscription(JointState, "joint_states", self._on_state, self.qos)
+            self.sub_state = self.create_subscription(
+                JointState, "joint_states", self._on_state, self.qos, raw=True
+            )
 
     def _rebuild(self, values: dict[str, Any]) -> None:
         self.ref = build_reference(values)  # raises ValueError → the change is rejected, old reference stays
@@ -129,22 +120,21 @@ class ReferenceNode(Node):
         }
         self.pub_desc.publish(String(data=json.dumps(desc)))
 
-    def _on_state(self, msg: JointState) -> None:
-        k = sample_index(ns_from_stamp(msg.header.stamp), self.T_ns)
+    def _on_state(self, data: bytes) -> None:
+        try:
+            k = sample_index(stamp_ns(data), self.T_ns)
+        except CdrError:
+            return  # not a stamped message: nothing to follow
         last = k + self.lookahead
         if self.next_k is None or k < self.next_k - 1 - self.lookahead:
             self.next_k = k  # first state, or the plant was restarted from an earlier time
         elif self.next_k > last:  # a repeated state (lockstep resend): the setpoints may have been lost, resend
             self.next_k = k
-        out, point, sample, T_ns, T = self.msg, self.msg.points[0], self.ref.sample, self.T_ns, self.T
+        write, publish, sample, T_ns, T = self.writer.write, self.pub.publish, self.ref.sample, self.T_ns, self.T
         while self.next_k <= last:
             j = self.next_k
             theta, omega, alpha = sample(j * T)
-            out.header.stamp.sec, out.header.stamp.nanosec = divmod(j * T_ns, 1_000_000_000)
-            point.positions[0] = theta
-            point.velocities[0] = omega
-            point.accelerations[0] = alpha
-            self.pub.publish(out)
+            publish(write(j * T_ns, theta, omega, alpha))
             self.next_k = j + 1
 
 

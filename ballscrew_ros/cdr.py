@@ -1,0 +1,252 @@
+"""Hand-written CDR (XCDR1, little endian) of the two message types of the 1 kHz hot path, without ROS.
+
+rclpy converts every typed message between C and Python objects on publish and take; on these machines a typed
+``JointState`` ping-pong between two processes makes 3,000–3,900 round trips per second and the same ping-pong
+with serialized bytes 8,100–9,000 (``benchmarks/dds_floor.py`` prints both). The nodes therefore publish and
+take the hot-path topics raw (``publish(bytes)``, ``create_subscription(..., raw=True)``) through this module:
+
+* :class:`JointStateWriter` / :class:`TrajectoryPointWriter` keep one encoded message and patch the stamp and
+  the values in place (``struct.pack_into``); the bytes have ``rclpy.serialization.serialize_message``'s layout
+  with zeroed alignment padding, and rclpy reads them back as the same message (tested).
+* :func:`read_joint_state` / :func:`read_trajectory` decode any message of the type (any names, any lengths);
+  a truncated or inconsistent payload raises :class:`CdrError`.
+
+Alignment is relative to the byte after the 4-byte encapsulation header, as CDR defines it.
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Sequence
+
+LITTLE = b"\x00\x01\x00\x00"  # encapsulation: CDR, little endian
+_U32 = struct.Struct("<I")
+_TIME = struct.Struct("<iI")
+_F64 = struct.Struct("<d")
+
+
+class CdrError(ValueError):
+    """A payload that is not a well-formed message of the expected type."""
+
+
+# ------------------------------------------------------------------------------------------- encoding
+
+
+class _Encoder:
+    def __init__(self) -> None:
+        self.buf = bytearray(LITTLE)
+
+    def align(self, n: int) -> None:
+        self.buf += bytes(-(len(self.buf) - 4) % n)
+
+    def u32(self, v: int) -> None:
+        self.align(4)
+        self.buf += _U32.pack(v)
+
+    def time(self, sec: int, nanosec: int) -> int:
+        self.align(4)
+        at = len(self.buf)
+        self.buf += _TIME.pack(sec, nanosec)
+        return at
+
+    def string(self, s: str) -> None:
+        data = s.encode() + b"\x00"
+        self.u32(len(data))
+        self.buf += data
+
+    def strings(self, items: Sequence[str]) -> None:
+        self.u32(len(items))
+        for s in items:
+            self.string(s)
+
+    def doubles(self, values: Sequence[float]) -> int:
+        """The offset of the first value."""
+        self.u32(len(values))
+        if values:
+            self.align(8)
+        at = len(self.buf)
+        for v in values:
+            self.buf += _F64.pack(v)
+        return at
+
+
+def encode_joint_state(
+    stamp_ns: int,
+    name: Sequence[str],
+    position: Sequence[float] = (),
+    velocity: Sequence[float] = (),
+    effort: Sequence[float] = (),
+    frame_id: str = "",
+) -> bytes:
+    """``sensor_msgs/msg/JointState`` as CDR bytes."""
+    return bytes(_joint_state(stamp_ns, name, position, velocity, effort, frame_id)[0].buf)
+
+
+def _joint_state(
+    stamp_ns: int,
+    name: Sequence[str],
+    position: Sequence[float],
+    velocity: Sequence[float],
+    effort: Sequence[float],
+    frame_id: str,
+) -> tuple[_Encoder, tuple[int, int, int]]:
+    e = _Encoder()
+    e.time(*divmod(stamp_ns, 1_000_000_000))
+    e.string(frame_id)
+    e.strings(name)
+    return e, (e.doubles(position), e.doubles(velocity), e.doubles(effort))
+
+
+class JointStateWriter:
+    """One encoded ``JointState`` of fixed names and lengths, re-stamped and re-filled in place per sample.
+
+    ``write(stamp_ns, position, velocity, effort)`` returns the bytes to publish (a new ``bytes`` each time);
+    each value sequence must have the length it was built with.
+    """
+
+    def __init__(
+        self,
+        name: Sequence[str],
+        n_position: int = 0,
+        n_velocity: int = 0,
+        n_effort: int = 0,
+        frame_id: str = "",
+    ) -> None:
+        e, self._at = _joint_state(0, name, [0.0] * n_position, [0.0] * n_velocity, [0.0] * n_effort, frame_id)
+        self._buf = e.buf
+        self._sizes = (n_position, n_velocity, n_effort)
+        self._packs = tuple(struct.Struct(f"<{n}d") for n in self._sizes)
+
+    def write(
+        self,
+        stamp_ns: int,
+        position: Sequence[float] = (),
+        velocity: Sequence[float] = (),
+        effort: Sequence[float] = (),
+    ) -> bytes:
+        buf = self._buf
+        _TIME.pack_into(buf, 4, *divmod(stamp_ns, 1_000_000_000))
+        for pack, at, values in zip(self._packs, self._at, (position, velocity, effort), strict=True):
+            pack.pack_into(buf, at, *values)
+        return bytes(buf)
+
+
+def encode_trajectory_point(
+    stamp_ns: int, joint: str, position: float, velocity: float, acceleration: float
+) -> bytes:
+    """``trajectory_msgs/msg/JointTrajectory`` with one joint and one point (time_from_start 0) as CDR bytes."""
+    return TrajectoryPointWriter(joint).write(stamp_ns, position, velocity, acceleration)
+
+
+class TrajectoryPointWriter:
+    """The one-point ``JointTrajectory`` of the ``reference`` topic, re-filled in place per sample."""
+
+    def __init__(self, joint: str) -> None:
+        e = _Encoder()
+        e.time(0, 0)
+        e.string("")  # header.frame_id
+        e.strings([joint])
+        e.u32(1)  # one point
+        self._at = (e.doubles([0.0]), e.doubles([0.0]), e.doubles([0.0]))
+        e.doubles([])  # effort
+        e.time(0, 0)  # time_from_start
+        self._buf = e.buf
+
+    def write(self, stamp_ns: int, position: float, velocity: float, acceleration: float) -> bytes:
+        buf = self._buf
+        _TIME.pack_into(buf, 4, *divmod(stamp_ns, 1_000_000_000))
+        for at, v in zip(self._at, (position, velocity, acceleration), strict=True):
+            _F64.pack_into(buf, at, v)
+        return bytes(buf)
+
+
+# ------------------------------------------------------------------------------------------- decoding
+
+
+class _Decoder:
+    __slots__ = ("data", "pos")
+
+    def __init__(self, data: bytes | memoryview) -> None:
+        if len(data) < 12 or data[1] != 1:
+            raise CdrError(f"not a little-endian CDR payload of a stamped message ({len(data)} bytes)")
+        self.data = data
+        self.pos = 4
+
+    def align(self, n: int) -> None:
+        self.pos += -(self.pos - 4) % n
+
+    def u32(self) -> int:
+        self.align(4)
+        if self.pos + 4 > len(self.data):
+            raise CdrError("payload ends inside a length field")
+        (v,) = _U32.unpack_from(self.data, self.pos)
+        self.pos += 4
+        return v
+
+    def time_ns(self) -> int:
+        self.align(4)
+        if self.pos + 8 > len(self.data):
+            raise CdrError("payload ends inside a time stamp")
+        sec, nsec = _TIME.unpack_from(self.data, self.pos)
+        self.pos += 8
+        return sec * 1_000_000_000 + nsec
+
+    def skip_string(self) -> None:
+        n = self.u32()
+        self.pos += n
+        if self.pos > len(self.data):
+            raise CdrError("payload ends inside a string")
+
+    def strings(self) -> list[str]:
+        out = []
+        for _ in range(self.u32()):
+            n = self.u32()
+            if n == 0 or self.pos + n > len(self.data):
+                raise CdrError("malformed string")
+            out.append(bytes(self.data[self.pos : self.pos + n - 1]).decode(errors="replace"))
+            self.pos += n
+        return out
+
+    def doubles(self) -> tuple[float, ...]:
+        n = self.u32()
+        if n:
+            self.align(8)
+        end = self.pos + 8 * n
+        if end > len(self.data):
+            raise CdrError(f"payload ends inside a sequence of {n} doubles")
+        out = struct.unpack_from(f"<{n}d", self.data, self.pos)
+        self.pos = end
+        return out
+
+
+def stamp_ns(data: bytes | memoryview) -> int:
+    """The leading ``builtin_interfaces/Time`` (Header.stamp, Clock.clock) of a little-endian CDR payload."""
+    return _Decoder(data).time_ns()
+
+
+def read_joint_state(
+    data: bytes | memoryview,
+) -> tuple[int, list[str], tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
+    """``(stamp_ns, name, position, velocity, effort)`` of a serialized ``sensor_msgs/msg/JointState``."""
+    d = _Decoder(data)
+    stamp = d.time_ns()
+    d.skip_string()  # frame_id
+    name = d.strings()
+    return stamp, name, d.doubles(), d.doubles(), d.doubles()
+
+
+def read_trajectory(
+    data: bytes | memoryview,
+) -> tuple[int, list[tuple[int, tuple[float, ...], tuple[float, ...], tuple[float, ...]]]]:
+    """``(stamp_ns, [(time_from_start_ns, positions, velocities, accelerations), ...])`` of a serialized
+    ``trajectory_msgs/msg/JointTrajectory`` (the joint names are not returned)."""
+    d = _Decoder(data)
+    stamp = d.time_ns()
+    d.skip_string()  # frame_id
+    d.strings()  # joint_names
+    points = []
+    for _ in range(d.u32()):
+        positions, velocities, accelerations = d.doubles(), d.doubles(), d.doubles()
+        d.doubles()  # effort
+        points.append((d.time_ns(), positions, velocities, accelerations))
+    return stamp, points
