@@ -242,7 +242,8 @@ def _stalled_answers(start_node, ros_node, state_depth: int) -> tuple[set[int], 
         time.sleep(0.2)  # the reference's setpoints and the states reach (the buffers of) the stopped process
     finally:
         controller.signal(signal.SIGCONT)
-    time.sleep(0.5)
+    # a state the stopped process could not take waits for the writer's next heartbeat (Fast DDS: up to 3 s)
+    wait_until(lambda: _last_k(commands) >= BACKLOG, 5)
     state(BACKLOG + 1)
     assert wait_until(lambda: _last_k(commands) == BACKLOG + 1, 10), controller.log()
     for proc in (controller, reference):
