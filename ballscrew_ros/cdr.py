@@ -5,7 +5,7 @@ rclpy converts every typed message between C and Python objects on publish and t
 with serialized bytes 8,100–9,000 (``benchmarks/dds_floor.py`` prints both). The nodes therefore publish and
 take the hot-path topics raw (``publish(bytes)``, ``create_subscription(..., raw=True)``) through this module:
 
-* :class:`JointStateWriter` / :class:`TrajectoryPointWriter` keep one encoded message and patch the stamp and
+* :class:`JointStateWriter` / :class:`TrajectoryWriter` keep one encoded message and patch the stamp and
   the values in place (``struct.pack_into``); the bytes have ``rclpy.serialization.serialize_message``'s layout
   with zeroed alignment padding, and rclpy reads them back as the same message (tested).
 * :func:`read_joint_state` / :func:`read_trajectory` decode any message of the type (any names, any lengths);
@@ -135,28 +135,35 @@ def encode_trajectory_point(
     stamp_ns: int, joint: str, position: float, velocity: float, acceleration: float
 ) -> bytes:
     """``trajectory_msgs/msg/JointTrajectory`` with one joint and one point (time_from_start 0) as CDR bytes."""
-    return TrajectoryPointWriter(joint).write(stamp_ns, position, velocity, acceleration)
+    return TrajectoryWriter(joint, 1, 0).write(stamp_ns, [(position, velocity, acceleration)])
 
 
-class TrajectoryPointWriter:
-    """The one-point ``JointTrajectory`` of the ``reference`` topic, re-filled in place per sample."""
+class TrajectoryWriter:
+    """A ``JointTrajectory`` of one joint and ``n`` points ``period_ns`` apart (time_from_start i·period; the
+    setpoints of n consecutive samples), re-filled in place: ``write(stamp_ns, [(θ, θ̇, θ̈), ...])``."""
 
-    def __init__(self, joint: str) -> None:
+    def __init__(self, joint: str, n: int, period_ns: int) -> None:
         e = _Encoder()
         e.time(0, 0)
         e.string("")  # header.frame_id
         e.strings([joint])
-        e.u32(1)  # one point
-        self._at = (e.doubles([0.0]), e.doubles([0.0]), e.doubles([0.0]))
-        e.doubles([])  # effort
-        e.time(0, 0)  # time_from_start
+        e.u32(n)
+        self._at: list[tuple[int, int, int]] = []
+        for i in range(n):
+            self._at.append((e.doubles([0.0]), e.doubles([0.0]), e.doubles([0.0])))
+            e.doubles([])  # effort
+            e.time(*divmod(i * period_ns, 1_000_000_000))  # time_from_start
         self._buf = e.buf
+        self.n = n
 
-    def write(self, stamp_ns: int, position: float, velocity: float, acceleration: float) -> bytes:
+    def write(self, stamp_ns: int, points: Sequence[tuple[float, float, float]]) -> bytes:
         buf = self._buf
         _TIME.pack_into(buf, 4, *divmod(stamp_ns, 1_000_000_000))
-        for at, v in zip(self._at, (position, velocity, acceleration), strict=True):
-            _F64.pack_into(buf, at, v)
+        pack = _F64.pack_into
+        for (a_p, a_v, a_a), (p, v, a) in zip(self._at, points, strict=True):
+            pack(buf, a_p, p)
+            pack(buf, a_v, v)
+            pack(buf, a_a, a)
         return bytes(buf)
 
 
@@ -250,3 +257,9 @@ def read_trajectory(
         d.doubles()  # effort
         points.append((d.time_ns(), positions, velocities, accelerations))
     return stamp, points
+
+
+def trajectory_stamps(data: bytes | memoryview) -> list[int]:
+    """The sample time of each point of a serialized ``JointTrajectory``: stamp + time_from_start."""
+    stamp, points = read_trajectory(data)
+    return [stamp + p[0] for p in points]

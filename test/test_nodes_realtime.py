@@ -215,12 +215,16 @@ def test_realtime_step_is_the_offline_simulation_with_the_measured_timing(start_
     )
     n = round(STEP_DURATION * 1000)
     assert states.wait_for(n + 1, 10), (len(states), stats)
-    ref_by_stamp = {(m.header.stamp.sec, m.header.stamp.nanosec): m.points[0].positions[0] for m in refs.messages}
+    ref_by_stamp = {  # the reference comes in chunks: point i is for the sample stamp + time_from_start
+        stamp_ns(m) + p.time_from_start.sec * 10**9 + p.time_from_start.nanosec: p.positions[0]
+        for m in refs.messages
+        for p in m.points
+    }
     t, e = [], []
     for m in states.messages:
-        key = (m.header.stamp.sec, m.header.stamp.nanosec)
+        key = stamp_ns(m)
         if key in ref_by_stamp:
-            t.append(key[0] + key[1] * 1e-9)
+            t.append(key * 1e-9)
             e.append((m.position[0] - ref_by_stamp[key]) * l_p)
     t, e = np.array(t), np.array(e)
     assert len(t) == n + 1, (len(t), stats)  # the gates: every state and every setpoint was received

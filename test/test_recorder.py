@@ -205,7 +205,12 @@ def test_real_lockstep_graph_is_recorded_whole(start_node, ros_node, tmp_path: P
     run = load(bag)
     np.testing.assert_array_equal(run.stamps_ns, np.arange(n + 1) * T_NS)  # every sample, once, from t = 0
     counts = run.message_counts
-    assert counts["/torque_command"] >= n and counts["/controller_state"] >= n and counts["/reference"] >= n + 1
+    assert counts["/torque_command"] >= n and counts["/controller_state"] >= n
+    # the reference comes in chunks of 50 setpoints, one point per sample, and every sample's point is there
+    assert math.ceil((n + 1) / 50) <= counts["/reference"] <= math.ceil((n + 1) / 50) + 2, counts
+    ref = run.recorder_stats["topics"]["/reference"]
+    assert ref["missing"] == 0 and ref["first_stamp_ns"] == 0 and ref["last_stamp_ns"] >= n * T_NS, ref
+    assert np.isfinite(run.theta_r).all()
     offline = sim.run("csmc", Step(amplitude_mm=1.0), duration)
     np.testing.assert_array_equal(run.theta[:n], offline.theta)
     np.testing.assert_array_equal(run.u[:n], offline.torque)

@@ -77,7 +77,9 @@ def write_run(
     with BagWriter(path, compress=compress, chunk_bytes=chunk_bytes, threaded=False) as w:
         specs = [JOINT_STATES, REFERENCE, TORQUE_COMMAND] + ([CONTROLLER_STATE] if ctl else [])
         h = {
-            s.name: w.add_topic(resolve_topic(s.name, namespace), s.msgtype, qos=s.qos(), stamped=True)
+            s.name: w.add_topic(
+                resolve_topic(s.name, namespace), s.msgtype, qos=s.qos(), stamped=True, trajectory=s.trajectory
+            )
             for s in specs
         }
         if description is not None:

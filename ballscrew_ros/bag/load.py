@@ -237,10 +237,13 @@ def load(path: str | Path, namespace: str | None = None) -> Run:
                 msg: Any = reader.deserialize(raw, conn.msgtype)
                 if kind == "js":
                     js[_stamp(msg.header)] = (_first(msg.position), _first(msg.velocity), _first(msg.effort))
-                elif kind == "ref":
-                    point = msg.points[0] if len(msg.points) else None
-                    if point is not None:
-                        ref[_stamp(msg.header)] = (
+                elif kind == "ref":  # one point per sample: stamp + time_from_start
+                    t0 = _stamp(msg.header)
+                    for point in msg.points:
+                        offset = int(point.time_from_start.sec) * 1_000_000_000 + int(
+                            point.time_from_start.nanosec
+                        )
+                        ref[t0 + offset] = (
                             _first(point.positions),
                             _first(point.velocities),
                             _first(point.accelerations),
@@ -290,6 +293,10 @@ def load(path: str | Path, namespace: str | None = None) -> Run:
         message_counts=counts,
         recorder_stats=json.loads(stats) if stats else None,
     )
+
+
+def _duration_ns(d: Any) -> int:
+    return int(d.sec) * 1_000_000_000 + int(d.nanosec)
 
 
 def _first(values: Any) -> float:

@@ -32,6 +32,7 @@ RECOVERED_KEY = "ballscrew_ros.recovered"
 """``custom_data`` key of a recovered bag: where it came from and what was saved."""
 
 _STAMPED = {spec.name for spec in CONTRACT if spec.stamped}
+_TRAJECTORY = {spec.name for spec in CONTRACT if spec.trajectory}
 
 
 @dataclass(slots=True)
@@ -163,6 +164,7 @@ def recover(path: str | Path, output: str | Path | None = None, *, force: bool =
                 schema.name,
                 qos=qos[0] if qos else None,
                 stamped=relative(channel.topic) in _STAMPED,
+                trajectory=relative(channel.topic) in _TRAJECTORY,
                 msgdef=msgdef,
                 rihs01=store.hash_rihs01(schema.name),
             )

@@ -21,6 +21,7 @@ class TopicSpec:
     transient_local: bool = False
     depth: int = 1000
     stamped: bool = True  # the CDR payload starts with a builtin_interfaces/Time (Header.stamp or Clock.clock)
+    trajectory: bool = False  # a JointTrajectory of one point per sample: its points' times are the stamps
 
     def qos(self) -> Qos:
         """The rosbags QoS record written to the bag metadata (what the publisher is expected to offer)."""
@@ -39,7 +40,7 @@ class TopicSpec:
 
 
 JOINT_STATES = TopicSpec("joint_states", "sensor_msgs/msg/JointState")
-REFERENCE = TopicSpec("reference", "trajectory_msgs/msg/JointTrajectory")
+REFERENCE = TopicSpec("reference", "trajectory_msgs/msg/JointTrajectory", trajectory=True)
 TORQUE_COMMAND = TopicSpec("torque_command", "sensor_msgs/msg/JointState")
 CONTROLLER_STATE = TopicSpec("controller_state", "sensor_msgs/msg/JointState")
 # Reliable like the other streams (the plant's /clock is); the recorder falls back to best effort when a clock

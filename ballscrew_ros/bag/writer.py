@@ -30,6 +30,8 @@ from rosbags.rosbag2.storage_mcap import McapWriter
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
 
+from ballscrew_ros.cdr import trajectory_stamps
+
 ROSBAG2_VERSION = 9
 """rosbag2 metadata version written: Jazzy's (8 is Iron's; Jazzy reads both)."""
 
@@ -78,13 +80,21 @@ class TopicStats:
 class StampCounter:
     """Counts the k·T stamps of one topic and finds the gaps (messages published but never received)."""
 
-    def __init__(self, topic: str, period_ns: int | None = None) -> None:
+    def __init__(self, topic: str, period_ns: int | None = None, trajectory: bool = False) -> None:
         self.topic = topic
         self.period_ns = period_ns
+        self.trajectory = trajectory
         self.stamps: list[int] = []
 
     def add(self, stamp_ns: int) -> None:
         self.stamps.append(stamp_ns)
+
+    def add_message(self, data: bytes | memoryview) -> None:
+        """The stamp of a message, or of each point of a trajectory (stamp + time_from_start)."""
+        if self.trajectory:
+            self.stamps += trajectory_stamps(bytes(data))
+        else:
+            self.stamps.append(cdr_stamp_ns(data))
 
     def stats(self, received: int) -> TopicStats:
         out = TopicStats(self.topic, received=received)
@@ -229,11 +239,13 @@ class BagWriter:
         *,
         qos: Qos | None = None,
         stamped: bool = False,
+        trajectory: bool = False,
         period_ns: int | None = None,
         msgdef: str | None = None,
         rihs01: str | None = None,
     ) -> int:
-        """Register ``topic`` of ``msgtype``; returns the handle for :meth:`put`. ``stamped``: count k·T gaps."""
+        """Register ``topic`` of ``msgtype``; returns the handle for :meth:`put`. ``stamped``: count k·T gaps;
+        ``trajectory``: of the messages' points (a JointTrajectory of one point per sample)."""
         if msgdef is None:
             store = typestore()
             if msgtype not in store.fielddefs:
@@ -248,7 +260,7 @@ class BagWriter:
                 offered_qos_profiles=[qos] if qos is not None else [],
             )
             self._connections.append(connection)
-            self._counters.append(StampCounter(topic, period_ns) if stamped else None)
+            self._counters.append(StampCounter(topic, period_ns, trajectory) if stamped else None)
             self._received.append(0)
             return len(self._connections) - 1
 
@@ -284,7 +296,7 @@ class BagWriter:
         self._bytes += len(data)
         counter = self._counters[handle]
         if counter is not None:
-            counter.add(cdr_stamp_ns(data))
+            counter.add_message(data)
 
     def _maybe_close_chunk(self) -> None:
         now = time.monotonic()

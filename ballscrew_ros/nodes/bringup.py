@@ -177,8 +177,10 @@ class Monitor:
             self.executor.spin_once(timeout_sec=0.05)
 
     def _on_ref(self, msg: Any) -> None:
-        if msg.points:
-            self._match(self._ns(msg.header.stamp), theta_r=msg.points[0].positions[0])
+        t0 = self._ns(msg.header.stamp)
+        for point in msg.points:  # one point per sample: stamp + time_from_start
+            if len(point.positions):
+                self._match(t0 + self._ns(point.time_from_start), theta_r=point.positions[0])
 
     def _on_state(self, msg: Any) -> None:
         self.samples += 1

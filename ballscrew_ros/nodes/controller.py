@@ -271,15 +271,13 @@ class ControllerNode(Node):
             stamp, points = read_trajectory(data)
         except CdrError as exc:
             return self._malformed("reference", str(exc))
-        if not points:
-            return
-        _, positions, velocities, accelerations = points[0]
-        if not (positions and velocities and accelerations):
-            return self._malformed("reference", "a point without position, velocity and acceleration")
-        k = sample_index(stamp, self.T_ns)
-        if k <= self.last_k and k != 0:
-            return  # already used (a restart's setpoints start again at 0)
-        self.refs[k] = ReferenceSample(positions[0], velocities[0], accelerations[0])
+        for offset, positions, velocities, accelerations in points:  # point i: sample stamp + time_from_start
+            if not (positions and velocities and accelerations):
+                return self._malformed("reference", "a point without position, velocity and acceleration")
+            k = sample_index(stamp + offset, self.T_ns)
+            if k <= self.last_k and k != 0:
+                continue  # already used (a restart's setpoints start again at 0)
+            self.refs[k] = ReferenceSample(positions[0], velocities[0], accelerations[0])
         if self.pending:
             self._drain()
 

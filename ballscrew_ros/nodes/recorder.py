@@ -218,7 +218,9 @@ class RecorderNode(Node):
         if self._best_effort_only(topic):
             qos.reliability = ReliabilityPolicy.BEST_EFFORT
         if handle is None:
-            handle = self.writer.add_topic(topic, spec.msgtype, qos=spec.qos(), stamped=spec.stamped)
+            handle = self.writer.add_topic(
+                topic, spec.msgtype, qos=spec.qos(), stamped=spec.stamped, trajectory=spec.trajectory
+            )
         put = self.writer.put
         received = self._received
         log_time = self._log_time(spec)

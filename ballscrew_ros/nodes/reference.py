@@ -1,11 +1,14 @@
-"""``reference`` node: streams θ_r, θ̇_r, θ̈_r (:mod:`ballscrew_ros.reference`) on ``reference``, one per sample.
+"""``reference`` node: streams θ_r, θ̇_r, θ̈_r (:mod:`ballscrew_ros.reference`) on ``reference``, a point a sample.
 
-Synchronisation (deterministic in both plant modes): the node follows ``joint_states``; on state k it publishes
-the setpoints of every sample up to k + ``lookahead`` not yet sent, each stamped with its sample time t_j = j·T.
-The controller pairs state k with the setpoint stamped t_k, so it always uses exactly the sample-k reference;
+Synchronisation (deterministic in both plant modes): the node follows ``joint_states``; on state k, once the
+setpoints sent reach no further than k + ``lookahead``, it publishes the next ``chunk`` of them (default 50) as
+one JointTrajectory: ``header.stamp`` = t_j of its first point, point i = sample j + i (``time_from_start`` =
+i·T). The controller pairs state k with the point for t_k, so it always uses exactly the sample-k reference;
 with ``lookahead`` ≥ 1 (default) that setpoint is already there when state k arrives, which keeps the reference
-hop out of the state → command latency. A state stamp going backwards (the plant restarted) starts the stream
-again from that sample. Changing the reference parameters at run time takes effect for the samples not yet sent.
+hop out of the state → command latency, and one delivery per chunk instead of per sample takes it off the
+controller's loop. A state stamp going backwards (the plant restarted) or repeated (a lockstep resend) starts
+the stream again from that sample. Changing the reference parameters at run time takes effect for the samples
+not yet sent (at most ``chunk`` + ``lookahead`` samples later).
 ``wait_for_subscribers``: listen on ``joint_states`` only once ``reference`` has that many matched subscribers
 (the controller, a recorder), so the plant's start gate covers this hop too.
 """
@@ -24,7 +27,7 @@ from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
 from ballscrew_ros import __version__
-from ballscrew_ros.cdr import CdrError, TrajectoryPointWriter, stamp_ns
+from ballscrew_ros.cdr import CdrError, TrajectoryWriter, stamp_ns
 from ballscrew_ros.nodes.common import (
     JOINT,
     LATCHED_QOS,
@@ -42,6 +45,10 @@ from ballscrew_ros.nodes.common import (
 )
 from ballscrew_ros.reference import REFERENCES, Reference, make_reference
 
+CHUNK = 50
+"""Default setpoints per ``reference`` message: one delivery every 50 ms instead of one per sample (each
+delivery costs the controller ≈ 30 µs of rclpy time; README "Benchmarks")."""
+
 PARAMS = (
     Param("type", "step", "reference shape", choices=tuple(REFERENCES)),
     Param("amplitude_mm", 1.0, "amplitude in mm of table travel", lo=-1000.0, hi=1000.0),
@@ -50,6 +57,14 @@ PARAMS = (
     Param("start_time", 0.0, "time the step / sine starts (s)", lo=0.0, hi=1e6),
     Param("rate_hz", 1000.0, "control rate (Hz); must equal the plant's", lo=1.0, hi=100_000.0, read_only=True),
     Param("lookahead", 1, "samples sent ahead of the latest state", lo=0, hi=1000, read_only=True),
+    Param(
+        "chunk",
+        CHUNK,
+        "setpoints per reference message (a JointTrajectory of that many points, one per sample)",
+        lo=1,
+        hi=1000,
+        read_only=True,
+    ),
     Param("qos", "reliable", "reliability of the 1 kHz streams", choices=QOS_CHOICES, read_only=True),
     Param(
         "wait_for_subscribers",
@@ -88,7 +103,8 @@ class ReferenceNode(Node):
         self.T = 1.0 / self.p["rate_hz"]
         self.lookahead = self.p["lookahead"]
         self.next_k: int | None = None  # first sample not yet published
-        self.writer = TrajectoryPointWriter(JOINT)  # raw CDR, re-filled in place for every sample
+        self.last_state: int | None = None  # newest joint_states sample seen
+        self.writers: dict[int, TrajectoryWriter] = {}  # raw CDR by point count, re-filled in place
         self.qos = stream_qos(self.p["qos"])
         self.pub = self.create_publisher(JointTrajectory, "reference", self.qos)
         self.pub_desc = self.create_publisher(String, "run_description", LATCHED_QOS)
@@ -126,16 +142,21 @@ class ReferenceNode(Node):
         except CdrError:
             return  # not a stamped message: nothing to follow
         last = k + self.lookahead
-        if self.next_k is None or k < self.next_k - 1 - self.lookahead:
+        if self.next_k is None or self.last_state is None or k < self.last_state:
             self.next_k = k  # first state, or the plant was restarted from an earlier time
-        elif self.next_k > last:  # a repeated state (lockstep resend): the setpoints may have been lost, resend
+        elif k == self.last_state:  # a repeated state (lockstep resend): the setpoints may have been lost, resend
             self.next_k = k
-        write, publish, sample, T_ns, T = self.writer.write, self.pub.publish, self.ref.sample, self.T_ns, self.T
-        while self.next_k <= last:
-            j = self.next_k
-            theta, omega, alpha = sample(j * T)
-            publish(write(j * T_ns, theta, omega, alpha))
-            self.next_k = j + 1
+        self.last_state = k
+        if self.next_k > last:
+            return
+        # one message for the next ``chunk`` samples (at least up to ``last``)
+        j, n = self.next_k, max(self.p["chunk"], last - self.next_k + 1)
+        writer = self.writers.get(n)
+        if writer is None:
+            writer = self.writers[n] = TrajectoryWriter(JOINT, n, self.T_ns)
+        sample, T = self.ref.sample, self.T
+        self.pub.publish(writer.write(j * self.T_ns, [tuple(sample((j + i) * T)) for i in range(n)]))
+        self.next_k = j + n
 
 
 def main(args: list[str] | None = None) -> int:
