@@ -32,6 +32,22 @@ GRANT_HINT = (
 
 _MCL_CURRENT, _MCL_FUTURE = 1, 2
 
+PRIORITY_ENV = "BALLSCREW_THREAD_PRIORITY"
+
+
+def default_priority() -> int:
+    """The loop nodes' default ``thread_priority``: 50 (ros2_control's), or ``$BALLSCREW_THREAD_PRIORITY``. A
+    supervisor that runs lockstep graphs (report, bringup --mode lockstep, the test suite) sets it to 0: a lockstep
+    graph is a flat-out ping-pong, and there rclpy's EventsExecutor was seen busy-looping inside
+    ``spin_until_future_complete`` (C++, GIL held) — harmless at normal priority, while under SCHED_FIFO two such
+    threads took both cores of this 2-core machine for minutes."""
+    value = os.environ.get(PRIORITY_ENV, "50")
+    try:
+        return int(value)
+    except ValueError:
+        raise ValueError(f"{PRIORITY_ENV} must be an integer 0-99, got {value!r}") from None
+
+
 NORMAL_THREADS = ("dds.asyn",)
 """Name prefixes of threads kept at normal priority: Fast DDS's asynchronous writer thread (resends and
 late-joiner data; publishing itself is synchronous in Jazzy) can busy-loop on a writer mutex it fails to take
@@ -146,89 +162,6 @@ def apply(policy: Policy, exclude: Sequence[int] = ()) -> Applied:
     if problems:
         out.warning = "; ".join(problems) + "; " + GRANT_HINT
     return out
-
-
-class SpinGuard:
-    """Never let a SCHED_FIFO thread of this process spin: a watchdog thread, one priority level above the
-    process's, checks every ``period`` s how much CPU each thread used over the last ``window`` s; a SCHED_FIFO
-    thread above ``limit`` of a core (a loop here uses < 30 %) puts every thread of the process back on the
-    normal policy, and ``on_trip(message)`` is called once. A spinning SCHED_FIFO thread would otherwise take its
-    core from everything at normal priority (the kernel's RT throttling leaves them 5 %); seen here once in a
-    2-core lockstep test, with the whole machine stalled for minutes."""
-
-    def __init__(
-        self,
-        priority: int,
-        on_trip: Any,
-        period: float = 0.25,
-        window: float = 2.0,
-        limit: float = 0.9,
-    ) -> None:
-        import threading
-
-        self.priority = min(99, priority + 1)
-        self.on_trip = on_trip
-        self.period, self.window, self.limit = period, window, limit
-        self.tripped = ""
-        self._stop = threading.Event()
-        self._tick = os.sysconf("SC_CLK_TCK")
-        self._thread = threading.Thread(target=self._run, name="spin-guard", daemon=True)
-        self._thread.start()
-
-    def _cpu(self) -> dict[int, float]:
-        out = {}
-        for tid in thread_ids():
-            try:
-                with open(f"/proc/self/task/{tid}/stat") as f:
-                    fields = f.read().rsplit(")", 1)[1].split()
-            except OSError:
-                continue
-            out[tid] = (int(fields[11]) + int(fields[12])) / self._tick
-        return out
-
-    def _run(self) -> None:
-        import collections
-
-        own = threading_native_id()
-        with contextlib.suppress(PermissionError):
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.priority))
-        history: collections.deque[tuple[float, dict[int, float]]] = collections.deque()
-        while not self._stop.wait(self.period):
-            now = time.monotonic()
-            history.append((now, self._cpu()))
-            while now - history[0][0] > self.window + 1e-3:
-                history.popleft()
-            t0, first = history[0]
-            if now - t0 < self.window - self.period / 2:
-                continue
-            last = history[-1][1]
-            for tid, cpu in last.items():
-                used = (cpu - first.get(tid, cpu)) / (now - t0)
-                if tid == own or used < self.limit:
-                    continue
-                try:
-                    if os.sched_getscheduler(tid) != os.SCHED_FIFO:
-                        continue
-                except ProcessLookupError:
-                    continue
-                name = thread_name(tid)
-                apply(Policy(priority=0), exclude=[own])
-                self.tripped = (
-                    f"thread {tid} ({name}) used {100 * used:.0f} % of a core for {now - t0:.1f} s under "
-                    "SCHED_FIFO: every thread of the process is back on normal scheduling"
-                )
-                self.on_trip(self.tripped)
-                return
-
-    def close(self) -> None:
-        self._stop.set()
-        self._thread.join(timeout=2.0)
-
-
-def threading_native_id() -> int:
-    import threading
-
-    return threading.get_native_id()
 
 
 def normal_scheduling() -> None:

@@ -5,13 +5,14 @@
 
 No physics, no control law: the pinger (this process) publishes a ``sensor_msgs/JointState`` on a 1 kHz
 wall-clock schedule from a dedicated thread that sleeps to each deadline (as the realtime plant does), the echo
-process (EventsExecutor, as every node) answers each with a ``JointState`` of the same stamp. Both processes put
-every thread (DDS threads included) on ``SCHED_FIFO`` at ``--priority`` once their node exists, as the loop
-nodes do with ``thread_priority`` (:func:`ballscrew_ros.realtime.apply`; 0 = normal scheduling; refused without
-CAP_SYS_NICE, then printed). The figures are what any Python rclpy loop on this machine can do at best: wake-up
-lateness against the schedule, round trip publish → answer received, and how many periods are missed (the
-answer arrives after the next deadline, or never), as the plant counts them. ``benchmarks/loop.py`` runs
-:func:`measure` right after each of its realtime runs, at the same priority and load, to compare.
+process (EventsExecutor, as every node) answers each with a ``JointState`` of the same stamp, serialized by hand
+and published / taken raw as the nodes do (:mod:`ballscrew_ros.cdr`), or typed with ``--typed``. Both processes
+put every thread on ``SCHED_FIFO`` at ``--priority`` once their node exists, as the loop nodes do with
+``thread_priority`` (:func:`ballscrew_ros.realtime.apply`; 0 = normal scheduling; refused without CAP_SYS_NICE,
+then printed). The figures are what any Python rclpy loop on this machine can do at best: wake-up lateness
+against the schedule, round trip publish → answer received, and how many periods are missed (the answer arrives
+after the next deadline, or never), as the plant counts them. ``benchmarks/loop.py`` runs :func:`measure` right
+after each of its realtime runs, at the same priority and load, to compare.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
-from ballscrew_ros import realtime
+from ballscrew_ros import cdr, realtime
 
 
 def _applied(a: realtime.Applied) -> dict[str, Any]:
@@ -44,7 +45,7 @@ def _normal_scheduling_all() -> None:
             os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
 
 
-def echo(qos_name: str, priority: int) -> int:
+def echo(qos_name: str, priority: int, typed: bool = False) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from sensor_msgs.msg import JointState
@@ -55,14 +56,22 @@ def echo(qos_name: str, priority: int) -> int:
     node = rclpy.create_node("floor_echo")
     qos = stream_qos(qos_name)
     pub = node.create_publisher(JointState, "floor_pong", qos)
-    out = JointState(name=["screw"], effort=[0.0])
+    if typed:
+        out = JointState(name=["screw"], effort=[0.0])
 
-    def on_ping(msg: JointState) -> None:
-        out.header.stamp = msg.header.stamp
-        out.effort[0] = msg.position[0]
-        pub.publish(out)
+        def on_ping(msg: JointState) -> None:
+            out.header.stamp = msg.header.stamp
+            out.effort[0] = msg.position[0]
+            pub.publish(out)
 
-    node.create_subscription(JointState, "floor_ping", on_ping, qos)
+    else:  # as the nodes do: raw CDR in and out (ballscrew_ros.cdr)
+        writer = cdr.JointStateWriter(["screw"], n_effort=1)
+
+        def on_ping(data: bytes) -> None:  # type: ignore[misc]
+            stamp, _, position, _, _ = cdr.read_joint_state(data)
+            pub.publish(writer.write(stamp, effort=position))
+
+    node.create_subscription(JointState, "floor_ping", on_ping, qos, raw=not typed)
     executor = make_executor()
     executor.add_node(node)
     applied = realtime.apply(realtime.Policy(priority=priority))
@@ -75,7 +84,7 @@ def echo(qos_name: str, priority: int) -> int:
     return 0
 
 
-def ping(duration: float, qos_name: str, priority: int = 50) -> dict[str, Any]:
+def ping(duration: float, qos_name: str, priority: int = 50, typed: bool = False) -> dict[str, Any]:
     """The pinger's side (an echo process must be running): figures of ``duration`` s of 1 kHz ping-pong.
 
     Own rclpy context, shut down at the end; this process's threads get ``priority`` for the run and go back to
@@ -99,12 +108,17 @@ def ping(duration: float, qos_name: str, priority: int = 50) -> dict[str, Any]:
         sent = np.zeros(n, dtype=np.int64)
         recv = np.zeros(n, dtype=np.int64)
 
-        def on_pong(msg: JointState) -> None:
-            k = msg.header.stamp.sec * 1000 + msg.header.stamp.nanosec // 1_000_000
+        def on_pong(msg: Any) -> None:
+            stamp = (
+                cdr.stamp_ns(msg)
+                if isinstance(msg, bytes)
+                else msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+            )
+            k = stamp // 1_000_000
             if 0 <= k < n and not recv[k]:
                 recv[k] = time.perf_counter_ns()
 
-        node.create_subscription(JointState, "floor_pong", on_pong, qos)
+        node.create_subscription(JointState, "floor_pong", on_pong, qos, raw=not typed)
         executor.add_node(node)
         applied = realtime.apply(realtime.Policy(priority=priority))  # DDS threads exist: they get it too
         spinning.set()
@@ -122,6 +136,7 @@ def ping(duration: float, qos_name: str, priority: int = 50) -> dict[str, Any]:
             time.sleep(0.05)
         time.sleep(0.5)
         msg = JointState(name=["screw"], position=[0.0])
+        writer = cdr.JointStateWriter(["screw"], n_position=1)
         late = np.zeros(n, dtype=np.int64)
         gc_watch.count, gc_watch.longest_ns = [0, 0, 0], [0, 0, 0]  # the collections of the loop only
         origin = time.perf_counter_ns() + 1_000_000
@@ -132,10 +147,15 @@ def ping(duration: float, qos_name: str, priority: int = 50) -> dict[str, Any]:
                 time.sleep((due - now) * 1e-9)
             now = time.perf_counter_ns()
             late[k] = now - due
-            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * 1_000_000, 1_000_000_000)
-            msg.position[0] = float(k)
-            sent[k] = time.perf_counter_ns()
-            pub.publish(msg)
+            if typed:
+                msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * 1_000_000, 1_000_000_000)
+                msg.position[0] = float(k)
+                sent[k] = time.perf_counter_ns()
+                pub.publish(msg)
+            else:
+                data = writer.write(k * 1_000_000, position=(float(k),))
+                sent[k] = time.perf_counter_ns()
+                pub.publish(data)
         time.sleep(0.3)
         gc = gc_watch.stats()
     finally:
@@ -174,7 +194,9 @@ def ping(duration: float, qos_name: str, priority: int = 50) -> dict[str, Any]:
     }
 
 
-def measure(duration: float, qos_name: str = "reliable", priority: int = 50) -> dict[str, Any]:
+def measure(
+    duration: float, qos_name: str = "reliable", priority: int = 50, typed: bool = False
+) -> dict[str, Any]:
     """One floor run: start the echo process, ping it for ``duration`` s, stop it. The figures of :func:`ping`,
     with ``echo_applied`` (the echo's scheduling) added.
 
@@ -183,9 +205,10 @@ def measure(duration: float, qos_name: str = "reliable", priority: int = 50) -> 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
     cmd = [sys.executable, os.path.abspath(__file__), "--echo", "--qos", qos_name, "--priority", str(priority)]
+    cmd += ["--typed"] if typed else []
     child = subprocess.Popen(cmd, env=os.environ.copy(), stdout=subprocess.PIPE, text=True)
     try:
-        r = ping(duration, qos_name, priority)
+        r = ping(duration, qos_name, priority, typed)
     finally:
         child.terminate()
         try:
@@ -228,15 +251,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--priority", type=int, default=50, help="SCHED_FIFO priority of both processes (1-99); 0 = normal"
     )
+    ap.add_argument(
+        "--typed", action="store_true", help="typed messages (rclpy conversions) instead of the nodes' raw CDR"
+    )
     ap.add_argument("--echo", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     realtime.Policy(priority=args.priority)  # validates the range
     if args.echo:
-        return echo(args.qos, args.priority)
+        return echo(args.qos, args.priority, args.typed)
     before = os.getloadavg()[0]
-    r = measure(args.duration, args.qos, args.priority)
+    r = measure(args.duration, args.qos, args.priority, args.typed)
     print(
-        f"bare rclpy ping-pong at 1 kHz, {args.duration:g} s, qos {args.qos}, priority {args.priority}, "
+        f"bare rclpy ping-pong at 1 kHz, {'typed' if args.typed else 'raw CDR'}, {args.duration:g} s, "
+        f"qos {args.qos}, priority {args.priority}, "
         f"{os.cpu_count()} cores (load {before:.2f} before, {os.getloadavg()[0]:.2f} after)"
     )
     print("\n".join(report(r)))

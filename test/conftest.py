@@ -24,6 +24,7 @@ from typing import Any
 
 import pytest
 
+from ballscrew_ros import realtime
 from ballscrew_ros.cli.ros_graph import claim_domain
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -32,6 +33,9 @@ PYTHON = sys.executable
 
 @pytest.fixture
 def ros_domain(monkeypatch: pytest.MonkeyPatch) -> Iterator[int]:
+    # the suite's graphs (many lockstep ones, several at once on 2 cores) run at normal priority; the real-time
+    # policy is tested with explicit priorities (test_realtime.py), see realtime.default_priority
+    monkeypatch.setenv(realtime.PRIORITY_ENV, "0")
     domain, lock = claim_domain()
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -140,15 +144,9 @@ def ros_node(ros_domain: int) -> Iterator[Any]:
 
     thread = threading.Thread(target=spin, daemon=True)
     thread.start()
-    # the test observes the graph like its recorder: at the nodes' default SCHED_FIFO priority, or a lockstep
-    # graph (SCHED_FIFO, > 3,000 steps/s) runs more than the writers' 1,000-sample history ahead of it
-    from ballscrew_ros import realtime
-
-    realtime.apply(realtime.Policy(priority=50))
     try:
         yield node
     finally:
-        realtime.apply(realtime.Policy(priority=0))
         stop.set()
         thread.join(5)
         executor.shutdown(timeout_sec=1.0)

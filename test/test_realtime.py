@@ -67,27 +67,6 @@ def test_apply_without_permission_warns_and_stays_normal() -> None:
     assert "refused" in out["warning"] and "limits.conf" in out["warning"] and "sys_nice" in out["warning"]
 
 
-SPIN = """
-    import json, time
-    from ballscrew_ros import realtime
-    realtime.apply(realtime.Policy(priority=30))
-    trips = []
-    guard = realtime.SpinGuard(30, trips.append, period=0.05, window=0.3)
-    t0 = time.monotonic()
-    while not trips and time.monotonic() - t0 < 5:  # a SCHED_FIFO thread that spins
-        pass
-    print(json.dumps({"after_s": time.monotonic() - t0, "trip": trips, "policies":
-                      sorted(set(map(tuple, realtime.thread_policies().values())))}))
-"""
-
-
-def test_spin_guard_puts_a_spinning_process_back_on_normal_scheduling() -> None:
-    out = json.loads(_run(SPIN).stdout)
-    assert len(out["trip"]) == 1 and "SCHED_FIFO" in out["trip"][0] and "% of a core" in out["trip"][0]
-    assert out["after_s"] < 2.0
-    assert ["SCHED_OTHER", 0] in out["policies"] and ["SCHED_FIFO", 30] not in out["policies"]
-
-
 def _policies_when_up(proc: NodeProcess, pattern: str, timeout: float = 60.0) -> dict[int, tuple[str, int]]:
     """The node's thread policies once its log matches ``pattern``; Fast DDS's asynchronous writer thread
     (``realtime.NORMAL_THREADS``) must be at normal priority, and is left out of the result."""
@@ -120,9 +99,6 @@ def test_every_thread_of_a_loop_node_runs_sched_fifo(start_node, ros_node, execu
     proc = start_node(executable, *ros_args(thread_priority=37, **params))
     policies = _policies_when_up(proc, f"{executable}: SCHED_FIFO priority 37 on \\d+ threads")
     assert len(policies) > 5  # the Python thread and the DDS threads
-    guard = [t for t, p in policies.items() if p == ("SCHED_FIFO", 38)]  # the spin guard, one level above
-    assert len(guard) == 1, policies
-    del policies[guard[0]]
     assert set(policies.values()) == {("SCHED_FIFO", 37)}, policies
     assert proc.log().count("refused") == 0
     if executable != "relay":  # the relay describes no run
@@ -171,7 +147,7 @@ def test_recorder_receives_sched_fifo_and_writes_at_normal_priority(start_node, 
     policies = _policies_when_up(proc, r"disk writer thread \d+ at normal priority")
     writer = int(re.search(r"disk writer thread (\d+)", proc.log()).group(1))
     assert policies.pop(writer) == ("SCHED_OTHER", 0)
-    assert sorted(set(policies.values())) == [("SCHED_FIFO", 41), ("SCHED_FIFO", 42)], policies  # 42: spin guard
+    assert set(policies.values()) == {("SCHED_FIFO", 41)}, policies
     assert proc.stop() == 0
 
 

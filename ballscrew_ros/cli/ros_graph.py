@@ -171,14 +171,13 @@ _FASTDDS_PROFILE = f"""<?xml version="1.0" encoding="UTF-8" ?>
 _PROFILE_VARIABLES = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
 
 LOCKSTEP_NICE = 5
-LOCKSTEP_PRIORITY = 49
-"""Scheduling of the plants, controllers and references of a lockstep graph against its recorders: SCHED_FIFO
-one level below the recorders' default 50 (and, for a graph run at normal priority, niceness 5). Nothing waits
-for a recorder: a lockstep loop runs as fast as the CPU lets it, and a recorder that falls more than a writer's
-history (1000 samples, ≈ 1 s) behind loses samples for good, and the run is repeated; so when the graph competes
-with itself the recorders get the CPU first (measured with niceness on the loaded 2-core box: 5 of 21 four-axis
-graphs lost samples at niceness 0, 1 of 39 at 5). The lockstep samples do not depend on timing; realtime graphs
-run every node at the same priority."""
+"""Niceness of the forked plants, controllers and references of a lockstep graph (recorders keep the caller's).
+Nothing waits for a recorder: a lockstep loop runs as fast as the CPU lets it, and a recorder that falls more than
+a writer's history (1000 samples, ≈ 1 s) behind loses samples for good, and the run is repeated. Giving the
+recorders the larger CPU share when the graph competes with itself slows the loop instead (measured on the
+loaded 2-core box: 5 of 21 four-axis graphs lost samples at niceness 0, 1 of 39 at 5). Lockstep graphs run at
+normal scheduling (``thread_priority`` 0, see :func:`ballscrew_ros.realtime.default_priority`): the samples do not
+depend on timing. Realtime graphs are never reniced and run at the nodes' default SCHED_FIFO priority."""
 
 NODE_MODULES = {
     "plant": "ballscrew_ros.nodes.plant",
@@ -375,17 +374,22 @@ def run_graph(
         raise
     first = next(iter(envs.values()))
     specs: list[tuple[str, str, list[str], dict[str, str]]] = [
-        (f"recorder_{bag.name}", "recorder", ["-o", str(bag), "--gate", "--axes", *spaces], envs.get(bag, first))
+        (
+            f"recorder_{bag.name}",
+            "recorder",
+            ["-o", str(bag), "--gate", "--axes", *spaces, *([] if realtime else ["--thread-priority", "0"])],
+            envs.get(bag, first),
+        )
         for bag, spaces in bags.items()
     ]
-    below = [] if realtime else ["-p", f"thread_priority:={LOCKSTEP_PRIORITY}"]
+    normal = [] if realtime else ["-p", "thread_priority:=0"]  # lockstep: normal scheduling (LOCKSTEP_NICE)
     for a in axes:
         label = a.ns.replace("/", ".")
         env = envs.get(Path(a.bag), first)
         specs += [
-            (f"{label}.controller", "controller", [*ros_args(a.controller_params()), *a.remap(), *below], env),
-            (f"{label}.reference", "reference", [*ros_args(a.reference_params()), *a.remap(), *below], env),
-            (f"{label}.plant", "plant", [*ros_args(a.plant_params(realtime, margin)), *a.remap(), *below], env),
+            (f"{label}.controller", "controller", [*ros_args(a.controller_params()), *a.remap(), *normal], env),
+            (f"{label}.reference", "reference", [*ros_args(a.reference_params()), *a.remap(), *normal], env),
+            (f"{label}.plant", "plant", [*ros_args(a.plant_params(realtime, margin)), *a.remap(), *normal], env),
         ]
     if timeout is None:
         timeout = 120.0 + (max(a.duration for a in axes) + margin) * (5.0 if realtime else 40.0)

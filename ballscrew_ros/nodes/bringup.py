@@ -61,12 +61,17 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument(
         "--thread-priority",
         type=int,
-        default=50,
-        help="SCHED_FIFO priority of every node (and of this monitor), 1-99; 0 = normal scheduling (default 50)",
+        default=None,
+        help="SCHED_FIFO priority of every node (and of this monitor), 1-99; 0 = normal scheduling (default: 50 "
+        "in realtime, 0 in lockstep)",
     )
     ap.add_argument("--cpu-affinity", type=int, nargs="+", default=[], metavar="CPU", help="CPUs of the nodes")
     ap.add_argument("--lock-memory", action="store_true", help="lock the nodes' memory (mlockall)")
     args = ap.parse_args(argv)
+    if args.thread_priority is None:
+        from ballscrew_ros.realtime import default_priority
+
+        args.thread_priority = default_priority() if args.mode == "realtime" else 0
     try:
         from ballscrew_ros.realtime import Policy
 

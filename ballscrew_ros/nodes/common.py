@@ -237,7 +237,7 @@ class Params:
 REALTIME_PARAMS = (
     Param(
         "thread_priority",
-        50,
+        realtime.default_priority(),
         "SCHED_FIFO priority of the process's threads (1-99, as ros2_control's controller_manager); 0 = normal "
         "scheduling. Refused without CAP_SYS_NICE or an rtprio limit: then a warning and normal priority",
         lo=0,
@@ -270,10 +270,6 @@ class LoopProcess:
         self.applied = realtime.apply(policy, exclude)
         if self.applied.warning:
             node.get_logger().warning(self.applied.warning)
-        self.guard = None
-        if self.applied.scheduling == "SCHED_FIFO":
-            logger = node.get_logger()
-            self.guard = realtime.SpinGuard(self.applied.priority, lambda message: logger.error(message))
         a = self.applied
         node.get_logger().info(
             f"{node.get_name()}: {a.scheduling} priority {a.priority} on {a.threads} threads, "
@@ -285,11 +281,8 @@ class LoopProcess:
         return self.applied.as_dict()
 
     def stats(self) -> dict[str, Any]:
-        """Policy and GC figures, for ``diagnostics`` (``scheduling`` SCHED_OTHER once the spin guard tripped)."""
-        out = {**self.applied.as_dict(), **self.gc.stats()}
-        if self.guard is not None and self.guard.tripped:
-            out.update(scheduling="SCHED_OTHER", priority=0, spin_guard=self.guard.tripped)
-        return out
+        """Policy and GC figures, for ``diagnostics``."""
+        return {**self.applied.as_dict(), **self.gc.stats()}
 
     def gc_summary(self) -> str:
         g = self.gc.stats()

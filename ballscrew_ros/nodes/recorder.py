@@ -53,7 +53,7 @@ from ballscrew_ros.bag.topics import (
 )
 from ballscrew_ros.bag.writer import RUN_DESCRIPTION_KEY, BagWriter, RecordingStats, cdr_stamp_ns
 from ballscrew_ros.nodes.common import LoopProcess, StopFlag, sim_time_by_default
-from ballscrew_ros.realtime import Policy
+from ballscrew_ros.realtime import Policy, default_priority
 
 
 def _positive(value: Any) -> bool:
@@ -138,13 +138,16 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument(
         "--thread-priority",
         type=int,
-        default=50,
-        help="SCHED_FIFO priority of the receiving threads (1-99; 0 = normal); the disk writer stays normal",
+        default=None,
+        help="SCHED_FIFO priority of the receiving threads (1-99; 0 = normal; default 50 or "
+        "$BALLSCREW_THREAD_PRIORITY); the disk writer stays normal",
     )
     parser.add_argument("--cpu-affinity", type=int, nargs="+", default=[], metavar="CPU", help="CPUs to run on")
     parser.add_argument("--lock-memory", action="store_true", help="lock the process's memory (mlockall)")
     args = parser.parse_args(argv)
     try:
+        if args.thread_priority is None:
+            args.thread_priority = default_priority()
         Policy(args.thread_priority, tuple(args.cpu_affinity), args.lock_memory)
     except ValueError as exc:
         parser.error(str(exc))
