@@ -148,7 +148,9 @@ def test_killed_controller_watchdog_restart_and_the_bag_keeps_the_whole_episode(
     assert moved.successful, moved.reason
     k_dead = _last_k(states)
     assert wait_until(lambda: _last_k(states) > k_dead + 300, 10), plant.log()  # ≥ 0.3 s without a controller
-    start_node("controller", *controller_args)
+    # the new controller answers only once plant, recorder and this test are matched on torque_command, so the
+    # bag holds its first answers (the watchdog check below counts from them)
+    start_node("controller", *ros_args(controller="smc", wait_for_subscribers=3, **RT_CONFIG))
     assert wait_until(lambda: len(commands) > n_old + 10, 30), plant.log()
     k_new = _stamp_k(commands.messages[n_old])  # an upper bound: this test's reader may match it late
     assert wait_until(lambda: _last_k(states) >= k_new + round(RUN / T), 20), plant.log()
