@@ -10,8 +10,10 @@ Start gate: the plant starts once ``joint_states`` has ``wait_for_subscribers`` 
 ``torque_command`` subscription is matched to a publisher (controllers and references that gate their own
 ``joint_states`` subscription on their listeners make this cover the whole graph).
 
-mode ``lockstep``: publish state k, wait for the command stamped t_k, step one period, publish state k+1 and
-``/clock`` t_{k+1} — deterministic, the same sequence of ``plant.step(u, T)`` calls as ``sim.simulate``.
+mode ``lockstep``: publish state k, wait for the command stamped t_k, step one period, publish state k+1 —
+deterministic, the same sequence of ``plant.step(u, T)`` calls as ``sim.simulate``. In both modes the plant owns
+simulated time: ``/clock`` t_k at every ``rate_hz / clock_rate_hz``-th sample (0 = none, a graph's second axis).
+``joint_states`` goes out and ``torque_command`` comes in as raw CDR (:mod:`ballscrew_ros.cdr`).
 mode ``realtime``: state 0 is published (and resent) until it is answered — the loop is closed — and the
 wall-clock schedule of ``rate_hz`` starts at that answer (``wait_for_answer``; not with
 ``wait_for_subscribers:=0``); from then on the plant steps on an executor timer or a dedicated thread
