@@ -227,8 +227,12 @@ class _Decoder:
 
 
 def stamp_ns(data: bytes | memoryview) -> int:
-    """The leading ``builtin_interfaces/Time`` (Header.stamp, Clock.clock) of a little-endian CDR payload."""
-    return _Decoder(data).time_ns()
+    """The leading ``builtin_interfaces/Time`` (Header.stamp, Clock.clock) of a CDR payload, in ns (an odd
+    representation id in the encapsulation header is little-endian)."""
+    if len(data) < 12:
+        raise CdrError(f"CDR message of {len(data)} bytes is too short to hold a stamp")
+    sec, nsec = struct.unpack_from("<iI" if data[1] & 1 else ">iI", data, 4)
+    return sec * 1_000_000_000 + nsec
 
 
 def read_joint_state(

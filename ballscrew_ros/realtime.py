@@ -74,6 +74,31 @@ class Policy:
             raise ValueError(f"cpu_affinity {list(self.cpus)}: CPUs {bad} not allowed {sorted(allowed)}")
 
 
+def add_arguments(parser: Any, what: str) -> None:
+    """``--thread-priority`` / ``--cpu-affinity`` / ``--lock-memory`` on an argparse parser (the command-line form
+    of the nodes' real-time parameters); ``what`` says whose threads the priority is for."""
+    parser.add_argument(
+        "--thread-priority",
+        type=int,
+        default=None,
+        help=f"SCHED_FIFO priority of {what} (1-99; 0 = normal)",
+    )
+    parser.add_argument("--cpu-affinity", type=int, nargs="+", default=[], metavar="CPU", help="CPUs to run on")
+    parser.add_argument("--lock-memory", action="store_true", help="lock the process's memory (mlockall)")
+
+
+def policy_from_arguments(parser: Any, args: Any, priority: int) -> Policy:
+    """The :class:`Policy` of :func:`add_arguments`' options (``priority`` if none was given); a bad value is the
+    parser's one-line error. ``args.thread_priority`` is set to the priority used."""
+    if args.thread_priority is None:
+        args.thread_priority = priority
+    try:
+        return Policy(args.thread_priority, tuple(args.cpu_affinity), args.lock_memory)
+    except ValueError as exc:
+        parser.error(str(exc))
+        raise  # parser.error exits
+
+
 @dataclass
 class Applied:
     """What the process got: ``scheduling`` SCHED_FIFO / SCHED_OTHER, its ``priority``, ``cpus``, whether memory is

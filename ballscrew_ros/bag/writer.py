@@ -17,7 +17,6 @@ from __future__ import annotations
 import itertools
 import json
 import queue
-import struct
 import threading
 import time
 from dataclasses import asdict, dataclass, field
@@ -30,6 +29,7 @@ from rosbags.rosbag2.storage_mcap import McapWriter
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
 
+from ballscrew_ros.cdr import stamp_ns as cdr_stamp_ns
 from ballscrew_ros.cdr import trajectory_stamps
 
 ROSBAG2_VERSION = 9
@@ -51,15 +51,6 @@ def typestore() -> Typestore:
     if _TYPESTORE is None:
         _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
     return _TYPESTORE
-
-
-def cdr_stamp_ns(data: bytes | memoryview) -> int:
-    """The leading ``builtin_interfaces/Time`` of a CDR message (Header.stamp, Clock.clock) in ns."""
-    if len(data) < 12:
-        raise ValueError(f"CDR message of {len(data)} bytes is too short to hold a stamp")
-    endian = "<" if data[1] == 1 else ">"
-    sec, nsec = struct.unpack_from(endian + "iI", data, 4)
-    return sec * 1_000_000_000 + nsec
 
 
 @dataclass(slots=True)

@@ -21,6 +21,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+from ballscrew_ros import realtime
 from ballscrew_ros.physics.params import MECHANICS
 
 
@@ -58,26 +59,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         metavar="NODE:NAME=VALUE",
         help="extra ROS parameter for one node, e.g. controller:sampling_aware=true (repeatable)",
     )
-    ap.add_argument(
-        "--thread-priority",
-        type=int,
-        default=None,
-        help="SCHED_FIFO priority of every node (and of this monitor), 1-99; 0 = normal scheduling (default: 50 "
-        "in realtime, 0 in lockstep)",
-    )
-    ap.add_argument("--cpu-affinity", type=int, nargs="+", default=[], metavar="CPU", help="CPUs of the nodes")
-    ap.add_argument("--lock-memory", action="store_true", help="lock the nodes' memory (mlockall)")
+    realtime.add_arguments(ap, "every node and this monitor; default 50 in realtime, 0 in lockstep")
     args = ap.parse_args(argv)
-    if args.thread_priority is None:
-        from ballscrew_ros.realtime import default_priority
-
-        args.thread_priority = default_priority() if args.mode == "realtime" else 0
-    try:
-        from ballscrew_ros.realtime import Policy
-
-        Policy(args.thread_priority, tuple(args.cpu_affinity), args.lock_memory)
-    except ValueError as exc:
-        ap.error(str(exc))
+    realtime.policy_from_arguments(ap, args, realtime.default_priority() if args.mode == "realtime" else 0)
     if not (math.isfinite(args.duration) and args.duration > 0):
         ap.error(f"--duration must be > 0, got {args.duration}")
     return args
@@ -275,8 +259,6 @@ def run(specs: list[NodeSpec], args: argparse.Namespace) -> int:
 
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     monitor = Monitor(args.qos)
-    from ballscrew_ros import realtime
-
     # the monitor reads joint_states and reference at 1 kHz: on the nodes' policy, or it lags behind them
     applied = realtime.apply(realtime.Policy(args.thread_priority, tuple(args.cpu_affinity)))
     if applied.warning:

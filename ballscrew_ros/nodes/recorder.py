@@ -42,6 +42,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.utilities import remove_ros_args
 
+from ballscrew_ros import realtime
 from ballscrew_ros.bag.topics import (
     CLOCK,
     CONTRACT,
@@ -53,7 +54,6 @@ from ballscrew_ros.bag.topics import (
 )
 from ballscrew_ros.bag.writer import RUN_DESCRIPTION_KEY, BagWriter, RecordingStats, cdr_stamp_ns
 from ballscrew_ros.nodes.common import LoopProcess, StopFlag, sim_time_by_default
-from ballscrew_ros.realtime import Policy, default_priority
 
 
 def _positive(value: Any) -> bool:
@@ -135,22 +135,10 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
         "joint_states subscriber per axis (plants with wait_for_subscribers one higher then start only when "
         "nothing of the run can be missed)",
     )
-    parser.add_argument(
-        "--thread-priority",
-        type=int,
-        default=None,
-        help="SCHED_FIFO priority of the receiving threads (1-99; 0 = normal; default 50 or "
-        "$BALLSCREW_THREAD_PRIORITY); the disk writer stays normal",
-    )
-    parser.add_argument("--cpu-affinity", type=int, nargs="+", default=[], metavar="CPU", help="CPUs to run on")
-    parser.add_argument("--lock-memory", action="store_true", help="lock the process's memory (mlockall)")
+    realtime.add_arguments(parser, "the receiving threads (default 50 or $BALLSCREW_THREAD_PRIORITY; the disk "
+                           "writer stays normal)")  # fmt: skip
     args = parser.parse_args(argv)
-    try:
-        if args.thread_priority is None:
-            args.thread_priority = default_priority()
-        Policy(args.thread_priority, tuple(args.cpu_affinity), args.lock_memory)
-    except ValueError as exc:
-        parser.error(str(exc))
+    realtime.policy_from_arguments(parser, args, realtime.default_priority())
     if args.output is None:
         args.output = Path(time.strftime("bags/run_%Y%m%d_%H%M%S"))
     if args.output.exists():

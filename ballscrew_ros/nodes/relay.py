@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import heapq
 import math
-import struct
 import threading
 import time
 from collections import deque
@@ -49,6 +48,7 @@ from rclpy.clock import ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
+from ballscrew_ros.cdr import stamp_ns as cdr_stamp_ns
 from ballscrew_ros.impairment import LOST, Impairment, Link, MessageDraws, PathImpairment
 from ballscrew_ros.nodes.common import (
     JOINT,
@@ -103,13 +103,6 @@ PARAMS = (
     ),
     *REALTIME_PARAMS,
 )
-
-
-def cdr_stamp_ns(data: bytes) -> int:
-    """``header.stamp`` (ns) of a serialized stamped message: its first field, right after the 4-byte CDR
-    encapsulation header (an odd representation id is little-endian)."""
-    sec, nanosec = struct.unpack_from("<iI" if data[1] & 1 else ">iI", data, 4)
-    return sec * 1_000_000_000 + nanosec
 
 
 def impairment_from_params(values: dict) -> Impairment:
