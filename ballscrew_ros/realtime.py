@@ -9,7 +9,7 @@ how to grant it. A SCHED_FIFO thread must never spin: the loops here only sleep 
 
 :class:`GcWatch` times every cyclic-GC collection (``gc.callbacks``) and :func:`freeze_heap` moves the objects of
 start-up into the permanent generation (``gc.freeze``), so the collections of the loop scan only what the loop
-allocates.
+allocates. :class:`Durations` keeps a loop's timing figures at a constant cost per read.
 """
 
 from __future__ import annotations
@@ -18,11 +18,14 @@ import contextlib
 import ctypes
 import ctypes.util
 import gc
+import math
 import os
 import time
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
+
+import numpy as np
 
 GRANT_HINT = (
     "to grant it, add the user to a group 'realtime' with '@realtime - rtprio 98' and '@realtime - memlock "
@@ -258,3 +261,52 @@ def freeze_heap() -> int:
     gc.collect()
     gc.freeze()
     return gc.get_freeze_count()
+
+
+# ---------------------------------------------------------------------------------------------- timings
+
+
+class Durations:
+    """Loop timings (jitter, latency, lateness; ns in) kept as a histogram of 1 µs bins up to ``span_us`` and the
+    longer ones exactly: :meth:`add` is one increment and :meth:`percentiles_us` costs the same after a minute as
+    after a second. A once-a-second diagnostics that sorted the growing list instead held the GIL for
+    milliseconds and stalled the 1 kHz loop thread beside it. Percentiles are exact to the µs (the midpoint of
+    the bin the rank falls in); the maximum is exact. One thread adds, any other may read."""
+
+    def __init__(self, span_us: int = 20_000) -> None:
+        self.bins = np.zeros(span_us, dtype=np.int64)
+        self.long_ns: list[int] = []
+        self.n = 0
+        self.max_ns = 0
+
+    def add(self, ns: int) -> None:
+        ns = max(int(ns), 0)
+        self.n += 1
+        if ns > self.max_ns:
+            self.max_ns = ns
+        us = ns // 1000
+        if us < len(self.bins):
+            self.bins[us] += 1
+        else:
+            self.long_ns.append(ns)
+
+    def __len__(self) -> int:
+        return self.n
+
+    def percentile_us(self, q: float) -> float:
+        """The value (µs) at rank ``q``/100·(n-1) of the sorted durations; NaN when empty."""
+        cumulative = np.cumsum(self.bins)  # snapshots: another thread may add meanwhile
+        long_ns = sorted(self.long_ns)
+        n = int(cumulative[-1]) + len(long_ns)
+        if n == 0:
+            return math.nan
+        rank = round(q / 100.0 * (n - 1))
+        if rank < cumulative[-1]:
+            return float(np.searchsorted(cumulative, rank + 1)) + 0.5
+        return long_ns[rank - int(cumulative[-1])] / 1e3
+
+    def percentiles_us(self) -> dict[str, float]:
+        """p50 / p99 / max in µs (NaN when empty)."""
+        if self.n == 0:
+            return {"p50": math.nan, "p99": math.nan, "max": math.nan}
+        return {"p50": self.percentile_us(50), "p99": self.percentile_us(99), "max": self.max_ns / 1e3}

@@ -39,6 +39,8 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -176,6 +178,7 @@ def run_graph(
             text = plant_log.read().decode(errors="replace")
             stats = stats_from_log(text)
         stats.update({f"controller_{k}": v for k, v in monitor.controller_stats.items()})
+        stats["per_second"] = per_second(monitor.plant_history)
         # CPU over the run only if its start was seen (else the baseline was taken after it)
         return stats, {name: cpu[name] - cpu0[name] if seen_start else math.nan for name in cpu}
     finally:
@@ -189,6 +192,22 @@ def run_graph(
                 p.kill()
         monitor.close()
         plant_log.close()
+
+
+def per_second(history: list[dict[str, str]]) -> str:
+    """How the run's losses and overruns spread over its seconds (from the plant's 1 Hz diagnostics): a steady
+    loss shows in most seconds, a stall of the host in one or two."""
+    rows = [(f(h, "samples"), f(h, "missed"), f(h, "overruns")) for h in history if f(h, "samples") > 0]
+    if len(rows) < 3:
+        return "n/a"
+    d = np.diff(np.array(rows), axis=0)
+    d = d[d[:, 0] > 0]
+    lost = d[:, 1] / d[:, 0]
+    worst = int(np.argmax(d[:, 1]))
+    return (
+        f"{len(d)} s: lost per second p50 {100 * np.median(lost):.2f} %, worst {100 * lost[worst]:.2f} % "
+        f"({d[worst, 1]:.0f}); seconds with an overrun {int((d[:, 2] > 0).sum())}, most in one {d[:, 2].max():.0f}"
+    )
 
 
 DONE_LINE = re.compile(
@@ -328,6 +347,7 @@ def main(argv: list[str] | None = None) -> int:
                 f"overruns {f(stats, 'overruns'):.0f}  watchdog {f(stats, 'timeouts'):.0f}  "
                 f"skipped by the controller {f(stats, 'controller_skipped'):.0f}"
             )
+            print(f"  spread            {stats.get('per_second', 'n/a')}")
             print("  CPU % of a core   " + "  ".join(f"{n} {100 * v / wall:.0f}" for n, v in cpu.items()))
             print("\n".join(realtime_extras(stats)))
             floor = None

@@ -14,7 +14,7 @@
     duration: 0.0             # simulated s; 0 = run until stopped
     wait_for_subscribers: 2   # start when controller + reference listen on joint_states
     hold: arrival             # realtime: apply a command when it arrives | from the next tick
-    scheduler: executor       # realtime ticks from an EventsExecutor timer | a sleeping thread
+    scheduler: thread         # realtime ticks from a sleeping thread | an EventsExecutor timer
     qos: reliable             # reliable | best_effort for the 1 kHz streams
     resend_period: 0.5        # s: republish an unanswered state (lockstep; realtime state 0)
     wait_for_answer: true     # realtime: start the 1 kHz schedule when state 0 is answered (loop closed)

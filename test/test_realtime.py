@@ -36,9 +36,26 @@ def test_policy_rejects_invalid_requests() -> None:
         realtime.Policy(cpus=(os.cpu_count() + 7,))
 
 
+def test_durations_percentiles_match_numpy_to_the_microsecond() -> None:
+    import numpy as np
+
+    rng = np.random.default_rng(7)
+    ns = np.concatenate([rng.gamma(2.0, 60_000.0, 20_000), rng.uniform(20e6, 90e6, 40)]).astype(np.int64)
+    d = realtime.Durations()
+    for v in ns:
+        d.add(int(v))
+    assert len(d) == len(ns)
+    for q in (0, 50, 99, 99.9, 100):
+        exact = np.percentile(ns, q, method="nearest") / 1e3
+        assert abs(d.percentile_us(q) - exact) <= 1.0, q
+    assert d.percentiles_us()["max"] == ns.max() / 1e3
+    assert np.isnan(realtime.Durations().percentiles_us()["p99"])
+
+
 APPLY = """
-    import json, threading, time
+    import json, os, threading, time
     from ballscrew_ros import realtime
+    base = len(os.listdir("/proc/self/task"))  # the main thread, and a BLAS worker where numpy starts one
     stop = threading.Event()
     before = [threading.Thread(target=stop.wait) for _ in range(3)]
     for t in before: t.start()
@@ -48,14 +65,14 @@ APPLY = """
     policies = realtime.thread_policies()
     stop.set()
     print(json.dumps({"applied": applied.as_dict(), "threads": applied.threads, "warning": applied.warning,
-                      "policies": sorted(set(map(tuple, policies.values()))), "n": len(policies)}))
+                      "policies": sorted(set(map(tuple, policies.values()))), "n": len(policies), "base": base}))
 """
 
 
 def test_apply_sets_every_thread_and_new_threads_inherit() -> None:
     out = json.loads(_run(APPLY).stdout)
     assert out["applied"]["scheduling"] == "SCHED_FIFO" and out["applied"]["priority"] == 33
-    assert out["threads"] == 4 and out["n"] == 5  # main + 3 before; the later one inherited
+    assert out["threads"] == out["base"] + 3 and out["n"] == out["base"] + 4  # 3 before; the later inherited
     assert out["policies"] == [["SCHED_FIFO", 33]]
     assert out["warning"] == ""
 

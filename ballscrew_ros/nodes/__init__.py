@@ -4,3 +4,9 @@
 (process supervisor); each module has ``main(args=None)``. Shared QoS, parameter and executor helpers live in
 :mod:`ballscrew_ros.nodes.common`.
 """
+
+import os
+
+# Loop nodes run SCHED_FIFO (ballscrew_ros.realtime) and a SCHED_FIFO thread must never spin: OpenBLAS's worker
+# threads spin-wait for work after each call, so a node process keeps none (set before anything imports numpy).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")

@@ -149,6 +149,7 @@ class Monitor:
         self.started = False  # the plant's diagnostics report a started loop
         self.controller_stats: dict[str, str] = {}
         self.plant_stats: dict[str, str] = {}
+        self.plant_history: list[dict[str, str]] = []  # every plant diagnostics (about one a second)
         self.lock = threading.Lock()
         q = stream_qos(qos, depth=1000)
         if track:
@@ -197,6 +198,7 @@ class Monitor:
         for status in msg.status:
             if status.name.endswith("plant"):
                 self.plant_stats = {kv.key: kv.value for kv in status.values}
+                self.plant_history.append(self.plant_stats)
                 self.started = self.started or status.message != "waiting"
             elif status.name.endswith("controller"):
                 self.controller_stats = {kv.key: kv.value for kv in status.values}

@@ -44,7 +44,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from ballscrew_ros import __version__
+from ballscrew_ros import __version__, realtime
 from ballscrew_ros.cdr import CdrError, JointStateWriter, read_joint_state
 from ballscrew_ros.nodes.common import (
     CLOCK_RATE_HZ,
@@ -62,6 +62,7 @@ from ballscrew_ros.nodes.common import (
     sample_index,
     stamp_from_ns,
     stream_qos,
+    writer_qos,
 )
 from ballscrew_ros.physics.encoder import quantize
 from ballscrew_ros.physics.params import MECHANICS, PRESETS, get_preset
@@ -116,9 +117,9 @@ PARAMS = (
     ),
     Param(
         "scheduler",
-        "executor",
-        "realtime: tick from an executor timer (EventsExecutor) or from a dedicated sleeping thread",
-        choices=("executor", "thread"),
+        "thread",
+        "realtime: tick from a dedicated sleeping thread or from an executor timer (EventsExecutor)",
+        choices=("thread", "executor"),
         read_only=True,
     ),
     Param("qos", "reliable", "reliability of the 1 kHz streams", choices=QOS_CHOICES, read_only=True),
@@ -209,15 +210,6 @@ def clock_period(rate_hz: float, clock_rate_hz: float) -> int:
     return every
 
 
-def percentiles_us(values_ns: list[int] | np.ndarray) -> dict[str, float]:
-    """p50 / p99 / max of a list of ns durations, in µs (NaN when empty)."""
-    if len(values_ns) == 0:
-        return {"p50": math.nan, "p99": math.nan, "max": math.nan}
-    a = np.asarray(values_ns, dtype=float) * 1e-3
-    p50, p99 = np.percentile(a, [50, 99])
-    return {"p50": float(p50), "p99": float(p99), "max": float(a.max())}
-
-
 class PlantNode(Node):
     def __init__(self, stop: StopFlag) -> None:
         super().__init__("plant")
@@ -238,7 +230,7 @@ class PlantNode(Node):
         self.n_steps = round(self.p["duration"] / self.T) if self.p["duration"] > 0 else -1
         self.applied = 0.0  # torque held over the last interval (effort of the state message)
         qos = stream_qos(self.p["qos"])
-        self.pub_state = self.create_publisher(JointState, "joint_states", qos)
+        self.pub_state = self.create_publisher(JointState, "joint_states", writer_qos(self.p["qos"]))
         self.clock_every = clock_period(self.p["rate_hz"], self.p["clock_rate_hz"])
         self.pub_clock = (
             self.create_publisher(Clock, "/clock", clock_qos(self.clock_every)) if self.clock_every else None
@@ -253,8 +245,8 @@ class PlantNode(Node):
         # statistics: missed = a sample not answered within its period; overruns = wall-clock ticks skipped
         names = ("ticks", "missed", "late", "overruns", "timeouts", "nonfinite", "saturated", "resends")
         self.counts = collections.Counter(dict.fromkeys((*names, "malformed", "stale"), 0))
-        self.jitter_ns: list[int] = []
-        self.latency_ns: list[int] = []
+        self.jitter = realtime.Durations()
+        self.latency = realtime.Durations()
         self.published_at = np.zeros(RING, dtype=np.int64)
         self.answered = np.zeros(RING, dtype=bool)
         self.t_start_wall = 0
@@ -397,7 +389,7 @@ class PlantNode(Node):
         k = sample_index(stamp, self.T_ns)
         if 0 <= self.k - k < RING and not self.answered[k % RING]:
             self.answered[k % RING] = True
-            self.latency_ns.append(recv - int(self.published_at[k % RING]))
+            self.latency.add(recv - int(self.published_at[k % RING]))
         if self.p["mode"] == "lockstep":
             self._lockstep_answer(k, u)
         elif self.awaiting_answer:
@@ -464,7 +456,7 @@ class PlantNode(Node):
         now = time.perf_counter_ns()
         if now < deadline:  # a timer that fired early: wait for the schedule
             return
-        self.jitter_ns.append(now - deadline)
+        self.jitter.add(now - deadline)
         self._realtime_step(deadline - T_ns, deadline)
         self.k_wall += 1
         self._publish_state()
@@ -526,9 +518,9 @@ class PlantNode(Node):
         out.update(samples=self.k, sim_time=self.k * self.T, wall_time=elapsed)
         out.update(self.loop.stats())
         out["rate_hz"] = self.counts["ticks"] / elapsed if elapsed > 0 else 0.0
-        out["answered"] = len(self.latency_ns)
-        for name, values in (("jitter_us", self.jitter_ns), ("latency_us", self.latency_ns)):
-            for key, v in percentiles_us(values).items():
+        out["answered"] = len(self.latency)
+        for name, durations in (("jitter_us", self.jitter), ("latency_us", self.latency)):
+            for key, v in durations.percentiles_us().items():
                 out[f"{name}_{key}"] = v
         return out
 

@@ -38,16 +38,15 @@ import heapq
 import math
 import threading
 import time
-from collections import deque
 from typing import Any
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock as RclpyClock
 from rclpy.clock import ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
+from ballscrew_ros import realtime
 from ballscrew_ros.cdr import stamp_ns as cdr_stamp_ns
 from ballscrew_ros.impairment import LOST, Impairment, Link, MessageDraws, PathImpairment
 from ballscrew_ros.nodes.common import (
@@ -65,6 +64,7 @@ from ballscrew_ros.nodes.common import (
     sim_time_by_default,
     stamp_from_ns,
     stream_qos,
+    writer_qos,
 )
 
 PARAMS = (
@@ -185,8 +185,8 @@ class RelayNode(Node):
         self.waiting: JointState | None = None  # state forwarded to the controller, answer pending
         self.last_reply: JointState | None = None
         qos = stream_qos(self.p["qos"])
-        self.to_plant = self.create_publisher(JointState, "torque_command", qos)
-        self.to_ctrl = self.create_publisher(JointState, "impaired/joint_states", qos)
+        self.to_plant = self.create_publisher(JointState, "torque_command", writer_qos(self.p["qos"]))
+        self.to_ctrl = self.create_publisher(JointState, "impaired/joint_states", writer_qos(self.p["qos"]))
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         # realtime: the relay forwards the serialized messages untouched (raw), reading only their stamps
         on_command = self._rt_on_command if self.realtime else self._on_command
@@ -265,7 +265,7 @@ class RelayNode(Node):
         }
         self.outputs = {"states": self.to_ctrl, "commands": self.to_plant}
         self.forwarded = {"states": 0, "commands": 0}  # unimpaired path: messages forwarded at once
-        self.lateness_ns: deque[int] = deque(maxlen=100_000)  # wake-up past the due time, last 100,000
+        self.lateness = realtime.Durations()  # wake-up past the due time
         self._cv = threading.Condition()
         self._closing = False
         self.thread = threading.Thread(target=self._delay_loop, name="relay-delay-line", daemon=True)
@@ -319,7 +319,8 @@ class RelayNode(Node):
                     self._cv.wait(0.1 if due is None else (due - now) * 1e-9)
                 batch = [(d, p, item) for p in paths for d, item in self.queues[p].pop_due(now)]
                 batch.sort(key=lambda entry: entry[0])  # stable: arrival order within a path on equal due times
-                self.lateness_ns.extend(now - d for d, _, _ in batch)
+                for d, _, _ in batch:
+                    self.lateness.add(now - d)
             for _, path, msg in batch:
                 self.outputs[path].publish(msg)
 
@@ -334,11 +335,8 @@ class RelayNode(Node):
                 else:
                     counts = {**queue.counts, "in_flight": queue.in_flight}
                 out.update({f"{path}_{key}": value for key, value in counts.items()})
-            lateness = np.array(self.lateness_ns, dtype=float) * 1e-3
-        if len(lateness):
-            p50, p99 = np.percentile(lateness, [50, 99])
-            out.update(lateness_us_p50=round(float(p50), 1), lateness_us_p99=round(float(p99), 1))
-            out["lateness_us_max"] = round(float(lateness.max()), 1)
+            if len(self.lateness):
+                out.update({f"lateness_us_{k}": round(v, 1) for k, v in self.lateness.percentiles_us().items()})
         return out
 
     # ------------------------------------------------------------------------------------------ common
