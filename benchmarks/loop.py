@@ -50,23 +50,24 @@ from ballscrew_ros.nodes.bringup import Monitor, NodeSpec
 
 TICK = os.sysconf("SC_CLK_TCK")
 
-# a CPU hog: normal scheduling whatever its parent has, killed by the kernel if its parent dies (PR_SET_PDEATHSIG)
+# a busy loop at SCHED_OTHER (a CPU hog) or SCHED_IDLE (a poller: it runs only when nothing else wants the CPU,
+# so the CPU never halts, which is what the kernel's idle=poll does), killed by the kernel if its parent dies
 HOG = (
-    "import ctypes, os, signal; os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0)); "
+    "import ctypes, os, signal; os.sched_setscheduler(0, os.SCHED_{policy}, os.sched_param(0)); "
     "ctypes.CDLL(None).prctl(1, signal.SIGKILL)\nwhile True: pass"
 )
 
 
 @contextlib.contextmanager
-def hogs(n: int):
-    """``n`` busy-looping processes at normal priority for the duration of the block, each in its own session,
-    their process groups killed at the end."""
+def hogs(n: int, policy: str = "OTHER"):
+    """``n`` busy-looping processes at ``policy`` (OTHER: normal priority, IDLE: below it) for the duration of
+    the block, each in its own session, their process groups killed at the end."""
     procs: list[subprocess.Popen] = []
     try:
         for _ in range(n):
             procs.append(
                 subprocess.Popen(
-                    [sys.executable, "-c", HOG],
+                    [sys.executable, "-c", HOG.format(policy=policy)],
                     start_new_session=True,
                     stdin=subprocess.DEVNULL,
                     stdout=subprocess.DEVNULL,
@@ -291,6 +292,13 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("--hogs", type=int, default=0, help="CPU-hog processes during each realtime and floor run")
     ap.add_argument(
+        "--idle-pollers",
+        type=int,
+        default=0,
+        help="SCHED_IDLE busy loops during each realtime and floor run: the CPUs never halt (idle=poll from "
+        "user space), which takes the VM's wake-up from halt off the loop",
+    )
+    ap.add_argument(
         "--floor",
         action=argparse.BooleanOptionalAction,
         default=True,
@@ -300,8 +308,8 @@ def main(argv: list[str] | None = None) -> int:
     for p in args.priority:
         if not 0 <= p <= 99:
             ap.error(f"--priority must be 0-99, got {p}")
-    if args.hogs < 0:
-        ap.error("--hogs must be >= 0")
+    if args.hogs < 0 or args.idle_pollers < 0:
+        ap.error("--hogs and --idle-pollers must be >= 0")
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
     print(
@@ -311,7 +319,7 @@ def main(argv: list[str] | None = None) -> int:
     plant_params = dict(p.split("=", 1) for p in args.plant_param)
     runs = [(qos, obs, prio) for obs in args.observer for qos in args.qos for prio in args.priority]
     for qos, obs, prio in runs if args.duration > 0 else []:
-        with hogs(args.hogs):
+        with hogs(args.hogs), hogs(args.idle_pollers, "IDLE"):
             before = load()
             stats, cpu = run_graph(
                 "realtime",
@@ -329,7 +337,8 @@ def main(argv: list[str] | None = None) -> int:
             never = samples - f(stats, "answered")
             lost_frac = lost / samples if samples > 0 else math.nan
             print(
-                f"\nrealtime {args.duration:g} s, qos {qos}, observer {obs}, priority {prio}, hogs {args.hogs} "
+                f"\nrealtime {args.duration:g} s, qos {qos}, observer {obs}, priority {prio}, hogs {args.hogs}, "
+                f"idle pollers {args.idle_pollers} "
                 f"({before} before, {after} after)"
             )
             print(f"  plant rate        {f(stats, 'rate_hz'):.1f} Hz ({samples:.0f} samples in {wall:.2f} s)")

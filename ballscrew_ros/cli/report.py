@@ -43,6 +43,10 @@ CIRCLE_SETTLE_TURNS = 0.5
 """Run-in before the analysed turn: the circles start on the reference, so half a turn settles them."""
 
 
+WORK_KINDS = {"near": "near-continuous runs", "offline": "offline 1 kHz runs", "ros": "ROS graphs (§6)",
+              "circle": "§7 circles"}  # fmt: skip
+
+
 @dataclass(frozen=True)
 class Job:
     """One unit of work for a worker: ``kind`` near | offline | ros | circle."""
@@ -515,6 +519,7 @@ def main(argv: list[str] | None = None) -> int:
     circles: dict[str, list[Any] | str] = {}
     circle_checks: list[dict[str, Any]] = []
     timings: dict[str, float] = {}
+    busy: dict[str, float] = {}  # worker seconds per kind of task (submit to result: one task per worker)
     ctx = __import__("multiprocessing").get_context("fork")
     # at most one task per worker in flight, so that a figure whose runs are all in is rendered next while the
     # remaining runs go on (and the polar plots once the circles are in), not after the last run
@@ -526,6 +531,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         with cf.ProcessPoolExecutor(max_workers=args.jobs, mp_context=ctx) as pool:
             running: dict[cf.Future[Any], tuple[str, Any]] = {}
+            submitted: dict[cf.Future[Any], float] = {}
             while True:
                 while len(running) < args.jobs:
                     busy = {name for kind, name in running.values() if kind == "figure"}
@@ -543,11 +549,14 @@ def main(argv: list[str] | None = None) -> int:
                         running[pool.submit(run_job, job)] = ("job", job)
                     else:
                         break
+                    submitted.update({f: time.monotonic() for f in running if f not in submitted})
                 if not running:
                     break
                 finished, _ = cf.wait(running, return_when=cf.FIRST_COMPLETED)
                 for fut in finished:
                     kind, job = running.pop(fut)
+                    part = WORK_KINDS[job.kind] if kind == "job" else "figures"
+                    busy[part] = busy.get(part, 0.0) + time.monotonic() - submitted.pop(fut)
                     result = fut.result()
                     if kind == "figure":
                         pngs[result[0]] = result[1]
@@ -567,6 +576,7 @@ def main(argv: list[str] | None = None) -> int:
                         t_runs = time.monotonic()
             timings["runs (parallel, figures as their runs are in)"] = t_runs - t_start
             timings["figures after the last run"] = time.monotonic() - t_runs
+            timings.update({f"worker time: {part}": v for part, v in busy.items()})
             report = _report(args, near, net, circles, circle_checks, polar)
             report.png_cache.update(pngs)
     except (RuntimeError, ValueError, subprocess.TimeoutExpired) as exc:
@@ -582,6 +592,7 @@ def main(argv: list[str] | None = None) -> int:
         for v in report.circle.verdicts:
             print(f"{v.verdict:9s} (§7)      {v.statement}")
     print(f"wrote {paths['html']} and {paths['markdown']} in {time.monotonic() - t_start:.1f} s")
+    print(f"time: {'; '.join(f'{k} {v:.1f} s' for k, v in timings.items())}")
     return 0
 
 
