@@ -290,12 +290,12 @@ def main(argv: list[str] | None = None) -> int:
         metavar="P",
         help="thread_priority of plant, controller, reference: each run once per value (0 = normal; default 50)",
     )
-    ap.add_argument("--hogs", type=int, default=0, help="CPU-hog processes during each realtime and floor run")
+    ap.add_argument("--hogs", type=int, default=0, help="CPU-hog processes during each run (and floor run)")
     ap.add_argument(
         "--idle-pollers",
         type=int,
         default=0,
-        help="SCHED_IDLE busy loops during each realtime and floor run: the CPUs never halt (idle=poll from "
+        help="SCHED_IDLE busy loops during each run (and floor run): the CPUs never halt (idle=poll from "
         "user space), which takes the VM's wake-up from halt off the loop",
     )
     ap.add_argument(
@@ -391,20 +391,21 @@ def main(argv: list[str] | None = None) -> int:
     for _ in range(args.lockstep_runs):
         for sim_time, obs, prio in lockstep:
             before = load()
-            stats, cpu = run_graph(
-                "lockstep",
-                args.lockstep_duration,
-                "reliable",
-                args.controller,
-                sim_time,
-                obs == "tracking",
-                priority=prio,
-            )
+            with hogs(args.hogs), hogs(args.idle_pollers, "IDLE"):
+                stats, cpu = run_graph(
+                    "lockstep",
+                    args.lockstep_duration,
+                    "reliable",
+                    args.controller,
+                    sim_time,
+                    obs == "tracking",
+                    priority=prio,
+                )
             n, wall = f(stats, "samples"), f(stats, "wall_time")
             target = f"  (target ≥ 4,000: {mark(n / wall >= 4000 if wall > 0 else None)})" if sim_time else ""
             print(
                 f"\nlockstep {args.lockstep_duration:g} s simulated, use_sim_time {str(sim_time).lower()}, "
-                f"observer {obs}, priority {prio}: "
+                f"observer {obs}, priority {prio}, hogs {args.hogs}, idle pollers {args.idle_pollers}: "
                 f"{n / wall:.0f} steps/s ({n:.0f} steps in {wall:.2f} s; {before} before, {load()} after){target}"
             )
             print("  CPU µs per step   " + "  ".join(f"{k} {1e6 * v / n:.0f}" for k, v in cpu.items()))
