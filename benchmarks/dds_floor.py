@@ -50,12 +50,12 @@ def echo(qos_name: str, priority: int, typed: bool = False) -> int:
     from rclpy.executors import ExternalShutdownException
     from sensor_msgs.msg import JointState
 
-    from ballscrew_ros.nodes.common import make_executor, stream_qos, writer_qos
+    from ballscrew_ros.nodes.common import make_executor, stream_qos
 
     rclpy.init()
     node = rclpy.create_node("floor_echo")
     qos = stream_qos(qos_name)
-    pub = node.create_publisher(JointState, "floor_pong", writer_qos(qos_name))
+    pub = node.create_publisher(JointState, "floor_pong", qos)  # as the controller's torque_command
     if typed:
         out = JointState(name=["screw"], effort=[0.0])
 
@@ -103,7 +103,7 @@ def ping(duration: float, qos_name: str, priority: int = 50, typed: bool = False
     gc_watch = realtime.GcWatch()
     try:
         qos = stream_qos(qos_name)
-        pub = node.create_publisher(JointState, "floor_ping", writer_qos(qos_name))
+        pub = node.create_publisher(JointState, "floor_ping", writer_qos(qos_name, True))  # a realtime plant
         n = round(duration * 1000)
         sent = np.zeros(n, dtype=np.int64)
         recv = np.zeros(n, dtype=np.int64)

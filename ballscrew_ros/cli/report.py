@@ -519,7 +519,7 @@ def main(argv: list[str] | None = None) -> int:
     circles: dict[str, list[Any] | str] = {}
     circle_checks: list[dict[str, Any]] = []
     timings: dict[str, float] = {}
-    busy: dict[str, float] = {}  # worker seconds per kind of task (submit to result: one task per worker)
+    worker_s: dict[str, float] = {}  # worker seconds per kind of task (submit to result: one task per worker)
     ctx = __import__("multiprocessing").get_context("fork")
     # at most one task per worker in flight, so that a figure whose runs are all in is rendered next while the
     # remaining runs go on (and the polar plots once the circles are in), not after the last run
@@ -556,7 +556,7 @@ def main(argv: list[str] | None = None) -> int:
                 for fut in finished:
                     kind, job = running.pop(fut)
                     part = WORK_KINDS[job.kind] if kind == "job" else "figures"
-                    busy[part] = busy.get(part, 0.0) + time.monotonic() - submitted.pop(fut)
+                    worker_s[part] = worker_s.get(part, 0.0) + time.monotonic() - submitted.pop(fut)
                     result = fut.result()
                     if kind == "figure":
                         pngs[result[0]] = result[1]
@@ -576,7 +576,7 @@ def main(argv: list[str] | None = None) -> int:
                         t_runs = time.monotonic()
             timings["runs (parallel, figures as their runs are in)"] = t_runs - t_start
             timings["figures after the last run"] = time.monotonic() - t_runs
-            timings.update({f"worker time: {part}": v for part, v in busy.items()})
+            timings.update({f"worker time: {part}": v for part, v in worker_s.items()})
             report = _report(args, near, net, circles, circle_checks, polar)
             report.png_cache.update(pngs)
     except (RuntimeError, ValueError, subprocess.TimeoutExpired) as exc:

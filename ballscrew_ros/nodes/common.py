@@ -45,10 +45,11 @@ CLOCK_RATE_HZ = 100.0
 nodes only need it to follow the run, and a 1 kHz clock cost each of them a delivery per sample (README
 "Benchmarks")."""
 STREAM_DEPTH = 1000  # reader history: 1 s at 1 kHz, a reader stalled for up to a second loses no sample
-WRITER_DEPTH = 100
-"""Writer history of the 1 kHz streams (0.1 s at 1 kHz for repairs). A reliable Fast DDS writer's publish call
+REALTIME_WRITER_DEPTH = 100
+"""Writer history of a realtime node's 1 kHz stream (0.1 s of repairs). A reliable Fast DDS writer's publish call
 costs more the deeper its history: at 1000, about once a second a publish took 0.5-2.5 ms and the plant overran
-its period; at 100 that is gone (README "Benchmarks")."""
+its period; at 100 that is gone (README "Benchmarks"). A lockstep writer keeps :data:`STREAM_DEPTH`: a loop
+running flat out outpaces slow readers, and there a 100-deep writer lost samples to them."""
 
 
 def stream_qos(reliability: str = "reliable", depth: int = STREAM_DEPTH) -> QoSProfile:
@@ -63,9 +64,10 @@ def stream_qos(reliability: str = "reliable", depth: int = STREAM_DEPTH) -> QoSP
     )
 
 
-def writer_qos(reliability: str = "reliable") -> QoSProfile:
-    """QoS of a 1 kHz stream's publisher: :func:`stream_qos` with the :data:`WRITER_DEPTH` history."""
-    return stream_qos(reliability, WRITER_DEPTH)
+def writer_qos(reliability: str, realtime: bool) -> QoSProfile:
+    """QoS of a 1 kHz stream's publisher: :func:`stream_qos`, with the :data:`REALTIME_WRITER_DEPTH` history on
+    the wall clock."""
+    return stream_qos(reliability, REALTIME_WRITER_DEPTH if realtime else STREAM_DEPTH)
 
 
 LATCHED_QOS = QoSProfile(

@@ -63,7 +63,6 @@ from ballscrew_ros.nodes.common import (
     sim_time_by_default,
     stamp_from_ns,
     stream_qos,
-    writer_qos,
 )
 from ballscrew_ros.physics.params import PRESETS
 from ballscrew_ros.reference import ReferenceSample
@@ -205,8 +204,8 @@ class ControllerNode(Node):
         self.diag: dict[str, JointStateWriter] = {}  # per law: frame_id names it
         self.qos = stream_qos(self.p["qos"])
         self.state_qos = stream_qos(self.p["qos"], depth=self.p["state_depth"])
-        self.pub_cmd = self.create_publisher(JointState, "torque_command", writer_qos(self.p["qos"]))
-        self.pub_diag = self.create_publisher(JointState, "controller_state", writer_qos(self.p["qos"]))
+        self.pub_cmd = self.create_publisher(JointState, "torque_command", self.qos)
+        self.pub_diag = self.create_publisher(JointState, "controller_state", self.qos)
         self.pub_desc = self.create_publisher(String, "run_description", LATCHED_QOS)
         self.pub_status = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self.create_subscription(JointTrajectory, "reference", self._on_reference, self.qos, raw=True)

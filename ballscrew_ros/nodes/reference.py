@@ -42,7 +42,6 @@ from ballscrew_ros.nodes.common import (
     sample_index,
     sim_time_by_default,
     stream_qos,
-    writer_qos,
 )
 from ballscrew_ros.reference import REFERENCES, Reference, make_reference
 
@@ -107,7 +106,7 @@ class ReferenceNode(Node):
         self.last_state: int | None = None  # newest joint_states sample seen
         self.writers: dict[int, TrajectoryWriter] = {}  # raw CDR by point count, re-filled in place
         self.qos = stream_qos(self.p["qos"])
-        self.pub = self.create_publisher(JointTrajectory, "reference", writer_qos(self.p["qos"]))
+        self.pub = self.create_publisher(JointTrajectory, "reference", self.qos)
         self.pub_desc = self.create_publisher(String, "run_description", LATCHED_QOS)
         self.sub_state = None
         steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
