@@ -36,6 +36,7 @@ GRANT_HINT = (
 _MCL_CURRENT, _MCL_FUTURE = 1, 2
 
 PRIORITY_ENV = "BALLSCREW_THREAD_PRIORITY"
+DEFAULT_PRIORITY = 50  # ros2_control's controller_manager
 
 
 def default_priority() -> int:
@@ -44,7 +45,7 @@ def default_priority() -> int:
     graph is a flat-out ping-pong, and there rclpy's EventsExecutor was seen busy-looping inside
     ``spin_until_future_complete`` (C++, GIL held) — harmless at normal priority, while under SCHED_FIFO two such
     threads took both cores of this 2-core machine for minutes."""
-    value = os.environ.get(PRIORITY_ENV, "50")
+    value = os.environ.get(PRIORITY_ENV, str(DEFAULT_PRIORITY))
     try:
         return int(value)
     except ValueError:

@@ -20,7 +20,7 @@ import pytest
 import yaml
 from conftest import PYTHON, ROOT, Collector, NodeProcess, numeric_values, ros_args, unique_by_stamp, wait_until
 
-from ballscrew_ros import sim
+from ballscrew_ros import realtime, sim
 from ballscrew_ros.cli.ros_graph import claim_domain
 from ballscrew_ros.control import ControllerConfig, make_controller
 from ballscrew_ros.nodes.common import stream_qos
@@ -112,7 +112,7 @@ COMMAND_TIMEOUT = 0.02  # s: 20 samples
 
 
 def test_killed_controller_watchdog_restart_and_the_bag_keeps_the_whole_episode(
-    start_node, ros_node, tmp_path: Path
+    start_node, ros_node, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """Must survive: SIGKILL of the controller mid-run (realtime, 1 kHz), then a new controller process.
 
@@ -128,6 +128,9 @@ def test_killed_controller_watchdog_restart_and_the_bag_keeps_the_whole_episode(
     """
     from sensor_msgs.msg import JointState
 
+    # the nodes at the package's default real-time priority: the §6 SMC survives less than 0.5 ms of dead time
+    # (numerics.md), and at normal priority the transport's tail came near that for the restarted controller
+    monkeypatch.setenv(realtime.PRIORITY_ENV, str(realtime.DEFAULT_PRIORITY))
     from ballscrew_ros.bag import load
 
     bag = tmp_path / "episode"
