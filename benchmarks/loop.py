@@ -28,7 +28,6 @@ printed before and after each run; compare figures measured in one run.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import math
 import os
 import re
@@ -46,41 +45,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import dds_floor
 
+from ballscrew_ros import realtime
 from ballscrew_ros.nodes.bringup import Monitor, NodeSpec
 
 TICK = os.sysconf("SC_CLK_TCK")
-
-# a busy loop at SCHED_OTHER (a CPU hog) or SCHED_IDLE (a poller: it runs only when nothing else wants the CPU,
-# so the CPU never halts, which is what the kernel's idle=poll does), killed by the kernel if its parent dies
-HOG = (
-    "import ctypes, os, signal; os.sched_setscheduler(0, os.SCHED_{policy}, os.sched_param(0)); "
-    "ctypes.CDLL(None).prctl(1, signal.SIGKILL)\nwhile True: pass"
-)
-
-
-@contextlib.contextmanager
-def hogs(n: int, policy: str = "OTHER"):
-    """``n`` busy-looping processes at ``policy`` (OTHER: normal priority, IDLE: below it) for the duration of
-    the block, each in its own session, their process groups killed at the end."""
-    procs: list[subprocess.Popen] = []
-    try:
-        for _ in range(n):
-            procs.append(
-                subprocess.Popen(
-                    [sys.executable, "-c", HOG.format(policy=policy)],
-                    start_new_session=True,
-                    stdin=subprocess.DEVNULL,
-                    stdout=subprocess.DEVNULL,
-                )
-            )
-        yield procs
-    finally:
-        for p in procs:
-            with contextlib.suppress(ProcessLookupError):
-                os.killpg(p.pid, signal.SIGKILL)
-        for p in procs:
-            with contextlib.suppress(subprocess.TimeoutExpired):
-                p.wait(5)
 
 
 def cpu_seconds(pid: int) -> float:
@@ -319,7 +287,7 @@ def main(argv: list[str] | None = None) -> int:
     plant_params = dict(p.split("=", 1) for p in args.plant_param)
     runs = [(qos, obs, prio) for obs in args.observer for qos in args.qos for prio in args.priority]
     for qos, obs, prio in runs if args.duration > 0 else []:
-        with hogs(args.hogs), hogs(args.idle_pollers, "IDLE"):
+        with realtime.busy_loops(args.hogs, "OTHER"), realtime.busy_loops(args.idle_pollers):
             before = load()
             stats, cpu = run_graph(
                 "realtime",
@@ -391,7 +359,7 @@ def main(argv: list[str] | None = None) -> int:
     for _ in range(args.lockstep_runs):
         for sim_time, obs, prio in lockstep:
             before = load()
-            with hogs(args.hogs), hogs(args.idle_pollers, "IDLE"):
+            with realtime.busy_loops(args.hogs, "OTHER"), realtime.busy_loops(args.idle_pollers):
                 stats, cpu = run_graph(
                     "lockstep",
                     args.lockstep_duration,

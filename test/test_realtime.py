@@ -178,3 +178,52 @@ def test_recorder_rejects_an_invalid_priority(tmp_path) -> None:
         cwd=ROOT,
     )
     assert out.returncode == 2 and "thread_priority must be 0" in out.stderr
+
+
+def _pollers_of(parent: int) -> list[int]:
+    """Live SCHED_IDLE busy loops (:func:`realtime.busy_loops`) whose parent is ``parent``."""
+    out = []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat") as f:
+                state, ppid = f.read().rsplit(")", 1)[1].split()[:2]
+            with open(f"/proc/{entry}/cmdline", "rb") as f:
+                cmdline = f.read()
+        except OSError:
+            continue
+        if int(ppid) == parent and state != "Z" and b"SCHED_IDLE" in cmdline:
+            out.append(int(entry))
+    return out
+
+
+def test_idle_pollers_run_below_everything_and_die_with_their_parent() -> None:
+    with realtime.busy_loops(2) as procs:
+        assert wait_until(lambda: all(os.sched_getscheduler(p.pid) == os.SCHED_IDLE for p in procs), 10)
+    assert all(p.poll() is not None for p in procs)
+    # a parent killed outright takes its pollers with it (PR_SET_PDEATHSIG)
+    code = "from ballscrew_ros import realtime; import time\nwith realtime.busy_loops(1):\n    time.sleep(60)"
+    parent = subprocess.Popen([PYTHON, "-c", code], cwd=ROOT)
+    assert wait_until(lambda: len(_pollers_of(parent.pid)) == 1, 10)
+    (poller,) = _pollers_of(parent.pid)
+    assert wait_until(lambda: os.sched_getscheduler(poller) == os.SCHED_IDLE, 10)  # past its PR_SET_PDEATHSIG
+    parent.kill()
+    parent.wait(10)
+
+    def gone() -> bool:
+        try:
+            with open(f"/proc/{poller}/stat") as f:
+                return f.read().rsplit(")", 1)[1].split()[0] == "Z"
+        except FileNotFoundError:
+            return True
+
+    assert wait_until(gone, 5)
+
+
+def test_bringup_idle_poll_keeps_one_poller_per_cpu_for_the_run(start_node) -> None:
+    bringup = start_node("bringup", "--controller", "smc", "--reference", "sine", "--duration", "2", "--idle-poll")
+    assert wait_until(lambda: len(_pollers_of(bringup.proc.pid)) == os.cpu_count(), 30), bringup.log()
+    assert bringup.wait(120) == 0, bringup.log()
+    assert "samples" in bringup.log()
+    assert _pollers_of(bringup.proc.pid) == []

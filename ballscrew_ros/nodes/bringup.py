@@ -60,6 +60,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         help="extra ROS parameter for one node, e.g. controller:sampling_aware=true (repeatable)",
     )
     realtime.add_arguments(ap, "every node and this monitor; default 50 in realtime, 0 in lockstep")
+    ap.add_argument(
+        "--idle-poll",
+        action="store_true",
+        help="keep every CPU from halting for the run (one SCHED_IDLE busy loop per CPU, as idle=poll): on a "
+        "virtual machine this takes the vCPU wake-up off the loop's latency, at the cost of full CPU power",
+    )
     args = ap.parse_args(argv)
     realtime.policy_from_arguments(ap, args, realtime.default_priority() if args.mode == "realtime" else 0)
     if not (math.isfinite(args.duration) and args.duration > 0):
@@ -320,7 +326,8 @@ def run(specs: list[NodeSpec], args: argparse.Namespace) -> int:
 
 def main(args: list[str] | None = None) -> int:
     ns = parse_args(sys.argv[1:] if args is None else args)
-    return run(node_specs(ns), ns)
+    with realtime.busy_loops((os.cpu_count() or 1) if ns.idle_poll else 0):
+        return run(node_specs(ns), ns)
 
 
 if __name__ == "__main__":
