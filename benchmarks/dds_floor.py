@@ -55,7 +55,7 @@ def echo(qos_name: str, priority: int, typed: bool = False) -> int:
     rclpy.init()
     node = rclpy.create_node("floor_echo")
     qos = stream_qos(qos_name)
-    pub = node.create_publisher(JointState, "floor_pong", qos)  # as the controller's torque_command
+    pub = node.create_publisher(JointState, "floor_pong", qos)
     if typed:
         out = JointState(name=["screw"], effort=[0.0])
 
@@ -92,7 +92,7 @@ def ping(duration: float, qos_name: str, priority: int = 50, typed: bool = False
     import rclpy
     from sensor_msgs.msg import JointState
 
-    from ballscrew_ros.nodes.common import make_executor, stream_qos, writer_qos
+    from ballscrew_ros.nodes.common import make_executor, stream_qos
 
     context = rclpy.Context()
     rclpy.init(context=context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
@@ -103,7 +103,7 @@ def ping(duration: float, qos_name: str, priority: int = 50, typed: bool = False
     gc_watch = realtime.GcWatch()
     try:
         qos = stream_qos(qos_name)
-        pub = node.create_publisher(JointState, "floor_ping", writer_qos(qos_name, True))  # a realtime plant
+        pub = node.create_publisher(JointState, "floor_ping", qos)
         n = round(duration * 1000)
         sent = np.zeros(n, dtype=np.int64)
         recv = np.zeros(n, dtype=np.int64)

@@ -44,16 +44,11 @@ CLOCK_RATE_HZ = 100.0
 """Default rate of the plant's ``/clock`` (simulated time). gazebo_ros publishes 10 Hz; the graph's sim-time
 nodes only need it to follow the run, and a 1 kHz clock cost each of them a delivery per sample (README
 "Benchmarks")."""
-STREAM_DEPTH = 1000  # reader history: 1 s at 1 kHz, a reader stalled for up to a second loses no sample
-REALTIME_WRITER_DEPTH = 100
-"""Writer history of a realtime node's 1 kHz stream (0.1 s of repairs). A reliable Fast DDS writer's publish call
-costs more the deeper its history: at 1000, about once a second a publish took 0.5-2.5 ms and the plant overran
-its period; at 100 that is gone (README "Benchmarks"). A lockstep writer keeps :data:`STREAM_DEPTH`: a loop
-running flat out outpaces slow readers, and there a 100-deep writer lost samples to them."""
+STREAM_DEPTH = 1000  # 1 s at 1 kHz: a process stalled for up to a second loses no sample
 
 
 def stream_qos(reliability: str = "reliable", depth: int = STREAM_DEPTH) -> QoSProfile:
-    """QoS of the 1 kHz streams (joint_states, reference, torque_command, controller_state), as read."""
+    """QoS of the 1 kHz streams (joint_states, reference, torque_command, controller_state)."""
     if reliability not in QOS_CHOICES:
         raise ValueError(f"qos must be one of {QOS_CHOICES}, got {reliability!r}")
     return QoSProfile(
@@ -62,12 +57,6 @@ def stream_qos(reliability: str = "reliable", depth: int = STREAM_DEPTH) -> QoSP
         reliability=ReliabilityPolicy.RELIABLE if reliability == "reliable" else ReliabilityPolicy.BEST_EFFORT,
         durability=DurabilityPolicy.VOLATILE,
     )
-
-
-def writer_qos(reliability: str, realtime: bool) -> QoSProfile:
-    """QoS of a 1 kHz stream's publisher: :func:`stream_qos`, with the :data:`REALTIME_WRITER_DEPTH` history on
-    the wall clock."""
-    return stream_qos(reliability, REALTIME_WRITER_DEPTH if realtime else STREAM_DEPTH)
 
 
 LATCHED_QOS = QoSProfile(

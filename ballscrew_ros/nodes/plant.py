@@ -62,7 +62,6 @@ from ballscrew_ros.nodes.common import (
     sample_index,
     stamp_from_ns,
     stream_qos,
-    writer_qos,
 )
 from ballscrew_ros.physics.encoder import quantize
 from ballscrew_ros.physics.params import MECHANICS, PRESETS, get_preset
@@ -230,9 +229,7 @@ class PlantNode(Node):
         self.n_steps = round(self.p["duration"] / self.T) if self.p["duration"] > 0 else -1
         self.applied = 0.0  # torque held over the last interval (effort of the state message)
         qos = stream_qos(self.p["qos"])
-        self.pub_state = self.create_publisher(
-            JointState, "joint_states", writer_qos(self.p["qos"], self.p["mode"] == "realtime")
-        )
+        self.pub_state = self.create_publisher(JointState, "joint_states", qos)
         self.clock_every = clock_period(self.p["rate_hz"], self.p["clock_rate_hz"])
         self.pub_clock = (
             self.create_publisher(Clock, "/clock", clock_qos(self.clock_every)) if self.clock_every else None

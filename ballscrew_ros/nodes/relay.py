@@ -64,7 +64,6 @@ from ballscrew_ros.nodes.common import (
     sim_time_by_default,
     stamp_from_ns,
     stream_qos,
-    writer_qos,
 )
 
 PARAMS = (
@@ -185,12 +184,8 @@ class RelayNode(Node):
         self.waiting: JointState | None = None  # state forwarded to the controller, answer pending
         self.last_reply: JointState | None = None
         qos = stream_qos(self.p["qos"])
-        self.to_plant = self.create_publisher(
-            JointState, "torque_command", writer_qos(self.p["qos"], self.realtime)
-        )
-        self.to_ctrl = self.create_publisher(
-            JointState, "impaired/joint_states", writer_qos(self.p["qos"], self.realtime)
-        )
+        self.to_plant = self.create_publisher(JointState, "torque_command", qos)
+        self.to_ctrl = self.create_publisher(JointState, "impaired/joint_states", qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         # realtime: the relay forwards the serialized messages untouched (raw), reading only their stamps
         on_command = self._rt_on_command if self.realtime else self._on_command
