@@ -478,7 +478,9 @@ def test_recorder_stopped_mid_run_by_sigint_sigterm_sigkill(start_node, ros_node
         log = recorders[name].log()
         assert "drops: 0" in log, log
         js = run.recorder_stats["topics"]["/joint_states"]
-        assert js["missing"] == 0 and js["received"] == js["expected"] >= k_end + 1, js
+        # a state the lockstep plant republished (no answer within resend_period) arrives twice: counted
+        assert js["missing"] == 0 and js["distinct_stamps"] == js["expected"] >= k_end + 1, js
+        assert js["received"] == js["expected"] + js["duplicates"], js
 
 
 def load_counts(path: Path) -> dict[str, int]:
