@@ -298,21 +298,31 @@ class Durations:
 
     def percentile_us(self, q: float) -> float:
         """The value (µs) at rank ``q``/100·(n-1) of the sorted durations; NaN when empty."""
+        return self._values_us(q)[0]
+
+    def _values_us(self, *qs: float) -> list[float]:
+        """:meth:`percentile_us` of each of ``qs`` from one snapshot of the bins."""
         cumulative = np.cumsum(self.bins)  # snapshots: another thread may add meanwhile
+        short = int(cumulative[-1])
         long_ns = sorted(self.long_ns)
-        n = int(cumulative[-1]) + len(long_ns)
-        if n == 0:
-            return math.nan
-        rank = round(q / 100.0 * (n - 1))
-        if rank < cumulative[-1]:
-            return float(np.searchsorted(cumulative, rank + 1)) + 0.5
-        return long_ns[rank - int(cumulative[-1])] / 1e3
+        n = short + len(long_ns)
+        out = []
+        for q in qs:
+            rank = round(q / 100.0 * (n - 1))
+            if n == 0:
+                out.append(math.nan)
+            elif rank < short:
+                out.append(float(np.searchsorted(cumulative, rank + 1)) + 0.5)
+            else:
+                out.append(long_ns[rank - short] / 1e3)
+        return out
 
     def percentiles_us(self) -> dict[str, float]:
         """p50 / p99 / max in µs (NaN when empty)."""
         if self.n == 0:
             return {"p50": math.nan, "p99": math.nan, "max": math.nan}
-        return {"p50": self.percentile_us(50), "p99": self.percentile_us(99), "max": self.max_ns / 1e3}
+        p50, p99 = self._values_us(50, 99)
+        return {"p50": p50, "p99": p99, "max": self.max_ns / 1e3}
 
 
 # ------------------------------------------------------------------------------------------ idle polling

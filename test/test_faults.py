@@ -128,10 +128,11 @@ def test_killed_controller_watchdog_restart_and_the_bag_keeps_the_whole_episode(
     """
     from sensor_msgs.msg import JointState
 
+    from ballscrew_ros.bag import load
+
     # the nodes at the package's default real-time priority: the §6 SMC survives less than 0.5 ms of dead time
     # (numerics.md), and at normal priority the transport's tail came near that for the restarted controller
     monkeypatch.setenv(realtime.PRIORITY_ENV, str(realtime.DEFAULT_PRIORITY))
-    from ballscrew_ros.bag import load
 
     bag = tmp_path / "episode"
     states = Collector(ros_node, JointState, "joint_states")

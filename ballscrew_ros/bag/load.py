@@ -240,10 +240,7 @@ def load(path: str | Path, namespace: str | None = None) -> Run:
                 elif kind == "ref":  # one point per sample: stamp + time_from_start
                     t0 = _stamp(msg.header)
                     for point in msg.points:
-                        offset = int(point.time_from_start.sec) * 1_000_000_000 + int(
-                            point.time_from_start.nanosec
-                        )
-                        ref[t0 + offset] = (
+                        ref[t0 + _duration_ns(point.time_from_start)] = (
                             _first(point.positions),
                             _first(point.velocities),
                             _first(point.accelerations),

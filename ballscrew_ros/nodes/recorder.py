@@ -52,7 +52,8 @@ from ballscrew_ros.bag.topics import (
     TopicSpec,
     relative,
 )
-from ballscrew_ros.bag.writer import RUN_DESCRIPTION_KEY, BagWriter, RecordingStats, cdr_stamp_ns
+from ballscrew_ros.bag.writer import RUN_DESCRIPTION_KEY, BagWriter, RecordingStats
+from ballscrew_ros.cdr import stamp_ns as cdr_stamp_ns
 from ballscrew_ros.nodes.common import LoopProcess, StopFlag, sim_time_by_default
 
 
