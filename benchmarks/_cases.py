@@ -1,7 +1,7 @@
 """Shared helpers of the closed-loop sweeps in ``benchmarks/``: one run → a small dict of figures (or why not).
 
-Runs use :func:`ballscrew_ros.sim.run` with the scenario lengths of ``sim.SCENARIO_DURATIONS`` (× ``time_scale``);
-sines start on the reference, the step from rest. A diverging run is reported, not raised.
+Runs use :func:`ballscrew_ros.loop.sim.run` with the scenario lengths of ``sim.SCENARIO_DURATIONS`` (×
+``time_scale``); sines start on the reference, the step from rest. A diverging run is reported, not raised.
 """
 
 from __future__ import annotations
@@ -15,8 +15,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))  # run from a plain checkout without installing the package
 
 from ballscrew_ros.control import ControllerConfig  # noqa: E402
-from ballscrew_ros.reference import SCENARIOS  # noqa: E402
-from ballscrew_ros.sim import SCENARIO_DURATIONS, SimulationDiverged, run, scenario_figures  # noqa: E402
+from ballscrew_ros.loop.sim import SCENARIO_DURATIONS, SimulationDiverged, run, scenario_figures  # noqa: E402
+from ballscrew_ros.loop.trajectory import SCENARIOS  # noqa: E402
 
 SCENARIO_NAMES: tuple[str, ...] = tuple(SCENARIOS)
 SHORT = {"step_1mm": "step", "sine_0.01mm": "0.01sin", "sine_5mm": "5sin", "sine_1mm_1hz": "sin2pi"}

@@ -16,8 +16,8 @@ sys.path.insert(0, str(ROOT))  # run from a plain checkout without installing th
 
 from ballscrew_ros.control.config import DEFAULT_INPUT_MF, DEFAULT_OUTPUT_MF  # noqa: E402
 from ballscrew_ros.control.fuzzy import FuzzyInference  # noqa: E402
-from ballscrew_ros.reference import SCENARIOS  # noqa: E402
-from ballscrew_ros.sim import run  # noqa: E402
+from ballscrew_ros.loop.sim import run  # noqa: E402
+from ballscrew_ros.loop.trajectory import SCENARIOS  # noqa: E402
 
 
 def main() -> None:

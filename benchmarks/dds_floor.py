@@ -6,13 +6,13 @@
 No physics, no control law: the pinger (this process) publishes a ``sensor_msgs/JointState`` on a 1 kHz
 wall-clock schedule from a dedicated thread that sleeps to each deadline (as the realtime plant does), the echo
 process (EventsExecutor, as every node) answers each with a ``JointState`` of the same stamp, serialized by hand
-and published / taken raw as the nodes do (:mod:`ballscrew_ros.cdr`), or typed with ``--typed``. Both processes
-put every thread on ``SCHED_FIFO`` at ``--priority`` once their node exists, as the loop nodes do with
-``thread_priority`` (:func:`ballscrew_ros.realtime.apply`; 0 = normal scheduling; refused without CAP_SYS_NICE,
-then printed). The figures are what any Python rclpy loop on this machine can do at best: wake-up lateness
-against the schedule, round trip publish → answer received, and how many periods are missed (the answer arrives
-after the next deadline, or never), as the plant counts them. ``benchmarks/loop.py`` runs :func:`measure` right
-after each of its realtime runs, at the same priority and load, to compare.
+and published / taken raw as the nodes do (:mod:`ballscrew_ros.wire.cdr`), or typed with ``--typed``. Both
+processes put every thread on ``SCHED_FIFO`` at ``--priority`` once their node exists, as the loop nodes do with
+``thread_priority`` (:func:`ballscrew_ros.loop.realtime.apply`; 0 = normal scheduling; refused without
+CAP_SYS_NICE, then printed). The figures are what any Python rclpy loop on this machine can do at best: wake-up
+lateness against the schedule, round trip publish → answer received, and how many periods are missed (the answer
+arrives after the next deadline, or never), as the plant counts them. ``benchmarks/loop.py`` runs :func:`measure`
+right after each of its realtime runs, at the same priority and load, to compare.
 """
 
 from __future__ import annotations
@@ -31,7 +31,8 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
-from ballscrew_ros import cdr, realtime
+from ballscrew_ros.loop import realtime
+from ballscrew_ros.wire import cdr
 
 
 def _applied(a: realtime.Applied) -> dict[str, Any]:
@@ -64,7 +65,7 @@ def echo(qos_name: str, priority: int, typed: bool = False) -> int:
             out.effort[0] = msg.position[0]
             pub.publish(out)
 
-    else:  # as the nodes do: raw CDR in and out (ballscrew_ros.cdr)
+    else:  # as the nodes do: raw CDR in and out (ballscrew_ros.wire.cdr)
         writer = cdr.JointStateWriter(["screw"], n_effort=1)
 
         def on_ping(data: bytes) -> None:  # type: ignore[misc]

@@ -45,7 +45,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import dds_floor
 
-from ballscrew_ros import realtime
+from ballscrew_ros.loop import realtime
 from ballscrew_ros.nodes.bringup import Monitor, NodeSpec
 
 TICK = os.sysconf("SC_CLK_TCK")

@@ -17,9 +17,9 @@ from _cases import ROOT  # noqa: F401  (puts the repo root on sys.path)
 
 from ballscrew_ros.control import ControllerConfig
 from ballscrew_ros.control.friction import g
+from ballscrew_ros.loop.sim import run
+from ballscrew_ros.loop.trajectory import Sine
 from ballscrew_ros.physics import NOMINAL
-from ballscrew_ros.reference import Sine
-from ballscrew_ros.sim import run
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -22,11 +22,11 @@ import time
 import numpy as np
 from _cases import SCENARIO_NAMES, SHORT  # also puts the repo root on sys.path
 
-from ballscrew_ros.claims import evaluate
+from ballscrew_ros.analysis.claims import evaluate
 from ballscrew_ros.control import ControllerConfig
 from ballscrew_ros.control.config import FRICTION_ESTIMATES, READINGS
-from ballscrew_ros.reference import SCENARIOS
-from ballscrew_ros.sim import SCENARIO_DURATIONS, SimulationDiverged, run, scenario_figures
+from ballscrew_ros.loop.sim import SCENARIO_DURATIONS, SimulationDiverged, run, scenario_figures
+from ballscrew_ros.loop.trajectory import SCENARIOS
 
 LAWS = ("smc", "csmc", "fsmc")
 FIGS = (("rms_error_um", "RMS e"), ("max", "max e"), ("chatter", "TV(u)/s"), ("reversal_decay_s", "rev.decay s"))

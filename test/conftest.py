@@ -24,8 +24,8 @@ from typing import Any
 
 import pytest
 
-from ballscrew_ros import realtime
 from ballscrew_ros.cli.ros_graph import claim_domain
+from ballscrew_ros.loop import realtime
 
 ROOT = Path(__file__).resolve().parents[1]
 PYTHON = sys.executable

@@ -85,8 +85,8 @@ def test_plot_writes_a_png_of_the_requested_size(tmp_path: Path) -> None:
 
 
 def _no_joint_states_bag(path: Path) -> Path:
-    from ballscrew_ros.bag.topics import RUN_DESCRIPTION
     from ballscrew_ros.bag.writer import typestore
+    from ballscrew_ros.wire.topics import RUN_DESCRIPTION
 
     ts = typestore()
     with BagWriter(path, threaded=False) as w:

@@ -8,7 +8,7 @@ import math
 
 import pytest
 
-from ballscrew_ros import cdr
+from ballscrew_ros.wire import cdr
 
 serialization = pytest.importorskip("rclpy.serialization")
 

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from ballscrew_ros.analysis.iso230_4 import analyse_run
-from ballscrew_ros.circle import (
+from ballscrew_ros.physics import MECHANICS
+from ballscrew_ros.studies.circle import (
     analyse_circle,
     bidirectional,
     circle_frequency,
@@ -14,7 +15,6 @@ from ballscrew_ros.circle import (
     load_circle,
     simulate_circle,
 )
-from ballscrew_ros.physics import MECHANICS
 
 
 @pytest.mark.parametrize("direction", ["cw", "ccw"])
@@ -102,8 +102,8 @@ def test_circle_run_round_trips_through_npz(circles, tmp_path):
 # ------------------------------------------------------------------------------------ the dbb command
 def write_two_axis_bag(folder, p):
     """A two-axis bag (namespaces /x, /y) of a circle run, with the real writer and Jazzy message types."""
-    from ballscrew_ros.bag.topics import JOINT_STATES, REFERENCE
     from ballscrew_ros.bag.writer import BagWriter, typestore
+    from ballscrew_ros.wire.topics import JOINT_STATES, REFERENCE
 
     ts = typestore()
     T = ts.types
@@ -173,8 +173,8 @@ def test_dbb_command_reports_bad_input(tmp_path, capsys):
 
 def test_mismatched_axes_give_a_direction_dependent_ellipse_that_both_lag_estimates_agree_on():
     """CSMC with λ = 50/s on y against 150/s on x (1 mm, 1 Hz, 1 kHz): a servo mismatch between the axes."""
-    from ballscrew_ros.circle import circular_test
     from ballscrew_ros.control import ControllerConfig
+    from ballscrew_ros.studies.circle import circular_test
 
     base = ControllerConfig.for_controller("csmc")
     matched, _, _ = circular_test("csmc", 1.0, 1.0)

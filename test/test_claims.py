@@ -2,8 +2,8 @@
 
 import pytest
 
-from ballscrew_ros.claims import evaluate
-from ballscrew_ros.sim import run_scenarios
+from ballscrew_ros.analysis.claims import evaluate
+from ballscrew_ros.loop.sim import run_scenarios
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,7 @@ import pytest
 import yaml
 
 from ballscrew_ros.control import CONTROLLERS, ControllerConfig, make_controller, switch_controller
-from ballscrew_ros.reference import ReferenceSample
+from ballscrew_ros.loop.trajectory import ReferenceSample
 
 
 def test_chapter_gains():

@@ -8,10 +8,10 @@ from scipy.integrate import solve_ivp, trapezoid
 
 from ballscrew_ros.control import ControllerConfig, make_controller
 from ballscrew_ros.control.friction import FrictionEstimate, hold_average
+from ballscrew_ros.loop.sim import run
+from ballscrew_ros.loop.trajectory import ReferenceSample, Sine
 from ballscrew_ros.physics import NOMINAL
 from ballscrew_ros.physics.lugre import friction, z_dot
-from ballscrew_ros.reference import ReferenceSample, Sine
-from ballscrew_ros.sim import run
 
 DT = 1e-3
 

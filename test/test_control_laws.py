@@ -6,8 +6,8 @@ import pytest
 
 from ballscrew_ros.control import ControllerConfig, limit_torque, make_controller, switch_controller
 from ballscrew_ros.control.friction import bound_torque
+from ballscrew_ros.loop.trajectory import ReferenceSample
 from ballscrew_ros.physics import BOUND
-from ballscrew_ros.reference import ReferenceSample
 
 REF = ReferenceSample(0.3, 2.0, -1.5)
 

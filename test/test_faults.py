@@ -20,13 +20,13 @@ import pytest
 import yaml
 from conftest import PYTHON, ROOT, Collector, NodeProcess, numeric_values, ros_args, unique_by_stamp, wait_until
 
-from ballscrew_ros import realtime, sim
 from ballscrew_ros.cli.ros_graph import claim_domain
 from ballscrew_ros.control import ControllerConfig, make_controller
+from ballscrew_ros.loop import realtime, sim
+from ballscrew_ros.loop.trajectory import Step
 from ballscrew_ros.nodes.common import stream_qos
+from ballscrew_ros.physics.axis import BallScrewPlant
 from ballscrew_ros.physics.params import MECHANICS
-from ballscrew_ros.physics.plant import BallScrewPlant
-from ballscrew_ros.reference import Step
 
 pytestmark = pytest.mark.ros
 T = 1e-3

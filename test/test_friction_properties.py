@@ -9,8 +9,8 @@ import pytest
 from scipy.optimize import brentq
 
 from ballscrew_ros.physics import integrator, lugre
+from ballscrew_ros.physics.axis import BallScrewPlant
 from ballscrew_ros.physics.params import TRUE
-from ballscrew_ros.physics.plant import BallScrewPlant
 
 P = TRUE
 Z_PRESLIDE = P.Fs / P.sigma0  # presliding range at rest (rad)

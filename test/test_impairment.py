@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ballscrew_ros import sim
 from ballscrew_ros.control import ControllerConfig, make_controller
-from ballscrew_ros.impairment import (
+from ballscrew_ros.loop import sim
+from ballscrew_ros.loop.impairment import (
     LOST,
     DelayLine,
     ImpairedPlant,
@@ -18,7 +18,7 @@ from ballscrew_ros.impairment import (
     PathImpairment,
     impair,
 )
-from ballscrew_ros.reference import SCENARIOS, Step
+from ballscrew_ros.loop.trajectory import SCENARIOS, Step
 
 T_NS = 1_000_000
 

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from ballscrew_ros import metrics
+from ballscrew_ros.analysis import metrics
 
 
 def test_basic_figures():

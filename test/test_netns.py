@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 from conftest import PYTHON, NodeProcess, ros_args, wait_until
 
-from ballscrew_ros import sim
 from ballscrew_ros.bag import load
-from ballscrew_ros.reference import Step
+from ballscrew_ros.loop import sim
+from ballscrew_ros.loop.trajectory import Step
 
 pytestmark = pytest.mark.ros
 DURATION = 0.3  # s simulated (300 samples)

@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 from conftest import Collector, ros_args, unique_by_stamp, wait_until
 
-from ballscrew_ros import sim
+from ballscrew_ros.loop import sim
+from ballscrew_ros.loop.trajectory import Reference, Sine, Step
 from ballscrew_ros.physics import lugre
 from ballscrew_ros.physics.params import NOMINAL, TRUE
-from ballscrew_ros.reference import Reference, Sine, Step
 
 pytestmark = pytest.mark.ros
 

@@ -9,8 +9,8 @@ import pytest
 from conftest import Collector, ros_args, stamp_ns, unique_by_stamp, wait_until
 
 from ballscrew_ros.control import ControllerConfig, make_controller, switch_controller
-from ballscrew_ros.physics.plant import BallScrewPlant
-from ballscrew_ros.reference import Step
+from ballscrew_ros.loop.trajectory import Step
+from ballscrew_ros.physics.axis import BallScrewPlant
 
 pytestmark = pytest.mark.ros
 

@@ -16,10 +16,10 @@ import numpy as np
 import pytest
 from conftest import Collector, numeric_values, ros_args, stamp_ns, wait_until
 
-from ballscrew_ros import sim
 from ballscrew_ros.control import ControllerConfig
+from ballscrew_ros.loop import sim
+from ballscrew_ros.loop.trajectory import Step
 from ballscrew_ros.physics.params import MECHANICS
-from ballscrew_ros.reference import Step
 
 pytestmark = pytest.mark.ros
 
@@ -114,7 +114,7 @@ def offline_band(delay: float, missed: float = 0.0, seed: int = 0) -> float:
     over the whole period k, as the realtime plant does when an answer is late.
     """
     from ballscrew_ros.control import make_controller
-    from ballscrew_ros.physics.plant import BallScrewPlant
+    from ballscrew_ros.physics.axis import BallScrewPlant
 
     T = 1e-3
     n = round(STEP_DURATION / T)
@@ -147,7 +147,7 @@ def replay(timing: dict[str, np.ndarray], computed: set[int]) -> tuple[np.ndarra
     """
     from ballscrew_ros.control import make_controller
     from ballscrew_ros.nodes.plant import hold_steps, sanitize
-    from ballscrew_ros.physics.plant import BallScrewPlant
+    from ballscrew_ros.physics.axis import BallScrewPlant
 
     T_ns, n = int(timing["period_ns"]), int(timing["samples"])
     T, max_torque = 1e-3, float(timing["max_torque"])

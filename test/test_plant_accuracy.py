@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from ballscrew_ros.physics import integrator
+from ballscrew_ros.physics.axis import BallScrewPlant, PlantState
 from ballscrew_ros.physics.ground_truth import replay
 from ballscrew_ros.physics.params import MECHANICS, TRUE
-from ballscrew_ros.physics.plant import BallScrewPlant, PlantState
 
 DATA = Path(__file__).parent / "data"
 FIXTURES = sorted(DATA.glob("replay_*.npz"))

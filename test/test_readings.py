@@ -7,9 +7,9 @@ import pytest
 
 from ballscrew_ros.control import ControllerConfig
 from ballscrew_ros.control.friction import bound_torque
+from ballscrew_ros.loop.sim import run, scenario_figures
+from ballscrew_ros.loop.trajectory import SCENARIOS
 from ballscrew_ros.physics import BOUND
-from ballscrew_ros.reference import SCENARIOS
-from ballscrew_ros.sim import run, scenario_figures
 
 
 def figures(name: str, scenario: str, duration: float, offset: float, **overrides) -> dict:

@@ -13,7 +13,7 @@ import textwrap
 import pytest
 from conftest import PYTHON, ROOT, Collector, NodeProcess, ros_args, wait_until
 
-from ballscrew_ros import realtime
+from ballscrew_ros.loop import realtime
 
 # started at normal priority without CAP_SYS_NICE (and root's RLIMIT_RTPRIO is 0): what an unprivileged user has
 NO_SYS_NICE = ["chrt", "--other", "0", "setpriv", "--bounding-set=-sys_nice", "--inh-caps=-sys_nice"]
@@ -54,7 +54,7 @@ def test_durations_percentiles_match_numpy_to_the_microsecond() -> None:
 
 APPLY = """
     import json, os, threading, time
-    from ballscrew_ros import realtime
+    from ballscrew_ros.loop import realtime
     base = len(os.listdir("/proc/self/task"))  # the main thread, and a BLAS worker where numpy starts one
     stop = threading.Event()
     before = [threading.Thread(target=stop.wait) for _ in range(3)]
@@ -203,7 +203,7 @@ def test_idle_pollers_run_below_everything_and_die_with_their_parent() -> None:
         assert wait_until(lambda: all(os.sched_getscheduler(p.pid) == os.SCHED_IDLE for p in procs), 10)
     assert all(p.poll() is not None for p in procs)
     # a parent killed outright takes its pollers with it (PR_SET_PDEATHSIG)
-    code = "from ballscrew_ros import realtime; import time\nwith realtime.busy_loops(1):\n    time.sleep(60)"
+    code = "from ballscrew_ros.loop import realtime; import time\nwith realtime.busy_loops(1):\n    time.sleep(60)"
     parent = subprocess.Popen([PYTHON, "-c", code], cwd=ROOT)
     assert wait_until(lambda: len(_pollers_of(parent.pid)) == 1, 10)
     (poller,) = _pollers_of(parent.pid)

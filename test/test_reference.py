@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
+from ballscrew_ros.loop.trajectory import REFERENCES, SCENARIOS, Sine, Step, make_reference
 from ballscrew_ros.physics import MECHANICS
-from ballscrew_ros.reference import REFERENCES, SCENARIOS, Sine, Step, make_reference
 
 
 def test_step_is_one_mm_of_travel_in_screw_angle():

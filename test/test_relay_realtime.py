@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 from conftest import Collector, numeric_values, ros_args, stamp_ns, wait_until
 
-from ballscrew_ros.impairment import LOST, DelayLine, MessageDraws, PathImpairment
+from ballscrew_ros.loop.impairment import LOST, DelayLine, MessageDraws, PathImpairment
+from ballscrew_ros.loop.trajectory import Step
 from ballscrew_ros.physics.params import MECHANICS
-from ballscrew_ros.reference import Step
 
 MS = 1_000_000  # ns
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from ballscrew_ros.analysis import report as rp
-from ballscrew_ros.reference import SCENARIOS
+from ballscrew_ros.loop.trajectory import SCENARIOS
 
 ROOT = Path(__file__).resolve().parents[1]
 SCALE = "0.05"  # step 50 ms, sines 325 ms / 100 ms of simulated time
@@ -113,8 +113,8 @@ def test_report_html_renders_in_chromium(report_dir: Path, tmp_path: Path) -> No
 
 def test_figures_are_ready_once_every_controllers_run_is_in() -> None:
     """The report renders a Figs 11–14 plot while other runs go on, once all three controllers' runs are in."""
-    from ballscrew_ros import sim
     from ballscrew_ros.cli import report as cli
+    from ballscrew_ros.loop import sim
 
     args = cli.parse_args([])
     runs = [rp.record_from_sim(sim.run(c, SCENARIOS["step_1mm"], 0.01), "step_1mm") for c in rp.CONTROLLERS]
@@ -126,7 +126,7 @@ def test_figures_are_ready_once_every_controllers_run_is_in() -> None:
 
 
 def test_polar_plots_rendered_apart_equal_the_circle_sections_own() -> None:
-    from ballscrew_ros.circle import bidirectional, simulate_circle
+    from ballscrew_ros.studies.circle import bidirectional, simulate_circle
 
     tests = {
         c: [bidirectional(*(simulate_circle(c, 1.0, 2.0, d, settle=0.125) for d in ("cw", "ccw")))]

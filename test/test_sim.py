@@ -5,10 +5,10 @@ import pytest
 
 from ballscrew_ros.control import ControllerConfig, make_controller
 from ballscrew_ros.control.config import READINGS
+from ballscrew_ros.loop.sim import SimulationDiverged, run, simulate
+from ballscrew_ros.loop.trajectory import SCENARIOS
+from ballscrew_ros.physics.axis import BallScrewPlant
 from ballscrew_ros.physics.encoder import resolution
-from ballscrew_ros.physics.plant import BallScrewPlant
-from ballscrew_ros.reference import SCENARIOS
-from ballscrew_ros.sim import SimulationDiverged, run, simulate
 
 
 def test_result_is_the_same_as_stepping_by_hand():

@@ -12,10 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ballscrew_ros import sim
+from ballscrew_ros.loop import sim
+from ballscrew_ros.loop.trajectory import SCENARIOS
 from ballscrew_ros.physics.params import TRUE
-from ballscrew_ros.reference import SCENARIOS
-from ballscrew_ros.sweep import RunSpec, Sweep, grid, mismatch_draws, run_one, summarize
+from ballscrew_ros.studies.grid import RunSpec, Sweep, grid, mismatch_draws, run_one, summarize
 
 ROOT = Path(__file__).resolve().parents[1]
 SHORT = {"duration": 0.3, "scenario": "sine_5mm"}

@@ -2,11 +2,12 @@
 
 Pure Python + numpy + matplotlib (Agg); no ROS. The runs come from the offline simulator
 (:func:`record_from_sim`) or from recorded bags (:func:`record_from_bag`); either way every figure of merit is
-:func:`ballscrew_ros.metrics.summarize` and every §6 verdict is :func:`ballscrew_ros.claims.evaluate`, never typed
-in. Two columns are compared throughout: *near-continuous* (the offline loop at ≥ 100 kHz control rate, standing in
-for the chapter's Simulink runs) and *networked* (the 1 kHz loop, normally the recorded ROS graph). The §7
-two-axis circular test is summarised from :mod:`ballscrew_ros.analysis.iso230_4` results (:func:`circle_section`).
-Errors in µm of table travel, torques in N·m.
+:func:`ballscrew_ros.analysis.metrics.summarize` and every §6 verdict is
+:func:`ballscrew_ros.analysis.claims.evaluate`, never typed in. Two columns are compared throughout:
+*near-continuous* (the offline loop at ≥ 100 kHz control rate, standing in for the chapter's Simulink runs) and
+*networked* (the 1 kHz loop, normally the recorded ROS graph). The §7 two-axis circular test is summarised from
+:mod:`ballscrew_ros.analysis.iso230_4` results (:func:`circle_section`). Errors in µm of table travel, torques in
+N·m.
 """
 
 from __future__ import annotations
@@ -26,9 +27,9 @@ from typing import Any
 
 import numpy as np
 
-from ballscrew_ros import claims
+from ballscrew_ros.analysis import claims
 from ballscrew_ros.analysis.iso230_4 import BidirectionalTest, RadiusShrink, radius_shrink
-from ballscrew_ros.reference import SCENARIOS
+from ballscrew_ros.loop.trajectory import SCENARIOS
 
 UM = 1e6
 CONTROLLERS = ("smc", "csmc", "fsmc")
@@ -68,8 +69,8 @@ TEMPLATES = Path(__file__).with_name("templates")
 class RunRecord:
     """One closed-loop run, whatever produced it: samples ``t`` (s), tracking error ``error_m`` = x − x_r (m),
     control input ``torque`` (N·m), travel ``x`` and ``x_r`` (m), reference speed ``omega_r`` (rad/s), and its
-    figures of merit (:func:`ballscrew_ros.metrics.summarize`). Duck-types the :class:`ballscrew_ros.bag.Run`
-    attributes that :func:`ballscrew_ros.analysis.plots.plot_runs` reads."""
+    figures of merit (:func:`ballscrew_ros.analysis.metrics.summarize`). Duck-types the
+    :class:`ballscrew_ros.bag.Run` attributes that :func:`ballscrew_ros.analysis.plots.plot_runs` reads."""
 
     controller: str
     scenario: str
@@ -88,8 +89,9 @@ class RunRecord:
 
 
 def record_from_sim(result: Any, scenario: str, source: str = "offline") -> RunRecord:
-    """A :class:`RunRecord` of a :class:`ballscrew_ros.sim.SimResult` (figures by ``sim.scenario_figures``)."""
-    from ballscrew_ros.sim import scenario_figures
+    """A :class:`RunRecord` of a :class:`ballscrew_ros.loop.sim.SimResult` (figures by
+    ``sim.scenario_figures``)."""
+    from ballscrew_ros.loop.sim import scenario_figures
 
     return RunRecord(
         controller=result.controller,
@@ -110,14 +112,15 @@ def record_from_sim(result: Any, scenario: str, source: str = "offline") -> RunR
 def record_from_bag(
     run: Any, source: str = "ROS graph", scenario: str | None = None, until: float | None = None
 ) -> RunRecord:
-    """A :class:`RunRecord` of a :class:`ballscrew_ros.bag.Run`: :func:`ballscrew_ros.metrics.summarize` (plus the
-    amplitude ratio of a sine), as ``bag.figures.run_figures`` computes them, on the rows with error and torque.
+    """A :class:`RunRecord` of a :class:`ballscrew_ros.bag.Run`: :func:`ballscrew_ros.analysis.metrics.summarize`
+    (plus the amplitude ratio of a sine), as ``bag.figures.run_figures`` computes them, on the rows with error and
+    torque.
 
     ``until`` (s) keeps only samples t < until: the n = duration/T samples an offline run of that duration has
     (a lockstep graph also answers the final state t = n·T). ``scenario`` names the run and supplies the
     reference when the bag lost its run description.
     """
-    from ballscrew_ros import metrics
+    from ballscrew_ros.analysis import metrics
     from ballscrew_ros.bag import BagError
     from ballscrew_ros.bag.figures import reference_description, scenario_name
 
@@ -153,7 +156,7 @@ def record_from_bag(
 
 
 def figures_table(records: Iterable[RunRecord]) -> dict[str, dict[str, dict[str, Any]]]:
-    """``table[controller][scenario]`` = figures, the input of :func:`ballscrew_ros.claims.evaluate`.
+    """``table[controller][scenario]`` = figures, the input of :func:`ballscrew_ros.analysis.claims.evaluate`.
 
     Raises ValueError on two runs of the same controller and scenario.
     """
@@ -574,7 +577,7 @@ def build_sections(report: Report) -> tuple[list[_Section], dict[str, bytes]]:
     rows = report.claim_rows()
     _para(
         sec,
-        f"Each claim of §6 is judged by ballscrew_ros.claims.evaluate on the figures of the runs, in two "
+        f"Each claim of §6 is judged by ballscrew_ros.analysis.claims.evaluate on the figures of the runs, in two "
         f"columns: {near_lbl} and {net_lbl}. Thresholds: 'zero' error < {claims.ZERO_ERROR_UM} µm (the DBB "
         f"resolution), 'zero' torque < {claims.ZERO_TORQUE} N·m (1 % of F_C), decay < {claims.DECAY_S} s.",
     )
@@ -604,9 +607,9 @@ def build_sections(report: Report) -> tuple[list[_Section], dict[str, bytes]]:
     if all(r.offline is not None for r in rows):
         _para(
             sec,
-            f"'offline 1 kHz' is ballscrew_ros.sim at 1 kHz with the near-continuous runs' start (sines on the "
-            f"reference, friction estimate included): where it agrees with {net_lbl}, the graph changed nothing; "
-            "where it differs, the graph's run started or ran differently (see the check table below).",
+            f"'offline 1 kHz' is ballscrew_ros.loop.sim at 1 kHz with the near-continuous runs' start (sines on "
+            f"the reference, friction estimate included): where it agrees with {net_lbl}, the graph changed "
+            "nothing; where it differs, the graph's run started or ran differently (see the check table below).",
         )
     for note in report.notes:
         _para(sec, f"Note: {note}")
@@ -658,9 +661,10 @@ def build_sections(report: Report) -> tuple[list[_Section], dict[str, bytes]]:
     if checked:
         _para(
             sec,
-            f"The {net_lbl} runs against the offline 1 kHz loop of the same law and scenario (ballscrew_ros.sim, "
-            "the same Controller.compute and plant.step calls): in lockstep the graph must reproduce it exactly; "
-            "a difference is transport (realtime) or a different start (first-sample torque).",
+            f"The {net_lbl} runs against the offline 1 kHz loop of the same law and scenario "
+            "(ballscrew_ros.loop.sim, the same Controller.compute and plant.step calls): in lockstep the graph "
+            "must reproduce it exactly; a difference is transport (realtime) or a different start (first-sample "
+            "torque).",
         )
         header = ["controller", "scenario", "samples", "of", "max |Δx| µm", "max |Δu| N·m", "|Δu| at t = 0 N·m"]
         body = [
@@ -684,8 +688,8 @@ def build_sections(report: Report) -> tuple[list[_Section], dict[str, bytes]]:
     sec = _Section("Metrics", "metrics")
     _para(
         sec,
-        "ballscrew_ros.metrics.summarize on every run. 'max e after 0.2 s' leaves out the raw step's initial "
-        "jump; 'tail' is the last 20 % of the run; TV(u) is the total variation of the input per second "
+        "ballscrew_ros.analysis.metrics.summarize on every run. 'max e after 0.2 s' leaves out the raw step's "
+        "initial jump; 'tail' is the last 20 % of the run; TV(u) is the total variation of the input per second "
         "(chatter); reversal figures need a reversal with a full window after it.",
     )
     for label, recs in ((near_lbl, report.near), (net_lbl, report.networked)):
@@ -820,8 +824,8 @@ def _circle_section(circle: CircleSection, images: dict[str, bytes]) -> _Section
         _para(
             sec,
             "Each recorded circle (one bag per direction and feed, both axes) against the same circle run offline "
-            "(ballscrew_ros.circle.simulate_circle: two independent 1 kHz loops): in lockstep the graph must "
-            "reproduce the path exactly, and with it every ISO 230-4 figure.",
+            "(ballscrew_ros.studies.circle.simulate_circle: two independent 1 kHz loops): in lockstep the graph "
+            "must reproduce the path exactly, and with it every ISO 230-4 figure.",
         )
         header = ["controller", "circle", "samples", "max |Δx| µm", "max |Δy| µm", "same ISO 230-4 figures"]
         body = [

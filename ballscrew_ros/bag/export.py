@@ -15,9 +15,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ballscrew_ros.bag.load import CONTROLLER_STATE_FIELDS
-from ballscrew_ros.bag.topics import CONTROLLER_STATE, JOINT_STATES, REFERENCE, RUN_DESCRIPTION, TORQUE_COMMAND
-from ballscrew_ros.bag.topics import resolve as resolve_topic
 from ballscrew_ros.bag.writer import BagWriter, RecordingStats, typestore
+from ballscrew_ros.wire.topics import CONTROLLER_STATE, JOINT_STATES, REFERENCE, RUN_DESCRIPTION, TORQUE_COMMAND
+from ballscrew_ros.wire.topics import resolve as resolve_topic
 
 JOINT = "screw"
 

@@ -1,5 +1,5 @@
-"""Figures of merit of a recorded run: :func:`ballscrew_ros.metrics.summarize` (the offline simulator's own
-metric functions) applied to a :class:`~ballscrew_ros.bag.load.Run`, plus the amplitude ratio for a sine."""
+"""Figures of merit of a recorded run: :func:`ballscrew_ros.analysis.metrics.summarize` (the offline simulator's
+own metric functions) applied to a :class:`~ballscrew_ros.bag.load.Run`, plus the amplitude ratio for a sine."""
 
 from __future__ import annotations
 
@@ -8,10 +8,10 @@ from typing import Any
 
 import numpy as np
 
-from ballscrew_ros import metrics
+from ballscrew_ros.analysis import metrics
 from ballscrew_ros.bag.errors import BagError
 from ballscrew_ros.bag.load import Run
-from ballscrew_ros.reference import SCENARIOS
+from ballscrew_ros.loop.trajectory import SCENARIOS
 
 
 def reference_description(run: Run) -> dict[str, Any]:

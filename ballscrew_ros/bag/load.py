@@ -20,9 +20,9 @@ from rosbags.highlevel import AnyReader, AnyReaderError
 from rosbags.rosbag2 import ReaderError
 
 from ballscrew_ros.bag.errors import BagError
-from ballscrew_ros.bag.topics import CONTROLLER_STATE, JOINT_STATES, REFERENCE, RUN_DESCRIPTION, TORQUE_COMMAND
 from ballscrew_ros.bag.writer import RUN_DESCRIPTION_KEY
 from ballscrew_ros.physics.params import MECHANICS
+from ballscrew_ros.wire.topics import CONTROLLER_STATE, JOINT_STATES, REFERENCE, RUN_DESCRIPTION, TORQUE_COMMAND
 
 CONTROLLER_STATE_FIELDS = ("s", "s_c", "u_eq", "u_switch", "torque")
 """Names in ``controller_state.position`` (README contract), loaded as arrays of the same names."""

@@ -25,8 +25,8 @@ from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from ballscrew_ros.bag.errors import BagError
-from ballscrew_ros.bag.topics import CONTRACT, RUN_DESCRIPTION, relative
 from ballscrew_ros.bag.writer import RUN_DESCRIPTION_KEY, BagWriter
+from ballscrew_ros.wire.topics import CONTRACT, RUN_DESCRIPTION, relative
 
 RECOVERED_KEY = "ballscrew_ros.recovered"
 """``custom_data`` key of a recovered bag: where it came from and what was saved."""

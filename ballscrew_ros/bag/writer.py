@@ -29,8 +29,8 @@ from rosbags.rosbag2.storage_mcap import McapWriter
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
 
-from ballscrew_ros.cdr import stamp_ns as cdr_stamp_ns
-from ballscrew_ros.cdr import trajectory_stamps
+from ballscrew_ros.wire.cdr import stamp_ns as cdr_stamp_ns
+from ballscrew_ros.wire.cdr import trajectory_stamps
 
 ROSBAG2_VERSION = 9
 """rosbag2 metadata version written: Jazzy's (8 is Iron's; Jazzy reads both)."""

@@ -1,7 +1,7 @@
 """``python -m ballscrew_ros analyze BAG [BAG ...] [--json|--csv]``: one row of figures per recorded bag.
 
-Columns: bag, controller, scenario, then :func:`ballscrew_ros.metrics.summarize` of the run (max |e|, RMS e,
-steady-state error in µm; max |u|, chatter; reversal-peak error and decay time for a sine). No ROS needed.
+Columns: bag, controller, scenario, then :func:`ballscrew_ros.analysis.metrics.summarize` of the run (max |e|, RMS
+e, steady-state error in µm; max |u|, chatter; reversal-peak error and decay time for a sine). No ROS needed.
 """
 
 from __future__ import annotations

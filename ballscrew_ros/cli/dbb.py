@@ -24,8 +24,8 @@ from ballscrew_ros.analysis.iso230_4 import (
     radius_shrink,
 )
 from ballscrew_ros.bag.errors import BagError
-from ballscrew_ros.circle import CirclePath, analyse_circle, bidirectional, circle_from_axes, load_circle
-from ballscrew_ros.sim import SimulationDiverged
+from ballscrew_ros.loop.sim import SimulationDiverged
+from ballscrew_ros.studies.circle import CirclePath, analyse_circle, bidirectional, circle_from_axes, load_circle
 
 
 def circle_namespaces(spaces: list[str]) -> list[str]:
@@ -180,7 +180,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _simulate(args: argparse.Namespace) -> list[CirclePath]:
-    from ballscrew_ros.circle import circle_frequency, simulate_circle
+    from ballscrew_ros.studies.circle import circle_frequency, simulate_circle
 
     if args.frequency_hz and args.feed_mm_min:
         raise ValueError("give --frequency-hz or --feed-mm-min, not both")

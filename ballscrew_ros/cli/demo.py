@@ -7,9 +7,9 @@ import time
 
 import numpy as np
 
-from ballscrew_ros import openloop
 from ballscrew_ros.physics import lugre
 from ballscrew_ros.physics.params import MECHANICS, TRUE
+from ballscrew_ros.studies import openloop
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -17,7 +17,7 @@ from typing import Any
 
 from ballscrew_ros.bag.errors import BagError
 from ballscrew_ros.bag.load import bag_dir
-from ballscrew_ros.bag.topics import relative, resolve
+from ballscrew_ros.wire.topics import relative, resolve
 
 
 def _parse(argv: list[str]) -> argparse.Namespace:

@@ -31,8 +31,8 @@ from typing import Any
 import numpy as np
 
 from ballscrew_ros.analysis import report as rp
-from ballscrew_ros.reference import SCENARIOS
-from ballscrew_ros.sim import SCENARIO_DURATIONS
+from ballscrew_ros.loop.sim import SCENARIO_DURATIONS
+from ballscrew_ros.loop.trajectory import SCENARIOS
 
 ROOT = Path(__file__).resolve().parents[2]
 LOCK_DIR = Path(tempfile.gettempdir()) / "ballscrew_ros_domains"  # shared with test/conftest.py
@@ -106,7 +106,7 @@ def _envelope(rec: rp.RunRecord, points: int = PLOT_POINTS) -> rp.RunRecord:
 
 
 def _offline(job: Job) -> rp.RunRecord:
-    from ballscrew_ros import sim
+    from ballscrew_ros.loop import sim
 
     ref = SCENARIOS[job.scenario]
     res = sim.run(job.controller, ref, job.duration, job.rate_hz, start_on_reference=ref.kind == "sine")
@@ -204,7 +204,7 @@ def _missing(k: np.ndarray, n: int) -> str:
 def _cross_check(rec: rp.RunRecord, job: Job) -> dict[str, Any]:
     """The recorded run against the offline 1 kHz loop of the same law and scenario: max |Δx| (µm), max |Δu|,
     |Δu| of the first sample, sample counts, and the offline run's own figures."""
-    from ballscrew_ros import sim
+    from ballscrew_ros.loop import sim
 
     ref = SCENARIOS[job.scenario]
     off = sim.run(job.controller, ref, job.duration, 1000.0, start_on_reference=ref.kind == "sine")
@@ -227,7 +227,7 @@ def _circle(job: Job) -> tuple[str, list[Any] | str, list[dict[str, Any]]]:
     """CW + CCW circle tests of one controller at every feed: through the ROS graph (``job.out_dir``: one graph
     and one bag per circle, all run together, each checked against the offline circle) or offline; the reason
     instead of the tests if the ISO 230-4 analysis refuses a path."""
-    from ballscrew_ros.circle import bidirectional, simulate_circle
+    from ballscrew_ros.studies.circle import bidirectional, simulate_circle
 
     period = {f: 1.0 / f for f in job.frequencies_hz}
     offline = {
@@ -444,7 +444,7 @@ def _labels(args: argparse.Namespace) -> tuple[str, str]:
 def _circle_source(args: argparse.Namespace) -> str:
     """Where the §7 circles come from (the circle section's text and its polar plots' titles)."""
     if args.no_ros:
-        source = "offline 1 kHz, two independent loops (ballscrew_ros.circle)"
+        source = "offline 1 kHz, two independent loops (ballscrew_ros.studies.circle)"
     else:
         mode = "realtime" if args.realtime else "lockstep"
         source = f"ROS graph 1 kHz {mode}, namespaced axis pairs <dir>_<f>hz/x, /y, one bag per circle"

@@ -46,7 +46,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any, NoReturn, Protocol
 
-from ballscrew_ros.reference import Reference
+from ballscrew_ros.loop.trajectory import Reference
 
 ROOT = Path(__file__).resolve().parents[2]
 LOCK_DIR = Path(tempfile.gettempdir()) / "ballscrew_ros_domains"  # shared with test/conftest.py
@@ -176,8 +176,8 @@ Nothing waits for a recorder: a lockstep loop runs as fast as the CPU lets it, a
 a writer's history (1000 samples, ≈ 1 s) behind loses samples for good, and the run is repeated. Giving the
 recorders the larger CPU share when the graph competes with itself slows the loop instead (measured on the
 loaded 2-core box: 5 of 21 four-axis graphs lost samples at niceness 0, 1 of 39 at 5). Lockstep graphs run at
-normal scheduling (``thread_priority`` 0, see :func:`ballscrew_ros.realtime.default_priority`): the samples do not
-depend on timing. Realtime graphs are never reniced and run at the nodes' default SCHED_FIFO priority."""
+normal scheduling (``thread_priority`` 0, see :func:`ballscrew_ros.loop.realtime.default_priority`): the samples
+do not depend on timing. Realtime graphs are never reniced and run at the nodes' default SCHED_FIFO priority."""
 
 NODE_MODULES = {
     "plant": "ballscrew_ros.nodes.plant",
@@ -208,7 +208,7 @@ def preload() -> None:
     for msg in (DiagnosticArray, Clock, JointState, String, JointTrajectory):
         msg.__class__.__import_type_support__()  # type: ignore[attr-defined]
     from ballscrew_ros.control import warm_up
-    from ballscrew_ros.physics.plant import BallScrewPlant
+    from ballscrew_ros.physics.axis import BallScrewPlant
 
     warm_up(1e-3)
     plant = BallScrewPlant()
@@ -472,10 +472,11 @@ def circle_axes(
     directions: Sequence[str] = ("cw", "ccw"),
 ) -> list[Axis]:
     """The §7 circles of one controller as axis pairs of one graph: per direction and frequency the namespaces
-    ``<dir>_<f>hz/x`` and ``/y`` (x = R cos ωt, y = ±R sin ωt, :func:`ballscrew_ros.circle.circle_references`),
+    ``<dir>_<f>hz/x`` and ``/y`` (x = R cos ωt, y = ±R sin ωt,
+    :func:`ballscrew_ros.studies.circle.circle_references`),
     ``settle_turns`` + 1 turns long (one extra sample closes the turn, as ``simulate_circle``), one bag per
     circle ``bags/<controller>_<dir>_<f>hz`` with both axes."""
-    from ballscrew_ros.circle import circle_references
+    from ballscrew_ros.studies.circle import circle_references
 
     if not (math.isfinite(settle_turns) and settle_turns >= 0.0):
         raise ValueError(f"settle_turns must be finite and >= 0, got {settle_turns!r}")

@@ -37,8 +37,8 @@ def config_overrides(args: argparse.Namespace) -> dict[str, object]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from ballscrew_ros.reference import make_reference
-    from ballscrew_ros.sim import SimulationDiverged, run, scenario_figures
+    from ballscrew_ros.loop.sim import SimulationDiverged, run, scenario_figures
+    from ballscrew_ros.loop.trajectory import make_reference
 
     p = argparse.ArgumentParser(prog="python -m ballscrew_ros simulate", description=__doc__)
     p.add_argument("--controller", choices=sorted(CONTROLLERS), default="smc")

@@ -1,9 +1,9 @@
 """``python -m ballscrew_ros sweep``: network delay × loss × controller (× friction mismatch) grid, tabulated.
 
-Offline 1 kHz runs (``sim.simulate`` with the impairment link, :mod:`ballscrew_ros.sweep`), in parallel on
+Offline 1 kHz runs (``sim.simulate`` with the impairment link, :mod:`ballscrew_ros.studies.grid`), in parallel on
 ``--workers`` processes or on a Dask cluster (``--scheduler tcp://host:8786``). Per controller it prints, for each
 (delay, loss), the stable runs and the spread of RMS / max error of table travel (µm), and the delay at which the
-controller loses stability (see :mod:`ballscrew_ros.sweep` for the definition).
+controller loses stability (see :mod:`ballscrew_ros.studies.grid` for the definition).
 """
 
 from __future__ import annotations
@@ -64,8 +64,15 @@ def table(summary: dict[str, Any], stable_um: float) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from ballscrew_ros.reference import SCENARIOS
-    from ballscrew_ros.sweep import DEFAULT_DURATION, DEFAULT_SCENARIO, Sweep, grid, mismatch_draws, summarize
+    from ballscrew_ros.loop.trajectory import SCENARIOS
+    from ballscrew_ros.studies.grid import (
+        DEFAULT_DURATION,
+        DEFAULT_SCENARIO,
+        Sweep,
+        grid,
+        mismatch_draws,
+        summarize,
+    )
 
     p = argparse.ArgumentParser(prog="python -m ballscrew_ros sweep", description=__doc__)
     p.add_argument("--delay-ms", type=_floats, default=[0.0, 1.0, 2.0, 5.0], help="one-way delays (ms)")

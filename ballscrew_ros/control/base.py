@@ -21,7 +21,7 @@ from typing import ClassVar, NamedTuple
 
 from ballscrew_ros.control.config import ControllerConfig
 from ballscrew_ros.control.friction import FrictionEstimate, bound_torque
-from ballscrew_ros.reference import ReferenceSample
+from ballscrew_ros.loop.trajectory import ReferenceSample
 
 
 class ControlOutput(NamedTuple):

@@ -7,6 +7,7 @@
 
 import os
 
-# Loop nodes run SCHED_FIFO (ballscrew_ros.realtime) and a SCHED_FIFO thread must never spin: OpenBLAS's worker
-# threads spin-wait for work after each call, so a node process keeps none (set before anything imports numpy).
+# Loop nodes run SCHED_FIFO (ballscrew_ros.loop.realtime) and a SCHED_FIFO thread must never spin: OpenBLAS's
+# worker threads spin-wait for work after each call, so a node process keeps none (set before anything imports
+# numpy).
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")

@@ -21,7 +21,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
-from ballscrew_ros import realtime
+from ballscrew_ros.loop import realtime
 from ballscrew_ros.physics.params import MECHANICS
 
 

@@ -31,7 +31,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ballscrew_ros import realtime
+from ballscrew_ros.loop import realtime
 
 JOINT = "screw"
 """The one joint of the axis in joint_states, reference and torque_command."""

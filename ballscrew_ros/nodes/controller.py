@@ -42,9 +42,9 @@ from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
 from ballscrew_ros import __version__
-from ballscrew_ros.cdr import CdrError, JointStateWriter, read_joint_state, read_trajectory
 from ballscrew_ros.control import CONTROLLERS, ControllerConfig, make_controller, switch_controller, warm_up
 from ballscrew_ros.control.config import FRICTION_ESTIMATES, READINGS
+from ballscrew_ros.loop.trajectory import ReferenceSample
 from ballscrew_ros.nodes.common import (
     CONTROLLER_STATE_NAMES,
     JOINT,
@@ -65,7 +65,7 @@ from ballscrew_ros.nodes.common import (
     stream_qos,
 )
 from ballscrew_ros.physics.params import PRESETS
-from ballscrew_ros.reference import ReferenceSample
+from ballscrew_ros.wire.cdr import CdrError, JointStateWriter, read_joint_state, read_trajectory
 
 _CC = ControllerConfig()  # the law parameters' defaults are ControllerConfig's: one place
 PARAMS = (
@@ -199,7 +199,7 @@ class ControllerNode(Node):
             "malformed": 0,
         }
         self.switch_sample = -1
-        # the hot path is raw CDR (ballscrew_ros.cdr): pre-encoded messages re-filled in place per sample
+        # the hot path is raw CDR (ballscrew_ros.wire.cdr): pre-encoded messages re-filled in place per sample
         self.cmd = JointStateWriter([JOINT], n_effort=1)
         self.diag: dict[str, JointStateWriter] = {}  # per law: frame_id names it
         self.qos = stream_qos(self.p["qos"])

@@ -13,7 +13,7 @@ Start gate: the plant starts once ``joint_states`` has ``wait_for_subscribers`` 
 mode ``lockstep``: publish state k, wait for the command stamped t_k, step one period, publish state k+1 —
 deterministic, the same sequence of ``plant.step(u, T)`` calls as ``sim.simulate``. In both modes the plant owns
 simulated time: ``/clock`` t_k at every ``rate_hz / clock_rate_hz``-th sample (0 = none, a graph's second axis).
-``joint_states`` goes out and ``torque_command`` comes in as raw CDR (:mod:`ballscrew_ros.cdr`).
+``joint_states`` goes out and ``torque_command`` comes in as raw CDR (:mod:`ballscrew_ros.wire.cdr`).
 mode ``realtime``: state 0 is published (and resent) until it is answered — the loop is closed — and the
 wall-clock schedule of ``rate_hz`` starts at that answer (``wait_for_answer``; not with
 ``wait_for_subscribers:=0``); from then on the plant steps on an executor timer or a dedicated thread
@@ -44,8 +44,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from ballscrew_ros import __version__, realtime
-from ballscrew_ros.cdr import CdrError, JointStateWriter, read_joint_state
+from ballscrew_ros import __version__
+from ballscrew_ros.loop import realtime
 from ballscrew_ros.nodes.common import (
     CLOCK_RATE_HZ,
     JOINT,
@@ -63,9 +63,10 @@ from ballscrew_ros.nodes.common import (
     stamp_from_ns,
     stream_qos,
 )
+from ballscrew_ros.physics.axis import BallScrewPlant
 from ballscrew_ros.physics.encoder import quantize
 from ballscrew_ros.physics.params import MECHANICS, PRESETS, get_preset
-from ballscrew_ros.physics.plant import BallScrewPlant
+from ballscrew_ros.wire.cdr import CdrError, JointStateWriter, read_joint_state
 
 PARAMS = (
     Param(
@@ -237,7 +238,7 @@ class PlantNode(Node):
         self.pub_desc = self.create_publisher(String, "run_description", LATCHED_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self.tracing = bool(self.p["timing_log"]) and self.p["mode"] == "realtime"
-        # the hot path is raw CDR (ballscrew_ros.cdr): no message objects built or converted per sample
+        # the hot path is raw CDR (ballscrew_ros.wire.cdr): no message objects built or converted per sample
         self.sub_cmd = self.create_subscription(JointState, "torque_command", self._on_command, qos, raw=True)
         self.state_writer = JointStateWriter([JOINT], 1, 1, 1)
         self.clock_msg = Clock()

@@ -10,7 +10,7 @@ as the loop nodes' ``thread_priority``). The contract topics (README "Topic
 contract", resolved in the node's namespace) are subscribed at start; other topics that appear in the namespace
 (e.g. the plant's ``diagnostics``) are added when discovered (every second). Readers are RELIABLE (best effort
 if a publisher offers only that) with a 10 000-deep history, spun by rclpy's EventsExecutor; on a stop request
-the samples still in flight are drained before the bag is closed (benchmarks/recorder.py for the figures).
+the samples still in flight are drained before the bag is closed (benchmarks/recorder_load.py for the figures).
 
 The run description is recorded as the latched ``run_description`` topic (every publisher's message) and, on
 close, copied into ``metadata.yaml`` ``custom_data`` (``ballscrew_ros.run_description``). Drops: the k·T stamps
@@ -42,8 +42,11 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.utilities import remove_ros_args
 
-from ballscrew_ros import realtime
-from ballscrew_ros.bag.topics import (
+from ballscrew_ros.bag.writer import RUN_DESCRIPTION_KEY, BagWriter, RecordingStats
+from ballscrew_ros.loop import realtime
+from ballscrew_ros.nodes.common import LoopProcess, StopFlag, sim_time_by_default
+from ballscrew_ros.wire.cdr import stamp_ns as cdr_stamp_ns
+from ballscrew_ros.wire.topics import (
     CLOCK,
     CONTRACT,
     IGNORED_TOPICS,
@@ -52,9 +55,6 @@ from ballscrew_ros.bag.topics import (
     TopicSpec,
     relative,
 )
-from ballscrew_ros.bag.writer import RUN_DESCRIPTION_KEY, BagWriter, RecordingStats
-from ballscrew_ros.cdr import stamp_ns as cdr_stamp_ns
-from ballscrew_ros.nodes.common import LoopProcess, StopFlag, sim_time_by_default
 
 
 def _positive(value: Any) -> bool:

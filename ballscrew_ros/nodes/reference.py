@@ -1,4 +1,5 @@
-"""``reference`` node: streams θ_r, θ̇_r, θ̈_r (:mod:`ballscrew_ros.reference`) on ``reference``, a point a sample.
+"""``reference`` node: streams θ_r, θ̇_r, θ̈_r (:mod:`ballscrew_ros.loop.trajectory`) on ``reference``, a point a
+sample.
 
 Synchronisation (deterministic in both plant modes): the node follows ``joint_states``; on state k, once the
 setpoints sent reach no further than k + ``lookahead``, it publishes the next ``chunk`` of them (default 50) as
@@ -27,7 +28,7 @@ from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
 from ballscrew_ros import __version__
-from ballscrew_ros.cdr import CdrError, TrajectoryWriter, stamp_ns
+from ballscrew_ros.loop.trajectory import REFERENCES, Reference, make_reference
 from ballscrew_ros.nodes.common import (
     JOINT,
     LATCHED_QOS,
@@ -43,7 +44,7 @@ from ballscrew_ros.nodes.common import (
     sim_time_by_default,
     stream_qos,
 )
-from ballscrew_ros.reference import REFERENCES, Reference, make_reference
+from ballscrew_ros.wire.cdr import CdrError, TrajectoryWriter, stamp_ns
 
 CHUNK = 50
 """Default setpoints per ``reference`` message: one delivery every 50 ms instead of one per sample (each

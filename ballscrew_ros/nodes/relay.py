@@ -1,4 +1,4 @@
-"""``relay`` node: the impaired network between plant and controller (:mod:`ballscrew_ros.impairment`).
+"""``relay`` node: the impaired network between plant and controller (:mod:`ballscrew_ros.loop.impairment`).
 
 Sits on the plant's ``joint_states`` / ``torque_command`` and talks to the controller on ``impaired/joint_states``
 / ``impaired/torque_command`` (start the controller with ``--ros-args -r joint_states:=impaired/joint_states
@@ -8,8 +8,8 @@ subscribes to the plant only once the controller is connected. Parameters: ``del
 auto-detection: set it to the plant's mode; default lockstep).
 
 ``mode:=lockstep`` (the plant in ``mode:=lockstep``), deterministic: the relay answers every plant sample k
-itself, with the torque the :class:`~ballscrew_ros.impairment.Link` says the plant holds over [t_k, t_{k+1}); it
-forwards state k to the controller only if the link delivers it in order, and then waits for the controller's
+itself, with the torque the :class:`~ballscrew_ros.loop.impairment.Link` says the plant holds over [t_k, t_{k+1});
+it forwards state k to the controller only if the link delivers it in order, and then waits for the controller's
 answer before answering the plant. Delay, jitter and loss are in simulated time, so the run equals the offline
 sweep run with the same seed bit for bit. Counts (lost, stale, timeouts) go to the log at the end and to
 ``diagnostics``.
@@ -46,9 +46,8 @@ from rclpy.clock import ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from ballscrew_ros import realtime
-from ballscrew_ros.cdr import stamp_ns as cdr_stamp_ns
-from ballscrew_ros.impairment import LOST, Impairment, Link, MessageDraws, PathImpairment
+from ballscrew_ros.loop import realtime
+from ballscrew_ros.loop.impairment import LOST, Impairment, Link, MessageDraws, PathImpairment
 from ballscrew_ros.nodes.common import (
     JOINT,
     QOS_CHOICES,
@@ -65,6 +64,7 @@ from ballscrew_ros.nodes.common import (
     stamp_from_ns,
     stream_qos,
 )
+from ballscrew_ros.wire.cdr import stamp_ns as cdr_stamp_ns
 
 PARAMS = (
     Param(

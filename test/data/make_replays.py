@@ -20,10 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ballscrew_ros.loop.trajectory import Reference, Sine, Step
 from ballscrew_ros.physics import lugre
 from ballscrew_ros.physics.ground_truth import replay
 from ballscrew_ros.physics.params import MECHANICS, TRUE
-from ballscrew_ros.reference import Reference, Sine, Step
 
 DT = 1e-3
 RTOL, ATOL, METHOD = 1e-10, 1e-13, "LSODA"

@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from ballscrew_ros.physics.plant import BallScrewPlant
+from ballscrew_ros.physics.axis import BallScrewPlant
 
 NS = 1_000_000_000
 LOST = -1

@@ -1,6 +1,6 @@
 """Recorder throughput, drops and lag at 4 topics × 1 kHz, and analyze time per bag-minute.
 
-    .venv/bin/python benchmarks/recorder.py [--duration 60] [--rate 1000] [--executor single|events] [--clock]
+    .venv/bin/python benchmarks/recorder_load.py [--duration 60] [--rate 1000] [--executor single|events] [--clock]
 
 Starts the recorder and a publisher process (joint_states, reference, torque_command, controller_state with
 k·T stamps, plus /clock with --clock) in a private DDS domain, publishes for ``--duration`` s, stops the recorder

@@ -2,7 +2,7 @@
 
 A circle x = R cos ωt, y = ±R sin ωt (+ counter-clockwise, − clockwise) is two sines a quarter period apart, one
 per axis (:func:`circle_references`). :func:`simulate_circle` runs each axis as its own closed loop — its own
-plant (Table 2 true friction) and its own controller — with :func:`ballscrew_ros.sim.run`, and returns the
+plant (Table 2 true friction) and its own controller — with :func:`ballscrew_ros.loop.sim.run`, and returns the
 planar path (:class:`CirclePath`, m); :func:`analyse_circle` and :func:`circular_test` hand the settled whole
 turns to the ISO 230-4 analysis of :mod:`ballscrew_ros.analysis.iso230_4`. The path starts on the reference
 (axes on the circle with the reference speed), so only the friction transients remain before the settled turns.
@@ -25,7 +25,7 @@ from ballscrew_ros.analysis.iso230_4 import (
     analyse_bidirectional,
     analyse_run,
 )
-from ballscrew_ros.reference import Sine
+from ballscrew_ros.loop.trajectory import Sine
 
 if TYPE_CHECKING:
     from ballscrew_ros.control import ControllerConfig
@@ -220,9 +220,9 @@ def simulate_circle(
 
     ``duration`` (s) defaults to ``settle`` + one turn; ``settle`` (s, default one turn) is the run-in before
     the analysed turns. ``config`` sets both axes' controller (default: the §6 gains), ``y_config`` the y axis
-    alone (mismatched axes: a servo mismatch). Other keyword arguments go to :func:`ballscrew_ros.sim.run`.
+    alone (mismatched axes: a servo mismatch). Other keyword arguments go to :func:`ballscrew_ros.loop.sim.run`.
     """
-    from ballscrew_ros import sim
+    from ballscrew_ros.loop import sim
 
     x_ref, y_ref = circle_references(radius_mm, frequency_hz=frequency_hz, direction=direction)
     period = 1.0 / x_ref.frequency_hz

@@ -1,6 +1,6 @@
 """Open-loop experiments on the plant: presliding, break-away and the Stribeck curve (eqs 1-5).
 
-Each function runs a fresh :class:`~ballscrew_ros.physics.plant.BallScrewPlant` under a prescribed torque held over
+Each function runs a fresh :class:`~ballscrew_ros.physics.axis.BallScrewPlant` under a prescribed torque held over
 1 ms samples and returns plain figures (SI units). They back ``python -m ballscrew_ros demo`` and make the model's
 friction behaviour visible before any controller is involved.
 """
@@ -12,8 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ballscrew_ros.physics import lugre
+from ballscrew_ros.physics.axis import BallScrewPlant
 from ballscrew_ros.physics.params import MECHANICS, TRUE, FrictionParams
-from ballscrew_ros.physics.plant import BallScrewPlant
 
 
 @dataclass(frozen=True, slots=True)

@@ -15,10 +15,10 @@ from typing import Any
 import numpy as np
 
 from ballscrew_ros.control import Controller, ControllerConfig, make_controller
+from ballscrew_ros.loop.trajectory import Reference
 from ballscrew_ros.physics import lugre
+from ballscrew_ros.physics.axis import BallScrewPlant
 from ballscrew_ros.physics.encoder import quantize
-from ballscrew_ros.physics.plant import BallScrewPlant
-from ballscrew_ros.reference import Reference
 
 
 class SimulationDiverged(RuntimeError):
@@ -184,8 +184,8 @@ half-spacing window after them."""
 
 
 def scenario_figures(result: SimResult) -> dict[str, Any]:
-    """:func:`ballscrew_ros.metrics.summarize` of a run, plus the amplitude ratio for a sine reference."""
-    from ballscrew_ros import metrics
+    """:func:`ballscrew_ros.analysis.metrics.summarize` of a run, plus the amplitude ratio for a sine reference."""
+    from ballscrew_ros.analysis import metrics
 
     figs = metrics.summarize(result.t, result.error_travel, result.torque, result.reference_omega)
     desc = result.reference_description
@@ -210,7 +210,7 @@ def run_scenarios(
     controller's :meth:`ControllerConfig.for_controller`; ``time_scale`` shortens all durations (tests).
     A diverging run raises :class:`SimulationDiverged`.
     """
-    from ballscrew_ros.reference import SCENARIOS
+    from ballscrew_ros.loop.trajectory import SCENARIOS
 
     durations = {**SCENARIO_DURATIONS, **(durations or {})}
     table: dict[str, dict[str, dict[str, Any]]] = {}

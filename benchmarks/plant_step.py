@@ -6,7 +6,7 @@ accepted substeps per ms, and the speed-up over scipy LSODA (whole replay) and R
 rtol 1e-10, atol 1e-13. Then the start-up cost: import + first step with a cold numba cache (compile) and with
 the cache warm, each in a fresh interpreter.
 
-    .venv/bin/python benchmarks/plant.py [--tol 1e-11] [--radau-ms 20] [--skip-startup]
+    .venv/bin/python benchmarks/plant_step.py [--tol 1e-11] [--radau-ms 20] [--skip-startup]
 """
 
 from __future__ import annotations
@@ -25,9 +25,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))  # run from a plain checkout without installing the package
 
 from ballscrew_ros.physics import integrator  # noqa: E402
+from ballscrew_ros.physics.axis import BallScrewPlant  # noqa: E402
 from ballscrew_ros.physics.ground_truth import replay as scipy_replay  # noqa: E402
 from ballscrew_ros.physics.params import MECHANICS  # noqa: E402
-from ballscrew_ros.physics.plant import BallScrewPlant  # noqa: E402
 
 DATA = ROOT / "test" / "data"
 
@@ -102,7 +102,7 @@ def _startup_pair() -> str:
         subprocess.run(["chmod", "-R", "a-w", str(src)], check=True)  # read-only package: numba falls back
         cache_dir = Path(tmp) / "numba_cache"
         code = (
-            "import time; t0 = time.perf_counter(); from ballscrew_ros.physics.plant import BallScrewPlant; "
+            "import time; t0 = time.perf_counter(); from ballscrew_ros.physics.axis import BallScrewPlant; "
             "BallScrewPlant().step(1.0); print(time.perf_counter() - t0)"
         )
         env = {**os.environ, "NUMBA_CACHE_DIR": str(cache_dir), "PYTHONPATH": str(src)}

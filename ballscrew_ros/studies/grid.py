@@ -1,6 +1,6 @@
 """Grid runner: network delay × loss × controller (× friction mismatch) on the offline 1 kHz closed loop.
 
-Each run is ``sim.simulate`` with the :mod:`ballscrew_ros.impairment` link between controller and plant, built
+Each run is ``sim.simulate`` with the :mod:`ballscrew_ros.loop.impairment` link between controller and plant, built
 from a picklable :class:`RunSpec` in the worker that runs it (nothing shared between runs). Runs go to a local
 process pool (``workers``, default 2 = this machine's cores) or, given a scheduler address, to a Dask
 distributed cluster.
@@ -60,8 +60,8 @@ class RunSpec:
 
     def __post_init__(self) -> None:
         from ballscrew_ros.control import ControllerConfig
-        from ballscrew_ros.impairment import Impairment
-        from ballscrew_ros.reference import SCENARIOS
+        from ballscrew_ros.loop.impairment import Impairment
+        from ballscrew_ros.loop.trajectory import SCENARIOS
 
         if self.scenario not in SCENARIOS:
             raise ValueError(f"unknown scenario {self.scenario!r}; choose one of {sorted(SCENARIOS)}")
@@ -77,7 +77,7 @@ class RunSpec:
         del Impairment
 
     def impairment(self) -> Any:
-        from ballscrew_ros.impairment import Impairment
+        from ballscrew_ros.loop.impairment import Impairment
 
         return Impairment.symmetric(
             self.delay, self.jitter, self.loss, self.seed, self.command_timeout, paths=self.paths
@@ -132,11 +132,12 @@ def grid(
 def run_one(spec: RunSpec) -> dict[str, Any]:
     """Run ``spec`` (in whatever process calls it) and return one row: the spec, error figures (µm), link
     counts, ``stable`` and ``status`` (``ok``, ``unstable`` or ``diverged: <reason>``), wall time (s)."""
-    from ballscrew_ros import metrics, sim
+    from ballscrew_ros.analysis import metrics
     from ballscrew_ros.control import ControllerConfig, make_controller
-    from ballscrew_ros.impairment import impair
-    from ballscrew_ros.physics.plant import BallScrewPlant
-    from ballscrew_ros.reference import SCENARIOS
+    from ballscrew_ros.loop import sim
+    from ballscrew_ros.loop.impairment import impair
+    from ballscrew_ros.loop.trajectory import SCENARIOS
+    from ballscrew_ros.physics.axis import BallScrewPlant
 
     t0 = time.perf_counter()
     ref = SCENARIOS[spec.scenario]

@@ -1,9 +1,9 @@
 """The chapter's §6 claims as verdicts computed from measured figures (never typed in).
 
-Input: ``table[controller][scenario]`` = the dict of :func:`ballscrew_ros.metrics.summarize` (plus
+Input: ``table[controller][scenario]`` = the dict of :func:`ballscrew_ros.analysis.metrics.summarize` (plus
 ``amplitude_ratio`` for sines), for controllers ``smc``, ``csmc``, ``fsmc`` and the scenarios of
-:data:`ballscrew_ros.reference.SCENARIOS`. Output: one :class:`Verdict` per claim. Thresholds are stated once,
-here: "zero" error is below the 0.1 µm resolution of the chapter's double ball bar (§7.1); "zero" torque at
+:data:`ballscrew_ros.loop.trajectory.SCENARIOS`. Output: one :class:`Verdict` per claim. Thresholds are stated
+once, here: "zero" error is below the 0.1 µm resolution of the chapter's double ball bar (§7.1); "zero" torque at
 rest is below 1 % of F_C (0.0624 N·m); "damped within 0.1 s" is the chapter's own figure.
 """
 

@@ -1,8 +1,9 @@
 """Sweep throughput (runs per minute, 1 vs 2 worker processes, 126 runs) and the one-way delay at which each
 controller loses stability, §6 gains and the sampling-aware variant, on 2 s of 5 sin t at 1 kHz.
 
-Run: ``.venv/bin/python benchmarks/sweep.py``. Stability as in :mod:`ballscrew_ros.sweep` (tail max error of
-travel ≤ 50 µm, |e| < 1 mm throughout). Timings on a shared machine are noisy; compare the figures of one run.
+Run: ``.venv/bin/python benchmarks/grid_throughput.py``. Stability as in :mod:`ballscrew_ros.studies.grid` (tail
+max error of travel ≤ 50 µm, |e| < 1 mm throughout). Timings on a shared machine are noisy; compare the figures of
+one run.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))  # run from a plain checkout without installing the package
 
-from ballscrew_ros.sweep import RunSpec, Sweep, grid, mismatch_draws, run_one, summarize  # noqa: E402
+from ballscrew_ros.studies.grid import RunSpec, Sweep, grid, mismatch_draws, run_one, summarize  # noqa: E402
 
 CONTROLLERS = ("smc", "csmc", "fsmc")
 DELAYS_MS = (0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 5.0)
