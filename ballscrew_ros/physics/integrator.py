@@ -17,54 +17,18 @@ Method, in short:
   below the tolerance) instead of the last step size.
 
 Everything runs in one compiled call per hold interval (:func:`advance`); :func:`replay` runs a whole torque
-sequence in compiled code. numba caches the machine code (``cache=True``); if the package directory is
-read-only, numba's own fallback (user-wide cache, or ``NUMBA_CACHE_DIR``) is used, and if no cache location is
-writable the kernels are still compiled, just not cached.
+sequence in compiled code. The kernels are compiled with :data:`ballscrew_ros.physics.jit.njit` (cached on disk
+where a cache location is writable, :data:`CACHE`).
 """
 
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 
 import numpy as np
 
-try:
-    import numba
-except ImportError as exc:  # pragma: no cover - exercised only on broken installs
-    raise ImportError(
-        "ballscrew_ros.physics.integrator needs numba (pip install 'numba==0.68.1', ~210 MB with llvmlite); "
-        f"import failed: {exc}"
-    ) from exc
-
-
-def _cache_usable() -> bool:
-    """True if numba can write its cache next to this file, to NUMBA_CACHE_DIR, or to the user cache."""
-    candidates = [os.path.join(os.path.dirname(os.path.abspath(__file__)), "__pycache__")]
-    if os.environ.get("NUMBA_CACHE_DIR"):
-        candidates.append(os.environ["NUMBA_CACHE_DIR"])
-    candidates.append(os.path.join(os.path.expanduser("~"), ".cache", "numba"))
-    for path in candidates:
-        probe = path
-        while not os.path.exists(probe):
-            parent = os.path.dirname(probe)
-            if parent == probe:
-                break
-            probe = parent
-        if os.access(probe, os.W_OK):
-            return True
-    try:  # last resort: a temporary directory (only if numba's config can still take it)
-        fallback = os.path.join(tempfile.gettempdir(), "ballscrew_ros_numba_cache")
-        os.makedirs(fallback, exist_ok=True)
-        numba.config.CACHE_DIR = fallback
-        return True
-    except OSError:
-        return False
-
-
-CACHE = _cache_usable()
-"""Whether the compiled kernels are cached on disk."""
+from ballscrew_ros.physics.jit import CACHE as CACHE  # re-exported: whether the kernels are cached
+from ballscrew_ros.physics.jit import njit
 
 _S6 = math.sqrt(6.0)
 # Radau IIA, 3 stages (Hairer & Wanner): nodes, coefficients, embedded error weights, real eigenvalue 1/γ.
@@ -91,10 +55,8 @@ DEFAULT_V_WEIGHT = 1e5
 H_JUMP_FACTOR = 0.3
 """First step after a torque change = H_JUMP_FACTOR·J/σ₁ (the velocity transient's time constant)."""
 
-_jit = numba.njit(cache=CACHE, fastmath=False, nogil=True)
 
-
-@_jit
+@njit
 def _rhs(v, z, u, s, p):
     """Eqs (1)-(5) with |v| → s·v: returns (v̇, ż). p = (σ₀, σ₁, σ₂, F_C, F_S, v_s, J)."""
     s0, s1, s2, fc, fs, vs, J = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
@@ -105,7 +67,7 @@ def _rhs(v, z, u, s, p):
     return (u - F) / J, zd
 
 
-@_jit
+@njit
 def _jac(v, z, s, p):
     """Exact Jacobian of (v̇, ż) with respect to (v, z) in mode s: (dv̇/dv, dv̇/dz, dż/dv, dż/dz)."""
     s0, s1, s2, fc, fs, vs, J = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
@@ -118,7 +80,7 @@ def _jac(v, z, s, p):
     return -(s1 * dzd_dv + s2) / J, -(s0 + s1 * dzd_dz) / J, dzd_dv, dzd_dz
 
 
-@_jit
+@njit
 def _solve(M, b, n):
     """Solve M·x = b in place (b ← x) by Gaussian elimination with partial pivoting; False if singular."""
     for k in range(n):
@@ -149,7 +111,7 @@ def _solve(M, b, n):
     return True
 
 
-@_jit
+@njit
 def _radau_step(v0, z0, u, s, h, p, A, Z, M, b, F, tol, vw, stats):
     """One Radau IIA step of size h in mode s; stage increments in Z (3×2). Returns Newton success."""
     ztol = tol
@@ -195,7 +157,7 @@ def _radau_step(v0, z0, u, s, h, p, A, Z, M, b, F, tol, vw, stats):
     return False
 
 
-@_jit
+@njit
 def _error_norm(v0, z0, u, s, h, p, Z, E, mu, tol, vw):
     """Hairer's embedded error estimate (I·μ/h − J₀)⁻¹(f₀ + Σ Eᵢ Zᵢ / h) on (θ, v), scaled by the tolerances."""
     a11, a12, a21, a22 = _jac(v0, z0, s, p)
@@ -212,7 +174,7 @@ def _error_norm(v0, z0, u, s, h, p, Z, E, mu, tol, vw):
     return abs(ev) / (tol * vw), ev, m
 
 
-@_jit
+@njit
 def _theta_increments(v0, h, A, Z, out):
     for i in range(3):
         acc = 0.0
@@ -221,7 +183,7 @@ def _theta_increments(v0, h, A, Z, out):
         out[i] = h * acc
 
 
-@_jit
+@njit
 def _mode(v, z, u, s_prev, p, v_eps):
     """Mode sign s: sgn v outside the dead band, else the sign of the drive u − σ₀z at rest (eq 2 at v = 0)."""
     if v > v_eps:
@@ -236,7 +198,7 @@ def _mode(v, z, u, s_prev, p, v_eps):
     return s_prev
 
 
-@_jit
+@njit
 def _full_error(v0, z0, u, s, h, p, A, Z, E, mu, tol, vw, zth):
     """Scaled error norm on θ and v of a converged step."""
     errv, ev, m = _error_norm(v0, z0, u, s, h, p, Z, E, mu, tol, vw)
@@ -248,7 +210,7 @@ def _full_error(v0, z0, u, s, h, p, A, Z, E, mu, tol, vw, zth):
     return max(errv, abs(eth) / tol)
 
 
-@_jit
+@njit
 def advance(theta, v, z, u, dt, p, tol, vw, h, s, h_jump, stats):
     """Advance (θ, v, z) over a zero-order hold of torque u for dt seconds.
 
@@ -375,7 +337,7 @@ def advance(theta, v, z, u, dt, p, tol, vw, h, s, h_jump, stats):
     return theta, v, z, h_keep, s, False
 
 
-@_jit
+@njit
 def jump_step(du, tol, p, factor):
     """First step after a torque change du: factor·J/σ₁, longer when the transient's travel |du|·J/σ₁² ≪ tol."""
     tau = p[6] / max(p[1], 1e-300)
@@ -387,7 +349,7 @@ def jump_step(du, tol, p, factor):
     return factor * tau * max(1.0, scale**0.2)
 
 
-@_jit
+@njit
 def replay(torques, dt, y0, p, tol, vw, h_jump_factor):
     """Run a zero-order-hold torque sequence in compiled code; returns states (len+1, 3) and stats (N_STATS,)."""
     n = torques.shape[0]
