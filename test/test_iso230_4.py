@@ -5,17 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from ballscrew_ros.analysis.iso230_4 import (
-    GRID_POINTS,
-    analyse_bidirectional,
-    analyse_run,
-    find_reversal_spikes,
-    fit_circle,
-    format_report,
-    format_shrink,
-    radius_shrink,
-    resample_deviation,
-)
+from ballscrew_ros.analysis.dbb_bidirectional import analyse_bidirectional, radius_shrink
+from ballscrew_ros.analysis.dbb_fit import fit_circle
+from ballscrew_ros.analysis.dbb_format import format_report, format_shrink
+from ballscrew_ros.analysis.dbb_run import analyse_run, find_reversal_spikes, resample_deviation
+from ballscrew_ros.analysis.dbb_types import GRID_POINTS
 
 R = 0.010  # 10 mm
 F = 0.5  # Hz

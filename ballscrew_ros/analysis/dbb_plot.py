@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ballscrew_ros.analysis.iso230_4 import BidirectionalTest, CircularRun
+from ballscrew_ros.analysis.dbb_types import BidirectionalTest, CircularRun
 
 COLOURS = {"cw": "tab:blue", "ccw": "tab:red"}
 

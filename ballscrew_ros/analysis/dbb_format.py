@@ -1,0 +1,81 @@
+"""Text tables of the ISO 230-4 circular test (§7): deviations in µm, angles in degrees, feeds in mm/min."""
+
+from __future__ import annotations
+
+import math
+
+from ballscrew_ros.analysis.dbb_types import BidirectionalTest, CircularRun, RadiusShrink
+
+
+def format_report(test: BidirectionalTest, title: str = "") -> str:
+    """ISO 230-4 table of a bidirectional test, deviations in µm, angles in degrees, lag in ms.
+
+    Spike rows give outward height (µm) / width at half height (°) / inward dip (µm) per direction.
+    """
+    um = 1e6
+    lines = [title] if title else []
+    lines.append(
+        f"R = {test.cw.nominal_radius * 1e3:g} mm, feed = {test.cw.feed * 6e4:.1f} mm/min "
+        f"({test.cw.angular_rate / (2 * math.pi):.4g} Hz)"
+    )
+    lines.append(f"{'':22}{'CW':>21}{'CCW':>21}")
+    rows = [
+        ("circular deviation G [µm]", lambda r: r.circular_deviation * um),
+        ("mean radius dev. [µm]", lambda r: r.mean_radius_deviation * um),
+        ("F max / min [µm]", None),
+        ("centre offset x [µm]", lambda r: r.centre_offset[0] * um),
+        ("centre offset y [µm]", lambda r: r.centre_offset[1] * um),
+        ("ellipse major-minor [µm]", lambda r: r.ellipse.eccentricity_pv * um),
+        ("ellipse orientation [°]", lambda r: math.degrees(r.ellipse.orientation)),
+        ("y lag, 1st harmonic [ms]", lambda r: r.axis_lag * 1e3),
+        ("y/x gain - 1 [ppm]", lambda r: (r.axis_gain_ratio - 1.0) * 1e6),
+    ]
+    for name, f in rows:
+        if f is None:
+            cells = "".join(
+                f"{f'{r.radial_deviation_max * um:+.2f}/{r.radial_deviation_min * um:+.2f}':>21}"
+                for r in (test.cw, test.ccw)
+            )
+            lines.append(f"{name:<22}{cells}")
+            continue
+        lines.append(f"{name:<30}{f(test.cw):>13.3f}{f(test.ccw):>21.3f}")
+    for sp, other in zip(test.cw.spikes, test.ccw.spikes, strict=True):
+        cells = "".join(
+            f"{f'{s.height * um:.2f}/{math.degrees(s.width):.1f}/{s.depth * um:.2f}':>21}" for s in (sp, other)
+        )
+        lines.append(f"{f'spike {sp.axis}{math.degrees(sp.reversal_angle):4.0f}° h/w°/dip':<22}{cells}")
+    lines.append(
+        f"bidirectional G(b) = {test.bidirectional_deviation * um:.3f} µm, "
+        f"hysteresis H = {test.hysteresis * um:.3f} µm"
+    )
+    lines.append(
+        f"servo mismatch from the 45° ellipse: lag y behind x = {test.lag * 1e3:+.4f} ms "
+        f"({test.lag_ellipse * um:.3f} µm CW/CCW-dependent, {test.square_ellipse * um:.3f} µm independent)"
+    )
+    return "\n".join(lines)
+
+
+def format_shrink(shrink: RadiusShrink) -> str:
+    """Radius deviation against feed, one line per feed (mm/min, µm)."""
+    lines = [f"{'feed [mm/min]':>14}{'ΔR mean [µm]':>14}"]
+    lines += [
+        f"{f * 6e4:>14.1f}{d * 1e6:>14.3f}" for f, d in zip(shrink.feeds, shrink.radius_deviations, strict=True)
+    ]
+    lines.append(f"slope {shrink.slope * 1e6 / 6e4:.4g} µm per mm/min; shrinks as feed rises: {shrink.shrinks}")
+    return "\n".join(lines)
+
+
+def format_single(run: CircularRun) -> str:
+    """One direction alone (no CW/CCW pair): G, mean radius deviation, F max/min (µm) and the reversal spikes
+    as outward height (µm) / width at half height (°)."""
+    um = 1e6
+    spikes = ", ".join(
+        f"{sp.axis}{math.degrees(sp.reversal_angle):.0f}° {sp.height * um:.2f}/{math.degrees(sp.width):.1f}°"
+        for sp in run.spikes
+    )
+    return (
+        f"R = {run.nominal_radius * 1e3:g} mm, feed = {run.feed * 6e4:.1f} mm/min, {run.direction.upper()} only\n"
+        f"G = {run.circular_deviation * um:.3f} µm, mean radius dev. = {run.mean_radius_deviation * um:.3f} µm, "
+        f"F max/min = {run.radial_deviation_max * um:+.2f}/{run.radial_deviation_min * um:+.2f} µm\n"
+        f"spikes h[µm]/w: {spikes}"
+    )
