@@ -5,14 +5,17 @@ import math
 import numpy as np
 import pytest
 
-from ballscrew_ros.analysis.iso230_4 import analyse_run
+from ballscrew_ros.analysis.dbb_run import analyse_run
 from ballscrew_ros.physics import MECHANICS
 from ballscrew_ros.studies.circle import (
     analyse_circle,
     bidirectional,
     circle_frequency,
+    circle_namespace,
+    circle_namespaces,
     circle_references,
     load_circle,
+    parse_circle_namespace,
     simulate_circle,
 )
 
@@ -148,7 +151,8 @@ def test_dbb_command_reads_npz_runs_and_plots(circles, tmp_path, capsys):
 
 
 def test_dbb_command_reads_a_two_axis_bag(circles, tmp_path, capsys):
-    from ballscrew_ros.cli.dbb import load_run, main
+    from ballscrew_ros.cli.dbb import main
+    from ballscrew_ros.studies.circle_runs import load_run
 
     p = circles["ccw"]
     write_two_axis_bag(tmp_path / "bag", p)
@@ -185,3 +189,24 @@ def test_mismatched_axes_give_a_direction_dependent_ellipse_that_both_lag_estima
     # the CW and CCW ellipses are crossed (45° vs 135°), which is what tells a lag from a squareness error
     orient = sorted(math.degrees(r.ellipse.orientation) for r in (mismatched.cw, mismatched.ccw))
     assert orient[0] < 90.0 < orient[1]
+
+
+@pytest.mark.parametrize(
+    ("direction", "frequency", "name"),
+    [("ccw", 0.5, "ccw_0p5hz"), ("cw", 2.0, "cw_2hz"), ("cw", 0.25, "cw_0p25hz"), ("ccw", 1e-5, "ccw_1em05hz")],
+)
+def test_circle_namespace_names_a_circle_and_parses_back(direction, frequency, name):
+    assert circle_namespace(direction, frequency) == name
+    assert parse_circle_namespace(name) == (direction, frequency)
+    assert parse_circle_namespace(f"/{name}/y") == (direction, frequency)
+
+
+@pytest.mark.parametrize("bad", ["ccw_0.5hz", "up_1hz", "ccw_1", "ccw_01hz", "ccw_1p0hz", "cw_m0p5hz", "x", ""])
+def test_parse_circle_namespace_rejects_other_names(bad):
+    with pytest.raises(ValueError, match="not a circle namespace"):
+        parse_circle_namespace(bad)
+
+
+def test_circle_namespaces_are_the_prefixes_with_both_axes():
+    spaces = ["/ccw_1hz/x", "/ccw_1hz/y", "/cw_1hz/x", "/x", "/y", "/cw_2hz/y"]
+    assert circle_namespaces(spaces) == ["", "/ccw_1hz"]

@@ -28,7 +28,8 @@ SETTLE_TURNS = 0.25  # 0.625 s per circle: the shortest run with a run-in and on
 
 
 def test_two_axis_circle_graph_records_one_bag_per_circle_equal_to_the_offline_loop(ros_domain, tmp_path, capsys):
-    from ballscrew_ros.cli.dbb import load_runs, main
+    from ballscrew_ros.cli.dbb import main
+    from ballscrew_ros.studies.circle_runs import load_runs
 
     axes = circle_axes(CONTROLLER, RADIUS_MM, [FREQUENCY_HZ], tmp_path / "bags", SETTLE_TURNS)
     assert [a.ns for a in axes] == ["cw_2hz/x", "cw_2hz/y", "ccw_2hz/x", "ccw_2hz/y"]

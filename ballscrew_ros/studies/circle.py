@@ -6,6 +6,8 @@ plant (Table 2 true friction) and its own controller — with :func:`ballscrew_r
 planar path (:class:`CirclePath`, m); :func:`analyse_circle` and :func:`circular_test` hand the settled whole
 turns to the ISO 230-4 analysis of :mod:`ballscrew_ros.analysis.iso230_4`. The path starts on the reference
 (axes on the circle with the reference speed), so only the friction transients remain before the settled turns.
+A graph that runs several circles at once gives each its two axes under one prefix, :func:`circle_namespace`
+(``<dir>_<f>hz/x`` and ``/y``), read back by :func:`parse_circle_namespace` and :func:`circle_namespaces`.
 """
 
 from __future__ import annotations
@@ -18,24 +20,49 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ballscrew_ros.analysis.iso230_4 import (
-    BidirectionalTest,
-    CircularRun,
-    Direction,
-    analyse_bidirectional,
-    analyse_run,
-)
+from ballscrew_ros.analysis.dbb_bidirectional import analyse_bidirectional
+from ballscrew_ros.analysis.dbb_run import analyse_run
+from ballscrew_ros.analysis.dbb_types import DIRECTIONS, BidirectionalTest, CircularRun, Direction, as_direction
 from ballscrew_ros.loop.trajectory import Sine
 
 if TYPE_CHECKING:
     from ballscrew_ros.control import ControllerConfig
 
 
-def _direction(direction: str) -> Direction:
-    d = str(direction).lower()
-    if d not in ("cw", "ccw"):
-        raise ValueError(f"direction must be 'cw' or 'ccw', got {direction!r}")
-    return d  # type: ignore[return-value]
+AXES = ("x", "y")
+"""Axis names of a circle's two namespaces ``<prefix>/x`` and ``<prefix>/y``."""
+
+
+def circle_namespace(direction: str, frequency_hz: float) -> str:
+    """Namespace prefix of one circle of a graph: ``ccw_0p5hz`` → axes ``/ccw_0p5hz/x`` and ``/ccw_0p5hz/y``.
+
+    ``<direction>_<f>hz`` with f formatted ``:g``, '.' written 'p' and '-' written 'm' (valid ROS names).
+    """
+    return f"{direction}_{f'{frequency_hz:g}'.replace('.', 'p').replace('-', 'm')}hz"
+
+
+def parse_circle_namespace(prefix: str) -> tuple[Direction, float]:
+    """(direction, frequency in Hz to the name's 6 significant digits) of a :func:`circle_namespace` prefix (a
+    leading '/' and an axis suffix ``/x`` or ``/y`` are allowed); ValueError if ``prefix`` is not such a name."""
+    name = prefix.strip("/")
+    head, sep, tail = name.rpartition("/")
+    if sep and tail in AXES:
+        name = head
+    direction, _, f = name.partition("_")
+    try:
+        frequency = float(f.removesuffix("hz").replace("p", ".").replace("m", "-"))
+    except ValueError:
+        frequency = math.nan
+    ok = direction in DIRECTIONS and math.isfinite(frequency) and frequency > 0.0
+    if not ok or circle_namespace(direction, frequency) != name:
+        raise ValueError(f"{prefix!r} is not a circle namespace '<cw|ccw>_<f>hz' (e.g. 'ccw_0p5hz')")
+    return direction, frequency  # type: ignore[return-value]
+
+
+def circle_namespaces(spaces: list[str]) -> list[str]:
+    """Prefixes P of the circles among a bag's axes: every P with both ``P/x`` and ``P/y`` (``''``: /x, /y)."""
+    found = {s.rsplit("/", 1)[0] for s in spaces if s.endswith(("/x", "/y"))}
+    return sorted(p for p in found if f"{p}/x" in spaces and f"{p}/y" in spaces)
 
 
 def circle_frequency(radius_mm: float, feed_mm_per_min: float) -> float:
@@ -59,7 +86,7 @@ def circle_references(
     Give exactly one of ``feed_mm_per_min`` (path speed) or ``frequency_hz`` (turns per second). CCW: y leads
     by +90° of path angle (y = R sin); CW: y = −R sin. Both start at (R, 0).
     """
-    direction = _direction(direction)
+    direction = as_direction(direction)
     if (feed_mm_per_min is None) == (frequency_hz is None):
         raise ValueError("give exactly one of feed_mm_per_min or frequency_hz")
     f = circle_frequency(radius_mm, feed_mm_per_min) if feed_mm_per_min is not None else float(frequency_hz)
@@ -158,7 +185,7 @@ def circle_from_axes(
     off the reference path (LSQ circle about the origin, mean angular rate); ``settle`` defaults to one turn, or
     to the last whole turn (closed by one extra sample) when the run is shorter than two turns.
     """
-    from ballscrew_ros.analysis.iso230_4 import fit_circle
+    from ballscrew_ros.analysis.dbb_fit import fit_circle
 
     t_x, t_y = np.asarray(t_x, dtype=float), np.asarray(t_y, dtype=float)
     common, ix, iy = np.intersect1d(np.round(t_x, 9), np.round(t_y, 9), return_indices=True)
@@ -249,7 +276,7 @@ def simulate_circle(
         torque_y=ay.torque,
         radius=radius_mm * 1e-3,
         frequency_hz=x_ref.frequency_hz,
-        direction=_direction(direction),
+        direction=as_direction(direction),
         controller=controller_name,
         rate_hz=float(rate_hz),
         settle=settle,
