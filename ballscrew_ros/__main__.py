@@ -18,7 +18,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "plant": ("ballscrew_ros.nodes.plant", "ROS node: the simulated axis on joint_states (realtime or lockstep)"),
     "controller": ("ballscrew_ros.nodes.controller", "ROS node: SMC / CSMC / FSMC on joint_states + reference"),
     "reference": ("ballscrew_ros.nodes.reference", "ROS node: step / sine setpoints on reference"),
-    "bringup": ("ballscrew_ros.nodes.bringup", "start plant, controller, reference as processes; print a summary"),
+    "bringup": ("ballscrew_ros.cli.bringup", "start plant, controller, reference as processes; print a summary"),
     "recorder": (
         "ballscrew_ros.nodes.recorder",
         "ROS node: record every topic of the graph to a rosbag2 MCAP bag",

@@ -15,7 +15,13 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))  # run from a plain checkout without installing the package
 
 from ballscrew_ros.control import ControllerConfig  # noqa: E402
-from ballscrew_ros.loop.sim import SCENARIO_DURATIONS, SimulationDiverged, run, scenario_figures  # noqa: E402
+from ballscrew_ros.loop.sim import (  # noqa: E402
+    SCENARIO_DURATIONS,
+    SimulationDiverged,
+    run,
+    scenario_figures,
+    starts_on_reference,
+)
 from ballscrew_ros.loop.trajectory import SCENARIOS  # noqa: E402
 
 SCENARIO_NAMES: tuple[str, ...] = tuple(SCENARIOS)
@@ -40,7 +46,7 @@ def case(
             SCENARIO_DURATIONS[scenario] * time_scale,
             rate_hz,
             config,
-            start_on_reference=ref.kind == "sine",
+            start_on_reference=starts_on_reference(ref),
             initial_offset=initial_offset,
         )
     except SimulationDiverged as exc:

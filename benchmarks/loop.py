@@ -45,8 +45,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import dds_floor
 
+from ballscrew_ros.graph.monitor import Monitor
+from ballscrew_ros.graph.spec import GraphSpec, NodeSpec
 from ballscrew_ros.loop import realtime
-from ballscrew_ros.nodes.bringup import Monitor, NodeSpec
 
 TICK = os.sysconf("SC_CLK_TCK")
 
@@ -85,7 +86,6 @@ def run_graph(
                 "mode": mode,
                 "duration": duration,
                 "qos": qos,
-                "wait_for_subscribers": 2 + int(observer),
                 "thread_priority": priority,
                 **(plant_params or {}),
             },
@@ -96,7 +96,6 @@ def run_graph(
                 "controller": controller,
                 "qos": qos,
                 "sampling_aware": True,
-                "wait_for_subscribers": 1,
                 "use_sim_time": sim_time,
                 "thread_priority": priority,
             },
@@ -107,12 +106,12 @@ def run_graph(
                 "type": "sine",
                 "amplitude_mm": 5.0,
                 "qos": qos,
-                "wait_for_subscribers": 1 + int(observer),
                 "use_sim_time": sim_time,
                 "thread_priority": priority,
             },
         ),
     ]
+    specs = GraphSpec(tuple(specs), monitored=("",) if observer else ()).gated()  # the start gates
     monitor = Monitor(qos, track=observer)
     plant_log = tempfile.TemporaryFile()  # noqa: SIM115 - read back after the run, closed in ``finally``
     quiet = subprocess.DEVNULL

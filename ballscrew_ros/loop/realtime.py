@@ -71,6 +71,13 @@ class Policy:
     cpus: tuple[int, ...] = ()
     lock_memory: bool = False
 
+    def parameters(self) -> dict[str, Any]:
+        """The nodes' ROS parameters for this policy (``thread_priority``, ``lock_memory``, ``cpu_affinity``)."""
+        out: dict[str, Any] = {"thread_priority": self.priority, "lock_memory": self.lock_memory}
+        if self.cpus:
+            out["cpu_affinity"] = "[" + ",".join(map(str, self.cpus)) + "]"
+        return out
+
     def __post_init__(self) -> None:
         if not 0 <= self.priority <= 99:
             raise ValueError(f"thread_priority must be 0 (normal) or 1-99 (SCHED_FIFO), got {self.priority}")

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -19,6 +19,7 @@ from ballscrew_ros.loop.trajectory import Reference
 from ballscrew_ros.physics import lugre
 from ballscrew_ros.physics.axis import BallScrewPlant
 from ballscrew_ros.physics.encoder import quantize
+from ballscrew_ros.physics.params import NOMINAL, TRUE, FrictionParams
 
 
 class SimulationDiverged(RuntimeError):
@@ -78,6 +79,30 @@ class SimResult:
         np.savez_compressed(path, **arrays, meta=np.array(json.dumps(meta)))
 
 
+def starts_on_reference(reference: Reference) -> bool:
+    """The chapter's scenarios start a sine on the reference and the step from rest."""
+    return reference.kind == "sine"
+
+
+class InitialState(NamedTuple):
+    """Plant state (θ, ω, bristle z) and the controller's friction-estimate state ẑ at t = 0 (rad, rad/s)."""
+
+    theta: float
+    omega: float
+    z: float
+    z_hat: float
+
+
+def initial_state(
+    reference: Reference, friction: FrictionParams = TRUE, nominal: FrictionParams = NOMINAL
+) -> InitialState:
+    """Plant and friction estimate on the reference at t = 0: θ_r(0), θ̇_r(0) and the steady bristle state of
+    eq (1) (ż = 0) for the plant's ``friction`` and the controller's ``nominal`` parameters."""
+    r0 = reference.sample(0.0)
+    z = float(lugre.steady_state_z(r0.omega, friction))
+    return InitialState(r0.theta, r0.omega, z, float(lugre.steady_state_z(r0.omega, nominal)))
+
+
 def simulate(
     controller: Controller,
     reference: Reference,
@@ -111,10 +136,10 @@ def simulate(
     n = round(duration * rate_hz)
     if plant is None:
         plant = BallScrewPlant()
-    r0 = reference.sample(0.0)
     if start_on_reference:
-        plant.reset((r0.theta, r0.omega, float(lugre.steady_state_z(r0.omega, plant.friction))), 0.0)
-        controller.reset(float(lugre.steady_state_z(r0.omega, cfg.nominal_params)))
+        s0 = initial_state(reference, plant.friction, cfg.nominal_params)
+        plant.reset((s0.theta, s0.omega, s0.z), 0.0)
+        controller.reset(s0.z_hat)
     else:
         controller.reset()
     if initial_offset != 0.0:
@@ -221,7 +246,12 @@ def run_scenarios(
             if scenarios is not None and scenario not in scenarios:
                 continue
             res = run(
-                name, ref, durations[scenario] * time_scale, rate_hz, cfg, start_on_reference=ref.kind == "sine"
+                name,
+                ref,
+                durations[scenario] * time_scale,
+                rate_hz,
+                cfg,
+                start_on_reference=starts_on_reference(ref),
             )
             table[name][scenario] = scenario_figures(res)
     return table

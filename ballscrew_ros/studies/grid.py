@@ -160,7 +160,7 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
     try:
         res = sim.simulate(
             ctrl, ref, spec.duration, rate_hz=1.0 / config.dt, plant=plant,
-            start_on_reference=ref.kind == "sine", divergence_limit=limit,
+            start_on_reference=sim.starts_on_reference(ref), divergence_limit=limit,
         )  # fmt: skip
     except sim.SimulationDiverged as exc:
         row.update(

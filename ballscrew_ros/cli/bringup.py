@@ -1,0 +1,150 @@
+"""``bringup``: plant, controller and reference as separate processes (like the launch file), plus a summary.
+
+``python -m ballscrew_ros bringup --controller fsmc --reference step --duration 5 [--record DIR]`` starts the
+graph of :func:`graph` (start gates derived from it), watches the run from an in-process monitor (joint_states
+vs reference by stamp, and the plant's diagnostics), forwards Ctrl-C / SIGTERM to the children, stops them when
+the plant has simulated ``--duration`` seconds (a recorder first, so it drains), and prints a one-screen summary.
+Exit code 0 only if every node ran and stopped cleanly.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import signal
+import sys
+import threading
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from ballscrew_ros.graph.spec import GraphSpec, NodeSpec
+from ballscrew_ros.loop import realtime
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(prog="ballscrew_ros bringup", description=__doc__.splitlines()[0])
+    ap.add_argument("--controller", default="smc", help="smc | csmc | fsmc (default smc)")
+    ap.add_argument("--reference", default="step", help="reference type: step | sine (default step)")
+    ap.add_argument("--amplitude-mm", type=float, default=1.0, help="reference amplitude, mm of travel")
+    ap.add_argument("--frequency-hz", type=float, default=1.0 / (2.0 * math.pi), help="sine frequency (Hz)")
+    ap.add_argument("--duration", type=float, default=5.0, help="simulated seconds (default 5)")
+    ap.add_argument("--mode", default="realtime", choices=("realtime", "lockstep"))
+    ap.add_argument("--qos", default="reliable", choices=("reliable", "best_effort"))
+    ap.add_argument("--hold", default="arrival", choices=("arrival", "tick"), help="realtime command hold")
+    ap.add_argument("--record", type=Path, metavar="DIR", help="record the run from its first sample to this bag")
+    ap.add_argument(
+        "-p",
+        "--param",
+        action="append",
+        default=[],
+        metavar="NODE:NAME=VALUE",
+        help="extra ROS parameter for one node, e.g. controller:sampling_aware=true (repeatable)",
+    )
+    realtime.add_arguments(ap, "every node and this monitor; default 50 in realtime, 0 in lockstep")
+    ap.add_argument(
+        "--idle-poll",
+        action="store_true",
+        help="keep every CPU from halting (one SCHED_IDLE busy loop per CPU, as idle=poll): on a VM "
+        "this takes the vCPU wake-up off the loop's latency, at full CPU power",
+    )
+    args = ap.parse_args(argv)
+    args.policy = realtime.policy_from_arguments(
+        ap, args, realtime.default_priority() if args.mode == "realtime" else 0
+    )
+    if not (math.isfinite(args.duration) and args.duration > 0):
+        ap.error(f"--duration must be > 0, got {args.duration}")
+    if args.record is not None and args.record.exists():
+        ap.error(f"--record {args.record} exists already; a bag is never overwritten")
+    return args
+
+
+def graph(args: argparse.Namespace) -> GraphSpec:
+    """The processes of the run; this process's monitor listens on joint_states and reference."""
+    common = {"qos": args.qos, **args.policy.parameters()}
+    sine = {"frequency_hz": args.frequency_hz} if args.reference == "sine" else {}
+    ref = {"type": args.reference, "amplitude_mm": args.amplitude_mm, **sine}
+    nodes = [
+        NodeSpec("plant", {"mode": args.mode, "duration": args.duration, "hold": args.hold, **common}),
+        NodeSpec("controller", {"controller": args.controller, **common}),
+        NodeSpec("reference", {**ref, **common}),
+    ]
+    if args.record is not None:
+        priority = ("--thread-priority", str(args.thread_priority))
+        nodes.append(NodeSpec("recorder", args=("-o", str(args.record), "--gate", *priority), gate=True))
+    return GraphSpec(tuple(nodes), monitored=("",))
+
+
+def overrides(spec: GraphSpec, items: list[str]) -> tuple[NodeSpec, ...]:
+    """The gated nodes of ``spec`` with the ``-p NODE:NAME=VALUE`` parameters applied last."""
+    nodes = {n.executable: n for n in spec.gated()}
+    for item in items:
+        try:
+            exe, rest = item.split(":", 1)
+            name, value = rest.split("=", 1)
+            node = nodes[exe]
+        except (ValueError, KeyError):
+            raise SystemExit(
+                f"bad --param {item!r}: expected NODE:NAME=VALUE with NODE in {sorted(nodes)}"
+            ) from None
+        nodes[exe] = replace(node, params={**node.params, name: value})
+    return tuple(nodes.values())
+
+
+def run(args: argparse.Namespace) -> int:
+    """Start the processes, supervise until the plant is done, a node dies or a signal comes; stop all; report."""
+    from ballscrew_ros.graph.monitor import Monitor, summary
+    from ballscrew_ros.graph.supervisor import Supervisor
+
+    nodes = overrides(graph(args), args.param)
+    stop = threading.Event()
+    received: list[int] = []
+
+    def on_signal(signum: int, _frame: Any) -> None:
+        received.append(signum)
+        stop.set()
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    monitor = Monitor(args.qos)
+    # the monitor reads joint_states and reference at 1 kHz: on the nodes' policy, or it lags behind them
+    applied = realtime.apply(replace(args.policy, lock_memory=False))
+    if applied.warning:
+        print(f"warning: {applied.warning}", file=sys.stderr)
+    t0 = time.monotonic()
+    try:
+        with Supervisor() as sup:
+            for n in nodes:
+                sup.start(n, os.environ)
+            died = sup.watch(["plant"], stop=stop)
+            wall = time.monotonic() - t0
+            if sup.procs["plant"].poll() not in (None, 0):
+                died.append("plant")
+            time.sleep(0.2)  # let the final diagnostics arrive
+            first = sup.labels("recorder")  # a recorder drains while the others can still resend
+            codes = {**sup.stop(first, 60.0), **sup.stop([n for n in reversed(sup.procs) if n not in first], 10.0)}
+            exits = {n: codes[n] for n in sup.procs}
+            died += [f"{n} (killed)" for n in sup.killed]
+            died += [n for n, code in exits.items() if code != 0 and n not in died]
+        print(summary(args, monitor, exits, wall))
+        if died:
+            print(f"  FAILED: {', '.join(dict.fromkeys(died))}", file=sys.stderr)
+            return 1
+        if received:
+            print(f"  stopped by signal {received[0]}; all nodes shut down cleanly")
+        return 0
+    finally:
+        monitor.close()
+        for s, h in previous.items():
+            signal.signal(s, h)
+
+
+def main(args: list[str] | None = None) -> int:
+    ns = parse_args(sys.argv[1:] if args is None else args)
+    with realtime.busy_loops((os.cpu_count() or 1) if ns.idle_poll else 0):
+        return run(ns)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,140 @@
+"""Namespaced axes recorded to bags: the graphs of the report's §6 runs and of the §7 circles.
+
+Each :class:`Axis` is a node triple — ``plant``, ``controller``, ``reference`` — under its own namespace (``/x``,
+``/smc_step_1mm``, …; the relative topic names make them independent axes) with its own clock, and each bag is
+one ``recorder --gate --axes NS ...`` process, so a two-axis circle is one bag with ``/x`` and ``/y``. The
+start gates follow from the spec (:meth:`GraphSpec.gated`), so every stream is recorded from the first sample.
+In lockstep each axis reproduces ``sim.run(controller, reference, duration, start_on_reference=...)`` bit for
+bit: the initial state is :func:`ballscrew_ros.loop.sim.initial_state`, as the offline loop's.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+from ballscrew_ros.graph.spec import GraphSpec, NodeSpec, check_namespace
+from ballscrew_ros.loop.sim import initial_state, starts_on_reference
+from ballscrew_ros.loop.trajectory import Reference
+
+UNLIMITED_TORQUE = 1e6
+"""The plant node's largest ``max_torque`` (N·m): no saturation, like ``sim.run``."""
+
+REFERENCE_KEYS = ("type", "amplitude_mm", "frequency_hz", "phase", "start_time")
+"""The reference node's parameters that describe a :class:`Reference`."""
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One namespaced axis of a graph: ``controller`` tracking ``reference`` for ``duration`` s, recorded into
+    the bag folder ``bag`` (axes that share a bag share a recorder). Sines start on the reference (plant state,
+    bristle state and the controller's friction estimate), as ``sim.run(start_on_reference=True)``."""
+
+    ns: str
+    controller: str
+    reference: Reference
+    duration: float
+    bag: Path
+
+    def __post_init__(self) -> None:
+        if not self.ns:
+            raise ValueError("an axis of a recorded graph needs a namespace")
+        check_namespace(self.ns)
+        if not (math.isfinite(self.duration) and self.duration > 0.0):
+            raise ValueError(f"duration must be finite and > 0, got {self.duration!r}")
+
+    def nodes(self, realtime: bool, margin: float = 0.0, group: str = "") -> list[NodeSpec]:
+        """Controller, reference and plant of this axis (the plant last: it starts the run)."""
+        return [
+            NodeSpec("controller", self.controller_params(), self.ns, group=group),
+            NodeSpec("reference", reference_params(self.reference), self.ns, group=group),
+            NodeSpec("plant", self.plant_params(realtime, margin), self.ns, group=group),
+        ]
+
+    def plant_params(self, realtime: bool, margin: float = 0.0) -> dict[str, Any]:
+        out: dict[str, Any] = {
+            "mode": "realtime" if realtime else "lockstep",
+            "duration": self.duration + margin,
+            # the offline loop has no actuator limit; the plant node's default 100 N·m could clip a transient
+            # of a fast 1 kHz loop and break the bit-for-bit equality with it
+            "max_torque": UNLIMITED_TORQUE,
+        }
+        if starts_on_reference(self.reference):
+            s0 = initial_state(self.reference)
+            out.update(theta0=s0.theta, omega0=s0.omega, z0=s0.z)
+        return out
+
+    def controller_params(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"controller": self.controller}
+        if starts_on_reference(self.reference):
+            out["z_hat0"] = initial_state(self.reference).z_hat
+        return out
+
+
+def reference_params(reference: Reference) -> dict[str, Any]:
+    """The reference node's parameters for ``reference``."""
+    return {k: v for k, v in reference.describe().items() if k in REFERENCE_KEYS}
+
+
+def recorded_graph(
+    axes: Sequence[Axis], realtime: bool = False, margin: float = 0.0, domain_per_bag: bool = False
+) -> GraphSpec:
+    """``axes`` and one gated recorder per bag folder as one graph spec (start gates derived). Lockstep graphs
+    run at normal scheduling (``thread_priority`` 0): their samples do not depend on timing. With
+    ``domain_per_bag`` each bag's nodes form a group of their own (its own DDS domain)."""
+    if not axes:
+        raise ValueError("a graph needs at least one axis")
+    names = [a.ns for a in axes]
+    if len(set(names)) != len(names):
+        raise ValueError(f"axis namespaces must be distinct, got {names}")
+    bags: dict[Path, list[str]] = {}
+    for a in axes:
+        bags.setdefault(Path(a.bag), []).append(a.ns)
+    group = {bag: (bag.name if domain_per_bag else "") for bag in bags}
+    normal = [] if realtime else ["--thread-priority", "0"]
+    nodes = [
+        NodeSpec(
+            "recorder",
+            args=("-o", str(bag), "--gate", "--axes", *spaces, *normal),
+            axes=tuple(spaces),
+            gate=True,
+            group=group[bag],
+            name=f"recorder_{bag.name}",
+        )
+        for bag, spaces in bags.items()
+    ]
+    for a in axes:
+        for n in a.nodes(realtime, margin, group[Path(a.bag)]):
+            nodes.append(n if realtime else replace(n, params={**n.params, "thread_priority": 0}))
+    return GraphSpec(tuple(nodes))
+
+
+def circle_axes(
+    controller: str,
+    radius_mm: float,
+    frequencies_hz: Sequence[float],
+    bags: Path,
+    settle_turns: float = 1.0,
+    directions: Sequence[str] = ("cw", "ccw"),
+) -> list[Axis]:
+    """The §7 circles of one controller as axis pairs of one graph: per direction and frequency the namespaces
+    ``<dir>_<f>hz/x`` and ``/y`` (x = R cos ωt, y = ±R sin ωt: ``studies.circle.circle_references``),
+    ``settle_turns`` + 1 turns long (one extra sample closes the turn, as ``simulate_circle``), one bag per
+    circle ``bags/<controller>_<dir>_<f>hz`` with both axes."""
+    from ballscrew_ros.studies.circle import circle_namespace, circle_references
+
+    if not (math.isfinite(settle_turns) and settle_turns >= 0.0):
+        raise ValueError(f"settle_turns must be finite and >= 0, got {settle_turns!r}")
+    out = []
+    for f in frequencies_hz:
+        for d in directions:
+            xr, yr = circle_references(radius_mm, frequency_hz=f, direction=d)  # type: ignore[arg-type]
+            period = 1.0 / xr.frequency_hz
+            duration = settle_turns * period + period + 1.0 / 1000.0  # the float simulate_circle runs
+            ns = circle_namespace(d, f)
+            bag = bags / f"{controller}_{ns}"
+            out += [Axis(f"{ns}/x", controller, xr, duration, bag), Axis(f"{ns}/y", controller, yr, duration, bag)]
+    return out

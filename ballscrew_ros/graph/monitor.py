@@ -1,0 +1,136 @@
+"""bringup's in-process monitor: the tracking error per sample (state k against reference k, matched by stamp)
+and the plant's diagnostics, and the one-screen summary of a run."""
+
+from __future__ import annotations
+
+import argparse
+import threading
+from typing import Any
+
+from ballscrew_ros.physics.params import MECHANICS
+
+
+class Monitor:
+    """In-process rclpy node: tracking error per sample (state k vs reference k) and the plant's diagnostics.
+
+    ``track=False``: the plant's diagnostics only (no 1 kHz subscription, so it adds no load to the loop).
+    """
+
+    def __init__(self, qos: str, track: bool = True) -> None:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from sensor_msgs.msg import JointState
+        from trajectory_msgs.msg import JointTrajectory
+
+        from ballscrew_ros.nodes.common import make_executor, ns_from_stamp, stream_qos
+
+        self._ns = ns_from_stamp
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+        self.node = rclpy.create_node("bringup_monitor", context=self.context)
+        self.refs: dict[int, float] = {}  # setpoints waiting for their state, by stamp
+        self.states: dict[int, float] = {}  # states waiting for their setpoint
+        self.errors: list[tuple[int, float]] = []  # (stamp, θ − θ_r) per sample (rad)
+        self.samples = 0
+        self.started = False  # the plant's diagnostics report a started loop
+        self.controller_stats: dict[str, str] = {}
+        self.plant_stats: dict[str, str] = {}
+        self.plant_history: list[dict[str, str]] = []  # every plant diagnostics (about one a second)
+        self.lock = threading.Lock()
+        q = stream_qos(qos, depth=1000)
+        if track:
+            self.node.create_subscription(JointTrajectory, "reference", self._on_ref, q)
+            self.node.create_subscription(JointState, "joint_states", self._on_state, q)
+        self.node.create_subscription(DiagnosticArray, "diagnostics", self._on_diag, 10)
+        self.executor = make_executor(self.context)
+        self.executor.add_node(self.node)
+        self.stop = threading.Event()
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self) -> None:
+        while not self.stop.is_set() and self.context.ok():
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def _on_ref(self, msg: Any) -> None:
+        t0 = self._ns(msg.header.stamp)
+        for point in msg.points:  # one point per sample: stamp + time_from_start
+            if len(point.positions):
+                self._match(t0 + self._ns(point.time_from_start), theta_r=point.positions[0])
+
+    def _on_state(self, msg: Any) -> None:
+        self.samples += 1
+        self._match(self._ns(msg.header.stamp), theta=msg.position[0])
+
+    def _match(self, stamp: int, theta: float | None = None, theta_r: float | None = None) -> None:
+        """Pair state and setpoint of one stamp, whichever arrives first; unmatched halves expire after 1 s."""
+        if theta is not None:
+            theta_r = self.refs.pop(stamp, None)
+            if theta_r is None:
+                self.states[stamp] = theta
+        else:
+            theta = self.states.pop(stamp, None)
+            if theta is None:
+                self.refs[stamp] = theta_r
+        if theta is not None and theta_r is not None:
+            with self.lock:
+                self.errors.append((stamp, theta - theta_r))
+        for pending in (self.refs, self.states):
+            if len(pending) > 2000:
+                for old in [s for s in pending if s < stamp - 1_000_000_000]:
+                    del pending[old]
+
+    def _on_diag(self, msg: Any) -> None:
+        for status in msg.status:
+            if status.name.endswith("plant"):
+                self.plant_stats = {kv.key: kv.value for kv in status.values}
+                self.plant_history.append(self.plant_stats)
+                self.started = self.started or status.message != "waiting"
+            elif status.name.endswith("controller"):
+                self.controller_stats = {kv.key: kv.value for kv in status.values}
+
+    def close(self) -> None:
+        self.stop.set()
+        self.thread.join(5)
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        self.context.shutdown()
+
+
+def summary(args: argparse.Namespace, monitor: Monitor, exits: dict[str, int | None], wall: float) -> str:
+    """The one-screen report of a run."""
+    l_p = MECHANICS.l_p
+    with monitor.lock:
+        errors = [e for _, e in sorted(monitor.errors)]
+    stats = monitor.plant_stats
+
+    def stat(key: str, fmt: str = "{:.0f}") -> str:
+        try:
+            return fmt.format(float(stats[key]))
+        except (KeyError, ValueError):
+            return "n/a"
+
+    lines = [
+        f"ballscrew_ros bringup: {args.controller} on {args.reference} {args.amplitude_mm:g} mm, {args.mode}, "
+        f"{args.duration:g} s simulated in {wall:.1f} s wall, qos {args.qos}",
+    ]
+    if errors:
+        final = errors[-1] * l_p * 1e6
+        worst = max(abs(e) for e in errors) * l_p * 1e6
+        lines.append(
+            f"  tracking error   final {final:+.3f} µm   max |e| {worst:.3f} µm   ({len(errors)} samples)"
+        )
+    else:
+        lines.append("  tracking error   n/a (no matched samples seen)")
+    lines += [
+        f"  plant            {stat('samples')} samples, achieved rate {stat('rate_hz', '{:.1f}')} Hz",
+        f"  lost / late      missed {stat('missed')}  late {stat('late')}  watchdog {stat('timeouts')}  "
+        f"non-finite {stat('nonfinite')}  saturated {stat('saturated')}",
+        f"  latency (µs)     p50 {stat('latency_us_p50', '{:.0f}')}  p99 {stat('latency_us_p99', '{:.0f}')}  "
+        f"max {stat('latency_us_max', '{:.0f}')}   jitter p99 {stat('jitter_us_p99', '{:.0f}')}",
+        "  nodes            "
+        + "  ".join(
+            f"{name}: {'exit ' + str(code) if code is not None else 'running'}" for name, code in exits.items()
+        ),
+    ]
+    return "\n".join(lines)

@@ -1,0 +1,144 @@
+"""A graph of node processes as data: which executables, under which namespaces, with which parameters.
+
+A :class:`NodeSpec` is one process (``python -m ballscrew_ros <executable> [args] --ros-args ...``). A
+:class:`GraphSpec` is the whole graph plus the in-process listeners of its caller (bringup's monitor, a test's
+subscriptions). Every node that publishes a stream waits to start until that stream has its listeners (the
+start gates: ``wait_for_subscribers`` of plant, controller and reference, ``wait_for_diag_subscribers`` of the
+controller); :meth:`GraphSpec.gated` derives those counts from who listens to what (:data:`LISTENS`), so no
+count is ever typed. Pure Python: no rclpy.
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+from ballscrew_ros.wire.topics import CONTRACT
+
+_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*(/[A-Za-z][A-Za-z0-9_]*)*$")
+
+LISTENS: Mapping[str, tuple[str, ...]] = {
+    "plant": ("torque_command",),
+    "controller": ("joint_states", "reference"),
+    "reference": ("joint_states",),
+    "recorder": tuple(t.name for t in CONTRACT),
+    "monitor": ("joint_states", "reference"),
+}
+"""The topics of its own axis each executable subscribes to (``monitor``: bringup's in-process tracker)."""
+
+GATES: Mapping[str, Mapping[str, str]] = {
+    "plant": {"wait_for_subscribers": "joint_states"},
+    "controller": {"wait_for_subscribers": "torque_command", "wait_for_diag_subscribers": "controller_state"},
+    "reference": {"wait_for_subscribers": "reference"},
+}
+"""Per executable, each start-gate parameter and the topic it publishes whose listeners it counts."""
+
+
+def check_namespace(ns: str) -> str:
+    """``ns`` if it is a ROS namespace (names of a letter, then letters/digits/_, joined by '/') or '' (root)."""
+    if ns and not _NAME.match(ns):
+        raise ValueError(
+            f"axis namespace must be ROS names (letter, then letters/digits/_) joined by '/', got {ns!r}"
+        )
+    return ns
+
+
+def ros_args(params: Mapping[str, Any]) -> list[str]:
+    """``--ros-args -p name:=value ...`` (booleans lower-case)."""
+    out = ["--ros-args"]
+    for name, value in params.items():
+        out += ["-p", f"{name}:={str(value).lower() if isinstance(value, bool) else value}"]
+    return out
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    """One process of a graph: ``executable`` under ``namespace`` ('' = root) with ROS ``params``.
+
+    ``args`` come before ``--ros-args`` (the recorder's options). ``axes``: the namespaces a recorder records
+    (it listens to every contract topic of each, and ``gate`` adds one more ``joint_states`` subscriber per axis
+    once its readers are matched). A namespaced node gets the axis's own clock (``/clock`` → ``/<ns>/clock``).
+    ``required``: its death ends the run. ``group``: nodes of one group share a DDS domain (:mod:`.domain`);
+    ``name``: the process's label (default ``<namespace>.<executable>``).
+    """
+
+    executable: str
+    params: Mapping[str, Any] = field(default_factory=dict)
+    namespace: str = ""
+    args: tuple[str, ...] = ()
+    axes: tuple[str, ...] = ()
+    gate: bool = False
+    required: bool = True
+    group: str = ""
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        check_namespace(self.namespace)
+
+    @property
+    def label(self) -> str:
+        """Unique name of the process in its graph (its log file): ``name`` if given, else ``x.plant``."""
+        if self.name:
+            return self.name
+        return ".".join([*self.namespace.split("/"), self.executable]) if self.namespace else self.executable
+
+    def remaps(self) -> list[str]:
+        if not self.namespace:
+            return []
+        return ["-r", f"__ns:=/{self.namespace}", "-r", f"/clock:=/{self.namespace}/clock"]
+
+    def command(self) -> list[str]:
+        """The arguments after ``python -m ballscrew_ros``."""
+        ros = [*ros_args(self.params), *self.remaps()] if self.params or self.namespace else []
+        return [self.executable, *self.args, *ros]
+
+    def argv(self) -> list[str]:
+        """The whole command line of the process."""
+        return [sys.executable, "-m", "ballscrew_ros", *self.command()]
+
+    def listens(self) -> list[tuple[str, str]]:
+        """``(namespace, topic)`` of every subscription this node makes to the graph's streams."""
+        spaces = self.axes if self.executable == "recorder" and self.axes else (self.namespace,)
+        out = [(ns, t) for ns in spaces for t in LISTENS.get(self.executable, ())]
+        if self.gate:
+            out += [(ns, "joint_states") for ns in spaces]
+        return out
+
+
+@dataclass(frozen=True)
+class GraphSpec:
+    """The processes of one graph and the namespaces the caller itself listens on like :data:`LISTENS`'s
+    ``monitor`` (``monitored``) or on extra ``(namespace, topic)`` pairs (``listeners``: a test's collectors)."""
+
+    nodes: tuple[NodeSpec, ...]
+    monitored: tuple[str, ...] = ()
+    listeners: tuple[tuple[str, str], ...] = ()
+
+    def __post_init__(self) -> None:
+        labels = [n.label for n in self.nodes]
+        if len(set(labels)) != len(labels):
+            raise ValueError(f"node names of a graph must be distinct, got {labels}")
+
+    def subscriptions(self) -> list[tuple[str, str]]:
+        """Every ``(namespace, topic)`` subscription of the graph, one entry per subscriber."""
+        out = [s for n in self.nodes for s in n.listens()]
+        out += [(ns, t) for ns in self.monitored for t in LISTENS["monitor"]]
+        return out + list(self.listeners)
+
+    def gated(self) -> tuple[NodeSpec, ...]:
+        """The nodes with their start-gate parameters set to the number of listeners of each gated stream."""
+        subs = self.subscriptions()
+        out = []
+        for n in self.nodes:
+            gates = {p: subs.count((n.namespace, topic)) for p, topic in GATES.get(n.executable, {}).items()}
+            out.append(replace(n, params={**n.params, **gates}))
+        return tuple(out)
+
+
+def with_params(nodes: Iterable[NodeSpec], executables: Iterable[str], **params: Any) -> tuple[NodeSpec, ...]:
+    """``nodes`` with ``params`` added to those of the given executables."""
+    chosen = set(executables)
+    return tuple(replace(n, params={**n.params, **params}) if n.executable in chosen else n for n in nodes)
