@@ -24,7 +24,9 @@ from typing import Any
 
 import pytest
 
-from ballscrew_ros.cli.ros_graph import claim_domain
+from ballscrew_ros.graph import spec
+from ballscrew_ros.graph.domain import claim_domain
+from ballscrew_ros.graph.process import spawn
 from ballscrew_ros.loop import realtime
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -54,9 +56,12 @@ class NodeProcess:
         self.log_path = log_path
         self._log = open(log_path, "wb")  # noqa: SIM115 - closed in stop()
         self._interrupted = False
-        self.proc = subprocess.Popen(
-            argv, stdout=self._log, stderr=subprocess.STDOUT, env=env, cwd=ROOT, start_new_session=True
-        )
+        if argv[:3] == [PYTHON, "-m", "ballscrew_ros"]:  # a package executable: as the graph supervisor starts it
+            self.proc = spawn(argv[3:], self._log, env if env is not None else os.environ, cwd=ROOT)
+        else:
+            self.proc = subprocess.Popen(
+                argv, stdout=self._log, stderr=subprocess.STDOUT, env=env, cwd=ROOT, start_new_session=True
+            )
 
     @property
     def pid(self) -> int:
@@ -117,12 +122,7 @@ def start_node(ros_domain: int, tmp_path: Path) -> Iterator[Callable[..., NodePr
 
 def ros_args(**params: Any) -> list[str]:
     """``--ros-args -p name:=value ...`` for the given parameters."""
-    out = ["--ros-args"]
-    for name, value in params.items():
-        if isinstance(value, bool):
-            value = str(value).lower()
-        out += ["-p", f"{name}:={value}"]
-    return out
+    return spec.ros_args(params)
 
 
 @pytest.fixture

@@ -20,8 +20,8 @@ import pytest
 import yaml
 from conftest import PYTHON, ROOT, Collector, NodeProcess, numeric_values, ros_args, unique_by_stamp, wait_until
 
-from ballscrew_ros.cli.ros_graph import claim_domain
 from ballscrew_ros.control import ControllerConfig, make_controller
+from ballscrew_ros.graph.domain import claim_domain
 from ballscrew_ros.loop import realtime, sim
 from ballscrew_ros.loop.trajectory import Step
 from ballscrew_ros.nodes.common import stream_qos

@@ -16,7 +16,8 @@ import yaml
 
 from ballscrew_ros.bag.load import namespaces
 from ballscrew_ros.bag.writer import RUN_DESCRIPTION_KEY
-from ballscrew_ros.cli.ros_graph import circle_axes, run_graph
+from ballscrew_ros.graph.axes import Axis, circle_axes
+from ballscrew_ros.graph.run import run_graph
 from ballscrew_ros.studies.circle import bidirectional, simulate_circle
 
 pytestmark = pytest.mark.ros
@@ -77,7 +78,6 @@ def test_two_axis_circle_graph_records_one_bag_per_circle_equal_to_the_offline_l
 
 
 def test_circle_axes_and_run_graph_reject_bad_input(tmp_path: Path) -> None:
-    from ballscrew_ros.cli.ros_graph import Axis
     from ballscrew_ros.loop.trajectory import Step
 
     with pytest.raises(ValueError, match="settle_turns"):

@@ -1,0 +1,127 @@
+"""A recorded run against the offline loop: is every sample there, and are they the same."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Hashable, Sequence
+from dataclasses import replace
+from pathlib import Path
+from typing import Any, TypeVar
+
+import numpy as np
+
+from ballscrew_ros import reporting as rp
+from ballscrew_ros.bag import BagError
+from ballscrew_ros.loop import sim
+from ballscrew_ros.loop.trajectory import SCENARIOS
+
+K = TypeVar("K", bound=Hashable)
+R = TypeVar("R")
+
+
+def missing(k: np.ndarray, n: int) -> str:
+    """What a bag with samples ``k`` lacks of the samples 0..n−1: ``2722 of 3002 samples recorded, k = 1200–1479
+    missing``."""
+    gone = np.setdiff1d(np.arange(n), k)
+    runs = np.split(gone, np.nonzero(np.diff(gone) != 1)[0] + 1) if gone.size else []
+    spans = ", ".join(f"{r[0]}" if r.size == 1 else f"{r[0]}–{r[-1]}" for r in runs[:4]) + (
+        ", …" if len(runs) > 4 else ""
+    )
+    return f"{n - gone.size} of {n} samples recorded" + (f", k = {spans} missing" if gone.size else "")
+
+
+def require_samples(bag: Path, k: np.ndarray, n: int) -> None:
+    """BagError unless the sample indices ``k`` are exactly 0..n−1 (a recorder that fell behind lost some)."""
+    if k.size != n or not np.array_equal(k, np.arange(n)):
+        raise BagError(f"{bag}: {missing(k, n)}")
+
+
+def offline_run(controller: str, scenario: str, duration: float, rate_hz: float) -> sim.SimResult:
+    """The offline loop of one §6 run (sines start on the reference, the step from rest)."""
+    ref = SCENARIOS[scenario]
+    return sim.run(controller, ref, duration, rate_hz, start_on_reference=sim.starts_on_reference(ref))
+
+
+def cross_check(rec: rp.RunRecord, controller: str, scenario: str, duration: float) -> dict[str, Any]:
+    """The recorded run against the offline 1 kHz loop of the same law and scenario: max |Δx| (µm), max |Δu|,
+    |Δu| of the first sample, sample counts, and the offline run's own figures."""
+    off = offline_run(controller, scenario, duration, 1000.0)
+    k = np.rint(rec.t * 1000.0).astype(int)
+    ok = (k >= 0) & (k < off.t.size)
+    dx = np.abs(rec.x[ok] - off.x[k[ok]])
+    du = np.abs(rec.torque[ok] - off.torque[k[ok]])
+    first = np.nonzero(k[ok] == 0)[0]
+    return {
+        "offline_figures": sim.scenario_figures(off),
+        "samples": int(ok.sum()),
+        "expected": int(off.t.size),
+        "max_dx_um": max_um(dx),
+        "max_du": float(du.max()) if du.size else math.nan,
+        "first_du": float(du[first[0]]) if first.size else math.nan,
+    }
+
+
+def max_um(d: np.ndarray) -> float:
+    """The largest of the travel differences ``d`` (m) in µm (NaN for none)."""
+    return float(d.max() * rp.UM) if d.size else math.nan
+
+
+def same_test(a: Any, b: Any) -> bool:
+    """Two BidirectionalTests with the same figures (G, G(b), H, lag, mean radius, spikes) to 1e-12: the paths
+    are equal bit for bit, but a bag's times are stamps / 1e9, the offline loop's k·T (the lag moves 1e-22 s)."""
+
+    def figs(t: Any) -> list[float]:
+        out = [t.bidirectional_deviation, t.hysteresis, t.lag]
+        for r in (t.cw, t.ccw):
+            out += [r.circular_deviation, r.mean_radius_deviation, *(sp.height for sp in r.spikes)]
+        return out
+
+    return all(math.isclose(u, v, rel_tol=1e-12, abs_tol=1e-18) for u, v in zip(figs(a), figs(b), strict=True))
+
+
+def with_retry(
+    units: Sequence[K],
+    run: Callable[[list[K], Path], None],
+    record: Callable[[K], R],
+    bag_of: Callable[[K], Path],
+    logs: Path,
+) -> tuple[dict[K, R], dict[K, str]]:
+    """Run ``units`` together (``run(pending, log_folder)``) and ``record`` each; a unit whose bag is incomplete
+    (BagError) is run once more on its own, its first bag kept beside the first logs (``<bag>.incomplete``).
+    The records and, per repeated unit, why; twice incomplete raises the BagError."""
+    out: dict[K, R] = {}
+    reruns: dict[K, str] = {}
+    pending = list(units)
+    for attempt in range(2):
+        run(pending, logs.with_name(logs.name + ".rerun" * attempt))
+        failed = []
+        for u in pending:
+            try:
+                out[u] = record(u)
+            except BagError as exc:
+                if attempt:
+                    raise
+                failed.append(u)
+                reruns[u] = str(exc).rsplit(": ", 1)[-1]
+                keep(bag_of(u), logs)
+        pending = failed
+        if not pending:
+            break
+    return out, reruns
+
+
+def keep(bag: Path, logs: Path) -> None:
+    """Move an incomplete bag next to the logs of the graph that recorded it (its run is repeated)."""
+    import shutil
+
+    target = logs / f"{bag.name}.incomplete"
+    if target.exists():
+        shutil.rmtree(target)
+    if bag.exists():
+        shutil.move(str(bag), str(target))
+
+
+def with_reruns(units: Sequence[K], records: dict[K, rp.RunRecord], reruns: dict[K, str]) -> list[rp.RunRecord]:
+    """The records of ``units`` in their order, each repeated one with its ``checks["rerun"]`` reason."""
+    return [replace(records[u], checks={**records[u].checks, "rerun": reruns[u]}) if u in reruns else records[u]
+            for u in units]  # fmt: skip

@@ -1,0 +1,111 @@
+"""The jobs of the reproduction report: what each computes, what it costs, in which order they start."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from ballscrew_ros.control import CONTROLLERS as LAWS
+from ballscrew_ros.loop.sim import SCENARIO_DURATIONS
+from ballscrew_ros.loop.trajectory import SCENARIOS
+
+CONTROLLERS = tuple(LAWS)
+"""The laws of the report, in its order (smc, csmc, fsmc)."""
+CIRCLE_RADIUS_MM = 1.0
+CIRCLE_FREQUENCIES_HZ = (0.5, 1.0, 2.0)
+CIRCLE_SETTLE_TURNS = 0.5
+"""Run-in before the analysed turn: the circles start on the reference, so half a turn settles them."""
+
+WORK_KINDS = {"near": "near-continuous runs", "offline": "offline 1 kHz runs", "ros": "ROS graphs (§6)",
+              "circle": "§7 circles"}  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Settings:
+    """What the report runs: ``out`` folder; the ROS graph on the wall clock (``realtime``) or in lockstep, or
+    the 1 kHz column offline (``no_ros``); run lengths × ``duration_scale``; the near-continuous rate; ``jobs``
+    worker processes; the §7 circles (``circle``) at ``circle_hz``; a progress bar unless ``quiet``."""
+
+    out: Path = Path("report")
+    realtime: bool = False
+    duration_scale: float = 1.0
+    no_ros: bool = False
+    near_rate_hz: float = 100_000.0
+    jobs: int = 2
+    circle: bool = True
+    circle_hz: tuple[float, ...] = CIRCLE_FREQUENCIES_HZ
+    quiet: bool = False
+
+    def labels(self) -> tuple[str, str]:
+        """The near-continuous and networked column labels."""
+        net = "offline 1 kHz" if self.no_ros else f"ROS 1 kHz {'realtime' if self.realtime else 'lockstep'}"
+        return f"{self.near_rate_hz / 1000:g} kHz offline", net
+
+    def circle_source(self) -> str:
+        """Where the §7 circles come from (the circle section's text and its polar plots' titles)."""
+        if self.no_ros:
+            source = "offline 1 kHz, two independent loops (ballscrew_ros.studies.circle)"
+        else:
+            mode = "realtime" if self.realtime else "lockstep"
+            source = f"ROS graph 1 kHz {mode}, namespaced axis pairs <dir>_<f>hz/x, /y, one bag per circle"
+        return source + f", run-in {CIRCLE_SETTLE_TURNS:g} turn"
+
+
+@dataclass(frozen=True)
+class Job:
+    """One unit of work for a worker: ``kind`` near | offline | ros | circle."""
+
+    kind: str
+    controller: str
+    scenario: str = ""
+    duration: float = 0.0
+    rate_hz: float = 1000.0
+    realtime: bool = False
+    out_dir: str = ""
+    frequencies_hz: tuple[float, ...] = CIRCLE_FREQUENCIES_HZ
+
+    @property
+    def cost(self) -> float:
+        """Rough wall time alone in ms (for the progress bar and to start the longest jobs first): a lockstep
+        graph takes about 0.7 ms per axis-sample (its axes share the CPU), a realtime one its longest axis, plus
+        about 1.5 s to start and stop; a circle job also analyses its six bags."""
+        if self.kind == "ros":  # every scenario of the controller as its own axis, all at once
+            durations = [d * self.duration for d in SCENARIO_DURATIONS.values()]
+            return (max(durations) * 1000.0 if self.realtime else sum(durations) * 700.0) + 1500.0
+        if self.kind == "circle":
+            turns = [(1.0 + CIRCLE_SETTLE_TURNS) / f for f in self.frequencies_hz]
+            if not self.out_dir:
+                return 4 * sum(turns) * 50.0
+            return (max(turns) * 1000.0 if self.realtime else 4 * sum(turns) * 700.0) + 1500.0 + 4000.0
+        per_step = 1.0 if self.kind == "near" else 0.05
+        return self.duration * self.rate_hz * per_step * 0.01 + 50.0
+
+    @property
+    def graph(self) -> bool:
+        """Whether the job runs ROS graphs (latency-bound) rather than offline loops (CPU-bound)."""
+        return self.kind == "ros" or (self.kind == "circle" and bool(self.out_dir))
+
+
+def jobs_for(settings: Settings) -> list[Job]:
+    """Every job of the report, in the order they are started: longest first, alternating latency-bound ROS
+    graphs with CPU-bound offline runs so they overlap."""
+    bags = str((settings.out / "bags").resolve())
+    jobs = []
+    for c in CONTROLLERS:
+        for s in SCENARIOS:
+            d = SCENARIO_DURATIONS[s] * settings.duration_scale
+            jobs.append(Job("near", c, s, d, settings.near_rate_hz))
+            if settings.no_ros:
+                jobs.append(Job("offline", c, s, d, 1000.0))
+        if not settings.no_ros:  # one graph per controller; duration = the scale of the scenario durations
+            jobs.append(Job("ros", c, "", settings.duration_scale, 1000.0, settings.realtime, bags))
+        if settings.circle:
+            circle_bags = "" if settings.no_ros else bags
+            jobs.append(Job("circle", c, rate_hz=1000.0, frequencies_hz=settings.circle_hz, out_dir=circle_bags,
+                            realtime=settings.realtime))  # fmt: skip
+    ros = sorted((j for j in jobs if j.graph), key=lambda j: -j.cost)
+    cpu = sorted((j for j in jobs if not j.graph), key=lambda j: -j.cost)
+    out = []
+    for i in range(max(len(ros), len(cpu))):
+        out += ros[i : i + 1] + cpu[i : i + 1]
+    return out

@@ -1,0 +1,178 @@
+"""The work of one job in a worker process: offline runs, a controller's §6 ROS graphs, its §7 circles."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ballscrew_ros import reporting as rp
+from ballscrew_ros.graph.axes import Axis, circle_axes
+from ballscrew_ros.loop.sim import SCENARIO_DURATIONS
+from ballscrew_ros.loop.trajectory import SCENARIOS
+from ballscrew_ros.reproduction import checks
+from ballscrew_ros.reproduction.jobs import CIRCLE_RADIUS_MM, CIRCLE_SETTLE_TURNS, Job
+
+PLOT_POINTS = 20_000
+
+
+def envelope(rec: rp.RunRecord, points: int = PLOT_POINTS) -> rp.RunRecord:
+    """Shrink a long run for plotting: per bin the min and max of e and u (figures are already computed)."""
+    n = rec.t.size
+    if n <= points:
+        return rec
+    bins = points // 2
+    edges = np.linspace(0, n, bins + 1).astype(int)
+    idx = np.repeat(edges[:-1], 2)
+    t = rec.t[idx]
+
+    def env(a: np.ndarray) -> np.ndarray:
+        lo = np.minimum.reduceat(a, edges[:-1])
+        hi = np.maximum.reduceat(a, edges[:-1])
+        return np.column_stack([lo, hi]).ravel()
+
+    return replace(
+        rec,
+        t=t,
+        error_m=env(rec.error_m),
+        torque=env(rec.torque),
+        x=np.interp(t, rec.t, rec.x),
+        x_r=np.interp(t, rec.t, rec.x_r),
+        omega_r=np.interp(t, rec.t, rec.omega_r),
+    )
+
+
+def offline(job: Job) -> rp.RunRecord:
+    res = checks.offline_run(job.controller, job.scenario, job.duration, job.rate_hz)
+    label = "near-continuous" if job.kind == "near" else "offline"
+    return envelope(rp.record_from_sim(res, job.scenario, f"{label} {job.rate_hz / 1000:g} kHz"))
+
+
+def run_graph(axes: Sequence[Axis], logs: Path, realtime: bool) -> None:
+    """``axes`` as the report runs them: nodes forked from this (preloaded) worker, no plant margin, one DDS
+    domain per bag."""
+    from ballscrew_ros.graph.process import preload
+    from ballscrew_ros.graph.run import run_graph as run
+
+    preload()
+    run(axes, logs, realtime=realtime, margin=0.0, fork=True, domain_per_bag=True)
+
+
+def ros(job: Job) -> list[rp.RunRecord]:
+    """The four §6 runs of one controller as four namespaced axes run together, each its own graph (plant,
+    controller, reference, recorder in a DDS domain of their own), one bag each, each checked against the
+    offline loop (:func:`.checks.with_retry` repeats a run whose bag lacks samples)."""
+    bags = Path(job.out_dir)
+    axes = {s: Axis(f"{job.controller}_{s}".replace(".", "p"), job.controller, ref,
+                    SCENARIO_DURATIONS[s] * job.duration, bags / f"{job.controller}_{s}")
+            for s, ref in SCENARIOS.items()}  # fmt: skip
+    mode = "realtime" if job.realtime else "lockstep"
+
+    def record(s: str) -> rp.RunRecord:
+        from ballscrew_ros.bag import load
+
+        axis = axes[s]
+        n = round(axis.duration * 1000.0)
+        until = (n - 0.5) / 1000.0  # the samples k < n of an offline run
+        rec = rp.record_from_bag(load(axis.bag), f"ROS graph 1 kHz {mode}", s, until)
+        checks.require_samples(axis.bag, np.rint(rec.t * 1000.0), n)
+        return envelope(replace(rec, checks=checks.cross_check(rec, job.controller, s, axis.duration)))
+
+    out, reruns = checks.with_retry(
+        list(axes), lambda todo, logs: run_graph([axes[s] for s in todo], logs, job.realtime), record,
+        lambda s: axes[s].bag, bags / "logs" / job.controller,
+    )  # fmt: skip
+    return checks.with_reruns(list(axes), out, reruns)
+
+
+def circle(job: Job) -> tuple[str, list[Any] | str, list[dict[str, Any]]]:
+    """CW + CCW circle tests of one controller at every feed: through the ROS graph (``job.out_dir``: one graph
+    and one bag per circle, all run together, each checked against the offline circle) or offline; the reason
+    instead of the tests if the ISO 230-4 analysis refuses a path."""
+    from ballscrew_ros.bag import BagError
+    from ballscrew_ros.studies.circle import bidirectional, simulate_circle
+
+    offline = {
+        (f, d): simulate_circle(
+            job.controller, CIRCLE_RADIUS_MM, f, d, rate_hz=job.rate_hz, settle=CIRCLE_SETTLE_TURNS * (1.0 / f)
+        )
+        for f in job.frequencies_hz
+        for d in ("cw", "ccw")
+    }
+    paths, found = offline, []
+    if job.out_dir:
+        try:
+            paths, found = circle_ros(job, offline)
+        except BagError as exc:  # a circle twice incomplete: show the offline circles and say why
+            found = [{"controller": job.controller, "circle": f"bag incomplete, offline circles shown: {exc}",
+                      "frequency_hz": math.nan, "samples": 0, "max_dx_um": math.nan, "max_dy_um": math.nan,
+                      "same_figures": False}]  # fmt: skip
+    try:
+        tests = [bidirectional(paths[f, "cw"], paths[f, "ccw"]) for f in job.frequencies_hz]
+        if paths is not offline:
+            same = [checks.same_test(bidirectional(offline[f, "cw"], offline[f, "ccw"]), t)
+                    for f, t in zip(job.frequencies_hz, tests, strict=True)]  # fmt: skip
+            for k in found:
+                k["same_figures"] = same[job.frequencies_hz.index(k["frequency_hz"])]
+    except ValueError as exc:
+        return job.controller, f"{job.controller}: {exc}", found
+    return job.controller, tests, found
+
+
+def circle_ros(
+    job: Job, offline: dict[tuple[float, str], Any]
+) -> tuple[dict[tuple[float, str], Any], list[dict[str, Any]]]:
+    """Every circle of ``job`` (CW and CCW at every feed) as axis pairs run together, each circle its own graph
+    (x and y axes and their recorder in one DDS domain), one bag per circle; paths, checks (a circle repeated
+    because its first bag lacked samples says why in ``rerun``)."""
+    from ballscrew_ros.studies.circle_runs import load_runs
+
+    bags = Path(job.out_dir)
+    circles = [(f, d) for f in job.frequencies_hz for d in ("cw", "ccw")]
+    axes = {(f, d): circle_axes(job.controller, CIRCLE_RADIUS_MM, [f], bags, CIRCLE_SETTLE_TURNS, directions=(d,))
+            for f, d in circles}  # fmt: skip
+
+    def record(c: tuple[float, str]) -> tuple[Any, dict[str, Any]]:
+        """The recorded circle and its check against the offline circle; BagError unless the bag holds every
+        sample k <= n of both axes (state n answers the offline run's last command)."""
+        off, bag = offline[c], axes[c][0].bag
+        (run,) = load_runs(str(bag), settle=off.settle)
+        run = run.until(off.t[-1] + 1e-3)
+        # the commanded circle (circle_from_axes estimates R and f from the reference path, to the last bit)
+        run = replace(run, radius=off.radius, frequency_hz=off.frequency_hz)
+        k = np.rint(run.t * 1000.0).astype(int)
+        checks.require_samples(bag, k, off.t.size + 1)
+        ok = k < off.t.size
+        return run, {
+            "controller": job.controller, "circle": axes[c][0].ns.split("/")[0], "frequency_hz": c[0],
+            "samples": int(ok.sum()), "max_dx_um": checks.max_um(np.abs(run.x[ok] - off.x[k[ok]])),
+            "max_dy_um": checks.max_um(np.abs(run.y[ok] - off.y[k[ok]])), "same_figures": False,
+        }  # fmt: skip
+
+    out, reruns = checks.with_retry(
+        circles, lambda todo, logs: run_graph([a for c in todo for a in axes[c]], logs, job.realtime), record,
+        lambda c: axes[c][0].bag, bags / "logs" / f"{job.controller}_circle",
+    )  # fmt: skip
+    for c, reason in reruns.items():
+        out[c][1]["rerun"] = reason
+    return {c: out[c][0] for c in circles}, [out[c][1] for c in circles]
+
+
+def run_job(job: Job) -> Any:
+    """Run one job in a worker process (module-level so it pickles)."""
+    if job.kind in ("near", "offline"):
+        return offline(job)
+    if job.kind == "ros":
+        return ros(job)
+    if job.kind == "circle":
+        return circle(job)
+    raise ValueError(f"unknown job kind {job.kind!r}")
+
+
+def render_polars(tasks: Sequence[Any]) -> list[bytes]:
+    """Every §7 polar plot (:func:`ballscrew_ros.reporting.render_polar`), in a worker."""
+    return [rp.render_polar(t) for t in tasks]
