@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from ballscrew_ros.analysis import report as rp
+from ballscrew_ros import reporting as rp
 from ballscrew_ros.loop.trajectory import SCENARIOS
 
 ROOT = Path(__file__).resolve().parents[1]

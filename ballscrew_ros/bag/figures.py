@@ -36,19 +36,34 @@ def _close(a: Any, b: Any) -> bool:
     return a == b
 
 
-def run_figures(run: Run) -> dict[str, Any]:
-    """All figures of one run (errors in µm of travel, torques in N·m); rows lacking e or u are left out.
+def usable_rows(run: Run, until: float | None = None) -> np.ndarray:
+    """Mask of the rows with error, torque and reference speed (and, given ``until`` (s), t < until).
 
-    Raises BagError if the bag has no reference or no torque to compute them from.
+    Raises BagError if fewer than 2 rows remain.
     """
     e, u, v = run.error_m, run.torque, run.omega_r
     ok = np.isfinite(e) & np.isfinite(u) & np.isfinite(v)
+    if until is not None:
+        ok &= run.t < until
     if ok.sum() < 2:
         missing = [name for name, a in (("reference", e), ("torque", u)) if not np.isfinite(a).any()]
-        raise BagError(f"{run.path}: fewer than 2 samples with error and torque (no {' or '.join(missing)} data)")
+        lacking = f" (no {' or '.join(missing)} data)" if missing else ""
+        raise BagError(f"{run.path}: fewer than 2 samples with error and torque{lacking}")
+    return ok
+
+
+def run_figures(
+    run: Run, rows: np.ndarray | None = None, reference: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """All figures of one run (errors in µm of travel, torques in N·m) on ``rows`` (default
+    :func:`usable_rows`); ``reference`` (default :func:`reference_description`) tells a sine's frequency.
+
+    Raises BagError if the bag has no reference or no torque to compute them from.
+    """
+    ok = usable_rows(run) if rows is None else rows
     t = run.t[ok]
-    figs: dict[str, Any] = metrics.summarize(t, e[ok], u[ok], v[ok])
-    ref = reference_description(run)
+    figs: dict[str, Any] = metrics.summarize(t, run.error_m[ok], run.torque[ok], run.omega_r[ok])
+    ref = reference_description(run) if reference is None else reference
     if ref.get("type") == "sine" and "frequency_hz" in ref:
         figs["amplitude_ratio"] = metrics.amplitude_ratio(t, run.x[ok], run.x_r[ok], float(ref["frequency_hz"]))
     figs["samples"] = int(ok.sum())

@@ -1,0 +1,115 @@
+"""The chapter's §7 statements on the two-axis circular test as verdicts computed from ISO 230-4 results.
+
+Input: ``tests[controller]`` = one :class:`~ballscrew_ros.analysis.iso230_4.BidirectionalTest` per feed and the
+shrink of the mean radius with feed (:func:`~ballscrew_ros.analysis.iso230_4.radius_shrink`) per controller and
+direction. Output: one :class:`CircleVerdict` per statement. A spike counts when it reaches the double ball bar's
+resolution (:data:`ballscrew_ros.analysis.claims.ZERO_ERROR_UM`, §7.1); a peak is at a reversal when it lies
+within :data:`REVERSAL_ZONE_DEG` of an axis reversal.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ballscrew_ros.analysis.claims import ZERO_ERROR_UM
+from ballscrew_ros.analysis.iso230_4 import BidirectionalTest, RadiusShrink
+from ballscrew_ros.analysis.metrics import UM
+
+REVERSAL_ZONE_DEG = 10.0
+"""Half-width (°) of the zone around an axis reversal (0°, 90°, 180°, 270°) where the largest |ΔR| must lie."""
+QUADRANT_DEG = 90.0
+MM_PER_MIN = 6e4
+"""Feed conversion: m/s → mm/min."""
+
+
+@dataclass(frozen=True)
+class CircleVerdict:
+    """One §7 statement per controller: ``verdict`` (confirmed / partly / refuted) and the figures behind it."""
+
+    key: str
+    statement: str
+    per_controller: dict[str, str]
+    verdict: str
+    figures: dict[str, Any]
+
+
+def grade(flags: Sequence[bool]) -> str:
+    """'confirmed' if every flag holds, 'refuted' if none, else 'partly'."""
+    held = sum(bool(f) for f in flags)
+    if held == 0:
+        return "refuted"
+    return "confirmed" if held == len(flags) else "partly"
+
+
+def feed_label(feed: float) -> str:
+    """A feed (m/s) as ``'<n> mm/min'``."""
+    return f"{feed * MM_PER_MIN:.0f} mm/min"
+
+
+def by_feed(tests: Mapping[str, Sequence[BidirectionalTest]]) -> dict[str, list[BidirectionalTest]]:
+    """``tests[controller]`` sorted by feed; ValueError unless every controller has the same number (>= 1)."""
+    if not tests:
+        raise ValueError("circle_section needs at least one controller")
+    counts = {len(ts) for ts in tests.values()}
+    if len(counts) != 1 or counts == {0}:
+        raise ValueError(f"every controller needs the same number (>= 1) of feeds, got {counts}")
+    return {c: sorted(ts, key=lambda t: t.cw.feed) for c, ts in tests.items()}
+
+
+def _reversal_peaks(tests: Mapping[str, Sequence[BidirectionalTest]]) -> CircleVerdict:
+    resolution = ZERO_ERROR_UM / UM
+    per: dict[str, str] = {}
+    figs: dict[str, Any] = {}
+    for c, ts in tests.items():
+        flags = []
+        fc: dict[str, Any] = {}
+        for t in ts:
+            for run in (t.cw, t.ccw):
+                sizes = [max(sp.height, -sp.depth) for sp in run.spikes]
+                k = int(np.argmax(np.abs(run.deviation)))
+                ang = math.degrees(float(run.angles[k])) % QUADRANT_DEG
+                in_zone = min(ang, QUADRANT_DEG - ang) <= REVERSAL_ZONE_DEG
+                flags.append(bool(sizes) and min(sizes) >= resolution and in_zone)
+                fc[f"{feed_label(run.feed)} {run.direction}"] = {
+                    "min_spike_um": min(sizes) * UM if sizes else math.nan,
+                    "max_spike_um": max(sizes) * UM if sizes else math.nan,
+                    "peak_at_reversal": in_zone,
+                }
+        per[c] = grade(flags)
+        figs[c] = fc
+    reversals = ", ".join(f"{a:g}°" for a in np.arange(0.0, 360.0, QUADRANT_DEG))
+    overall = grade([v == "confirmed" for v in per.values()]) if "partly" not in per.values() else "partly"
+    statement = f"reversal peaks from stick motion at the axis reversals ({reversals})"
+    return CircleVerdict("reversal_peaks", statement, per, overall, figs)
+
+
+def _radius_shrink(shrink: Mapping[str, Mapping[str, RadiusShrink]]) -> CircleVerdict:
+    per: dict[str, str] = {}
+    figs: dict[str, Any] = {}
+    for c, by_dir in shrink.items():
+        per[c] = grade([s.shrinks for s in by_dir.values()])
+        figs[c] = {
+            d: {feed_label(f): dev * UM for f, dev in zip(s.feeds, s.radius_deviations, strict=True)}
+            for d, s in by_dir.items()
+        }
+    grades = set(per.values())
+    overall = grades.pop() if len(grades) == 1 else "partly"
+    return CircleVerdict("radius_shrink", "the circle's radius shrinks as the feed rises", per, overall, figs)
+
+
+def circle_verdicts(
+    tests: Mapping[str, Sequence[BidirectionalTest]], shrink: Mapping[str, Mapping[str, RadiusShrink]]
+) -> list[CircleVerdict]:
+    """The chapter's §7 statements, judged on the simulated circles.
+
+    *Reversal peaks from stick motion*: at every axis reversal (4 per turn, CW and CCW, every feed) the path shows
+    a spike — outward height or inward dip — of at least the DBB resolution, and the largest |ΔR| of the turn lies
+    in a reversal zone (within :data:`REVERSAL_ZONE_DEG` of 0/90/180/270°). *Radius shrinks as feed rises*: the
+    mean radius deviation falls strictly with feed (Fig 21), both directions.
+    """
+    return [_reversal_peaks(tests), _radius_shrink(shrink)]
