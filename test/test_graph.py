@@ -1,0 +1,96 @@
+"""Graph specs: start gates derived from who listens to what, argv, the bringup graph, and a bringup that
+records its own run from the first sample."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ballscrew_ros.cli import bringup
+from ballscrew_ros.graph.axes import Axis, circle_axes, recorded_graph
+from ballscrew_ros.graph.spec import GraphSpec, NodeSpec
+from ballscrew_ros.loop import sim
+from ballscrew_ros.loop.trajectory import SCENARIOS, Step
+
+
+def gates(nodes: tuple[NodeSpec, ...]) -> dict[str, dict[str, int]]:
+    keys = ("wait_for_subscribers", "wait_for_diag_subscribers")
+    return {n.label: {k: n.params[k] for k in keys if k in n.params} for n in nodes}
+
+
+def test_a_recorded_axis_waits_for_its_recorder_and_the_recorder_gate(tmp_path: Path) -> None:
+    axis = Axis("x", "smc", Step(amplitude_mm=1.0), 1.0, tmp_path / "bag")
+    got = gates(recorded_graph([axis]).gated())
+    # joint_states: controller, reference, recorder + its gate; torque_command: plant + recorder
+    assert got["x.plant"] == {"wait_for_subscribers": 4}
+    assert got["x.controller"] == {"wait_for_subscribers": 2, "wait_for_diag_subscribers": 1}
+    assert got["x.reference"] == {"wait_for_subscribers": 2}
+    assert got["recorder_bag"] == {}
+
+
+def test_bringup_gates_count_the_monitor_and_a_recorder_of_its_own(tmp_path: Path) -> None:
+    plain = gates(bringup.overrides(bringup.graph(bringup.parse_args([])), []))
+    assert plain["plant"] == {"wait_for_subscribers": 3}  # controller, reference, monitor
+    assert plain["controller"] == {"wait_for_subscribers": 1, "wait_for_diag_subscribers": 0}
+    assert plain["reference"] == {"wait_for_subscribers": 2}  # controller, monitor
+    recorded = bringup.graph(bringup.parse_args(["--record", str(tmp_path / "bag")]))
+    got = gates(bringup.overrides(recorded, []))
+    assert got["plant"] == {"wait_for_subscribers": 5}
+    assert got["controller"] == {"wait_for_subscribers": 2, "wait_for_diag_subscribers": 1}
+    assert got["reference"] == {"wait_for_subscribers": 3}
+    # a user's -p comes last
+    over = bringup.overrides(recorded, ["plant:wait_for_subscribers=0"])
+    assert over[0].params["wait_for_subscribers"] == "0"
+    with pytest.raises(SystemExit, match="NODE:NAME=VALUE"):
+        bringup.overrides(recorded, ["nobody:x=1"])
+
+
+def test_circle_graph_has_one_recorder_per_circle_and_axes_in_their_namespaces(tmp_path: Path) -> None:
+    axes = circle_axes("fsmc", 1.0, [0.5, 1.0], tmp_path, settle_turns=0.5)
+    nodes = recorded_graph(axes, domain_per_bag=True).gated()
+    recorders = [n for n in nodes if n.executable == "recorder"]
+    assert [n.label for n in recorders] == [
+        f"recorder_fsmc_{c}" for c in ("cw_0p5hz", "ccw_0p5hz", "cw_1hz", "ccw_1hz")
+    ]
+    assert {n.group for n in nodes} == {n.group for n in recorders}  # one DDS domain per bag
+    plant = next(n for n in nodes if n.label == "cw_1hz.y.plant")
+    assert plant.command()[-4:] == ["-r", "__ns:=/cw_1hz/y", "-r", "/clock:=/cw_1hz/y/clock"]
+    assert gates((plant,))[plant.label] == {"wait_for_subscribers": 4}
+    assert plant.params["thread_priority"] == 0  # lockstep: normal scheduling
+
+
+def test_an_axis_starts_on_the_reference_as_the_offline_loop_does(tmp_path: Path) -> None:
+    ref = SCENARIOS["sine_5mm"]
+    axis = Axis("s", "fsmc", ref, 0.1, tmp_path / "bag")
+    s0 = sim.initial_state(ref)
+    assert (axis.plant_params(False)["theta0"], axis.controller_params()["z_hat0"]) == (s0.theta, s0.z_hat)
+    offline = sim.run("fsmc", ref, 0.001, start_on_reference=True)
+    assert offline.theta[0] == s0.theta and offline.z[0] == s0.z
+    assert "theta0" not in Axis("t", "smc", SCENARIOS["step_1mm"], 0.1, tmp_path / "b").plant_params(False)
+
+
+def test_graph_names_must_be_distinct() -> None:
+    with pytest.raises(ValueError, match="distinct"):
+        GraphSpec((NodeSpec("plant"), NodeSpec("plant")))
+    with pytest.raises(ValueError, match="namespace"):
+        NodeSpec("plant", namespace="1x")
+
+
+@pytest.mark.ros
+def test_bringup_records_its_own_run_from_the_first_sample(start_node, tmp_path: Path) -> None:
+    from ballscrew_ros.bag import load
+
+    bag = tmp_path / "run"
+    proc = start_node("bringup", "--mode", "lockstep", "--duration", "1", "--record", str(bag))
+    assert proc.wait(120) == 0, proc.log()
+    run = load(bag)
+    k = np.rint(run.t * 1000.0)
+    assert np.array_equal(k[:1001], np.arange(1001)), k[:5]
+    worst_um = np.nanmax(np.abs(run.error_m)) * 1e6
+    log = proc.log()
+    assert "(1001 samples)" in log, log
+    assert f"max |e| {worst_um:.3f} µm" in log, (worst_um, log)
+    offline = sim.run("smc", SCENARIOS["step_1mm"], 1.0)
+    np.testing.assert_array_equal(run.x[:1000], offline.x)
