@@ -15,7 +15,7 @@ EXECUTABLES: dict[str, str] = {
     "plant": "ballscrew_ros.nodes.plant:main",
     "controller": "ballscrew_ros.nodes.controller:main",
     "reference": "ballscrew_ros.nodes.reference:main",
-    "bringup": "ballscrew_ros.nodes.bringup:main",
+    "bringup": "ballscrew_ros.cli.bringup:main",
     "recorder": "ballscrew_ros.nodes.recorder:main",
     "relay": "ballscrew_ros.nodes.relay:main",
 }
