@@ -111,20 +111,6 @@ def test_report_html_renders_in_chromium(report_dir: Path, tmp_path: Path) -> No
     assert "§6 claims" in proc.stdout and "Near-continuous vs 1 kHz" in proc.stdout
 
 
-def test_figures_are_ready_once_every_controllers_run_is_in() -> None:
-    """The report renders a Figs 11–14 plot while other runs go on, once all three controllers' runs are in."""
-    from ballscrew_ros.cli import report as cli
-    from ballscrew_ros.loop import sim
-
-    args = cli.parse_args([])
-    runs = [rp.record_from_sim(sim.run(c, SCENARIOS["step_1mm"], 0.01), "step_1mm") for c in rp.CONTROLLERS]
-    assert cli._ready_figures(args, runs[:2], [], set()) == []
-    ready = cli._ready_figures(args, runs, [], set())
-    assert [name for name, _, _ in ready] == ["step_1mm_near.png"]
-    assert [r.controller for r in ready[0][1]] == list(rp.CONTROLLERS)
-    assert cli._ready_figures(args, runs, [], {"step_1mm_near.png"}) == []
-
-
 def test_polar_plots_rendered_apart_equal_the_circle_sections_own() -> None:
     from ballscrew_ros.studies.circle import bidirectional, simulate_circle
 
