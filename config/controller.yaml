@@ -5,6 +5,7 @@
     controller: smc           # smc | csmc | fsmc
     reading: consistent       # consistent | eta_torque | literal (how the unit-gain law becomes torque)
     friction_estimate: auto   # auto (feedforward; none for SMC below 2 kHz) | none | feedforward | observer
+    bound_velocity: reference # reference | measured (the velocity of F̃)
     sampling_aware: false     # widen φ to c·T·K/Ĵ so the 1 kHz loop is not a relay
     sampling_c: 0.0           # 0 = the law's default c
     fuzzy_s_scale: 4.0        # FSMC scaling of s, s_c (rad/s) and of the output (N·m)

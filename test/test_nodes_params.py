@@ -152,3 +152,36 @@ def test_runtime_swap_is_bumpless_and_matches_offline_switch(start_node, ros_nod
     th, om = states.messages[k_s].position[0], states.messages[k_s].velocity[0]
     u_fresh = fresh.compute(k_s * 1e-3, th, om, ref.sample(k_s * 1e-3)).torque
     assert u_fresh != torque[k_s]
+
+
+def test_yaml_node_parameters_and_cli_options_name_the_same_config_fields() -> None:
+    """One list of ControllerConfig fields set from outside (their metadata) behind the controller's declared
+    parameters, the ``simulate`` / ``compare`` / ``sweep`` options and config/controller.yaml (which leaves out
+    only the per-law gains: unset there means the §6 value of the active law)."""
+    import argparse
+    import dataclasses
+    from pathlib import Path
+
+    import yaml
+
+    from ballscrew_ros.cli.simulate import add_config_arguments
+    from ballscrew_ros.control.config import options
+    from ballscrew_ros.nodes.controller import PARAMS
+
+    fields = {f.name for f in dataclasses.fields(ControllerConfig)}
+    exposed = {o.name for o in options()}
+    per_law = {o.name for o in options() if o.unset is None}
+    assert per_law == {"lam", "eta", "phi"}
+    parser = argparse.ArgumentParser()
+    add_config_arguments(parser)
+    cli = {a.dest for a in parser._actions} & fields
+    node = {p.name for p in PARAMS}
+    path = Path(__file__).resolve().parents[1] / "config" / "controller.yaml"
+    in_yaml = set(yaml.safe_load(path.read_text())["/**/controller"]["ros__parameters"])
+    assert cli == node & fields == exposed
+    assert in_yaml & fields == exposed - per_law
+    assert in_yaml <= node | {"use_sim_time"}  # the YAML sets nothing the node does not declare
+    for opt, param in zip(options(), [p for p in PARAMS if p.name in exposed], strict=True):
+        assert (param.name, param.default, param.lo, param.hi, param.choices) == (
+            opt.name, opt.outside_default, opt.lo, opt.hi, opt.choices
+        )  # fmt: skip

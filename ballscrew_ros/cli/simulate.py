@@ -8,32 +8,28 @@ import math
 import sys
 
 from ballscrew_ros.control import CONTROLLERS, ControllerConfig
-from ballscrew_ros.control.config import BOUND_VELOCITIES, FRICTION_ESTIMATES, READINGS
+from ballscrew_ros.control.config import options, overrides_from
 from ballscrew_ros.physics.encoder import resolution
 
 
 def add_config_arguments(p: argparse.ArgumentParser) -> None:
-    """Options shared by ``simulate`` and ``compare`` that map onto :class:`ControllerConfig`."""
+    """Options shared by ``simulate``, ``compare`` and ``sweep``: ``--rate-hz`` and one per ControllerConfig
+    field with an :class:`~ballscrew_ros.control.config.Option` (not given: the config's default)."""
     p.add_argument("--rate-hz", type=float, default=1000.0, help="control sample rate (default 1000)")
-    p.add_argument("--reading", choices=READINGS, help="scaling of the law to torque (default consistent)")
-    p.add_argument("--friction-estimate", choices=FRICTION_ESTIMATES, help="f̂ (default auto: per law)")
-    p.add_argument("--bound-velocity", choices=BOUND_VELOCITIES, help="velocity of F̃ (default reference)")
-    p.add_argument("--sampling-aware", action="store_true", help="widen φ to what the sample period allows")
-    p.add_argument("--max-torque", type=float, help="torque saturation (N·m)")
-    p.add_argument("--fuzzy-s-scale", type=float, help="FSMC input scale of s (rad/s, default 4)")
-    p.add_argument("--fuzzy-sc-scale", type=float, help="FSMC input scale of s_c (rad/s, default 4)")
-    p.add_argument("--fuzzy-out-scale", type=float, help="FSMC output scale (N·m, default 20)")
+    for opt in options():
+        flag = "--" + opt.name.replace("_", "-")
+        shown = "" if opt.unset is None else f" (default {opt.default!r})"  # None: the help says it
+        if opt.kind is bool:
+            p.add_argument(flag, action="store_true", default=None, help=opt.text)
+        elif opt.choices:
+            p.add_argument(flag, choices=opt.choices, help=f"{opt.text} (default {opt.default})")
+        else:
+            p.add_argument(flag, type=float, help=opt.text + shown)
 
 
 def config_overrides(args: argparse.Namespace) -> dict[str, object]:
-    out: dict[str, object] = {}
-    for name in ("reading", "friction_estimate", "bound_velocity", "max_torque", "fuzzy_s_scale", "fuzzy_sc_scale",
-                 "fuzzy_out_scale"):  # fmt: skip
-        if getattr(args, name) is not None:
-            out[name] = getattr(args, name)
-    if args.sampling_aware:
-        out["sampling_aware"] = True
-    return out
+    """The ControllerConfig overrides the options given on the command line set."""
+    return overrides_from(vars(args))
 
 
 def main(argv: list[str] | None = None) -> int:

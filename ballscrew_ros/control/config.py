@@ -50,6 +50,46 @@ CHAPTER_GAINS: dict[str, dict[str, float]] = {
 }
 
 
+_UNSET_IS_DEFAULT = object()
+
+
+@dataclass(frozen=True)
+class Option:
+    """How a :class:`ControllerConfig` field is set from outside (the ``simulate`` CLI options, the controller
+    node's parameters; field metadata ``"option"``): help text, unit, inclusive bounds (``lo_open``: lo
+    excluded), string choices. ``unset`` is the outside value that leaves the field at its default (None: the
+    §6 value of the law; 0.0 for ``sampling_c`` / ``max_torque``); without it the default is given as is."""
+
+    name: str
+    help: str
+    unit: str = ""
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    choices: tuple[str, ...] = ()
+    unset: Any = _UNSET_IS_DEFAULT
+    default: Any = None
+    kind: type = float
+
+    @property
+    def text(self) -> str:
+        return f"{self.help} ({self.unit})" if self.unit else self.help
+
+    @property
+    def outside_default(self) -> Any:
+        """The default value outside (a node parameter's): ``unset`` if it has one, else the field default."""
+        return self.default if self.unset is _UNSET_IS_DEFAULT else self.unset
+
+
+def _field(default: Any, help: str, unit: str = "", **kwargs: Any) -> Any:
+    """A dataclass field set from outside, described by an :class:`Option`."""
+    return field(default=default, metadata={"option": (help, unit, kwargs)})
+
+
+_POSITIVE: dict[str, Any] = {"lo": 0.0, "hi": 1e6, "lo_open": True}
+_PRESETS = tuple(PRESETS)
+
+
 def _check_triangles(name: str, tris: Any, count: int) -> tuple[Triangle, ...]:
     try:
         out = tuple(tuple(float(v) for v in tri) for tri in tris)
@@ -80,23 +120,25 @@ class ControllerConfig:
     max_torque: symmetric saturation (N·m), ``inf`` = none. dt: sample period T (s) at which ξ and f̂ advance.
     """
 
-    lam: float = 150.0
-    eta: float = 120.0
-    phi: float = 0.1
-    reading: str = "consistent"
-    friction_estimate: str = "auto"
-    bound_velocity: str = "reference"
-    sampling_aware: bool = False
-    sampling_c: float | None = None
-    fuzzy_s_scale: float = 4.0
-    fuzzy_sc_scale: float = 4.0
-    fuzzy_out_scale: float = 20.0
+    lam: float = _field(150.0, "λ of eqs (8), (14); unset = §6 value (150)", "1/s", unset=None, **_POSITIVE)
+    eta: float = _field(120.0, "η of eq (11): rad/s² (consistent) or N·m; unset = §6 value of the law", lo=0.0,
+                        hi=1e9, unset=None)  # fmt: skip
+    phi: float = _field(0.1, "boundary layer φ; unset = §6 value (0.1)", "rad/s", unset=None, **_POSITIVE)
+    reading: str = _field("consistent", "how the unit-gain law becomes torque", choices=READINGS)
+    friction_estimate: str = _field("auto", "f̂ of eq (10); auto: per law", choices=FRICTION_ESTIMATES)
+    bound_velocity: str = _field("reference", "velocity of F̃", choices=BOUND_VELOCITIES)
+    sampling_aware: bool = _field(False, "widen φ to c·T·K/Ĵ so the sampled loop is no relay")
+    sampling_c: float | None = _field(None, "c of the sampling-aware layer; 0 = law default", lo=0.0, hi=1e3,
+                                      unset=0.0)  # fmt: skip
+    fuzzy_s_scale: float = _field(4.0, "FSMC input scale of s", "rad/s", **_POSITIVE)
+    fuzzy_sc_scale: float = _field(4.0, "FSMC input scale of s_c", "rad/s", **_POSITIVE)
+    fuzzy_out_scale: float = _field(20.0, "FSMC output scale", "N·m", **_POSITIVE)
     fuzzy_input_mf: tuple[Triangle, ...] = field(default=DEFAULT_INPUT_MF)
     fuzzy_output_mf: tuple[Triangle, ...] = field(default=DEFAULT_OUTPUT_MF)
-    nominal: str = "nominal"
-    bound: str = "bound"
+    nominal: str = _field("nominal", "Table 2 preset of f̂ (hat values)", choices=_PRESETS)
+    bound: str = _field("bound", "Table 2 preset of F̃ (tilde values)", choices=_PRESETS)
     inertia: float = MECHANICS.J
-    max_torque: float = math.inf
+    max_torque: float = _field(math.inf, "saturation in the law; 0 = none", "N·m", lo=0.0, hi=1e9, unset=0.0)
     dt: float = 1e-3
 
     READINGS: ClassVar[tuple[str, ...]] = READINGS
@@ -196,3 +238,27 @@ class ControllerConfig:
     def eta_torque(self) -> float:
         """η as a torque (N·m): Ĵ·η in ``consistent``, η otherwise."""
         return self.inertia * self.eta if self.reading == "consistent" else self.eta
+
+
+def options() -> tuple[Option, ...]:
+    """The :class:`Option` of every field set from outside, in field order."""
+    out = []
+    for f in dataclasses.fields(ControllerConfig):
+        if "option" not in f.metadata:
+            continue
+        help_, unit, kwargs = f.metadata["option"]
+        kind = str if kwargs.get("choices") else bool if isinstance(f.default, bool) else float
+        out.append(Option(f.name, help_, unit, default=f.default, kind=kind, **kwargs))
+    return tuple(out)
+
+
+def overrides_from(values: dict[str, Any]) -> dict[str, Any]:
+    """The ControllerConfig overrides that outside ``values`` (CLI options, node parameters by field name) set:
+    a value that is None (not given) or the option's ``unset`` leaves the field at its default."""
+    out = {}
+    for opt in options():
+        value = values.get(opt.name)
+        if value is None or (opt.unset is not _UNSET_IS_DEFAULT and value == opt.unset):
+            continue
+        out[opt.name] = value
+    return out

@@ -1,8 +1,10 @@
-"""ROS 2 executables: thin rclpy shells over the pure core (the only place that imports rclpy).
+"""ROS 2 executables: thin rclpy shells over the pure core (the only place, with :mod:`ballscrew_ros.graph`, that
+imports rclpy).
 
-``plant``, ``controller``, ``reference``, ``recorder`` (MCAP bags), ``relay`` (impaired network) and ``bringup``
-(process supervisor); each module has ``main(args=None)``. Shared QoS, parameter and executor helpers live in
-:mod:`ballscrew_ros.nodes.common`.
+``plant``, ``controller``, ``reference``, ``recorder`` (MCAP bags), ``relay`` (impaired network) and ``player``
+(``play``'s node); each executable module has ``main(args=None)``. Shared QoS, stamp and process helpers live in
+:mod:`~ballscrew_ros.nodes.common`, declared parameters in :mod:`~ballscrew_ros.nodes.parameters`, the spin loop
+in :mod:`~ballscrew_ros.nodes.spin`.
 """
 
 import os

@@ -1,30 +1,20 @@
-"""Helpers shared by the nodes: QoS profiles, declared parameters with validation, stamps, the stoppable spin loop.
+"""Helpers shared by the nodes: QoS profiles, stamps, the real-time process, sim time, listened-to checks.
 
 Topic names are relative (a namespace gives a second axis). QoS choice (figures in ``benchmarks/loop.py``): the
 1 kHz streams are RELIABLE, KEEP_LAST 1000 (a second of samples: a process stalled for up to a second on a
 loaded machine loses nothing), VOLATILE. Over loopback shared memory a reliable sample costs the same as a
 best-effort one when nothing is lost, and lockstep needs every sample; the ``qos`` parameter switches the streams
 to BEST_EFFORT for comparison. ``run_description`` is TRANSIENT_LOCAL so late joiners (the recorder) get it.
+Declared parameters are in :mod:`~ballscrew_ros.nodes.parameters`, the spin loop in :mod:`~ballscrew_ros.nodes.
+spin` (both re-exported here).
 """
 
 from __future__ import annotations
 
-import math
-import signal
-import threading
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 from typing import Any
 
-import rclpy
 from builtin_interfaces.msg import Time
-from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
-    ParameterType,
-    SetParametersResult,
-)
 from rclpy.clock import Clock as RclpyClock
 from rclpy.clock import ClockType
 from rclpy.node import Node
@@ -32,6 +22,15 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ballscrew_ros.loop import realtime
+from ballscrew_ros.nodes.parameters import QOS_CHOICES, REALTIME_PARAMS, Param, Params
+from ballscrew_ros.nodes.spin import StopFlag, make_executor, run_node, spin_until_stopped
+
+__all__ = [
+    "CLOCK_RATE_HZ", "CONTROLLER_STATE_NAMES", "JOINT", "LATCHED_QOS", "QOS_CHOICES", "REALTIME_PARAMS",
+    "STREAM_DEPTH", "Listened", "LoopNode", "LoopProcess", "Param", "Params", "StopFlag", "make_executor",
+    "ns_from_stamp", "period_ns", "run_node", "sample_index", "sim_time_by_default", "spin_until_stopped",
+    "stamp_from_ns", "stream_qos",
+]  # fmt: skip
 
 JOINT = "screw"
 """The one joint of the axis in joint_states, reference and torque_command."""
@@ -39,7 +38,6 @@ JOINT = "screw"
 CONTROLLER_STATE_NAMES = ("s", "s_c", "u_eq", "u_switch", "torque")
 """Order of the values in ``controller_state.position``."""
 
-QOS_CHOICES = ("reliable", "best_effort")
 CLOCK_RATE_HZ = 100.0
 """Default rate of the plant's ``/clock`` (simulated time). gazebo_ros publishes 10 Hz; the graph's sim-time
 nodes only need it to follow the run, and a 1 kHz clock cost each of them a delivery per sample (README
@@ -94,160 +92,7 @@ def sample_index(ns: int, period: int) -> int:
     return (ns + period // 2) // period
 
 
-# ------------------------------------------------------------------------------------------ parameters
-
-
-@dataclass(frozen=True)
-class Param:
-    """One declared parameter: default, description, bounds and choices, enforced by :func:`declare`.
-
-    ``lo``/``hi`` are inclusive unless ``lo_open``/``hi_open``; ``choices`` restricts strings; ``read_only``
-    parameters can be set only at start-up (``--ros-args -p`` or a YAML file). ``default=None`` declares an
-    optional parameter of type ``type_`` that stays unset (None) until given a value.
-    """
-
-    name: str
-    default: Any
-    description: str
-    lo: float | None = None
-    hi: float | None = None
-    lo_open: bool = False
-    hi_open: bool = False
-    choices: tuple[str, ...] = ()
-    read_only: bool = False
-    extra: str = field(default="", compare=False)
-    type_: type | None = None
-
-    @property
-    def kind(self) -> type:
-        return self.type_ or type(self.default)
-
-    def descriptor(self) -> ParameterDescriptor:
-        constraints = []
-        if self.lo is not None or self.hi is not None:
-            lo = "-inf" if self.lo is None else f"{self.lo:g}"
-            hi = "inf" if self.hi is None else f"{self.hi:g}"
-            constraints.append(f"{'(' if self.lo_open else '['}{lo}, {hi}{')' if self.hi_open else ']'}")
-        if self.choices:
-            constraints.append("one of " + ", ".join(self.choices))
-        if self.extra:
-            constraints.append(self.extra)
-        d = ParameterDescriptor(
-            name=self.name,
-            description=self.description,
-            additional_constraints="; ".join(constraints),
-            read_only=self.read_only,
-        )
-        if self.kind is list:
-            d.type = ParameterType.PARAMETER_INTEGER_ARRAY
-        elif self.kind is float:
-            d.dynamic_typing = True  # accept `-p lam:=50` as well as `50.0`; coerced and checked below
-            if self.lo is not None and self.hi is not None:
-                d.floating_point_range = [FloatingPointRange(from_value=self.lo, to_value=self.hi, step=0.0)]
-        elif self.kind is int and self.lo is not None and self.hi is not None:
-            d.integer_range = [IntegerRange(from_value=int(self.lo), to_value=int(self.hi), step=1)]
-        return d
-
-    def check(self, value: Any) -> str | None:
-        """The reason ``value`` is invalid, or None."""
-        if value is None and self.default is None:
-            return None
-        if self.kind is list:
-            if not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
-                return f"{self.name} must be a list of integers, got {value!r}"
-            return None
-        if self.kind is float:
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                return f"{self.name} must be a number, got {value!r}"
-            value = float(value)
-            if not math.isfinite(value):
-                return f"{self.name} must be finite, got {value!r}"
-        elif self.kind is int:
-            if isinstance(value, bool) or not isinstance(value, int):
-                return f"{self.name} must be an integer, got {value!r}"
-        elif not isinstance(value, self.kind):
-            return f"{self.name} must be of type {self.kind.__name__}, got {value!r}"
-        if self.choices and value not in self.choices:
-            return f"{self.name} must be one of {list(self.choices)}, got {value!r}"
-        if self.lo is not None and (value <= self.lo if self.lo_open else value < self.lo):
-            return f"{self.name} must be {'>' if self.lo_open else '>='} {self.lo:g}, got {value!r}"
-        if self.hi is not None and (value >= self.hi if self.hi_open else value > self.hi):
-            return f"{self.name} must be {'<' if self.hi_open else '<='} {self.hi:g}, got {value!r}"
-        return None
-
-
-class Params:
-    """The validated parameter values of a node, kept in sync with the parameter server.
-
-    ``on_change(name, value)`` may raise ValueError to reject a value that is valid alone but not in context
-    (e.g. an unknown preset name built lazily); the reason is returned to the caller and the old value stays.
-    """
-
-    def __init__(
-        self,
-        node: Node,
-        specs: Sequence[Param],
-        on_change: Callable[[dict[str, Any]], None] | None = None,
-    ) -> None:
-        self._specs = {p.name: p for p in specs}
-        self._on_change = on_change
-        self.values: dict[str, Any] = {}
-        for p in specs:
-            # default None: an optional (dynamically typed) parameter that stays unset until given a value
-            default = Parameter.Type.INTEGER_ARRAY if p.kind is list else p.default
-            declared = node.declare_parameter(p.name, default, p.descriptor()).value
-            reason = p.check(declared)
-            if reason:
-                raise ValueError(f"invalid start-up parameter: {reason}")
-            self.values[p.name] = self._coerce(p, declared)
-        node.add_on_set_parameters_callback(self._validate)
-
-    def __getitem__(self, name: str) -> Any:
-        return self.values[name]
-
-    @staticmethod
-    def _coerce(spec: Param, value: Any) -> Any:
-        if spec.kind is list:
-            return [int(v) for v in value or ()]
-        return float(value) if spec.kind is float and value is not None else value
-
-    def _validate(self, params: list[Parameter]) -> SetParametersResult:
-        changes: dict[str, Any] = {}
-        for prm in params:
-            spec = self._specs.get(prm.name)
-            if spec is None:
-                if prm.name == "use_sim_time":
-                    continue
-                return SetParametersResult(successful=False, reason=f"unknown parameter {prm.name!r}")
-            reason = spec.check(prm.value)
-            if reason:
-                return SetParametersResult(successful=False, reason=reason)
-            changes[prm.name] = self._coerce(spec, prm.value)
-        if self._on_change is not None and changes:
-            try:
-                self._on_change({**self.values, **changes})
-            except ValueError as exc:
-                return SetParametersResult(successful=False, reason=str(exc))
-        self.values.update(changes)
-        return SetParametersResult(successful=True)
-
-
 # ------------------------------------------------------------------------------------ real-time loop
-
-REALTIME_PARAMS = (
-    Param(
-        "thread_priority",
-        realtime.default_priority(),
-        "SCHED_FIFO priority of the process's threads (1-99, as ros2_control's controller_manager); 0 = normal "
-        "scheduling. Refused without CAP_SYS_NICE or an rtprio limit: then a warning and normal priority",
-        lo=0,
-        hi=99,
-        read_only=True,
-    ),
-    Param("cpu_affinity", None, "CPUs the process may run on; empty = any", type_=list, read_only=True),
-    Param("lock_memory", False, "lock the process's memory (mlockall) against page faults", read_only=True),
-)
-"""The real-time parameters of every loop node (plant, controller, reference, relay)."""
 
 
 class LoopProcess:
@@ -289,6 +134,25 @@ class LoopProcess:
         return f"GC {g['gc_collections']:.0f} collections, longest {g['gc_longest_us']:.0f} µs"
 
 
+class LoopNode(Node):
+    """A node of the graph: the ``stop`` flag of its spin loop, its ``exit_code`` and its validated parameters
+    ``p``; on sim time (the plant's ``/clock``) unless ``sim_time`` is False (the plant) or told otherwise."""
+
+    def __init__(
+        self,
+        name: str,
+        stop: StopFlag,
+        params: Sequence[Param],
+        on_change: Callable[[dict[str, Any]], None] | None = None,
+        sim_time: bool = True,
+    ) -> None:
+        super().__init__(name)
+        if sim_time:
+            sim_time_by_default(self)
+        self.stop, self.exit_code = stop, 0
+        self.p = Params(self, params, on_change=on_change)
+
+
 def sim_time_by_default(node: Node) -> None:
     """Run ``node`` on sim time (the plant's ``/clock``) unless ``use_sim_time`` was given on the command line or
     in a params file: a simulator's nodes are expected on sim time (gazebo_ros)."""
@@ -310,94 +174,3 @@ class Listened:
 
     def refresh(self) -> None:
         self.value = self._publisher.get_subscription_count() > 0
-
-
-def make_executor(context: rclpy.context.Context | None = None) -> rclpy.executors.Executor:
-    """rclpy's EventsExecutor where it exists (it holds 1 kHz across processes on 2 cores), else the default."""
-    try:
-        from rclpy.experimental import EventsExecutor
-
-        return EventsExecutor(context=context)
-    except ImportError:  # pragma: no cover - older rclpy
-        from rclpy.executors import SingleThreadedExecutor
-
-        return SingleThreadedExecutor(context=context)
-
-
-class StopFlag:
-    """Set by SIGINT/SIGTERM (or by the node itself); the spin loop polls it and returns."""
-
-    def __init__(self) -> None:
-        self._event = threading.Event()
-        self.signal: int | None = None
-
-    def set(self, signum: int | None = None) -> None:
-        self.signal = signum if self.signal is None else self.signal
-        self._event.set()
-
-    def is_set(self) -> bool:
-        return self._event.is_set()
-
-    def wait(self, timeout: float | None = None) -> bool:
-        return self._event.wait(timeout)
-
-
-def spin_until_stopped(node: Node, stop: StopFlag, executor: rclpy.executors.Executor | None = None) -> None:
-    """Spin ``node`` until ``stop`` is set or the context shuts down.
-
-    EventsExecutor's ``spin()`` never returns after shutdown, so this spins until a future completes, which a
-    20 Hz steady timer does once ``stop`` is set or the context is down; the timer also lets Python run the
-    signal handlers. One ``spin_until_future_complete`` costs less CPU per event than a ``spin_once`` loop
-    (measured ≈ 15-20 % per received message, ``benchmarks/loop.py``).
-    """
-    from rclpy.task import Future
-
-    executor = executor or make_executor(node.context)
-    executor.add_node(node)
-    done = Future()
-
-    def check() -> None:
-        if (stop.is_set() or not node.context.ok()) and not done.done():
-            done.set_result(None)
-
-    timer = node.create_timer(0.05, check, clock=RclpyClock(clock_type=ClockType.STEADY_TIME))
-    try:
-        while not stop.is_set() and node.context.ok():
-            executor.spin_until_future_complete(done, timeout_sec=1.0)
-    finally:
-        node.destroy_timer(timer)
-        executor.remove_node(node)
-        executor.shutdown(timeout_sec=1.0)
-
-
-def run_node(factory: Callable[[StopFlag], Node], args: list[str] | None = None) -> int:
-    """main() of a node executable: init rclpy with ROS arguments, spin until Ctrl-C/SIGTERM, clean shutdown.
-
-    ``args`` are the command-line arguments after the program name (as ``python -m ballscrew_ros <cmd>`` passes
-    them); with None, ``sys.argv`` is used as ``ros2 run`` passes it.
-    """
-    import sys
-
-    argv = list(sys.argv if args is None else ["ballscrew_ros", *args])
-    rclpy.init(args=argv, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-    stop = StopFlag()
-    signals = (signal.SIGINT, signal.SIGTERM)
-    previous = {s: signal.signal(s, lambda signum, _frame: stop.set(signum)) for s in signals}
-    node = None
-    try:
-        node = factory(stop)
-        spin_until_stopped(node, stop)
-        return int(getattr(node, "exit_code", 0))
-    except (ValueError, rclpy.exceptions.ParameterException) as exc:  # bad start-up parameters: a clear message
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    finally:
-        if node is not None:
-            close = getattr(node, "close", None)
-            if close is not None:
-                close()
-            node.destroy_node()
-        for s, handler in previous.items():
-            signal.signal(s, handler)
-        if rclpy.ok():
-            rclpy.shutdown()

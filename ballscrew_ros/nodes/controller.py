@@ -36,128 +36,38 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock as RclpyClock
 from rclpy.clock import ClockType
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
 from ballscrew_ros import __version__
 from ballscrew_ros.control import CONTROLLERS, ControllerConfig, make_controller, switch_controller, warm_up
-from ballscrew_ros.control.config import FRICTION_ESTIMATES, READINGS
+from ballscrew_ros.control.config import overrides_from
+from ballscrew_ros.loop.pairing import Pair, SamplePairing
 from ballscrew_ros.loop.trajectory import ReferenceSample
-from ballscrew_ros.nodes.common import (
-    CONTROLLER_STATE_NAMES,
-    JOINT,
-    LATCHED_QOS,
-    QOS_CHOICES,
-    REALTIME_PARAMS,
-    STREAM_DEPTH,
-    Listened,
-    LoopProcess,
-    Param,
-    Params,
-    StopFlag,
-    period_ns,
-    run_node,
-    sample_index,
-    sim_time_by_default,
-    stamp_from_ns,
-    stream_qos,
-)
-from ballscrew_ros.physics.params import PRESETS
+from ballscrew_ros.nodes import common as c
+from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param, config_params, wait_for_subscribers
 from ballscrew_ros.wire.cdr import CdrError, JointStateWriter, read_joint_state, read_trajectory
 
-_CC = ControllerConfig()  # the law parameters' defaults are ControllerConfig's: one place
 PARAMS = (
     Param("controller", "smc", "active law; switch at run time, bumpless", choices=tuple(CONTROLLERS)),
-    Param(
-        "lam", None, "λ of eqs (8), (14) (1/s); unset = §6 value (150)", lo=0.0, hi=1e6, lo_open=True, type_=float
-    ),
-    Param(
-        "eta",
-        None,
-        "η of eq (11): rad/s² (consistent) or N·m; unset = §6 value of the law",
-        lo=0.0,
-        hi=1e9,
-        type_=float,
-    ),
-    Param(
-        "phi", None, "boundary layer φ (rad/s); unset = §6 value (0.1)", lo=0.0, hi=1e6, lo_open=True, type_=float
-    ),
-    Param("reading", _CC.reading, "how the unit-gain law becomes torque", choices=READINGS),
-    Param("friction_estimate", _CC.friction_estimate, "f̂ of eq (10); auto: per law", choices=FRICTION_ESTIMATES),
-    Param("sampling_aware", False, "widen φ to c·T·K/Ĵ so the sampled loop is no relay"),
-    Param("sampling_c", 0.0, "c of the sampling-aware layer; 0 = law default", lo=0.0, hi=1e3),
-    Param("fuzzy_s_scale", _CC.fuzzy_s_scale, "FSMC input scale of s (rad/s)", lo=0.0, hi=1e6, lo_open=True),
-    Param("fuzzy_sc_scale", _CC.fuzzy_sc_scale, "FSMC input scale of s_c (rad/s)", lo=0.0, hi=1e6, lo_open=True),
-    Param("fuzzy_out_scale", _CC.fuzzy_out_scale, "FSMC output scale (N·m)", lo=0.0, hi=1e6, lo_open=True),
-    Param("nominal", "nominal", "Table 2 preset of f̂ (hat values)", choices=tuple(PRESETS)),
-    Param("bound", "bound", "Table 2 preset of F̃ (tilde values)", choices=tuple(PRESETS)),
-    Param("max_torque", 0.0, "saturation in the law (N·m); 0 = none (the plant saturates too)", lo=0.0, hi=1e9),
-    Param("rate_hz", 1000.0, "control rate (Hz); must equal the plant's", lo=1.0, hi=100_000.0, read_only=True),
-    Param("qos", "reliable", "reliability of the 1 kHz streams", choices=QOS_CHOICES, read_only=True),
-    Param(
-        "z_hat0",
-        0.0,
-        "initial friction-estimate state ẑ (rad), e.g. the steady deflection on a moving reference",
-        lo=-1.0,
-        hi=1.0,
-    ),
-    Param(
-        "max_gap",
-        0.1,
-        "a forward jump of the state stamps by more than this (s) resets the law, like a restart",
-        lo=0.0,
-        hi=1e6,
-        lo_open=True,
-    ),
-    Param(
-        "state_depth",
-        1,
-        "joint_states queue depth; 1 = answer the newest state only (a backlog is skipped, never answered late)",
-        lo=1,
-        hi=STREAM_DEPTH,
-        read_only=True,
-    ),
-    Param(
-        "wait_for_subscribers",
-        0,
-        "subscribe to joint_states only when torque_command has this many subscribers",
-        lo=0,
-        hi=1000,
-        read_only=True,
-    ),
-    Param(
-        "wait_for_diag_subscribers",
-        0,
-        "... and controller_state has this many",
-        lo=0,
-        hi=1000,
-        read_only=True,
-    ),
-    *REALTIME_PARAMS,
-)
+    *config_params(),  # the ControllerConfig fields, from their metadata (as the simulate CLI's options)
+    Param("z_hat0", 0.0, "initial friction-estimate state ẑ (rad), e.g. the steady deflection on a moving "
+          "reference", lo=-1.0, hi=1.0),
+    Param("max_gap", 0.1, "a forward jump of the state stamps by more than this (s) resets the law, like a "
+          "restart", lo=0.0, hi=1e6, lo_open=True),
+    Param("state_depth", 1, "joint_states queue depth; 1 = answer the newest state only (a backlog is skipped, "
+          "never answered late)", lo=1, hi=c.STREAM_DEPTH, read_only=True),
+    wait_for_subscribers(0, "subscribe to joint_states only when torque_command has this many subscribers"),
+    Param("wait_for_diag_subscribers", 0, "... and controller_state has this many", lo=0, hi=1000,
+          read_only=True),
+    *LOOP_PARAMS,
+)  # fmt: skip
 
 
 def config_from_params(values: dict[str, Any]) -> ControllerConfig:
     """The ControllerConfig the node parameters describe (ValueError with the reason if invalid)."""
-    overrides: dict[str, Any] = {
-        name: values[name]
-        for name in (
-            "reading",
-            "friction_estimate",
-            "sampling_aware",
-            "fuzzy_s_scale",
-            "fuzzy_sc_scale",
-            "fuzzy_out_scale",
-            "nominal",
-            "bound",
-        )
-    }
-    overrides.update({g: values[g] for g in ("lam", "eta", "phi") if values[g] is not None})
-    overrides["sampling_c"] = values["sampling_c"] or None
-    overrides["max_torque"] = values["max_torque"] or math.inf
-    overrides["dt"] = 1.0 / values["rate_hz"]
+    overrides = {**overrides_from(values), "dt": 1.0 / values["rate_hz"]}
     return ControllerConfig.for_controller(values["controller"], **overrides)
 
 
@@ -171,51 +81,36 @@ def _jsonable(value: Any) -> Any:
     return value
 
 
-class ControllerNode(Node):
-    def __init__(self, stop: StopFlag) -> None:
-        super().__init__("controller")
-        sim_time_by_default(self)
-        self.stop = stop
-        self.p = Params(self, PARAMS, on_change=self._reconfigure)
+class ControllerNode(c.LoopNode):
+    def __init__(self, stop: c.StopFlag) -> None:
+        super().__init__("controller", stop, PARAMS, on_change=self._reconfigure)
         self.law = make_controller(self.p["controller"], config_from_params(self.p.values))
         self.law.reset(self.p["z_hat0"])
-        self.T_ns = period_ns(self.p["rate_hz"])
+        self.T_ns = c.period_ns(self.p["rate_hz"])
         self.T = 1.0 / self.p["rate_hz"]
-        self.max_gap = round(self.p["max_gap"] / self.T)
-        self.refs: dict[int, ReferenceSample] = {}
-        self.pending: dict[int, tuple[float, float]] = {}  # states waiting for their reference, answered in order
         self.pending_law: tuple[str, ControllerConfig] | None = None  # applied at the next computed sample
-        self.last_k = -1  # last sample answered
-        self.last_state = -1  # last state received
-        self.last_answer: tuple[float, list[float]] | None = None  # torque and diag values of last_k
-        self.counts = {
-            "samples": 0,
-            "resets": 0,
-            "switches": 0,
-            "resends": 0,
-            "nonfinite": 0,
-            "unanswered": 0,
-            "skipped": 0,
-            "malformed": 0,
-        }
+        names = ("samples", "resets", "switches", "resends", "nonfinite", "unanswered", "skipped", "malformed")
+        self.counts = dict.fromkeys(names, 0)
+        self.pairing = SamplePairing(round(self.p["max_gap"] / self.T), c.STREAM_DEPTH, self.counts,
+                                     self.get_logger().warn)  # fmt: skip
         self.switch_sample = -1
         # the hot path is raw CDR (ballscrew_ros.wire.cdr): pre-encoded messages re-filled in place per sample
-        self.cmd = JointStateWriter([JOINT], n_effort=1)
+        self.cmd = JointStateWriter([c.JOINT], n_effort=1)
         self.diag: dict[str, JointStateWriter] = {}  # per law: frame_id names it
-        self.qos = stream_qos(self.p["qos"])
-        self.state_qos = stream_qos(self.p["qos"], depth=self.p["state_depth"])
+        self.qos = c.stream_qos(self.p["qos"])
+        self.state_qos = c.stream_qos(self.p["qos"], depth=self.p["state_depth"])
         self.pub_cmd = self.create_publisher(JointState, "torque_command", self.qos)
         self.pub_diag = self.create_publisher(JointState, "controller_state", self.qos)
-        self.pub_desc = self.create_publisher(String, "run_description", LATCHED_QOS)
+        self.pub_desc = self.create_publisher(String, "run_description", c.LATCHED_QOS)
         self.pub_status = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self.create_subscription(JointTrajectory, "reference", self._on_reference, self.qos, raw=True)
         self.sub_state = None
         steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
         self._gate = self.create_timer(0.01, self._subscribe_when_ready, clock=steady)
         self.create_timer(1.0, self._publish_status, clock=steady)
-        self.diag_listened = Listened(self, self.pub_diag)  # controller_state is serialized only if listened to
+        self.diag_listened = c.Listened(self, self.pub_diag)  # controller_state is serialized only if listened to
         warm_up(self.T)  # the first sample and a run-time switch must not stall the loop (numba cache load)
-        self.loop = LoopProcess(self, self.p.values)
+        self.loop = c.LoopProcess(self, self.p.values)
         self._describe()
         self.get_logger().info(f"controller: {self.law.name} {self._gains()}")
         self._subscribe_when_ready()
@@ -235,9 +130,9 @@ class ControllerNode(Node):
         )
         self.get_logger().info("controller: ready, listening on joint_states")
 
-    def _gains(self, law: Any = None) -> str:
-        c = (law or self.law).config
-        return f"λ={c.lam:g} η={c.eta:g} φ={c.phi:g} reading={c.reading} f̂={c.friction_estimate}"
+    def _gains(self) -> str:
+        cfg = self.law.config
+        return f"λ={cfg.lam:g} η={cfg.eta:g} φ={cfg.phi:g} reading={cfg.reading} f̂={cfg.friction_estimate}"
 
     def _describe(self) -> None:
         desc = {
@@ -259,7 +154,7 @@ class ControllerNode(Node):
         target = self.pending_law or (self.law.name, self.law.config)
         if (values["controller"], config) != target:
             self.pending_law = (values["controller"], config)
-        self.max_gap = round(values["max_gap"] / self.T)
+        self.pairing.max_gap = round(values["max_gap"] / self.T)
 
     # ----------------------------------------------------------------------------------------- samples
     def _malformed(self, topic: str, reason: str) -> None:
@@ -274,12 +169,10 @@ class ControllerNode(Node):
         for offset, positions, velocities, accelerations in points:  # point i: sample stamp + time_from_start
             if not (positions and velocities and accelerations):
                 return self._malformed("reference", "a point without position, velocity and acceleration")
-            k = sample_index(stamp + offset, self.T_ns)
-            if k <= self.last_k and k != 0:
-                continue  # already used (a restart's setpoints start again at 0)
-            self.refs[k] = ReferenceSample(positions[0], velocities[0], accelerations[0])
-        if self.pending:
-            self._drain()
+            ref = ReferenceSample(positions[0], velocities[0], accelerations[0])
+            self.pairing.reference(c.sample_index(stamp + offset, self.T_ns), ref)
+        for pair in self.pairing.drain():
+            self._answer(pair)
 
     def _on_state(self, data: bytes) -> None:
         try:
@@ -288,60 +181,19 @@ class ControllerNode(Node):
             return self._malformed("joint_states", str(exc))
         if not (position and velocity):
             return self._malformed("joint_states", "no position or velocity")
-        k = sample_index(stamp, self.T_ns)
-        if k == self.last_k and self.last_answer is not None:  # a resend: answer again, do not compute twice
-            self.counts["resends"] += 1
-            self._publish(k, *self.last_answer)
+        k = c.sample_index(stamp, self.T_ns)
+        out = self.pairing.state(k, position[0], velocity[0])
+        if out.resend is not None:  # a resend: answer again, do not compute twice
+            self._publish(k, *out.resend)
             return
-        last, self.last_state = self.last_state, k
-        if last >= 0 and (k < last or k - last > self.max_gap):
-            self._reset(k, last)
-        elif last >= 0 and k > last + 1:  # states overwritten in the depth-``state_depth`` queue: never answered
-            self.counts["skipped"] += k - last - 1
-        if not self.pending and k in self.refs:
-            self._answer(k, position[0], velocity[0])
-            return
-        self.pending[k] = (position[0], velocity[0])
-        if len(self.pending) > STREAM_DEPTH:  # a setpoint that never came (1 s): give up on the oldest state
-            oldest = min(self.pending)
-            del self.pending[oldest]
-            self.get_logger().warn(f"controller: no reference for sample {oldest}: not answered")
-        self._drain()
+        if out.reset:  # a time jump (the plant restarted, or a gap > max_gap): start the law afresh
+            self.law.reset(self.p["z_hat0"])
+            self._publish_status()
+        for pair in out.pairs:
+            self._answer(pair)
 
-    def _drain(self) -> None:
-        """Answer the pending states, oldest first, as long as their setpoints are there."""
-        while self.pending:
-            k = min(self.pending)
-            if k not in self.refs:
-                if not self.refs or max(self.refs) < k:
-                    return  # its setpoint is still on its way
-                # setpoints arrive in stamp order: a later one is here, so this one was sent before we listened
-                del self.pending[k]
-                self.counts["unanswered"] += 1
-                self.get_logger().warn(f"controller: no setpoint for sample {k}: not answered")
-                continue
-            self._answer(k, *self.pending.pop(k))
-
-    def _reset(self, k: int, last: int) -> None:
-        """A time jump (stamp backwards: the plant restarted; or a gap > max_gap): start the law afresh."""
-        what = "went back" if k < last else f"jumped {k - last} samples"
-        self.get_logger().warn(
-            f"controller: state stamp {what} from sample {last} to {k}: law reset (ξ = 0, ẑ = z_hat0)"
-        )
-        self.law.reset(self.p["z_hat0"])
-        self.counts["resets"] += 1
-        self.last_k = -1
-        self.last_answer = None
-        self.pending.clear()
-        # keep setpoints of the new timeline only: after a restart (k < last) those beyond ``last`` are the old
-        # run's lookahead and would make the new run's first states look already missed
-        self.refs = {j: r for j, r in self.refs.items() if j >= k and (k > last or j <= last)}
-        self._publish_status()
-
-    def _answer(self, k: int, theta: float, omega: float) -> None:
-        ref = self.refs.pop(k)
-        for old in [j for j in self.refs if j < k]:
-            del self.refs[old]
+    def _answer(self, pair: Pair) -> None:
+        k = pair.k
         if self.pending_law is not None:  # a parameter change takes effect at this sample
             name, config = self.pending_law
             self.pending_law = None
@@ -352,17 +204,15 @@ class ControllerNode(Node):
             self._describe()
             self._publish_status()
         try:
-            steps = k - self.last_k if 0 <= self.last_k < k else 1  # > 1: skipped states (ξ, ẑ span the gap)
-            out = self.law.compute(k * self.T, theta, omega, ref, steps)
+            out = self.law.compute(k * self.T, pair.theta, pair.omega, pair.ref, pair.steps)
             values = [out.s, out.s_c, out.u_eq, out.u_switch, out.torque]
             torque = out.torque
         except ValueError as exc:  # non-finite input: no torque from this law (the plant's guard holds 0)
             self.get_logger().error(f"sample {k}: {exc}", throttle_duration_sec=1.0)
             self.counts["nonfinite"] += 1
             torque = math.nan
-            values = [math.nan] * len(CONTROLLER_STATE_NAMES)
-        self.last_k = k
-        self.last_answer = (torque, values)
+            values = [math.nan] * len(c.CONTROLLER_STATE_NAMES)
+        self.pairing.answered(k, (torque, values))
         self.counts["samples"] += 1
         self._publish(k, torque, values)
 
@@ -374,39 +224,32 @@ class ControllerNode(Node):
             return
         diag = self.diag.get(self.law.name)
         if diag is None:  # frame_id = the active law
-            diag = self.diag[self.law.name] = JointStateWriter(
-                CONTROLLER_STATE_NAMES, len(CONTROLLER_STATE_NAMES), frame_id=self.law.name
-            )
+            names = c.CONTROLLER_STATE_NAMES
+            diag = self.diag[self.law.name] = JointStateWriter(names, len(names), frame_id=self.law.name)
         self.pub_diag.publish(diag.write(stamp, values))
 
     def _publish_status(self) -> None:
-        status = DiagnosticStatus(
-            name=f"{self.get_namespace().rstrip('/')}/controller", hardware_id="ballscrew_ros"
-        )
+        ns = self.get_namespace().rstrip("/")
+        status = DiagnosticStatus(name=f"{ns}/controller", hardware_id="ballscrew_ros", message=self.law.name)
         status.level = DiagnosticStatus.OK
-        status.message = self.law.name
-        values = {
-            **self.counts,
-            "last_sample": self.last_k,
-            "switch_sample": self.switch_sample,
-            **self.loop.stats(),
-        }
+        last = self.pairing.last_k
+        values = {**self.counts, "last_sample": last, "switch_sample": self.switch_sample, **self.loop.stats()}
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         msg = DiagnosticArray(status=[status])
-        msg.header.stamp = stamp_from_ns(max(self.last_k, 0) * self.T_ns)
+        msg.header.stamp = c.stamp_from_ns(max(last, 0) * self.T_ns)
         self.pub_status.publish(msg)
 
     def close(self) -> None:
         self._publish_status()
-        c = self.counts
+        n = self.counts
         self.get_logger().info(
-            f"controller: done, {c['samples']} samples, {c['resets']} resets, {c['switches']} switches; "
+            f"controller: done, {n['samples']} samples, {n['resets']} resets, {n['switches']} switches; "
             f"{self.loop.gc_summary()}"
         )
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node(ControllerNode, args)
+    return c.run_node(ControllerNode, args)
 
 
 if __name__ == "__main__":

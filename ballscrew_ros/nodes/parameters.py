@@ -1,0 +1,203 @@
+"""Declared parameters of the nodes: :class:`Param` (default, description, bounds, choices) and :class:`Params`
+(validated values kept in sync with the parameter server), and the parameters several nodes declare, each declared
+here once: ``rate_hz``, ``qos``, ``wait_for_subscribers``, the real-time ones and the controller's
+:class:`~ballscrew_ros.control.ControllerConfig` fields (from the fields' :class:`~ballscrew_ros.control.config.
+Option` metadata, as the ``simulate`` CLI options are).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    ParameterType,
+    SetParametersResult,
+)
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from ballscrew_ros.control.config import options
+from ballscrew_ros.loop import realtime
+
+QOS_CHOICES = ("reliable", "best_effort")
+
+
+@dataclass(frozen=True)
+class Param:
+    """One declared parameter: default, description, bounds and choices, enforced by :func:`declare`.
+
+    ``lo``/``hi`` are inclusive unless ``lo_open``/``hi_open``; ``choices`` restricts strings; ``read_only``
+    parameters can be set only at start-up (``--ros-args -p`` or a YAML file). ``default=None`` declares an
+    optional parameter of type ``type_`` that stays unset (None) until given a value.
+    """
+
+    name: str
+    default: Any
+    description: str
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+    choices: tuple[str, ...] = ()
+    read_only: bool = False
+    extra: str = field(default="", compare=False)
+    type_: type | None = None
+
+    @property
+    def kind(self) -> type:
+        return self.type_ or type(self.default)
+
+    def descriptor(self) -> ParameterDescriptor:
+        constraints = []
+        if self.lo is not None or self.hi is not None:
+            lo = "-inf" if self.lo is None else f"{self.lo:g}"
+            hi = "inf" if self.hi is None else f"{self.hi:g}"
+            constraints.append(f"{'(' if self.lo_open else '['}{lo}, {hi}{')' if self.hi_open else ']'}")
+        if self.choices:
+            constraints.append("one of " + ", ".join(self.choices))
+        if self.extra:
+            constraints.append(self.extra)
+        d = ParameterDescriptor(
+            name=self.name,
+            description=self.description,
+            additional_constraints="; ".join(constraints),
+            read_only=self.read_only,
+        )
+        if self.kind is list:
+            d.type = ParameterType.PARAMETER_INTEGER_ARRAY
+        elif self.kind is float:
+            d.dynamic_typing = True  # accept `-p lam:=50` as well as `50.0`; coerced and checked below
+            if self.lo is not None and self.hi is not None:
+                d.floating_point_range = [FloatingPointRange(from_value=self.lo, to_value=self.hi, step=0.0)]
+        elif self.kind is int and self.lo is not None and self.hi is not None:
+            d.integer_range = [IntegerRange(from_value=int(self.lo), to_value=int(self.hi), step=1)]
+        return d
+
+    def check(self, value: Any) -> str | None:
+        """The reason ``value`` is invalid, or None."""
+        if value is None and self.default is None:
+            return None
+        if self.kind is list:
+            if not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
+                return f"{self.name} must be a list of integers, got {value!r}"
+            return None
+        if self.kind is float:
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                return f"{self.name} must be a number, got {value!r}"
+            value = float(value)
+            if not math.isfinite(value):
+                return f"{self.name} must be finite, got {value!r}"
+        elif self.kind is int:
+            if isinstance(value, bool) or not isinstance(value, int):
+                return f"{self.name} must be an integer, got {value!r}"
+        elif not isinstance(value, self.kind):
+            return f"{self.name} must be of type {self.kind.__name__}, got {value!r}"
+        if self.choices and value not in self.choices:
+            return f"{self.name} must be one of {list(self.choices)}, got {value!r}"
+        if self.lo is not None and (value <= self.lo if self.lo_open else value < self.lo):
+            return f"{self.name} must be {'>' if self.lo_open else '>='} {self.lo:g}, got {value!r}"
+        if self.hi is not None and (value >= self.hi if self.hi_open else value > self.hi):
+            return f"{self.name} must be {'<' if self.hi_open else '<='} {self.hi:g}, got {value!r}"
+        return None
+
+
+class Params:
+    """The validated parameter values of a node, kept in sync with the parameter server.
+
+    ``on_change(name, value)`` may raise ValueError to reject a value that is valid alone but not in context
+    (e.g. an unknown preset name built lazily); the reason is returned to the caller and the old value stays.
+    """
+
+    def __init__(
+        self,
+        node: Node,
+        specs: Sequence[Param],
+        on_change: Callable[[dict[str, Any]], None] | None = None,
+    ) -> None:
+        self._specs = {p.name: p for p in specs}
+        self._on_change = on_change
+        self.values: dict[str, Any] = {}
+        for p in specs:
+            # default None: an optional (dynamically typed) parameter that stays unset until given a value
+            default = Parameter.Type.INTEGER_ARRAY if p.kind is list else p.default
+            declared = node.declare_parameter(p.name, default, p.descriptor()).value
+            reason = p.check(declared)
+            if reason:
+                raise ValueError(f"invalid start-up parameter: {reason}")
+            self.values[p.name] = self._coerce(p, declared)
+        node.add_on_set_parameters_callback(self._validate)
+
+    def __getitem__(self, name: str) -> Any:
+        return self.values[name]
+
+    @staticmethod
+    def _coerce(spec: Param, value: Any) -> Any:
+        if spec.kind is list:
+            return [int(v) for v in value or ()]
+        return float(value) if spec.kind is float and value is not None else value
+
+    def _validate(self, params: list[Parameter]) -> SetParametersResult:
+        changes: dict[str, Any] = {}
+        for prm in params:
+            spec = self._specs.get(prm.name)
+            if spec is None:
+                if prm.name == "use_sim_time":
+                    continue
+                return SetParametersResult(successful=False, reason=f"unknown parameter {prm.name!r}")
+            reason = spec.check(prm.value)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+            changes[prm.name] = self._coerce(spec, prm.value)
+        if self._on_change is not None and changes:
+            try:
+                self._on_change({**self.values, **changes})
+            except ValueError as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
+        self.values.update(changes)
+        return SetParametersResult(successful=True)
+
+
+REALTIME_PARAMS = (
+    Param(
+        "thread_priority",
+        realtime.default_priority(),
+        "SCHED_FIFO priority of the process's threads (1-99, as ros2_control's controller_manager); 0 = normal "
+        "scheduling. Refused without CAP_SYS_NICE or an rtprio limit: then a warning and normal priority",
+        lo=0,
+        hi=99,
+        read_only=True,
+    ),
+    Param("cpu_affinity", None, "CPUs the process may run on; empty = any", type_=list, read_only=True),
+    Param("lock_memory", False, "lock the process's memory (mlockall) against page faults", read_only=True),
+)
+"""The real-time parameters of every loop node (plant, controller, reference, relay)."""
+
+
+RATE_HZ = Param("rate_hz", 1000.0, "sample rate (Hz); every loop node must use the plant's", lo=1.0, hi=100_000.0,
+                read_only=True)  # fmt: skip
+QOS = Param("qos", "reliable", "reliability of the 1 kHz streams", choices=QOS_CHOICES, read_only=True)
+
+
+def wait_for_subscribers(default: int, description: str) -> Param:
+    """A start gate: wait until a publisher has ``default`` (or the value given) matched subscribers."""
+    return Param("wait_for_subscribers", default, description, lo=0, hi=1000, read_only=True)
+
+
+def config_params() -> tuple[Param, ...]:
+    """The controller's parameters for the ControllerConfig fields set from outside (field metadata)."""
+    return tuple(
+        Param(
+            o.name, o.outside_default, o.text, lo=o.lo, hi=o.hi, lo_open=o.lo_open, choices=o.choices, type_=o.kind
+        )
+        for o in options()
+    )
+
+
+LOOP_PARAMS = (RATE_HZ, QOS, *REALTIME_PARAMS)
+"""Declared by every loop node (plant, controller, reference, relay)."""

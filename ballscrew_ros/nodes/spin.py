@@ -1,0 +1,108 @@
+"""The spin loop of every node: a stop flag set by SIGINT/SIGTERM, the executor, ``main()`` of an executable."""
+
+from __future__ import annotations
+
+import signal
+import threading
+from collections.abc import Callable
+
+import rclpy
+from rclpy.clock import Clock as RclpyClock
+from rclpy.clock import ClockType
+from rclpy.node import Node
+
+
+def make_executor(context: rclpy.context.Context | None = None) -> rclpy.executors.Executor:
+    """rclpy's EventsExecutor where it exists (it holds 1 kHz across processes on 2 cores), else the default."""
+    try:
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor(context=context)
+    except ImportError:  # pragma: no cover - older rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        return SingleThreadedExecutor(context=context)
+
+
+class StopFlag:
+    """Set by SIGINT/SIGTERM (or by the node itself); the spin loop polls it and returns."""
+
+    def __init__(self) -> None:
+        self._event = threading.Event()
+        self.signal: int | None = None
+
+    def set(self, signum: int | None = None) -> None:
+        self.signal = signum if self.signal is None else self.signal
+        self._event.set()
+
+    def is_set(self) -> bool:
+        return self._event.is_set()
+
+    def wait(self, timeout: float | None = None) -> bool:
+        return self._event.wait(timeout)
+
+
+def spin_until_stopped(node: Node, stop: StopFlag, executor: rclpy.executors.Executor | None = None) -> None:
+    """Spin ``node`` until ``stop`` is set or the context shuts down.
+
+    EventsExecutor's ``spin()`` never returns after shutdown, so this spins until a future completes, which a
+    20 Hz steady timer does once ``stop`` is set or the context is down; the timer also lets Python run the
+    signal handlers. One ``spin_until_future_complete`` costs less CPU per event than a ``spin_once`` loop
+    (measured ≈ 15-20 % per received message, ``benchmarks/loop.py``).
+    """
+    from rclpy.task import Future
+
+    executor = executor or make_executor(node.context)
+    executor.add_node(node)
+    done = Future()
+
+    def check() -> None:
+        if (stop.is_set() or not node.context.ok()) and not done.done():
+            done.set_result(None)
+
+    timer = node.create_timer(0.05, check, clock=RclpyClock(clock_type=ClockType.STEADY_TIME))
+    try:
+        while not stop.is_set() and node.context.ok():
+            executor.spin_until_future_complete(done, timeout_sec=1.0)
+    finally:
+        node.destroy_timer(timer)
+        executor.remove_node(node)
+        executor.shutdown(timeout_sec=1.0)
+
+
+def run_node(
+    factory: Callable[[StopFlag], Node],
+    args: list[str] | None = None,
+    spin: Callable[[Node, StopFlag], None] = spin_until_stopped,
+) -> int:
+    """main() of a node executable: init rclpy with ROS arguments, ``spin`` until Ctrl-C/SIGTERM, clean shutdown
+    (the node's ``close()`` if it has one); exit code the node's ``exit_code``, 2 on bad start-up parameters.
+
+    ``args`` are the command-line arguments after the program name (as ``python -m ballscrew_ros <cmd>`` passes
+    them); with None, ``sys.argv`` is used as ``ros2 run`` passes it.
+    """
+    import sys
+
+    argv = list(sys.argv if args is None else ["ballscrew_ros", *args])
+    rclpy.init(args=argv, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    stop = StopFlag()
+    signals = (signal.SIGINT, signal.SIGTERM)
+    previous = {s: signal.signal(s, lambda signum, _frame: stop.set(signum)) for s in signals}
+    node = None
+    try:
+        node = factory(stop)
+        spin(node, stop)
+        return int(getattr(node, "exit_code", 0))
+    except (ValueError, rclpy.exceptions.ParameterException) as exc:  # bad start-up parameters: a clear message
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    finally:
+        if node is not None:
+            close = getattr(node, "close", None)
+            if close is not None:
+                close()
+            node.destroy_node()
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        if rclpy.ok():
+            rclpy.shutdown()
