@@ -17,7 +17,8 @@ import pytest
 from conftest import Collector, numeric_values, ros_args, stamp_ns, wait_until
 
 from ballscrew_ros.control import ControllerConfig
-from ballscrew_ros.loop import sim
+from ballscrew_ros.loop import hold, sim
+from ballscrew_ros.loop.hold import TimingLog
 from ballscrew_ros.loop.trajectory import Step
 from ballscrew_ros.physics.params import MECHANICS
 
@@ -137,42 +138,32 @@ def offline_band(delay: float, missed: float = 0.0, seed: int = 0) -> float:
     return float(np.max(np.abs(errors))) * MECHANICS.l_p
 
 
-def replay(timing: dict[str, np.ndarray], computed: set[int]) -> tuple[np.ndarray, np.ndarray]:
+def replay(timing: TimingLog, computed: set[int]) -> tuple[np.ndarray, np.ndarray]:
     """The offline closed loop (sim.simulate's Controller.compute / plant.step calls) with this run's timing.
 
     ``timing`` is the plant's ``timing_log``: in which period, at which offset, each answer arrived, and which
     periods the watchdog zeroed. The law computes u_k from the replayed state k for each sample the controller
-    answered (``computed``, from controller_state); the plant holds it from its measured arrival on, split exactly
-    as the realtime plant splits a period (:func:`hold_steps`). Returns the replayed θ_k, ω_k.
+    answered (``computed``, from controller_state); the library's :func:`~ballscrew_ros.loop.hold.replay` holds
+    it from its measured arrival on, split exactly as the realtime plant splits a period. Returns θ_k, ω_k.
     """
     from ballscrew_ros.control import make_controller
-    from ballscrew_ros.nodes.plant import hold_steps, sanitize
     from ballscrew_ros.physics.axis import BallScrewPlant
 
-    T_ns, n = int(timing["period_ns"]), int(timing["samples"])
-    T, max_torque = 1e-3, float(timing["max_torque"])
-    assert T_ns == 1_000_000 and str(timing["hold"]) == "arrival"
-    arrivals: dict[int, list[tuple[int, int]]] = {}
-    for j, offset, k in timing["arrivals"]:
-        arrivals.setdefault(int(j), []).append((int(offset), int(k)))
-    timeouts = set(timing["timeouts"].tolist())
+    assert timing.period_ns == 1_000_000 and timing.hold == "arrival"
+    T = 1e-3
     law = make_controller("smc", ControllerConfig.for_controller("smc", **STEP_CONFIG))
-    plant, ref, held, u = BallScrewPlant(), Step(amplitude_mm=1.0), 0.0, {}
-    theta, omega = np.empty(n), np.empty(n)
-    last = -1
-    for j in range(n):
-        theta[j], omega[j], _ = plant.state
-        if j in computed:  # a state the controller skipped makes its next sample span the gap, as in the node
-            u[j] = law.compute(j * T, theta[j], omega[j], ref.sample(j * T), j - last if last >= 0 else 1).torque
-            last = j
-        if j in timeouts:  # the watchdog: zero torque over the whole period, arrivals ignored
-            held, segments = 0.0, []
-        else:
-            segments = [(off, sanitize(u[k], max_torque)[0]) for off, k in arrivals.get(j, [])]
-        calls, held = hold_steps(held, segments, T_ns, T)
-        for torque, dt in calls:
-            plant.step(torque, dt)
-    return theta, omega
+    ref, last = Step(amplitude_mm=1.0), [-1]
+
+    def answer(j: int, state: tuple[float, float, float]) -> float | None:
+        if j not in computed:
+            return None
+        # a state the controller skipped makes its next sample span the gap, as in the node
+        steps = j - last[0] if last[0] >= 0 else 1
+        last[0] = j
+        return law.compute(j * T, state[0], state[1], ref.sample(j * T), steps).torque
+
+    states = hold.replay(timing, BallScrewPlant(), answer)
+    return states[:, 0], states[:, 1]
 
 
 def test_realtime_step_is_the_offline_simulation_with_the_measured_timing(start_node, ros_node, tmp_path) -> None:
@@ -230,10 +221,9 @@ def test_realtime_step_is_the_offline_simulation_with_the_measured_timing(start_
     assert len(t) == n + 1, (len(t), stats)  # the gates: every state and every setpoint was received
     settled = np.max(np.abs(e[t >= SETTLED_AFTER]))
 
-    with np.load(log) as f:
-        timing = {k: f[k] for k in f.files}
+    timing = TimingLog.load(log)
     # the samples the law computed: every answer the plant logged, and every controller_state this test saw
-    computed = {stamp_ns(m) // 1_000_000 for m in diag.messages} | {int(k) for _, _, k in timing["arrivals"]}
+    computed = {stamp_ns(m) // 1_000_000 for m in diag.messages} | timing.answered()
     theta, omega = replay(timing, computed)
     np.testing.assert_array_equal([m.position[0] for m in states.messages[:n]], theta)
     np.testing.assert_array_equal([m.velocity[0] for m in states.messages[:n]], omega)
@@ -241,7 +231,7 @@ def test_realtime_step_is_the_offline_simulation_with_the_measured_timing(start_
     assert settled == replayed
     # the delay mattered (the realtime run is no copy of the zero-delay simulation)
     assert not np.array_equal(theta, offline.theta)
-    delays = [(j - k) + off * 1e-6 for j, off, k in timing["arrivals"]]
+    delays = [(j - k) + off * 1e-6 for j, off, k in timing.arrivals]
     print(
         f"\nstep 1 mm, sampling-aware SMC: realtime max |e| after {SETTLED_AFTER} s {settled * 1e6:.3f} µm "
         f"(= offline replay with this run's timing; offline zero-delay band {band * 1e6:.3f} µm, one-period "

@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import collections
 import json
-import math
 import threading
 import time
 from typing import Any
@@ -38,7 +37,6 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock as RclpyClock
 from rclpy.clock import ClockType
 from rclpy.duration import Duration
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -46,158 +44,54 @@ from std_msgs.msg import String
 
 from ballscrew_ros import __version__
 from ballscrew_ros.loop import realtime
-from ballscrew_ros.nodes.common import (
-    CLOCK_RATE_HZ,
-    JOINT,
-    LATCHED_QOS,
-    QOS_CHOICES,
-    REALTIME_PARAMS,
-    STREAM_DEPTH,
-    LoopProcess,
-    Param,
-    Params,
-    StopFlag,
-    period_ns,
-    run_node,
-    sample_index,
-    stamp_from_ns,
-    stream_qos,
-)
+from ballscrew_ros.loop.hold import CommandHold
+from ballscrew_ros.nodes import common as c
+from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param, wait_for_subscribers
 from ballscrew_ros.physics.axis import BallScrewPlant
 from ballscrew_ros.physics.encoder import quantize
 from ballscrew_ros.physics.params import MECHANICS, PRESETS, get_preset
 from ballscrew_ros.wire.cdr import CdrError, JointStateWriter, read_joint_state
 
 PARAMS = (
-    Param(
-        "mode",
-        "realtime",
-        "realtime: wall-clock 1 kHz loop; lockstep: step only when answered",
-        choices=("realtime", "lockstep"),
-        read_only=True,
-    ),
-    Param("rate_hz", 1000.0, "sample rate (Hz)", lo=1.0, hi=100_000.0, read_only=True),
-    Param(
-        "preset", "true", "Table 2 friction preset of the simulated axis", choices=tuple(PRESETS), read_only=True
-    ),
+    Param("mode", "realtime", "realtime: wall-clock 1 kHz loop; lockstep: step only when answered",
+          choices=("realtime", "lockstep"), read_only=True),
+    Param("preset", "true", "Table 2 friction preset of the simulated axis", choices=tuple(PRESETS),
+          read_only=True),
     Param("theta0", 0.0, "initial screw angle θ (rad)", read_only=True),
     Param("omega0", 0.0, "initial speed ω (rad/s)", read_only=True),
     Param("z0", 0.0, "initial bristle deflection z (rad)", read_only=True),
-    Param(
-        "command_timeout",
-        0.005,
-        "realtime watchdog: zero torque if no valid command for this long (s)",
-        lo=0.0,
-        hi=10.0,
-        lo_open=True,
-    ),
+    Param("command_timeout", 0.005, "realtime watchdog: zero torque if no valid command for this long (s)",
+          lo=0.0, hi=10.0, lo_open=True),
     Param("max_torque", 100.0, "saturation of the applied torque (N·m)", lo=0.0, hi=1e6, lo_open=True),
     Param("encoder_resolution", 0.0, "encoder quantum of θ (rad); 0 = ideal", lo=0.0, hi=1.0, read_only=True),
-    Param(
-        "duration",
-        0.0,
-        "stop after this much simulated time (s); 0 = run until stopped",
-        lo=0.0,
-        hi=1e6,
-        read_only=True,
-    ),
-    Param(
-        "wait_for_subscribers",
-        2,
-        "start only when joint_states has this many subscribers (controller, reference, ...)",
-        lo=0,
-        hi=1000,
-        read_only=True,
-    ),
-    Param(
-        "hold",
-        "arrival",
-        "realtime: apply a command when it arrives, or from the next tick",
-        choices=("arrival", "tick"),
-    ),
-    Param(
-        "scheduler",
-        "thread",
-        "realtime: tick from a dedicated sleeping thread or from an executor timer (EventsExecutor)",
-        choices=("thread", "executor"),
-        read_only=True,
-    ),
-    Param("qos", "reliable", "reliability of the 1 kHz streams", choices=QOS_CHOICES, read_only=True),
-    Param(
-        "resend_period",
-        0.5,
-        "lockstep (and realtime state 0): republish the pending state after this long without an answer (s)",
-        lo=0.0,
-        hi=60.0,
-        lo_open=True,
-    ),
-    Param(
-        "timing_log",
-        "",
-        "realtime: write every command arrival (period, offset ns, sample answered) and watchdog period to this "
-        ".npz at the end, for an exact offline replay; empty = off",
-        read_only=True,
-    ),
-    Param(
-        "wait_for_answer",
-        True,
-        "realtime: start the wall-clock schedule when state 0 is answered (the loop is closed)",
-        read_only=True,
-    ),
-    Param(
-        "clock_rate_hz",
-        CLOCK_RATE_HZ,
-        "rate of /clock in simulated time (Hz; must divide rate_hz); 0 = no /clock (a second axis of a graph)",
-        lo=0.0,
-        hi=100_000.0,
-        read_only=True,
-    ),
-    *REALTIME_PARAMS,
-)
+    Param("duration", 0.0, "stop after this much simulated time (s); 0 = run until stopped", lo=0.0, hi=1e6,
+          read_only=True),
+    wait_for_subscribers(2, "start only when joint_states has this many subscribers (controller, reference, ...)"),
+    Param("hold", "arrival", "realtime: apply a command when it arrives, or from the next tick",
+          choices=("arrival", "tick")),
+    Param("scheduler", "thread", "realtime: tick from a dedicated sleeping thread or from an executor timer "
+          "(EventsExecutor)", choices=("thread", "executor"), read_only=True),
+    Param("resend_period", 0.5, "lockstep (and realtime state 0): republish the pending state after this long "
+          "without an answer (s)", lo=0.0, hi=60.0, lo_open=True),
+    Param("timing_log", "", "realtime: write every command arrival (period, offset ns, sample answered) and "
+          "watchdog period to this .npz at the end, for an exact offline replay; empty = off", read_only=True),
+    Param("wait_for_answer", True, "realtime: start the wall-clock schedule when state 0 is answered (the loop is "
+          "closed)", read_only=True),
+    Param("clock_rate_hz", c.CLOCK_RATE_HZ, "rate of /clock in simulated time (Hz; must divide rate_hz); 0 = no "
+          "/clock (a second axis of a graph)", lo=0.0, hi=100_000.0, read_only=True),
+    *LOOP_PARAMS,
+)  # fmt: skip
+ACK_TIMEOUT = 5.0  # s the plant's close() waits for its last samples to be acknowledged
+RING = 1 << 14  # per-sample bookkeeping (publish and answer times) in a ring of this many samples
 
 
 def clock_qos(clock_every: int) -> QoSProfile:
     """QoS of ``/clock``: transient local, as gazebo_ros's simulator offers it (a late joiner gets the current
     time at once), reliable, and a history of one second of samples like the streams (gazebo keeps 10), so a
     lockstep run far faster than real time does not overwrite clock messages a recorder has yet to take."""
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=max(10, STREAM_DEPTH // clock_every),
-        reliability=ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL,
-    )
-
-
-ACK_TIMEOUT = 5.0  # s the plant's close() waits for its last samples to be acknowledged
-RING = 1 << 14  # per-sample bookkeeping (publish and answer times) in a ring of this many samples
-
-
-def sanitize(u: float, max_torque: float) -> tuple[float, bool]:
-    """Command → applied torque: non-finite → 0 (flagged True), else clipped to ±max_torque."""
-    if not math.isfinite(u):
-        return 0.0, True
-    return min(max(u, -max_torque), max_torque), False
-
-
-def hold_steps(
-    held: float, segments: list[tuple[int, float]], T_ns: int, T: float
-) -> tuple[list[tuple[float, float]], float]:
-    """The ``plant.step(u, dt)`` calls of one realtime period (zero-order hold switched at arrivals).
-
-    ``segments`` are (offset ns within the period, torque from then on) in arrival order; ``held`` is the torque
-    held when the period starts. Returns the (u, dt) calls and the torque held at the end. A period without
-    arrivals is one ``step(held, T)``, exactly as in lockstep and ``sim.simulate``.
-    """
-    calls: list[tuple[float, float]] = []
-    t = 0
-    for offset, u in segments:
-        if offset > t:
-            calls.append((held, (offset - t) * 1e-9))
-            t = offset
-        held = u
-    if t < T_ns:
-        calls.append((held, T if t == 0 else (T_ns - t) * 1e-9))
-    return calls, held
+    depth = max(10, c.STREAM_DEPTH // clock_every)
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)  # fmt: skip
 
 
 def clock_period(rate_hz: float, clock_rate_hz: float) -> int:
@@ -210,71 +104,74 @@ def clock_period(rate_hz: float, clock_rate_hz: float) -> int:
     return every
 
 
-class PlantNode(Node):
-    def __init__(self, stop: StopFlag) -> None:
-        super().__init__("plant")
-        self.stop = stop
-        self.exit_code = 0
-        self.p = Params(self, PARAMS)
-        self.T_ns = period_ns(self.p["rate_hz"])
+class PlantNode(c.LoopNode):
+    def __init__(self, stop: c.StopFlag) -> None:
+        super().__init__("plant", stop, PARAMS, on_change=self._retune, sim_time=False)
+        self.T_ns = c.period_ns(self.p["rate_hz"])
         self.T = 1.0 / self.p["rate_hz"]  # the dt of sim.simulate, so lockstep makes the same step() calls
-        self.plant = BallScrewPlant(
-            friction=get_preset(self.p["preset"]),
-            mechanics=MECHANICS,
-            state=(self.p["theta0"], self.p["omega0"], self.p["z0"]),
-        )
+        self.plant = BallScrewPlant(friction=get_preset(self.p["preset"]), mechanics=MECHANICS,
+                                    state=(self.p["theta0"], self.p["omega0"], self.p["z0"]))  # fmt: skip
         scratch = BallScrewPlant(friction=self.plant.friction, mechanics=MECHANICS)
         for u in (0.0, 12.0):  # load / compile the integrator now, not on the first 1 ms tick
             scratch.step(u, self.T)
         self.k = 0
         self.n_steps = round(self.p["duration"] / self.T) if self.p["duration"] > 0 else -1
         self.applied = 0.0  # torque held over the last interval (effort of the state message)
-        qos = stream_qos(self.p["qos"])
+        qos = c.stream_qos(self.p["qos"])
         self.pub_state = self.create_publisher(JointState, "joint_states", qos)
         self.clock_every = clock_period(self.p["rate_hz"], self.p["clock_rate_hz"])
         self.pub_clock = (
             self.create_publisher(Clock, "/clock", clock_qos(self.clock_every)) if self.clock_every else None
         )
-        self.pub_desc = self.create_publisher(String, "run_description", LATCHED_QOS)
+        self.pub_desc = self.create_publisher(String, "run_description", c.LATCHED_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
-        self.tracing = bool(self.p["timing_log"]) and self.p["mode"] == "realtime"
         # the hot path is raw CDR (ballscrew_ros.wire.cdr): no message objects built or converted per sample
         self.sub_cmd = self.create_subscription(JointState, "torque_command", self._on_command, qos, raw=True)
-        self.state_writer = JointStateWriter([JOINT], 1, 1, 1)
+        self.state_writer = JointStateWriter([c.JOINT], 1, 1, 1)
         self.clock_msg = Clock()
         # statistics: missed = a sample not answered within its period; overruns = wall-clock ticks skipped
         names = ("ticks", "missed", "late", "overruns", "timeouts", "nonfinite", "saturated", "resends")
         self.counts = collections.Counter(dict.fromkeys((*names, "malformed", "stale"), 0))
-        self.jitter = realtime.Durations()
-        self.latency = realtime.Durations()
+        self.warned: dict[str, float] = {}  # kind -> last warning (monotonic s)
+        tracing = bool(self.p["timing_log"]) and self.p["mode"] == "realtime"
+        self.hold = CommandHold(self.T_ns, self.T, self.p["max_torque"], self.p["command_timeout"], self.p["hold"],
+                                self.counts, self._warn, trace=tracing)  # fmt: skip
+        self.jitter, self.latency = realtime.Durations(), realtime.Durations()
         self.published_at = np.zeros(RING, dtype=np.int64)
         self.answered = np.zeros(RING, dtype=bool)
-        self.t_start_wall = 0
-        self.t_end_wall = 0
-        self.started = False
-        self.finished = False
-        # realtime command hand-over: (recv_ns, stamp_ns, u) appended by the executor thread
+        self.t_start_wall = self.t_end_wall = 0
+        self.started = self.finished = False
+        # realtime command hand-over: (recv_ns, sample answered, u) appended by the executor thread
         self.arrivals: collections.deque[tuple[int, int, float]] = collections.deque()
-        self.last_valid_recv = -1
-        self.held = 0.0
         self.thread: threading.Thread | None = None
-        self.origin = 0
-        self.k_wall = 0
+        self.origin = self.k_wall = 0
         self.waiting_since = 0.0
         self.awaiting_answer = False  # realtime: state 0 published, schedule not started yet
-        self.trace_arrivals: list[tuple[int, int, int]] = []  # (period, offset ns, sample answered)
-        self.trace_timeouts: list[int] = []  # periods the watchdog zeroed
         # the plant is the clock source of sim time: its own timers run on the steady wall clock
         steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
         self._start_timer = self.create_timer(0.01, self._try_start, clock=steady)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         self.create_timer(self.p["resend_period"] / 2, self._resend, clock=steady)
-        self.loop = LoopProcess(self, self.p.values)
-        self._describe()
+        self.loop = c.LoopProcess(self, self.p.values)
+        desc = {"node": "plant", **{k: self.p[k] for k in ("mode", "rate_hz", "preset", "clock_rate_hz")},
+                "realtime": self.loop.describe(), "version": __version__}  # fmt: skip
+        self.pub_desc.publish(String(data=json.dumps(desc)))
         self.get_logger().info(
             f"plant: mode={self.p['mode']} rate={self.p['rate_hz']:g} Hz preset={self.p['preset']} "
             f"waiting for {self.p['wait_for_subscribers']} subscriber(s) of joint_states"
         )
+
+    def _retune(self, values: dict[str, Any]) -> None:
+        if hasattr(self, "hold"):  # the run-time parameters of the hold
+            self.hold.max_torque, self.hold.command_timeout = values["max_torque"], values["command_timeout"]
+            self.hold.hold = values["hold"]
+
+    def _warn(self, kind: str, message: str) -> None:
+        """A warning of the command hold, at most one a second per kind."""
+        now = time.monotonic()
+        if now - self.warned.get(kind, float("-inf")) >= 1.0:
+            self.warned[kind] = now
+            self.get_logger().warn(message)
 
     # ------------------------------------------------------------------------------------------ common
     def _state_bytes(self) -> bytes:
@@ -290,18 +187,6 @@ class PlantNode(Node):
         self.answered[self.k % RING] = False
         self.pub_state.publish(data)
 
-    def _describe(self) -> None:
-        desc = {
-            "node": "plant",
-            "mode": self.p["mode"],
-            "rate_hz": self.p["rate_hz"],
-            "preset": self.p["preset"],
-            "clock_rate_hz": self.p["clock_rate_hz"],
-            "realtime": self.loop.describe(),
-            "version": __version__,
-        }
-        self.pub_desc.publish(String(data=json.dumps(desc)))
-
     def _publish_clock(self) -> None:
         """/clock t_k at every ``clock_every``-th sample (t = 0 included)."""
         if self.pub_clock is None or self.k % self.clock_every:
@@ -310,14 +195,12 @@ class PlantNode(Node):
         clock.sec, clock.nanosec = divmod(self.k * self.T_ns, 1_000_000_000)
         self.pub_clock.publish(self.clock_msg)
 
-    def _ready(self) -> bool:
-        """joint_states has its subscribers and (unless none are awaited) a torque_command publisher is matched."""
-        return self.pub_state.get_subscription_count() >= self.p["wait_for_subscribers"] and (
-            self.p["wait_for_subscribers"] == 0 or self.sub_cmd.get_publisher_count() >= 1
-        )
-
     def _try_start(self) -> None:
-        if self.started or not self._ready():
+        """Start once joint_states has its subscribers and (unless none are awaited) a torque_command publisher."""
+        waited = self.p["wait_for_subscribers"]
+        if self.started or self.pub_state.get_subscription_count() < waited:
+            return
+        if waited and self.sub_cmd.get_publisher_count() < 1:
             return
         self.started = True
         self._start_timer.cancel()
@@ -325,19 +208,16 @@ class PlantNode(Node):
         self.get_logger().info("plant: starting")
         self._publish_clock()
         self.waiting_since = time.monotonic()
-        if self.p["mode"] == "lockstep":
-            self._publish_state()
-        elif self.p["wait_for_answer"] and self.p["wait_for_subscribers"] > 0:
-            self.awaiting_answer = True  # the schedule starts with the answer to state 0 (_on_command)
-            self._publish_state()
-        else:
+        realtime_mode = self.p["mode"] == "realtime"
+        # realtime: the schedule starts with the answer to state 0 (_on_command), unless no answer is awaited
+        self.awaiting_answer = realtime_mode and self.p["wait_for_answer"] and waited > 0
+        if realtime_mode and not self.awaiting_answer:
             self._start_schedule(time.perf_counter_ns())
-            self._publish_state()
+        self._publish_state()
 
     def _start_schedule(self, origin: int) -> None:
         """Realtime: period k covers [origin + k·T, origin + (k+1)·T] of the wall clock."""
-        self.origin = origin
-        self.t_start_wall = origin  # the achieved rate counts from the closed loop on
+        self.origin = self.t_start_wall = origin  # the achieved rate counts from the closed loop on
         self.k_wall = 0
         if self.p["scheduler"] == "thread":
             self.thread = threading.Thread(target=self._realtime_loop, name="plant-1kHz", daemon=True)
@@ -345,18 +225,6 @@ class PlantNode(Node):
         else:
             steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
             self._tick_timer = self.create_timer(self.T, self._on_tick, clock=steady)
-
-    def _apply(self, u: float) -> float:
-        applied, bad = sanitize(u, self.p["max_torque"])
-        if bad:
-            self.counts["nonfinite"] += 1
-            self.get_logger().warn(f"non-finite torque command {u!r} replaced by 0", throttle_duration_sec=1.0)
-        elif applied != u:
-            self.counts["saturated"] += 1
-            self.get_logger().warn(
-                f"torque command {u:g} N·m saturated to {applied:g} N·m", throttle_duration_sec=1.0
-            )
-        return applied
 
     def _finish(self) -> None:
         if self.finished:
@@ -386,19 +254,18 @@ class PlantNode(Node):
             self.get_logger().warn(f"malformed torque_command ({reason}) ignored", throttle_duration_sec=1.0)
             return
         u = effort[0]
-        k = sample_index(stamp, self.T_ns)
+        k = c.sample_index(stamp, self.T_ns)
         if 0 <= self.k - k < RING and not self.answered[k % RING]:
             self.answered[k % RING] = True
             self.latency.add(recv - int(self.published_at[k % RING]))
         if self.p["mode"] == "lockstep":
             self._lockstep_answer(k, u)
-        elif self.awaiting_answer:
-            if k == 0:  # the loop is closed: start the wall clock at this answer, applied from t = 0
-                self.awaiting_answer = False
-                self.arrivals.append((recv, stamp, u))
-                self._start_schedule(recv)
-        else:
-            self.arrivals.append((recv, stamp, u))
+        elif not self.awaiting_answer:
+            self.arrivals.append((recv, k, u))
+        elif k == 0:  # the loop is closed: start the wall clock at this answer, applied from t = 0
+            self.awaiting_answer = False
+            self.arrivals.append((recv, k, u))
+            self._start_schedule(recv)
 
     # ---------------------------------------------------------------------------------------- lockstep
     def _lockstep_answer(self, k: int, u: float) -> None:
@@ -407,8 +274,12 @@ class PlantNode(Node):
                 self.counts["stale"] += 1
                 self.get_logger().warn(f"stale torque_command for sample {k} ignored", throttle_duration_sec=1.0)
             return
-        self.applied = self._apply(u)
+        self.applied = self.hold.apply(u)
         self.plant.step(self.applied, self.T)
+        self._stepped()
+
+    def _stepped(self) -> None:
+        """Sample k is stepped: publish state k+1 (and /clock), finish after ``duration``."""
         self.k += 1
         self.counts["ticks"] += 1
         self.waiting_since = time.monotonic()
@@ -419,12 +290,8 @@ class PlantNode(Node):
 
     def _resend(self) -> None:
         waiting = self.p["mode"] == "lockstep" or self.awaiting_answer
-        if (
-            waiting
-            and self.started
-            and not self.finished
-            and time.monotonic() - self.waiting_since > self.p["resend_period"]
-        ):
+        quiet = time.monotonic() - self.waiting_since > self.p["resend_period"]
+        if waiting and self.started and not self.finished and quiet:
             self.get_logger().warn(f"no answer to sample {self.k} yet: republishing it", throttle_duration_sec=5.0)
             self.waiting_since = time.monotonic()
             self.counts["resends"] += 1
@@ -433,81 +300,37 @@ class PlantNode(Node):
     # ---------------------------------------------------------------------------------------- realtime
     def _realtime_loop(self) -> None:
         try:
-            self._realtime_loop_inner()
+            while not self.stop.is_set() and not self.finished:
+                deadline = self.origin + (self.k_wall + 1) * self.T_ns
+                now = time.perf_counter_ns()
+                if deadline > now:
+                    time.sleep((deadline - now) * 1e-9)
+                self._on_tick()
         except Exception as exc:  # a dead loop must not leave a silent, healthy-looking node
             self.get_logger().error(f"realtime loop failed: {exc!r}")
             self.exit_code = 1
             self.stop.set()
 
-    def _realtime_loop_inner(self) -> None:
-        while not self.stop.is_set() and not self.finished:
-            deadline = self.origin + (self.k_wall + 1) * self.T_ns
-            now = time.perf_counter_ns()
-            if deadline > now:
-                time.sleep((deadline - now) * 1e-9)
-            self._on_tick()
-
     def _on_tick(self) -> None:
         """One wall-clock period: step over [S_k, S_{k+1}] (S = origin + k·T), publish state k+1."""
         if self.finished:
             return
-        T_ns = self.T_ns
-        deadline = self.origin + (self.k_wall + 1) * T_ns
+        deadline = self.origin + (self.k_wall + 1) * self.T_ns
         now = time.perf_counter_ns()
         if now < deadline:  # a timer that fired early: wait for the schedule
             return
         self.jitter.add(now - deadline)
-        self._realtime_step(deadline - T_ns, deadline)
+        for u, dt in self.hold.period(self.k, deadline - self.T_ns, deadline, self.arrivals):
+            self.plant.step(u, dt)
+        self.applied = self.hold.held
         self.k_wall += 1
-        self._publish_state()
-        self._publish_clock()
-        if self.k == self.n_steps:
-            self._finish()
+        self._stepped()
+        if self.finished:
             return
-        behind = (time.perf_counter_ns() - self.origin) // T_ns - self.k_wall
+        behind = (time.perf_counter_ns() - self.origin) // self.T_ns - self.k_wall
         if behind > 0:  # overrun of more than a period: skip those wall-clock ticks (sim time does not jump)
             self.counts["overruns"] += int(behind)
             self.k_wall += int(behind)
-
-    def _realtime_step(self, start: int, end: int) -> None:
-        """Advance over one period; the held torque changes at command arrival instants (hold:=arrival)."""
-        segments: list[tuple[int, float]] = []  # (offset ns within the period, torque from then on)
-        on_time = False
-        while self.arrivals and self.arrivals[0][0] <= end:
-            recv, stamp, u = self.arrivals.popleft()
-            k = sample_index(stamp, self.T_ns)
-            if (self.k - k) * self.T > self.p["command_timeout"]:
-                # an answer older than the watchdog's timeout (a controller catching up on a backlog, a
-                # reordered message): as good as none, so it never reaches the physics nor feeds the watchdog
-                self.counts["stale"] += 1
-                self.get_logger().warn(
-                    f"stale torque_command for sample {k} ignored at sample {self.k}", throttle_duration_sec=1.0
-                )
-                continue
-            on_time |= k == self.k
-            self.counts["late"] += k < self.k  # answers a sample whose period is already over
-            applied = self._apply(u)  # non-finite → 0 N·m, and it does not feed the watchdog
-            if math.isfinite(u):
-                self.last_valid_recv = recv
-            offset = 0 if self.p["hold"] == "tick" else min(max(recv - start, 0), self.T_ns)
-            segments.append((offset, applied))
-            if self.tracing:
-                self.trace_arrivals.append((self.k, offset, k))
-        self.counts["missed"] += not on_time
-        if self.last_valid_recv < 0 or end - self.last_valid_recv > self.p["command_timeout"] * 1e9:
-            self.counts["timeouts"] += 1
-            if self.started and self.k > 0:
-                self.get_logger().warn("command timeout: applying zero torque", throttle_duration_sec=1.0)
-            if self.tracing:
-                self.trace_timeouts.append(self.k)
-            self.held = 0.0
-            segments = []
-        calls, self.held = hold_steps(self.held, segments, self.T_ns, self.T)
-        for u, dt in calls:
-            self.plant.step(u, dt)
-        self.applied = self.held
-        self.k += 1
-        self.counts["ticks"] += 1
 
     # ------------------------------------------------------------------------------------- diagnostics
     def stats(self) -> dict[str, Any]:
@@ -530,22 +353,13 @@ class PlantNode(Node):
         status.message = "finished" if self.finished else ("running" if self.started else "waiting")
         status.values = [KeyValue(key=k, value=repr(v)) for k, v in self.stats().items()]
         msg = DiagnosticArray(status=[status])
-        msg.header.stamp = stamp_from_ns(self.k * self.T_ns)
+        msg.header.stamp = c.stamp_from_ns(self.k * self.T_ns)
         self.pub_diag.publish(msg)
 
     def _write_timing_log(self) -> None:
         """The realtime timing of the run (``timing_log``): what an offline replay needs to redo it exactly."""
-        if not self.tracing:
-            return
-        np.savez(
-            self.p["timing_log"],
-            arrivals=np.array(self.trace_arrivals, dtype=np.int64).reshape(-1, 3),
-            timeouts=np.array(self.trace_timeouts, dtype=np.int64),
-            samples=np.int64(self.k),
-            period_ns=np.int64(self.T_ns),
-            max_torque=np.float64(self.p["max_torque"]),
-            hold=np.array(self.p["hold"]),
-        )
+        if self.hold.trace:
+            self.hold.timing_log(self.k).save(self.p["timing_log"])
 
     def close(self) -> None:
         self.stop.set()
@@ -565,7 +379,7 @@ class PlantNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node(PlantNode, args)
+    return c.run_node(PlantNode, args)
 
 
 if __name__ == "__main__":
