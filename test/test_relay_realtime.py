@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from conftest import Collector, numeric_values, ros_args, stamp_ns, wait_until
 
-from ballscrew_ros.loop.impairment import LOST, DelayLine, MessageDraws, PathImpairment
+from ballscrew_ros.loop.impairment import LOST, DelayLine, DelayQueue, MessageDraws, PathImpairment
 from ballscrew_ros.loop.trajectory import Step
 from ballscrew_ros.physics.params import MECHANICS
 
@@ -32,8 +32,6 @@ STABLE_M = 50e-6  # the sweep's stability threshold on the tail error (m of trav
 
 
 def test_delay_queue_delays_by_the_links_draws() -> None:
-    from ballscrew_ros.nodes.relay import DelayQueue
-
     path = PathImpairment(delay=2e-3, jitter=0.5e-3, loss=0.2)
     q, line = DelayQueue(path, seed=4, stream=1), DelayLine(path, seed=4, stream=1)
     dues = [q.offer(k * MS, k, f"m{k}") for k in range(3000)]
@@ -48,8 +46,6 @@ def test_delay_queue_delays_by_the_links_draws() -> None:
 @pytest.mark.parametrize("reorder", ["drop", "deliver"])
 def test_delay_queue_reorders_as_the_draws_say(reorder: str) -> None:
     """3 ms of jitter at 1 kHz: messages overtake each other; an overtaken one is dropped or delivered late."""
-    from ballscrew_ros.nodes.relay import DelayQueue
-
     path = PathImpairment(delay=1e-3, jitter=3e-3)
     q, draws = DelayQueue(path, seed=2, stream=0, reorder=reorder), MessageDraws(path, seed=2, stream=0)
     n = 2000
@@ -68,8 +64,6 @@ def test_delay_queue_reorders_as_the_draws_say(reorder: str) -> None:
 
 
 def test_delay_queue_takes_a_plant_restart_for_no_reorder() -> None:
-    from ballscrew_ros.nodes.relay import DelayQueue
-
     q = DelayQueue(PathImpairment(delay=1e-3), seed=0, stream=0)
     for i, k in enumerate([0, 1, 2, 0, 1]):
         q.offer(i * MS, k, k)

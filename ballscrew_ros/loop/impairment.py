@@ -20,12 +20,14 @@ With no impairment (zero delay, jitter and loss) every state is answered and com
 [t_k, t_{k+1}): exactly the sequence of ``sim.simulate``. Draws are made per path, per sample index, in blocks of
 fixed size from ``numpy.random.default_rng([seed, path])``, so they depend only on (seed, path, k) — not on how
 or in what order they are queried. The realtime ``relay`` takes the same draws message by message
-(:class:`MessageDraws`: the n-th message of a path gets the draw of sample n) and applies them on the wall clock.
+(:class:`MessageDraws`: the n-th message of a path gets the draw of sample n) and applies them on the wall clock
+(:class:`DelayQueue`).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import heapq
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -38,6 +40,8 @@ NS = 1_000_000_000
 LOST = -1
 """Arrival time of a lost message."""
 _BLOCK = 1024  # draws per refill of a delay line; fixed, so the draws do not depend on the query pattern
+LINK_COUNTS = ("states_sent", "states_lost", "states_stale", "commands_sent", "commands_lost", "commands_stale",
+               "commands_applied", "timeouts")  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -91,15 +95,8 @@ class Impairment:
             object.__setattr__(self, "command_timeout", float(t))
 
     @classmethod
-    def symmetric(
-        cls,
-        delay: float = 0.0,
-        jitter: float = 0.0,
-        loss: float = 0.0,
-        seed: int = 0,
-        command_timeout: float | None = None,
-        paths: str = "both",
-    ) -> Impairment:
+    def symmetric(cls, delay: float = 0.0, jitter: float = 0.0, loss: float = 0.0, seed: int = 0,
+                  command_timeout: float | None = None, paths: str = "both") -> Impairment:  # fmt: skip
         """The same impairment on ``paths`` (``state``, ``command`` or ``both``); the round trip then has
         ``2·delay`` of dead time when both paths are impaired."""
         if paths not in ("state", "command", "both"):
@@ -121,15 +118,19 @@ class Impairment:
         return dataclasses.asdict(self)
 
 
-class DelayLine:
+class _Draws:
+    def __init__(self, path: PathImpairment, seed: int, stream: int) -> None:
+        self.path = path
+        self._delay_ns, self._jitter_ns = round(path.delay * NS), round(path.jitter * NS)
+        self._rng = np.random.default_rng([seed, stream])
+
+
+class DelayLine(_Draws):
     """Arrival times of the messages of one path: message k, sent at ``send_ns``, arrives at
     ``send_ns + delay + U(0, jitter)`` or is lost. Draws depend only on (seed, path, k)."""
 
     def __init__(self, path: PathImpairment, seed: int, stream: int) -> None:
-        self.path = path
-        self._delay_ns = round(path.delay * NS)
-        self._jitter_ns = round(path.jitter * NS)
-        self._rng = np.random.default_rng([seed, stream])
+        super().__init__(path, seed, stream)
         self._lost = np.zeros(0, dtype=bool)
         self._extra_ns = np.zeros(0, dtype=np.int64)
 
@@ -159,17 +160,14 @@ class DelayLine:
         return self._delay_ns + self._jitter_ns
 
 
-class MessageDraws:
+class MessageDraws(_Draws):
     """The draws of :class:`DelayLine` taken message by message, in order, in constant memory: :meth:`next`
     gives the one-way latency (ns) of message n = 0, 1, 2, … of the path, or :data:`LOST` — the same values as
     ``DelayLine(path, seed, stream).arrival_ns(n, 0)`` (same generator, same blocks), with only the current
     block kept. The per-message draw of the realtime ``relay``, which runs for as long as the graph does."""
 
     def __init__(self, path: PathImpairment, seed: int, stream: int) -> None:
-        self.path = path
-        self._delay_ns = round(path.delay * NS)
-        self._jitter_ns = round(path.jitter * NS)
-        self._rng = np.random.default_rng([seed, stream])
+        super().__init__(path, seed, stream)
         self._lost: list[bool] = []
         self._extra_ns: list[int] = []
         self._i = _BLOCK
@@ -186,6 +184,59 @@ class MessageDraws:
         self._i += 1
         self.n += 1
         return LOST if self._lost[i] else self._delay_ns + self._extra_ns[i]
+
+
+class DelayQueue:
+    """One impaired path of the realtime relay: :meth:`offer` message n of the path (the n-th offered) received
+    at ``recv_ns`` (perf_counter_ns) is lost, or due at ``recv_ns`` + its drawn latency (:class:`MessageDraws`);
+    :meth:`pop_due` returns the messages due by ``now_ns`` in due order (ties in arrival order). A message whose
+    sample index ``k`` is below that of the newest one delivered was overtaken: counted ``reordered`` and dropped
+    (``reorder='drop'``) or delivered all the same (``'deliver'``). A k = 0 after later samples is a plant
+    restart, not a reorder. Not thread-safe: the relay holds a lock around it."""
+
+    def __init__(self, path: PathImpairment, seed: int, stream: int, reorder: str = "drop") -> None:
+        if reorder not in ("drop", "deliver"):
+            raise ValueError(f"reorder must be 'drop' or 'deliver', got {reorder!r}")
+        self.draws = MessageDraws(path, seed, stream)
+        self.reorder = reorder
+        self.heap: list[tuple[int, int, int, Any]] = []  # (due ns, message number, sample k, item)
+        self.newest = -1  # sample index of the newest message delivered
+        self.counts = dict.fromkeys(("sent", "delivered", "lost", "reordered"), 0)
+
+    def offer(self, recv_ns: int, k: int, item: Any) -> int:
+        """Enqueue ``item`` (sample ``k``) received at ``recv_ns``; its due time (ns), or :data:`LOST`."""
+        self.counts["sent"] += 1
+        latency = self.draws.next()
+        if latency == LOST:
+            self.counts["lost"] += 1
+            return LOST
+        due = recv_ns + latency
+        heapq.heappush(self.heap, (due, self.draws.n, k, item))  # message numbers are unique: items never compared
+        return due
+
+    def next_due(self) -> int | None:
+        return self.heap[0][0] if self.heap else None
+
+    def pop_due(self, now_ns: int) -> list[tuple[int, Any]]:
+        """(due ns, item) of the messages to publish now, oldest due first."""
+        out = []
+        while self.heap and self.heap[0][0] <= now_ns:
+            due, _, k, item = heapq.heappop(self.heap)
+            if k == 0 and self.newest > 0:
+                self.newest = -1  # the plant restarted
+            if k < self.newest:
+                self.counts["reordered"] += 1
+                if self.reorder == "drop":
+                    continue
+            else:
+                self.newest = k
+            self.counts["delivered"] += 1
+            out.append((due, item))
+        return out
+
+    @property
+    def in_flight(self) -> int:
+        return len(self.heap)
 
 
 class Link:
@@ -215,19 +266,7 @@ class Link:
         self.applied_k = -1  # stamp of the command being held; -1: none yet
         self.applied_torque = 0.0
         self.last_arrival_ns = -1
-        self.counts = dict.fromkeys(
-            (
-                "states_sent",
-                "states_lost",
-                "states_stale",
-                "commands_sent",
-                "commands_lost",
-                "commands_stale",
-                "commands_applied",
-                "timeouts",
-            ),
-            0,
-        )
+        self.counts = dict.fromkeys(LINK_COUNTS, 0)
 
     def state_arrival_ns(self, k: int) -> int:
         return self.states.arrival_ns(k, k * self.period_ns)

@@ -34,7 +34,6 @@ stale check discard the delayed answers.
 
 from __future__ import annotations
 
-import heapq
 import math
 import threading
 import time
@@ -43,65 +42,30 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock as RclpyClock
 from rclpy.clock import ClockType
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from ballscrew_ros.loop import realtime
-from ballscrew_ros.loop.impairment import LOST, Impairment, Link, MessageDraws, PathImpairment
-from ballscrew_ros.nodes.common import (
-    JOINT,
-    QOS_CHOICES,
-    REALTIME_PARAMS,
-    LoopProcess,
-    Param,
-    Params,
-    StopFlag,
-    ns_from_stamp,
-    period_ns,
-    run_node,
-    sample_index,
-    sim_time_by_default,
-    stamp_from_ns,
-    stream_qos,
-)
+from ballscrew_ros.loop.impairment import LOST, DelayQueue, Impairment, Link
+from ballscrew_ros.nodes import common as c
+from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param
 from ballscrew_ros.wire.cdr import stamp_ns as cdr_stamp_ns
 
 PARAMS = (
-    Param(
-        "mode",
-        "lockstep",
-        "the plant's mode: lockstep (answer each sample from the seeded link, sim time) or realtime (wall-clock "
-        "delay line)",
-        choices=("lockstep", "realtime"),
-        read_only=True,
-    ),
-    Param(
-        "delay_ms", 0.0, "minimum one-way delay (ms) of each impaired path", lo=0.0, hi=60_000.0, read_only=True
-    ),
+    Param("mode", "lockstep", "the plant's mode: lockstep (answer each sample from the seeded link, sim time) or "
+          "realtime (wall-clock delay line)", choices=("lockstep", "realtime"), read_only=True),
+    Param("delay_ms", 0.0, "minimum one-way delay (ms) of each impaired path", lo=0.0, hi=60_000.0,
+          read_only=True),
     Param("jitter_ms", 0.0, "uniform extra delay in [0, jitter] (ms)", lo=0.0, hi=60_000.0, read_only=True),
     Param("loss", 0.0, "probability that a message is lost", lo=0.0, hi=1.0, hi_open=True, read_only=True),
     Param("paths", "both", "impaired direction(s)", choices=("state", "command", "both"), read_only=True),
     Param("seed", 0, "seed of the loss and jitter draws", lo=0, hi=2**31 - 1, read_only=True),
-    Param(
-        "command_timeout",
-        0.0,
-        "lockstep: plant-side watchdog of the link (s), zero torque after this silence; 0 = none (realtime: the "
-        "plant's own command_timeout applies)",
-        lo=0.0,
-        hi=60.0,
-        read_only=True,
-    ),
-    Param("rate_hz", 1000.0, "sample rate (Hz); must equal the plant's", lo=1.0, hi=100_000.0, read_only=True),
-    Param("qos", "reliable", "reliability of the 1 kHz streams", choices=QOS_CHOICES, read_only=True),
-    Param(
-        "reorder",
-        "drop",
-        "realtime: a message overtaken by a newer one of its path is dropped or delivered late (both counted)",
-        choices=("drop", "deliver"),
-        read_only=True,
-    ),
-    *REALTIME_PARAMS,
-)
+    Param("command_timeout", 0.0, "lockstep: plant-side watchdog of the link (s), zero torque after this "
+          "silence; 0 = none (realtime: the plant's own command_timeout applies)", lo=0.0, hi=60.0,
+          read_only=True),
+    Param("reorder", "drop", "realtime: a message overtaken by a newer one of its path is dropped or delivered "
+          "late (both counted)", choices=("drop", "deliver"), read_only=True),
+    *LOOP_PARAMS,
+)  # fmt: skip
 
 
 def impairment_from_params(values: dict) -> Impairment:
@@ -116,74 +80,17 @@ def impairment_from_params(values: dict) -> Impairment:
     )
 
 
-class DelayQueue:
-    """One impaired path of the realtime relay, free of ROS: :meth:`offer` message n of the path (the n-th
-    offered) received at ``recv_ns`` (perf_counter_ns) is lost, or due at ``recv_ns`` + its drawn latency
-    (:class:`MessageDraws`); :meth:`pop_due` returns the messages due by ``now_ns`` in due order (ties in
-    arrival order). A message whose sample index ``k`` is below that of the newest one delivered was overtaken:
-    counted ``reordered`` and dropped (``reorder='drop'``) or delivered all the same (``'deliver'``). A k = 0
-    after later samples is a plant restart, not a reorder. Not thread-safe: the node holds a lock around it."""
-
-    def __init__(self, path: PathImpairment, seed: int, stream: int, reorder: str = "drop") -> None:
-        if reorder not in ("drop", "deliver"):
-            raise ValueError(f"reorder must be 'drop' or 'deliver', got {reorder!r}")
-        self.draws = MessageDraws(path, seed, stream)
-        self.reorder = reorder
-        self.heap: list[tuple[int, int, int, Any]] = []  # (due ns, message number, sample k, item)
-        self.newest = -1  # sample index of the newest message delivered
-        self.counts = dict.fromkeys(("sent", "delivered", "lost", "reordered"), 0)
-
-    def offer(self, recv_ns: int, k: int, item: Any) -> int:
-        """Enqueue ``item`` (sample ``k``) received at ``recv_ns``; its due time (ns), or :data:`LOST`."""
-        self.counts["sent"] += 1
-        latency = self.draws.next()
-        if latency == LOST:
-            self.counts["lost"] += 1
-            return LOST
-        due = recv_ns + latency
-        heapq.heappush(self.heap, (due, self.draws.n, k, item))  # message numbers are unique: items never compared
-        return due
-
-    def next_due(self) -> int | None:
-        return self.heap[0][0] if self.heap else None
-
-    def pop_due(self, now_ns: int) -> list[tuple[int, Any]]:
-        """(due ns, item) of the messages to publish now, oldest due first."""
-        out = []
-        while self.heap and self.heap[0][0] <= now_ns:
-            due, _, k, item = heapq.heappop(self.heap)
-            if k == 0 and self.newest > 0:
-                self.newest = -1  # the plant restarted
-            if k < self.newest:
-                self.counts["reordered"] += 1
-                if self.reorder == "drop":
-                    continue
-            else:
-                self.newest = k
-            self.counts["delivered"] += 1
-            out.append((due, item))
-        return out
-
-    @property
-    def in_flight(self) -> int:
-        return len(self.heap)
-
-
-class RelayNode(Node):
-    def __init__(self, stop: StopFlag) -> None:
-        super().__init__("relay")
-        sim_time_by_default(self)
-        self.stop = stop
-        self.exit_code = 0
-        self.p = Params(self, PARAMS)
-        self.T_ns = period_ns(self.p["rate_hz"])
+class RelayNode(c.LoopNode):
+    def __init__(self, stop: c.StopFlag) -> None:
+        super().__init__("relay", stop, PARAMS)
+        self.T_ns = c.period_ns(self.p["rate_hz"])
         self.impairment = impairment_from_params(self.p.values)
         self.realtime = self.p["mode"] == "realtime"
         self.link = None if self.realtime else Link(self.impairment, self.T_ns)
         self.k = -1  # last plant sample handled
         self.waiting: JointState | None = None  # state forwarded to the controller, answer pending
         self.last_reply: JointState | None = None
-        qos = stream_qos(self.p["qos"])
+        qos = c.stream_qos(self.p["qos"])
         self.to_plant = self.create_publisher(JointState, "torque_command", qos)
         self.to_ctrl = self.create_publisher(JointState, "impaired/joint_states", qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
@@ -199,7 +106,7 @@ class RelayNode(Node):
         # subscribe to the plant only once the controller is connected: the plant starts when it has its
         # subscribers, and a state forwarded to no one would stall the lockstep until the plant's resend
         self._gate = self.create_timer(0.01, self._connect, clock=steady)
-        self.loop = LoopProcess(self, self.p.values)
+        self.loop = c.LoopProcess(self, self.p.values)
         self.get_logger().info(f"relay: mode={self.p['mode']} {self.impairment.as_dict()}")
 
     def _connect(self) -> None:
@@ -211,7 +118,7 @@ class RelayNode(Node):
 
     # ---------------------------------------------------------------------------------------- lockstep
     def _on_state(self, msg: JointState) -> None:
-        k = sample_index(ns_from_stamp(msg.header.stamp), self.T_ns)
+        k = c.sample_index(c.ns_from_stamp(msg.header.stamp), self.T_ns)
         if k == self.k:  # a lockstep resend: repeat what we did
             if self.waiting is not None:
                 self.to_ctrl.publish(self.waiting)
@@ -240,7 +147,7 @@ class RelayNode(Node):
     def _on_command(self, msg: JointState) -> None:
         if self.waiting is None or not msg.effort:
             return
-        k = sample_index(ns_from_stamp(msg.header.stamp), self.T_ns)
+        k = c.sample_index(c.ns_from_stamp(msg.header.stamp), self.T_ns)
         if k != self.k:
             return  # a duplicate answer to an earlier sample
         u = float(msg.effort[0])
@@ -249,8 +156,8 @@ class RelayNode(Node):
         self._reply(k)
 
     def _reply(self, k: int) -> None:
-        cmd = JointState(name=[JOINT], effort=[self.link.hold(k)])
-        cmd.header.stamp = stamp_from_ns(k * self.T_ns)
+        cmd = JointState(name=[c.JOINT], effort=[self.link.hold(k)])
+        cmd.header.stamp = c.stamp_from_ns(k * self.T_ns)
         self.last_reply = cmd
         self.to_plant.publish(cmd)
 
@@ -272,12 +179,12 @@ class RelayNode(Node):
 
     def _rt_on_state(self, data: bytes) -> None:
         recv = time.perf_counter_ns()
-        self.k = sample_index(cdr_stamp_ns(data), self.T_ns)
+        self.k = c.sample_index(cdr_stamp_ns(data), self.T_ns)
         self._rt_offer("states", recv, self.k, data)
 
     def _rt_on_command(self, data: bytes) -> None:
         recv = time.perf_counter_ns()
-        self._rt_offer("commands", recv, sample_index(cdr_stamp_ns(data), self.T_ns), data)
+        self._rt_offer("commands", recv, c.sample_index(cdr_stamp_ns(data), self.T_ns), data)
 
     def _rt_offer(self, path: str, recv: int, k: int, msg: bytes) -> None:
         """Executor side: forward an unimpaired message at once, or enqueue it (never blocks on the delay)."""
@@ -348,7 +255,7 @@ class RelayNode(Node):
         values = {**self.counts(), **self.loop.stats()}
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         msg = DiagnosticArray(status=[status])
-        msg.header.stamp = stamp_from_ns(max(self.k, 0) * self.T_ns)
+        msg.header.stamp = c.stamp_from_ns(max(self.k, 0) * self.T_ns)
         self.pub_diag.publish(msg)
 
     def close(self) -> None:
@@ -361,7 +268,7 @@ class RelayNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node(RelayNode, args)
+    return c.run_node(RelayNode, args)
 
 
 if __name__ == "__main__":
