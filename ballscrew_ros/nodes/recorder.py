@@ -29,7 +29,6 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
-import signal
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -44,7 +43,7 @@ from rclpy.utilities import remove_ros_args
 
 from ballscrew_ros.bag.writer import RUN_DESCRIPTION_KEY, BagWriter, RecordingStats
 from ballscrew_ros.loop import realtime
-from ballscrew_ros.nodes.common import LoopProcess, StopFlag, sim_time_by_default
+from ballscrew_ros.nodes.common import LoopProcess, StopFlag, run_node, sim_time_by_default
 from ballscrew_ros.wire.cdr import stamp_ns as cdr_stamp_ns
 from ballscrew_ros.wire.topics import (
     CLOCK,
@@ -356,31 +355,18 @@ class RecorderNode(Node):
             self.get_logger().warning(f"{self.stats.missing} messages published but not received")
 
 
-def _executor(kind: str, context: Any) -> Any:
-    from rclpy.executors import SingleThreadedExecutor
+def _spin(kind: str) -> Callable[[Node, StopFlag], None]:
+    """Spin on rclpy's EventsExecutor (``events``) or SingleThreadedExecutor (``single``) until stopped."""
 
-    if kind == "events":
-        from rclpy.experimental import EventsExecutor
+    def spin(node: Node, stop: StopFlag) -> None:
+        from rclpy.executors import SingleThreadedExecutor
 
-        return EventsExecutor(context=context)
-    return SingleThreadedExecutor(context=context)
+        if kind == "events":
+            from rclpy.experimental import EventsExecutor
 
-
-def main(args: list[str] | None = None) -> int:
-    """Record until SIGINT/SIGTERM (or ``--duration``), then drain, finalize and report; exit 0 if finalized."""
-    import rclpy
-
-    argv = list(sys.argv[1:] if args is None else args)
-    options = parse_args(remove_ros_args(["recorder", *argv])[1:])
-    rclpy.init(args=["recorder", *argv], signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-    stop = StopFlag()
-    previous = {
-        s: signal.signal(s, lambda signum, _frame: stop.set(signum)) for s in (signal.SIGINT, signal.SIGTERM)
-    }
-    node: RecorderNode | None = None
-    try:
-        node = RecorderNode(stop, options)
-        executor = _executor(options.executor, node.context)
+            executor = EventsExecutor(context=node.context)
+        else:
+            executor = SingleThreadedExecutor(context=node.context)
         executor.add_node(node)
         try:
             while not stop.is_set() and node.context.ok():
@@ -388,18 +374,15 @@ def main(args: list[str] | None = None) -> int:
         finally:
             executor.remove_node(node)
             executor.shutdown(timeout_sec=1.0)
-        return node.exit_code
-    except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    finally:
-        if node is not None:
-            node.close()
-            node.destroy_node()
-        for s, handler in previous.items():
-            signal.signal(s, handler)
-        if rclpy.ok():
-            rclpy.shutdown()
+
+    return spin
+
+
+def main(args: list[str] | None = None) -> int:
+    """Record until SIGINT/SIGTERM (or ``--duration``), then drain, finalize and report; exit 0 if finalized."""
+    argv = list(sys.argv[1:] if args is None else args)
+    options = parse_args(remove_ros_args(["recorder", *argv])[1:])
+    return run_node(lambda stop: RecorderNode(stop, options), argv, _spin(options.executor))
 
 
 if __name__ == "__main__":

@@ -22,28 +22,14 @@ from typing import Any
 
 from rclpy.clock import Clock as RclpyClock
 from rclpy.clock import ClockType
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
 from ballscrew_ros import __version__
 from ballscrew_ros.loop.trajectory import REFERENCES, Reference, make_reference
-from ballscrew_ros.nodes.common import (
-    JOINT,
-    LATCHED_QOS,
-    QOS_CHOICES,
-    REALTIME_PARAMS,
-    LoopProcess,
-    Param,
-    Params,
-    StopFlag,
-    period_ns,
-    run_node,
-    sample_index,
-    sim_time_by_default,
-    stream_qos,
-)
+from ballscrew_ros.nodes import common as c
+from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param, wait_for_subscribers
 from ballscrew_ros.wire.cdr import CdrError, TrajectoryWriter, stamp_ns
 
 CHUNK = 50
@@ -56,7 +42,6 @@ PARAMS = (
     Param("frequency_hz", 1.0 / (2.0 * math.pi), "sine frequency (Hz)", lo=0.0, hi=1000.0, lo_open=True),
     Param("phase", 0.0, "sine phase (rad)", lo=-1e3, hi=1e3),
     Param("start_time", 0.0, "time the step / sine starts (s)", lo=0.0, hi=1e6),
-    Param("rate_hz", 1000.0, "control rate (Hz); must equal the plant's", lo=1.0, hi=100_000.0, read_only=True),
     Param("lookahead", 1, "samples sent ahead of the latest state", lo=0, hi=1000, read_only=True),
     Param(
         "chunk",
@@ -66,16 +51,8 @@ PARAMS = (
         hi=1000,
         read_only=True,
     ),
-    Param("qos", "reliable", "reliability of the 1 kHz streams", choices=QOS_CHOICES, read_only=True),
-    Param(
-        "wait_for_subscribers",
-        0,
-        "subscribe to joint_states only when reference has this many subscribers",
-        lo=0,
-        hi=1000,
-        read_only=True,
-    ),
-    *REALTIME_PARAMS,
+    wait_for_subscribers(0, "subscribe to joint_states only when reference has this many subscribers"),
+    *LOOP_PARAMS,
 )
 
 
@@ -93,26 +70,23 @@ def build_reference(values: dict[str, Any]) -> Reference:
     )
 
 
-class ReferenceNode(Node):
-    def __init__(self, stop: StopFlag) -> None:
-        super().__init__("reference")
-        sim_time_by_default(self)
-        self.stop = stop
-        self.p = Params(self, PARAMS, on_change=self._rebuild)
+class ReferenceNode(c.LoopNode):
+    def __init__(self, stop: c.StopFlag) -> None:
+        super().__init__("reference", stop, PARAMS, on_change=self._rebuild)
         self.ref = build_reference(self.p.values)
-        self.T_ns = period_ns(self.p["rate_hz"])
+        self.T_ns = c.period_ns(self.p["rate_hz"])
         self.T = 1.0 / self.p["rate_hz"]
         self.lookahead = self.p["lookahead"]
         self.next_k: int | None = None  # first sample not yet published
         self.last_state: int | None = None  # newest joint_states sample seen
         self.writers: dict[int, TrajectoryWriter] = {}  # raw CDR by point count, re-filled in place
-        self.qos = stream_qos(self.p["qos"])
+        self.qos = c.stream_qos(self.p["qos"])
         self.pub = self.create_publisher(JointTrajectory, "reference", self.qos)
-        self.pub_desc = self.create_publisher(String, "run_description", LATCHED_QOS)
+        self.pub_desc = self.create_publisher(String, "run_description", c.LATCHED_QOS)
         self.sub_state = None
         steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
         self._gate = self.create_timer(0.01, self._subscribe_when_ready, clock=steady)
-        self.loop = LoopProcess(self, self.p.values)
+        self.loop = c.LoopProcess(self, self.p.values)
         self._describe()
         self._subscribe_when_ready()
 
@@ -139,7 +113,7 @@ class ReferenceNode(Node):
 
     def _on_state(self, data: bytes) -> None:
         try:
-            k = sample_index(stamp_ns(data), self.T_ns)
+            k = c.sample_index(stamp_ns(data), self.T_ns)
         except CdrError:
             return  # not a stamped message: nothing to follow
         last = k + self.lookahead
@@ -154,14 +128,14 @@ class ReferenceNode(Node):
         j, n = self.next_k, max(self.p["chunk"], last - self.next_k + 1)
         writer = self.writers.get(n)
         if writer is None:
-            writer = self.writers[n] = TrajectoryWriter(JOINT, n, self.T_ns)
+            writer = self.writers[n] = TrajectoryWriter(c.JOINT, n, self.T_ns)
         sample, T = self.ref.sample, self.T
         self.pub.publish(writer.write(j * self.T_ns, [tuple(sample((j + i) * T)) for i in range(n)]))
         self.next_k = j + n
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node(ReferenceNode, args)
+    return c.run_node(ReferenceNode, args)
 
 
 if __name__ == "__main__":
