@@ -1,0 +1,101 @@
+"""``bag_player`` node: republishes a bag's serialized messages at their recorded log times (``play``'s node).
+
+Each message's bytes are published unchanged, scaled in time by ``rate``, on a publisher with the QoS the bag
+says was offered (so the latched ``run_description`` is transient-local again); ``namespace`` moves the axis
+topics. The argparse shell is :mod:`ballscrew_ros.cli.play`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+import time
+from typing import Any
+
+from ballscrew_ros.bag.errors import BagError
+from ballscrew_ros.bag.load import bag_dir
+from ballscrew_ros.wire.topics import relative, resolve
+
+
+def _message_class(msgtype: str) -> Any:
+    pkg, kind, name = msgtype.split("/")
+    try:
+        return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+    except (ImportError, AttributeError):
+        raise BagError(f"message type {msgtype!r} of the bag is not importable here") from None
+
+
+def _qos(offered: list[Any]) -> Any:
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+    if offered:
+        first = offered[0]
+        if first.reliability.name == "BEST_EFFORT":
+            qos.reliability = ReliabilityPolicy.BEST_EFFORT
+        if first.durability.name == "TRANSIENT_LOCAL":
+            qos.durability = DurabilityPolicy.TRANSIENT_LOCAL
+            qos.depth = max(1, first.depth)
+    return qos
+
+
+def _selected(topic: str, wanted: list[str] | None) -> bool:
+    return wanted is None or topic in wanted or relative(topic) in wanted
+
+
+def play(args: argparse.Namespace) -> int:
+    """Play the bag as ``args`` say (bag, rate, topics, loop, namespace, wait_for_subscribers, delay); 0 when
+    done or interrupted, BagError if the bag cannot be played."""
+    import rclpy
+    from rclpy.node import Node
+    from rosbags.highlevel import AnyReader, AnyReaderError
+    from rosbags.rosbag2 import ReaderError
+
+    folder = bag_dir(args.bag)
+    rclpy.init()
+    node = Node("bag_player")
+    try:
+        try:
+            reader = AnyReader([folder])
+            reader.open()
+        except (AnyReaderError, ReaderError, OSError) as exc:
+            raise BagError(f"{folder}: cannot read bag ({exc})") from None
+        conns = [c for c in reader.connections if _selected(c.topic, args.topics)]
+        if not conns:
+            have = sorted({c.topic for c in reader.connections})
+            raise BagError(f"{folder}: none of the topics {args.topics} in the bag (it has {have})")
+        pubs = {}
+        for c in conns:
+            name = c.topic if args.namespace is None else resolve(relative(c.topic), args.namespace)
+            offered = getattr(c.ext, "offered_qos_profiles", [])
+            pubs[c.id] = node.create_publisher(_message_class(c.msgtype), name, _qos(offered))
+        deadline = time.monotonic() + args.wait_for_subscribers
+        while time.monotonic() < deadline and any(p.get_subscription_count() == 0 for p in pubs.values()):
+            time.sleep(0.01)
+        time.sleep(args.delay)  # e.g. let a just-matched reliable reader finish its handshake
+        total = 0
+        while True:
+            start_wall = time.monotonic()
+            start_log: int | None = None
+            for conn, log_time, raw in reader.messages(connections=conns):
+                if start_log is None:
+                    start_log = log_time
+                due = start_wall + (log_time - start_log) * 1e-9 / args.rate
+                delay = due - time.monotonic()
+                if delay > 0:
+                    time.sleep(delay)
+                pubs[conn.id].publish(bytes(raw))
+                total += 1
+            if not args.loop:
+                break
+        reader.close()
+        time.sleep(0.2)  # let reliable writers deliver the tail before the node goes away
+        print(f"played {total} messages from {folder}", file=sys.stderr)
+        return 0
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
