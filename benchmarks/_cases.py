@@ -6,6 +6,7 @@ Runs use :func:`ballscrew_ros.loop.sim.run` with the scenario lengths of ``sim.S
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 from pathlib import Path
@@ -70,3 +71,10 @@ def cell(fig: dict[str, Any]) -> str:
     if not fig["stable"]:
         return f"div@{fig['diverged_at_s']:.3g}s"
     return f"{fig['rms_um']:.3g}/{fig['max_um']:.3g} {fig['chatter']:.2g}"
+
+
+def save_json(path: str | None, data: dict[str, Any]) -> None:
+    """Write a benchmark's figures to ``path`` as JSON (nothing when no path was asked for)."""
+    if path:
+        with open(path, "w") as fh:
+            json.dump(data, fh, indent=1, default=str)

@@ -18,12 +18,11 @@ k of the n runs diverged.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import time
 
 import numpy as np
-from _cases import SCENARIO_NAMES, SHORT, case  # also puts the repo root on sys.path
+from _cases import SCENARIO_NAMES, SHORT, case, save_json  # also puts the repo root on sys.path
 
 from ballscrew_ros.control import ControllerConfig
 
@@ -91,9 +90,7 @@ def main(argv: list[str] | None = None) -> int:
     best = min(rows, key=lambda r: float(np.median(r["scores"])))
     print(f"best median gmean e: S={best['s_scale']:g}, O={best['out_scale']:g} "
           f"({np.median(best['scores']):.3g} µm); wall {time.perf_counter() - t0:.0f} s")  # fmt: skip
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump({"rate_hz": args.rate_hz, "offsets": offsets, "rows": rows}, fh, indent=1, default=str)
+    save_json(args.json, {"rate_hz": args.rate_hz, "offsets": offsets, "rows": rows})
     return 0
 
 

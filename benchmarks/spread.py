@@ -16,11 +16,10 @@ from __future__ import annotations
 
 import argparse
 import collections
-import json
 import time
 
 import numpy as np
-from _cases import SCENARIO_NAMES, SHORT  # also puts the repo root on sys.path
+from _cases import SCENARIO_NAMES, SHORT, save_json  # also puts the repo root on sys.path
 
 from ballscrew_ros.analysis.claims import evaluate
 from ballscrew_ros.control import ControllerConfig
@@ -96,9 +95,7 @@ def main(argv: list[str] | None = None) -> int:
         counts = collections.Counter(r["verdicts"].get(key, "n/a") for r in runs)
         print(f"  {key:24s} " + ", ".join(f"{v} {n}" for v, n in sorted(counts.items())))
     print(f"wall {time.perf_counter() - t0:.0f} s")
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump({"rate_hz": args.rate_hz, "overrides": overrides, "runs": runs}, fh, indent=1, default=str)
+    save_json(args.json, {"rate_hz": args.rate_hz, "overrides": overrides, "runs": runs})
     return 0
 
 

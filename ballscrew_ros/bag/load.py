@@ -21,7 +21,7 @@ from rosbags.rosbag2 import ReaderError
 
 from ballscrew_ros.bag.errors import BagError
 from ballscrew_ros.bag.writer import RUN_DESCRIPTION_KEY
-from ballscrew_ros.physics.params import MECHANICS
+from ballscrew_ros.physics.params import MECHANICS, travel
 from ballscrew_ros.wire.topics import CONTROLLER_STATE, JOINT_STATES, REFERENCE, RUN_DESCRIPTION, TORQUE_COMMAND
 
 CONTROLLER_STATE_FIELDS = ("s", "s_c", "u_eq", "u_switch", "torque")
@@ -60,25 +60,14 @@ class Run:
         value = self.description.get("l_p", self.description.get("mechanics", {}).get("l_p"))
         return float(value) if value is not None else MECHANICS.l_p
 
-    @property
-    def x(self) -> np.ndarray:
-        """Table travel x = l_p·θ (m)."""
-        return self.l_p * self.theta
-
-    @property
-    def x_r(self) -> np.ndarray:
-        """Reference travel x_r = l_p·θ_r (m)."""
-        return self.l_p * self.theta_r
+    x = travel("theta")
+    x_r = travel("theta_r")
+    error_m = travel("error")
 
     @property
     def error(self) -> np.ndarray:
         """Tracking error e = θ − θ_r (rad), the controllers' error."""
         return self.theta - self.theta_r
-
-    @property
-    def error_m(self) -> np.ndarray:
-        """Tracking error in table travel, l_p·(θ − θ_r) (m)."""
-        return self.l_p * self.error
 
     @property
     def torque(self) -> np.ndarray:

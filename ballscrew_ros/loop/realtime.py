@@ -125,12 +125,7 @@ class Applied:
     warning: str = ""
 
     def as_dict(self) -> dict[str, Any]:
-        return {
-            "scheduling": self.scheduling,
-            "priority": self.priority,
-            "cpus": self.cpus,
-            "memory_locked": self.memory_locked,
-        }
+        return {k: getattr(self, k) for k in ("scheduling", "priority", "cpus", "memory_locked")}
 
 
 def thread_ids() -> list[int]:

@@ -14,12 +14,12 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ballscrew_ros.control import Controller, ControllerConfig, make_controller
+from ballscrew_ros.control import CONTROLLERS, Controller, ControllerConfig, make_controller
 from ballscrew_ros.loop.trajectory import Reference
 from ballscrew_ros.physics import lugre
 from ballscrew_ros.physics.axis import BallScrewPlant
 from ballscrew_ros.physics.encoder import quantize
-from ballscrew_ros.physics.params import NOMINAL, TRUE, FrictionParams
+from ballscrew_ros.physics.params import NOMINAL, TRUE, FrictionParams, travel
 
 
 class SimulationDiverged(RuntimeError):
@@ -56,13 +56,8 @@ class SimResult:
     z: np.ndarray = field(default_factory=lambda: np.empty(0))
     theta_measured: np.ndarray = field(default_factory=lambda: np.empty(0))
 
-    @property
-    def error_travel(self) -> np.ndarray:
-        return self.l_p * self.error
-
-    @property
-    def x_reference(self) -> np.ndarray:
-        return self.l_p * self.reference
+    error_travel = travel("error")
+    x_reference = travel("reference")
 
     def save(self, path: str) -> None:
         """Write all arrays and the run description (JSON string) to an ``.npz`` file."""
@@ -108,6 +103,7 @@ def simulate(
     reference: Reference,
     duration: float,
     rate_hz: float = 1000.0,
+    *,
     plant: BallScrewPlant | None = None,
     start_on_reference: bool = False,
     encoder_resolution: float | None = None,
@@ -190,14 +186,8 @@ def simulate(
     )
 
 
-def run(
-    name: str,
-    reference: Reference,
-    duration: float,
-    rate_hz: float = 1000.0,
-    config: ControllerConfig | None = None,
-    **kwargs: Any,
-) -> SimResult:
+def run(name: str, reference: Reference, duration: float, rate_hz: float = 1000.0,
+        config: ControllerConfig | None = None, **kwargs: Any) -> SimResult:  # fmt: skip
     """Build controller ``name`` (§6 gains or ``config``) at dt = 1/rate_hz and :func:`simulate` it."""
     base = ControllerConfig.for_controller(name) if config is None else config
     return simulate(make_controller(name, base.replace(dt=1.0 / rate_hz)), reference, duration, rate_hz, **kwargs)
@@ -222,7 +212,7 @@ def scenario_figures(result: SimResult) -> dict[str, Any]:
 
 
 def run_scenarios(
-    controllers: tuple[str, ...] = ("smc", "csmc", "fsmc"),
+    controllers: tuple[str, ...] = tuple(CONTROLLERS),
     rate_hz: float = 1000.0,
     durations: dict[str, float] | None = None,
     time_scale: float = 1.0,

@@ -96,3 +96,8 @@ def get_preset(name: str) -> FrictionParams:
         return PRESETS[name]
     except KeyError:
         raise ValueError(f"unknown friction preset {name!r}; choose one of {sorted(PRESETS)}") from None
+
+
+def travel(angle: str) -> property:
+    """A run's property in table travel, l_p·``angle`` (m; x = l_p·θ, eq (5)), for a class with ``l_p``."""
+    return property(lambda self: self.l_p * getattr(self, angle), doc=f"l_p·{angle} (m of table travel)")

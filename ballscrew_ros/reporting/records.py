@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from ballscrew_ros.analysis.claims import LAWS
 from ballscrew_ros.analysis.metrics import UM
 from ballscrew_ros.loop.trajectory import SCENARIOS
 
@@ -25,7 +26,7 @@ __all__ = [
     "run_order",
 ]
 
-CONTROLLERS = ("smc", "csmc", "fsmc")
+CONTROLLERS = LAWS
 FiguresTable = dict[str, dict[str, dict[str, Any]]]
 """``table[controller][scenario]`` = figures of merit."""
 SIM_ARRAYS = {"t": "t", "error_m": "error_travel", "torque": "torque", "x": "x", "x_r": "x_reference",

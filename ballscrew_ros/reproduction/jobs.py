@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from ballscrew_ros.control import CONTROLLERS as LAWS
+from ballscrew_ros.analysis.claims import LAWS
 from ballscrew_ros.loop.sim import SCENARIO_DURATIONS
 from ballscrew_ros.loop.trajectory import SCENARIOS
 

@@ -141,12 +141,7 @@ class CirclePath:
 
     def describe(self) -> dict[str, Any]:
         return {
-            "radius": self.radius,
-            "frequency_hz": self.frequency_hz,
-            "direction": self.direction,
-            "controller": self.controller,
-            "rate_hz": self.rate_hz,
-            "settle": self.settle,
+            k: getattr(self, k) for k in ("radius", "frequency_hz", "direction", "controller", "rate_hz", "settle")
         }
 
     def save(self, path: str | Path) -> None:
