@@ -12,7 +12,6 @@
     max_torque: 100.0         # N·m, saturation of the applied torque
     encoder_resolution: 0.0   # rad per count; 0 = ideal
     duration: 0.0             # simulated s; 0 = run until stopped
-    wait_for_subscribers: 2   # start when controller + reference listen on joint_states
     hold: arrival             # realtime: apply a command when it arrives | from the next tick
     scheduler: thread         # realtime ticks from a sleeping thread | an EventsExecutor timer
     qos: reliable             # reliable | best_effort for the 1 kHz streams

@@ -9,7 +9,6 @@
     rate_hz: 1000.0
     lookahead: 1              # setpoints sent ahead of the latest state
     qos: reliable
-    wait_for_subscribers: 1   # listen on joint_states once reference has this many subscribers (controller)
     use_sim_time: true        # the plant's /clock (the default of every node but the plant)
     thread_priority: 50       # SCHED_FIFO priority of every thread (1-99); 0 = normal. Needs CAP_SYS_NICE or rtprio
     lock_memory: false        # mlockall; cpu_affinity: [0, 1] pins the process (default: any CPU)

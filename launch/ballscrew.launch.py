@@ -15,6 +15,7 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
 
+from ballscrew_ros.graph.spec import GraphSpec, NodeSpec
 from launch import LaunchDescription
 
 
@@ -37,6 +38,9 @@ def generate_launch_description() -> LaunchDescription:
         "lock_memory": ParameterValue(LaunchConfiguration("lock_memory"), value_type=bool),
     }
     ns = LaunchConfiguration("namespace")
+    # the start gates (how many listeners each stream waits for) follow from the graph, as in bringup
+    graph = GraphSpec((NodeSpec("plant"), NodeSpec("controller"), NodeSpec("reference")))
+    gates = {n.executable: dict(n.params) for n in graph.gated()}
 
     def node(exe: str, overrides: dict) -> Node:
         return Node(
@@ -45,7 +49,7 @@ def generate_launch_description() -> LaunchDescription:
             name=exe,
             namespace=ns,
             output="screen",
-            parameters=[os.path.join(config, f"{exe}.yaml"), {**realtime, **overrides}],
+            parameters=[os.path.join(config, f"{exe}.yaml"), {**realtime, **gates[exe], **overrides}],
         )
 
     return LaunchDescription(
