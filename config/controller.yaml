@@ -19,8 +19,6 @@
     z_hat0: 0.0               # initial friction-estimate state ẑ (rad); steady z of θ̇_r(0) to start on a sine
     state_depth: 1            # joint_states queue: 1 = answer the newest state, skip a backlog (never answer late)
     max_gap: 0.1              # s: a state-stamp jump forward beyond this (or any jump back) resets the law
-    wait_for_subscribers: 1   # listen on joint_states once torque_command has this many subscribers (plant)
-    wait_for_diag_subscribers: 0  # ... and controller_state this many (recorder, tests)
     use_sim_time: true        # the plant's /clock (the default of every node but the plant)
     thread_priority: 50       # SCHED_FIFO priority of every thread (1-99); 0 = normal. Needs CAP_SYS_NICE or rtprio
     lock_memory: false        # mlockall; cpu_affinity: [0, 1] pins the process (default: any CPU)

@@ -94,3 +94,22 @@ def test_bringup_records_its_own_run_from_the_first_sample(start_node, tmp_path:
     assert f"max |e| {worst_um:.3f} µm" in log, (worst_um, log)
     offline = sim.run("smc", SCENARIOS["step_1mm"], 1.0)
     np.testing.assert_array_equal(run.x[:1000], offline.x)
+
+
+@pytest.mark.ros
+def test_a_recorder_beside_bringup_leaves_its_summary_unchanged(start_node, tmp_path: Path) -> None:
+    """An extra subscriber (a recorder started by hand) never opens a start gate in place of bringup's monitor:
+    the gates name the graph's own subscribers, so the summary sees every sample from k = 0."""
+    from conftest import wait_until
+
+    from ballscrew_ros.bag import load
+
+    beside = start_node("recorder", "-o", str(tmp_path / "beside"), "--thread-priority", "0")
+    assert wait_until(lambda: "recording" in beside.log(), 60), beside.log()
+    proc = start_node("bringup", "--duration", "1")  # realtime, as a user runs it
+    assert proc.wait(120) == 0, proc.log()
+    log = proc.log()
+    assert "(1001 samples)" in log and "max |e| 1000.000 µm" in log, log
+    assert beside.stop() == 0, beside.log()
+    run = load(tmp_path / "beside")
+    assert np.nanmax(np.abs(run.error_m)) * 1e6 == pytest.approx(1000.0)

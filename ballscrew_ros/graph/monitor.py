@@ -7,6 +7,7 @@ import argparse
 import threading
 from typing import Any
 
+from ballscrew_ros.graph.spec import MONITOR
 from ballscrew_ros.physics.params import MECHANICS
 
 
@@ -27,7 +28,7 @@ class Monitor:
         self._ns = ns_from_stamp
         self.context = rclpy.Context()
         rclpy.init(context=self.context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-        self.node = rclpy.create_node("bringup_monitor", context=self.context)
+        self.node = rclpy.create_node(MONITOR, context=self.context)
         self.refs: dict[int, float] = {}  # setpoints waiting for their state, by stamp
         self.states: dict[int, float] = {}  # states waiting for their setpoint
         self.errors: list[tuple[int, float]] = []  # (stamp, θ − θ_r) per sample (rad)

@@ -29,12 +29,18 @@ LISTENS: Mapping[str, tuple[str, ...]] = {
 }
 """The topics of its own axis each executable subscribes to (``monitor``: bringup's in-process tracker)."""
 
-GATES: Mapping[str, Mapping[str, str]] = {
-    "plant": {"wait_for_subscribers": "joint_states"},
-    "controller": {"wait_for_subscribers": "torque_command", "wait_for_diag_subscribers": "controller_state"},
-    "reference": {"wait_for_subscribers": "reference"},
-}
-"""Per executable, each start-gate parameter and the topic it publishes whose listeners it counts."""
+GATES: Mapping[str, Mapping[str, tuple[str, str]]] = {
+    "plant": {"wait_for_subscribers": ("joint_states", "wait_for_nodes")},
+    "controller": {"wait_for_subscribers": ("torque_command", "wait_for_nodes"),
+                   "wait_for_diag_subscribers": ("controller_state", "wait_for_diag_nodes")},
+    "reference": {"wait_for_subscribers": ("reference", "wait_for_nodes")},
+}  # fmt: skip
+"""Per executable, each start-gate parameter (how many subscribers), the topic it publishes whose subscribers
+it counts, and the parameter naming the nodes among them that must be there (a subscriber from outside the graph,
+``ros2 topic echo`` or a second recorder, then never opens the gate in their place)."""
+
+MONITOR = "bringup_monitor"
+"""The node name of the in-process monitor of a :class:`GraphSpec`'s ``monitored`` namespaces."""
 
 
 def check_namespace(ns: str) -> str:
@@ -99,12 +105,17 @@ class NodeSpec:
         """The whole command line of the process."""
         return [sys.executable, "-m", "ballscrew_ros", *self.command()]
 
-    def listens(self) -> list[tuple[str, str]]:
-        """``(namespace, topic)`` of every subscription this node makes to the graph's streams."""
+    @property
+    def node_name(self) -> str:
+        """The fully qualified ROS name of the node (``/x/plant``)."""
+        return f"/{self.namespace}/{self.executable}" if self.namespace else f"/{self.executable}"
+
+    def listens(self) -> list[tuple[str, str, str]]:
+        """``(namespace, topic, node name)`` of every subscription this node makes to the graph's streams."""
         spaces = self.axes if self.executable == "recorder" and self.axes else (self.namespace,)
-        out = [(ns, t) for ns in spaces for t in LISTENS.get(self.executable, ())]
+        out = [(ns, t, self.node_name) for ns in spaces for t in LISTENS.get(self.executable, ())]
         if self.gate:
-            out += [(ns, "joint_states") for ns in spaces]
+            out += [(ns, "joint_states", self.node_name) for ns in spaces]
         return out
 
 
@@ -122,18 +133,26 @@ class GraphSpec:
         if len(set(labels)) != len(labels):
             raise ValueError(f"node names of a graph must be distinct, got {labels}")
 
-    def subscriptions(self) -> list[tuple[str, str]]:
-        """Every ``(namespace, topic)`` subscription of the graph, one entry per subscriber."""
+    def subscriptions(self) -> list[tuple[str, str, str]]:
+        """Every ``(namespace, topic, node name)`` subscription of the graph, one entry per subscription (a
+        caller's ``listeners`` have no name: they are counted only)."""
         out = [s for n in self.nodes for s in n.listens()]
-        out += [(ns, t) for ns in self.monitored for t in LISTENS["monitor"]]
-        return out + list(self.listeners)
+        out += [(ns, t, f"/{MONITOR}") for ns in self.monitored for t in LISTENS["monitor"]]
+        return out + [(ns, t, "") for ns, t in self.listeners]
 
     def gated(self) -> tuple[NodeSpec, ...]:
-        """The nodes with their start-gate parameters set to the number of listeners of each gated stream."""
+        """The nodes with their start gates set: per gated stream, the number of its subscriptions and the
+        names of the graph's nodes that make them."""
         subs = self.subscriptions()
         out = []
         for n in self.nodes:
-            gates = {p: subs.count((n.namespace, topic)) for p, topic in GATES.get(n.executable, {}).items()}
+            gates: dict[str, Any] = {}
+            for count, (topic, names) in GATES.get(n.executable, {}).items():
+                mine = [name for ns, t, name in subs if (ns, t) == (n.namespace, topic)]
+                gates[count] = len(mine)
+                named = ",".join(dict.fromkeys(name for name in mine if name))
+                if named:
+                    gates[names] = named
             out.append(replace(n, params={**n.params, **gates}))
         return tuple(out)
 

@@ -163,6 +163,19 @@ def sim_time_by_default(node: Node) -> None:
 # --------------------------------------------------------------------------------------- spin and main
 
 
+def listened_by(node: Node, publisher: Any, count: int, names: str = "") -> bool:
+    """A start gate: ``publisher`` has ``count`` matched subscribers, and every node of the comma-separated
+    ``names`` (fully qualified, ``/ns/name``) subscribes to its topic."""
+    if publisher.get_subscription_count() < count:
+        return False
+    wanted = [n.strip() for n in names.split(",") if n.strip()]
+    if not wanted:
+        return True
+    infos = node.get_subscriptions_info_by_topic(publisher.topic_name)
+    present = {f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos}
+    return all(n in present for n in wanted)
+
+
 class Listened:
     """Whether ``publisher`` has matched subscribers (:attr:`value`), re-checked at 20 Hz on the steady clock: a
     1 kHz stream nobody reads is not serialized. :meth:`refresh` checks at once (at a start gate)."""

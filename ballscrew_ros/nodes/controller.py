@@ -46,7 +46,7 @@ from ballscrew_ros.control.config import overrides_from
 from ballscrew_ros.loop.pairing import Pair, SamplePairing
 from ballscrew_ros.loop.trajectory import ReferenceSample
 from ballscrew_ros.nodes import common as c
-from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param, config_params, wait_for_subscribers
+from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param, config_params, wait_for_nodes, wait_for_subscribers
 from ballscrew_ros.wire.cdr import CdrError, JointStateWriter, read_joint_state, read_trajectory
 
 PARAMS = (
@@ -61,6 +61,8 @@ PARAMS = (
     wait_for_subscribers(0, "subscribe to joint_states only when torque_command has this many subscribers"),
     Param("wait_for_diag_subscribers", 0, "... and controller_state has this many", lo=0, hi=1000,
           read_only=True),
+    wait_for_nodes(topic="torque_command"),
+    wait_for_nodes("wait_for_diag_nodes", "controller_state"),
     *LOOP_PARAMS,
 )  # fmt: skip
 
@@ -118,9 +120,10 @@ class ControllerNode(c.LoopNode):
     def _subscribe_when_ready(self) -> None:
         if self.sub_state is not None:
             return
-        if (
-            self.pub_cmd.get_subscription_count() < self.p["wait_for_subscribers"]
-            or self.pub_diag.get_subscription_count() < self.p["wait_for_diag_subscribers"]
+        p = self.p
+        if not (
+            c.listened_by(self, self.pub_cmd, p["wait_for_subscribers"], p["wait_for_nodes"])
+            and c.listened_by(self, self.pub_diag, p["wait_for_diag_subscribers"], p["wait_for_diag_nodes"])
         ):
             return
         self._gate.cancel()

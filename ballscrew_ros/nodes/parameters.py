@@ -189,6 +189,14 @@ def wait_for_subscribers(default: int, description: str) -> Param:
     return Param("wait_for_subscribers", default, description, lo=0, hi=1000, read_only=True)
 
 
+def wait_for_nodes(name: str = "wait_for_nodes", topic: str = "the gated stream") -> Param:
+    """The named half of a start gate: the fully qualified nodes (comma-separated) that must subscribe to
+    ``topic`` before the gate opens, so a subscriber from outside the graph never opens it for them."""
+    return Param(
+        name, "", f"comma-separated nodes (/ns/name) that must subscribe to {topic} first", read_only=True
+    )
+
+
 def config_params() -> tuple[Param, ...]:
     """The controller's parameters for the ControllerConfig fields set from outside (field metadata)."""
     return tuple(

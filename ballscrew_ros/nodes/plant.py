@@ -46,7 +46,7 @@ from ballscrew_ros import __version__
 from ballscrew_ros.loop import realtime
 from ballscrew_ros.loop.hold import CommandHold
 from ballscrew_ros.nodes import common as c
-from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param, wait_for_subscribers
+from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param, wait_for_nodes, wait_for_subscribers
 from ballscrew_ros.physics.axis import BallScrewPlant
 from ballscrew_ros.physics.encoder import quantize
 from ballscrew_ros.physics.params import MECHANICS, PRESETS, get_preset
@@ -67,6 +67,7 @@ PARAMS = (
     Param("duration", 0.0, "stop after this much simulated time (s); 0 = run until stopped", lo=0.0, hi=1e6,
           read_only=True),
     wait_for_subscribers(2, "start only when joint_states has this many subscribers (controller, reference, ...)"),
+    wait_for_nodes(topic="joint_states"),
     Param("hold", "arrival", "realtime: apply a command when it arrives, or from the next tick",
           choices=("arrival", "tick")),
     Param("scheduler", "thread", "realtime: tick from a dedicated sleeping thread or from an executor timer "
@@ -198,7 +199,7 @@ class PlantNode(c.LoopNode):
     def _try_start(self) -> None:
         """Start once joint_states has its subscribers and (unless none are awaited) a torque_command publisher."""
         waited = self.p["wait_for_subscribers"]
-        if self.started or self.pub_state.get_subscription_count() < waited:
+        if self.started or not c.listened_by(self, self.pub_state, waited, self.p["wait_for_nodes"]):
             return
         if waited and self.sub_cmd.get_publisher_count() < 1:
             return

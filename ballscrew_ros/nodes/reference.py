@@ -29,7 +29,7 @@ from trajectory_msgs.msg import JointTrajectory
 from ballscrew_ros import __version__
 from ballscrew_ros.loop.trajectory import REFERENCES, Reference, make_reference
 from ballscrew_ros.nodes import common as c
-from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param, wait_for_subscribers
+from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param, wait_for_nodes, wait_for_subscribers
 from ballscrew_ros.wire.cdr import CdrError, TrajectoryWriter, stamp_ns
 
 CHUNK = 50
@@ -52,6 +52,7 @@ PARAMS = (
         read_only=True,
     ),
     wait_for_subscribers(0, "subscribe to joint_states only when reference has this many subscribers"),
+    wait_for_nodes(topic="reference"),
     *LOOP_PARAMS,
 )
 
@@ -91,7 +92,9 @@ class ReferenceNode(c.LoopNode):
         self._subscribe_when_ready()
 
     def _subscribe_when_ready(self) -> None:
-        if self.sub_state is None and self.pub.get_subscription_count() >= self.p["wait_for_subscribers"]:
+        if self.sub_state is None and c.listened_by(
+            self, self.pub, self.p["wait_for_subscribers"], self.p["wait_for_nodes"]
+        ):
             self._gate.cancel()
             self.sub_state = self.create_subscription(
                 JointState, "joint_states", self._on_state, self.qos, raw=True
