@@ -10,28 +10,31 @@ from __future__ import annotations
 import importlib
 import sys
 
-# name -> (module, one-line help). Add a command here and, if it is a ROS executable, in setup.py EXECUTABLES.
+# One row a command: name, package (cli | nodes: ballscrew_ros.<package>.<name>), one-line help. Add a command
+# here and, if it is a ROS executable, in setup.py EXECUTABLES.
+_TABLE = """
+simulate   cli   one offline closed-loop run (smc/csmc/fsmc, step/sine), figures
+compare    cli   the chapter's 3 controllers x 4 scenarios table and §6 verdicts
+demo       cli   open-loop plant demo: stick, presliding, break-away, Stribeck curve
+plant      nodes ROS node: the simulated axis on joint_states (realtime or lockstep)
+controller nodes ROS node: SMC / CSMC / FSMC on joint_states + reference
+reference  nodes ROS node: step / sine setpoints on reference
+bringup    cli   start plant, controller, reference as processes; print a summary
+recorder   nodes ROS node: record every topic of the graph to a rosbag2 MCAP bag
+relay      nodes ROS node: seeded delay/jitter/loss between plant and controller
+sweep      cli   delay x loss x controller (x friction mismatch) grid, tabulated
+bag        cli   bag recover DIR (rebuild a killed recording), bag info DIR
+play       cli   republish a bag with its original timing (--rate, --topics, --loop)
+analyze    cli   metrics of recorded bags, one row per bag (--json, --csv)
+plot       cli   error (um) and control input (N·m) per controller, Figs 11-14 layout
+report     cli   reproduction report: §6 claims, Figs 11-14, metrics, §7 DBB
+dbb        cli   ISO 230-4 circular test (DBB) of two-axis bags/npz or --simulate
+"""
 COMMANDS: dict[str, tuple[str, str]] = {
-    "simulate": ("ballscrew_ros.cli.simulate", "one offline closed-loop run (smc/csmc/fsmc, step/sine), figures"),
-    "compare": ("ballscrew_ros.cli.compare", "the chapter's 3 controllers x 4 scenarios table and §6 verdicts"),
-    "demo": ("ballscrew_ros.cli.demo", "open-loop plant demo: stick, presliding, break-away, Stribeck curve"),
-    "plant": ("ballscrew_ros.nodes.plant", "ROS node: the simulated axis on joint_states (realtime or lockstep)"),
-    "controller": ("ballscrew_ros.nodes.controller", "ROS node: SMC / CSMC / FSMC on joint_states + reference"),
-    "reference": ("ballscrew_ros.nodes.reference", "ROS node: step / sine setpoints on reference"),
-    "bringup": ("ballscrew_ros.cli.bringup", "start plant, controller, reference as processes; print a summary"),
-    "recorder": (
-        "ballscrew_ros.nodes.recorder",
-        "ROS node: record every topic of the graph to a rosbag2 MCAP bag",
-    ),
-    "relay": ("ballscrew_ros.nodes.relay", "ROS node: seeded delay/jitter/loss between plant and controller"),
-    "sweep": ("ballscrew_ros.cli.sweep", "delay x loss x controller (x friction mismatch) grid, tabulated"),
-    "bag": ("ballscrew_ros.cli.bag", "bag recover DIR (rebuild a killed recording), bag info DIR"),
-    "play": ("ballscrew_ros.cli.play", "republish a bag with its original timing (--rate, --topics, --loop)"),
-    "analyze": ("ballscrew_ros.cli.analyze", "metrics of recorded bags, one row per bag (--json, --csv)"),
-    "plot": ("ballscrew_ros.cli.plot", "error (um) and control input (N·m) per controller, Figs 11-14 layout"),
-    "report": ("ballscrew_ros.cli.report", "reproduction report: §6 claims, Figs 11-14, metrics, §7 DBB"),
-    "dbb": ("ballscrew_ros.cli.dbb", "ISO 230-4 circular test (DBB) of two-axis bags/npz or --simulate"),
+    name: (f"ballscrew_ros.{package}.{name}", help_.strip())
+    for name, package, help_ in (line.split(maxsplit=2) for line in _TABLE.strip().splitlines())
 }
+"""name -> (module, one-line help)."""
 
 
 def _usage() -> str:
