@@ -36,6 +36,18 @@ def require_samples(bag: Path, k: np.ndarray, n: int) -> None:
         raise BagError(f"{bag}: {missing(k, n)}")
 
 
+def require_commands(bag: Path, namespaces: Sequence[str | None], n: int) -> None:
+    """BagError unless the bag holds the controller's answer to every state k < n of each axis: a recorder that
+    fell behind can lose commands while the states are all there (the applied torque then stands in for them)."""
+    from ballscrew_ros.bag import load
+
+    for ns in namespaces:
+        run = load(bag, namespace=ns)
+        k = np.rint(run.t * 1000.0)[np.isfinite(run.u)]
+        if not np.array_equal(k[k < n], np.arange(n)):
+            raise BagError(f"{bag}: commands {missing(k[k < n], n)}")
+
+
 def offline_run(controller: str, scenario: str, duration: float, rate_hz: float) -> sim.SimResult:
     """The offline loop of one §6 run (sines start on the reference, the step from rest)."""
     ref = SCENARIOS[scenario]

@@ -80,6 +80,7 @@ def ros(job: Job) -> list[rp.RunRecord]:
         until = (n - 0.5) / 1000.0  # the samples k < n of an offline run
         rec = rp.record_from_bag(load(axis.bag), f"ROS graph 1 kHz {mode}", s, until)
         checks.require_samples(axis.bag, np.rint(rec.t * 1000.0), n)
+        checks.require_commands(axis.bag, [None], n)
         return envelope(replace(rec, checks=checks.cross_check(rec, job.controller, s, axis.duration)))
 
     out, reruns = checks.with_retry(
@@ -146,6 +147,7 @@ def circle_ros(
         run = replace(run, radius=off.radius, frequency_hz=off.frequency_hz)
         k = np.rint(run.t * 1000.0).astype(int)
         checks.require_samples(bag, k, off.t.size + 1)
+        checks.require_commands(bag, [a.ns for a in axes[c]], off.t.size)
         ok = k < off.t.size
         return run, {
             "controller": job.controller, "circle": axes[c][0].ns.split("/")[0], "frequency_hz": c[0],
