@@ -15,12 +15,12 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))  # run from a plain checkout without installing the package
 
+from ballscrew_ros.analysis.metrics import scenario_figures  # noqa: E402
 from ballscrew_ros.control import ControllerConfig  # noqa: E402
 from ballscrew_ros.loop.sim import (  # noqa: E402
     SCENARIO_DURATIONS,
     SimulationDiverged,
     run,
-    scenario_figures,
     starts_on_reference,
 )
 from ballscrew_ros.loop.trajectory import SCENARIOS  # noqa: E402

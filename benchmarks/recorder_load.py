@@ -82,8 +82,8 @@ def main() -> int:
     ap.add_argument("--clock", action="store_true", help="also publish /clock (5 topics)")
     ap.add_argument("--no-compress", action="store_true")
     args = ap.parse_args()
+    from ballscrew_ros.analysis.bag_figures import run_figures
     from ballscrew_ros.bag import iter_messages, load
-    from ballscrew_ros.bag.figures import run_figures
     from ballscrew_ros.bag.writer import cdr_stamp_ns
 
     domain = str(random.randint(201, 230))  # outside test/conftest.py's locked 1..200

@@ -22,9 +22,10 @@ import numpy as np
 from _cases import SCENARIO_NAMES, SHORT, save_json  # also puts the repo root on sys.path
 
 from ballscrew_ros.analysis.claims import evaluate
+from ballscrew_ros.analysis.metrics import scenario_figures
 from ballscrew_ros.control import ControllerConfig
 from ballscrew_ros.control.config import FRICTION_ESTIMATES, READINGS
-from ballscrew_ros.loop.sim import SCENARIO_DURATIONS, SimulationDiverged, run, scenario_figures
+from ballscrew_ros.loop.sim import SCENARIO_DURATIONS, SimulationDiverged, run
 from ballscrew_ros.loop.trajectory import SCENARIOS
 
 LAWS = ("smc", "csmc", "fsmc")

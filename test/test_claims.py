@@ -3,7 +3,7 @@
 import pytest
 
 from ballscrew_ros.analysis.claims import evaluate
-from ballscrew_ros.loop.sim import run_scenarios
+from ballscrew_ros.studies.scenarios import run_scenarios
 
 
 @pytest.fixture(scope="module")

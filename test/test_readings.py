@@ -5,9 +5,10 @@ Each is checked unperturbed and with θ(0) moved by 2e-12 rad, because the chatt
 
 import pytest
 
+from ballscrew_ros.analysis.metrics import scenario_figures
 from ballscrew_ros.control import ControllerConfig
 from ballscrew_ros.control.friction import bound_torque
-from ballscrew_ros.loop.sim import run, scenario_figures
+from ballscrew_ros.loop.sim import run
 from ballscrew_ros.loop.trajectory import SCENARIOS
 from ballscrew_ros.physics import BOUND
 

@@ -181,7 +181,7 @@ def test_real_lockstep_graph_is_recorded_whole(start_node, ros_node, tmp_path: P
     the offline simulation (which the lockstep graph reproduces bit for bit, test_nodes_lockstep)."""
     from conftest import ros_args
 
-    from ballscrew_ros.bag.figures import run_figures
+    from ballscrew_ros.analysis.bag_figures import run_figures
     from ballscrew_ros.loop import sim
     from ballscrew_ros.loop.trajectory import Step
 

@@ -1,5 +1,5 @@
-"""Run records: a bag's record carries the figures ``bag.figures.run_figures`` computes (one place), ``until``
-cuts the samples, the figures table refuses two runs of one controller and scenario."""
+"""Run records: a bag's record carries the figures ``analysis.bag_figures.run_figures`` computes (one place),
+``until`` cuts the samples, the figures table refuses two runs of one controller and scenario."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
+from ballscrew_ros.analysis.bag_figures import run_figures, usable_rows
 from ballscrew_ros.bag import BagError, load
-from ballscrew_ros.bag.figures import run_figures, usable_rows
 from ballscrew_ros.loop import sim
 from ballscrew_ros.loop.trajectory import SCENARIOS
 from ballscrew_ros.reporting import records

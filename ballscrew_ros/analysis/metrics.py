@@ -144,3 +144,15 @@ def summarize(
     if v_ref is not None:
         out.update(reversal_figures(t, e, v_ref))
     return out
+
+
+def scenario_figures(result: Any) -> dict[str, Any]:
+    """:func:`summarize` of an offline run (a :class:`~ballscrew_ros.loop.sim.SimResult`), plus the amplitude
+    ratio for a sine reference."""
+    figs = summarize(result.t, result.error_travel, result.torque, result.reference_omega)
+    desc = result.reference_description
+    if desc.get("type") == "sine":
+        figs["amplitude_ratio"] = amplitude_ratio(
+            result.t, result.x, result.x_reference, float(desc["frequency_hz"])
+        )
+    return figs

@@ -29,7 +29,7 @@ COLUMNS = (
 
 def analyze(paths: list[str], namespace: str | None = None) -> list[dict[str, Any]]:
     """One row per bag: ``bag``, ``controller``, ``scenario`` and the figures. Raises BagError on a bad bag."""
-    from ballscrew_ros.bag.figures import run_figures, scenario_name
+    from ballscrew_ros.analysis.bag_figures import run_figures, scenario_name
     from ballscrew_ros.bag.load import load
 
     rows = []

@@ -22,7 +22,8 @@ COLUMNS = (
 
 def main(argv: list[str] | None = None) -> int:
     from ballscrew_ros.analysis.claims import evaluate
-    from ballscrew_ros.loop.sim import SimulationDiverged, run_scenarios
+    from ballscrew_ros.loop.sim import SimulationDiverged
+    from ballscrew_ros.studies.scenarios import run_scenarios
 
     p = argparse.ArgumentParser(prog="python -m ballscrew_ros compare", description=__doc__)
     p.add_argument("--time-scale", type=float, default=1.0, help="shorten every run by this factor")

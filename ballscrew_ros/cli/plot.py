@@ -21,8 +21,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--title", default=None, help="figure title (default: the scenarios)")
     parser.add_argument("--namespace", default=None, help="the axis to plot when a bag holds several")
     args = parser.parse_args(argv)
+    from ballscrew_ros.analysis.bag_figures import scenario_name
     from ballscrew_ros.analysis.plots import plot_runs
-    from ballscrew_ros.bag.figures import scenario_name
     from ballscrew_ros.bag.load import load
 
     try:

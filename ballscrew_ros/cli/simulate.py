@@ -33,7 +33,8 @@ def config_overrides(args: argparse.Namespace) -> dict[str, object]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from ballscrew_ros.loop.sim import SimulationDiverged, run, scenario_figures
+    from ballscrew_ros.analysis.metrics import scenario_figures
+    from ballscrew_ros.loop.sim import SimulationDiverged, run
     from ballscrew_ros.loop.trajectory import make_reference
 
     p = argparse.ArgumentParser(prog="python -m ballscrew_ros simulate", description=__doc__)

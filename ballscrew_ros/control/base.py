@@ -21,7 +21,14 @@ from typing import ClassVar, NamedTuple
 
 from ballscrew_ros.control.config import ControllerConfig
 from ballscrew_ros.control.friction import FrictionEstimate, bound_torque
-from ballscrew_ros.loop.trajectory import ReferenceSample
+
+
+class ReferenceSample(NamedTuple):
+    """Setpoint at one instant: angle θ_r (rad), speed θ̇_r (rad/s), acceleration θ̈_r (rad/s²)."""
+
+    theta: float
+    omega: float
+    alpha: float
 
 
 class ControlOutput(NamedTuple):

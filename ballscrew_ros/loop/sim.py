@@ -14,7 +14,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ballscrew_ros.control import CONTROLLERS, Controller, ControllerConfig, make_controller
+from ballscrew_ros.control import Controller, ControllerConfig, make_controller
 from ballscrew_ros.loop.trajectory import Reference
 from ballscrew_ros.physics import lugre
 from ballscrew_ros.physics.axis import BallScrewPlant
@@ -196,52 +196,3 @@ def run(name: str, reference: Reference, duration: float, rate_hz: float = 1000.
 SCENARIO_DURATIONS: dict[str, float] = {"step_1mm": 1.0, "sine_0.01mm": 6.5, "sine_5mm": 6.5, "sine_1mm_1hz": 2.0}
 """Default run lengths (s): the step settles within 1 s; each sine covers at least two reversals with a full
 half-spacing window after them."""
-
-
-def scenario_figures(result: SimResult) -> dict[str, Any]:
-    """:func:`ballscrew_ros.analysis.metrics.summarize` of a run, plus the amplitude ratio for a sine reference."""
-    from ballscrew_ros.analysis import metrics
-
-    figs = metrics.summarize(result.t, result.error_travel, result.torque, result.reference_omega)
-    desc = result.reference_description
-    if desc.get("type") == "sine":
-        figs["amplitude_ratio"] = metrics.amplitude_ratio(
-            result.t, result.x, result.x_reference, float(desc["frequency_hz"])
-        )
-    return figs
-
-
-def run_scenarios(
-    controllers: tuple[str, ...] = tuple(CONTROLLERS),
-    rate_hz: float = 1000.0,
-    durations: dict[str, float] | None = None,
-    time_scale: float = 1.0,
-    scenarios: tuple[str, ...] | None = None,
-    **overrides: Any,
-) -> dict[str, dict[str, dict[str, Any]]]:
-    """The chapter's controllers × scenarios table of figures: ``table[controller][scenario]``.
-
-    Sines start on the reference (no start-up transient), the step from rest. ``overrides`` go to every
-    controller's :meth:`ControllerConfig.for_controller`; ``time_scale`` shortens all durations (tests).
-    A diverging run raises :class:`SimulationDiverged`.
-    """
-    from ballscrew_ros.loop.trajectory import SCENARIOS
-
-    durations = {**SCENARIO_DURATIONS, **(durations or {})}
-    table: dict[str, dict[str, dict[str, Any]]] = {}
-    for name in controllers:
-        cfg = ControllerConfig.for_controller(name, **overrides)
-        table[name] = {}
-        for scenario, ref in SCENARIOS.items():
-            if scenarios is not None and scenario not in scenarios:
-                continue
-            res = run(
-                name,
-                ref,
-                durations[scenario] * time_scale,
-                rate_hz,
-                cfg,
-                start_on_reference=starts_on_reference(ref),
-            )
-            table[name][scenario] = scenario_figures(res)
-    return table

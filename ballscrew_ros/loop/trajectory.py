@@ -9,17 +9,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
-from typing import Any, ClassVar, NamedTuple
+from typing import Any, ClassVar
 
+from ballscrew_ros.control.base import ReferenceSample
 from ballscrew_ros.physics.params import MECHANICS
-
-
-class ReferenceSample(NamedTuple):
-    """Setpoint at one instant: angle θ_r (rad), speed θ̇_r (rad/s), acceleration θ̈_r (rad/s²)."""
-
-    theta: float
-    omega: float
-    alpha: float
 
 
 def _finite(name: str, value: float) -> float:

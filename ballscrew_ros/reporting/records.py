@@ -60,7 +60,7 @@ class RunRecord:
 def record_from_sim(result: Any, scenario: str, source: str = "offline") -> RunRecord:
     """A :class:`RunRecord` of a :class:`ballscrew_ros.loop.sim.SimResult` (figures by
     ``sim.scenario_figures``)."""
-    from ballscrew_ros.loop.sim import scenario_figures
+    from ballscrew_ros.analysis.metrics import scenario_figures
 
     arrays = {k: getattr(result, name) for k, name in SIM_ARRAYS.items()}
     figures, reference = scenario_figures(result), dict(result.reference_description)
@@ -72,13 +72,13 @@ def record_from_bag(
     run: Any, source: str = "ROS graph", scenario: str | None = None, until: float | None = None
 ) -> RunRecord:
     """A :class:`RunRecord` of a :class:`ballscrew_ros.bag.Run`, its figures by
-    :func:`ballscrew_ros.bag.figures.run_figures` on the rows with error and torque.
+    :func:`ballscrew_ros.analysis.bag_figures.run_figures` on the rows with error and torque.
 
     ``until`` (s) keeps only samples t < until: the n = duration/T samples an offline run of that duration has
     (a lockstep graph also answers the final state t = n·T). ``scenario`` names the run and supplies the
     reference when the bag lost its run description.
     """
-    from ballscrew_ros.bag.figures import reference_description, run_figures, scenario_name, usable_rows
+    from ballscrew_ros.analysis.bag_figures import reference_description, run_figures, scenario_name, usable_rows
 
     ok = usable_rows(run, until)
     ref = reference_description(run)

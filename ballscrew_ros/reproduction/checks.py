@@ -11,6 +11,7 @@ from typing import Any, TypeVar
 import numpy as np
 
 from ballscrew_ros import reporting as rp
+from ballscrew_ros.analysis.metrics import scenario_figures
 from ballscrew_ros.bag import BagError
 from ballscrew_ros.loop import sim
 from ballscrew_ros.loop.trajectory import SCENARIOS
@@ -64,7 +65,7 @@ def cross_check(rec: rp.RunRecord, controller: str, scenario: str, duration: flo
     du = np.abs(rec.torque[ok] - off.torque[k[ok]])
     first = np.nonzero(k[ok] == 0)[0]
     return {
-        "offline_figures": sim.scenario_figures(off),
+        "offline_figures": scenario_figures(off),
         "samples": int(ok.sum()),
         "expected": int(off.t.size),
         "max_dx_um": max_um(dx),
