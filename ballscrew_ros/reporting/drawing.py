@@ -8,7 +8,7 @@ import io
 import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -16,8 +16,17 @@ from ballscrew_ros.analysis.circle_claims import by_feed, feed_label
 from ballscrew_ros.analysis.iso230_4 import BidirectionalTest
 from ballscrew_ros.reporting.records import CONTROLLERS, RunRecord, paired_figures
 
-if TYPE_CHECKING:
-    from ballscrew_ros.reporting.assembly import Report
+
+class Report(Protocol):
+    """What the drawing needs of a :class:`~ballscrew_ros.reporting.assembly.Report`."""
+
+    near: list[RunRecord]
+    networked: list[RunRecord]
+    near_label: str
+    networked_label: str
+
+    def figure_tables(self) -> tuple[Any, Any]: ...
+
 
 SCENARIO_TITLES = {
     "step_1mm": "Fig 11 — step 1 mm",
