@@ -1,0 +1,292 @@
+"""The plant node's sample loop, pure Python: :class:`BallScrewPlant` (eqs 1-5) stepped in lockstep or on the
+wall clock, with the bookkeeping its diagnostics report.
+
+Lockstep: state k goes out, the command stamped t_k steps the plant one period ``T`` (the same ``plant.step(u,
+T)`` calls as ``sim.simulate``) and state k+1 goes out; an answer to a sample already stepped is ``stale``.
+Realtime: period k covers [S_k, S_{k+1}] with S_k = origin + k·T of the wall clock (``perf_counter_ns``); each
+tick steps the plant over its period with the torques :class:`~ballscrew_ros.loop.hold.CommandHold` says,
+records the tick's lateness past S_{k+1} (jitter) and, when it ran more than a period late, skips the wall-clock
+ticks it overran (``overruns``; simulated time does not jump). The latency of a sample is the time from its
+publication to the first command answering it (a ring of :data:`RING` samples). The owner publishes: ``emit``
+gets the CDR bytes of each new state, ``finish`` is called once ``duration`` of simulated time is stepped.
+"""
+
+from __future__ import annotations
+
+import collections
+import threading
+import time
+from collections.abc import Callable
+from typing import Any, Protocol
+
+import numpy as np
+
+from ballscrew_ros import __version__
+from ballscrew_ros.loop import realtime
+from ballscrew_ros.loop.hold import CommandHold, Warn
+from ballscrew_ros.physics.axis import BallScrewPlant
+from ballscrew_ros.physics.encoder import quantize
+from ballscrew_ros.physics.params import MECHANICS, get_preset
+from ballscrew_ros.wire.cdr import CdrError, JointStateWriter, read_joint_state
+
+RING = 1 << 14  # per-sample bookkeeping (publish and answer times) in a ring of this many samples
+COUNTS = ("ticks", "missed", "late", "overruns", "timeouts", "nonfinite", "saturated", "resends", "malformed",
+          "stale")  # fmt: skip
+"""The plant's counters, in the order of its diagnostics: missed = a sample not answered within its period,
+overruns = wall-clock ticks skipped."""
+
+
+class Stop(Protocol):
+    def is_set(self) -> bool: ...
+
+
+def clock_period(rate_hz: float, clock_rate_hz: float) -> int:
+    """Samples between two /clock messages (0: no /clock); the clock rate must divide the sample rate."""
+    if clock_rate_hz == 0:
+        return 0
+    every = round(rate_hz / clock_rate_hz)
+    if every < 1 or abs(every * clock_rate_hz - rate_hz) > 1e-9 * rate_hz:
+        raise ValueError(f"clock_rate_hz={clock_rate_hz:g} must divide rate_hz={rate_hz:g} (e.g. 10, 100, 1000)")
+    return every
+
+
+def clock_depth(clock_every: int, stream_depth: int) -> int:
+    """History of ``/clock``: transient local, as gazebo_ros's simulator offers it (a late joiner gets the current
+    time at once), reliable, and one second of samples like the streams (``stream_depth``; gazebo keeps 10), so a
+    lockstep run far faster than real time does not overwrite clock messages a recorder has yet to take."""
+    return max(10, stream_depth // clock_every)
+
+
+def describe(values: dict[str, Any], policy: dict[str, Any]) -> dict[str, Any]:
+    """The plant's ``run_description``: its parameters that define the run and the real-time ``policy``."""
+    return {"node": "plant", **{k: values[k] for k in ("mode", "rate_hz", "preset", "clock_rate_hz")},
+            "realtime": policy, "version": __version__}  # fmt: skip
+
+
+def throttled(log: Callable[[str], None], period: float = 1.0, periods: dict[str, float] | None = None) -> Warn:
+    """A ``warn(kind, message)`` that passes at most one message per ``period`` (s; ``periods[kind]`` if given)
+    of each kind to ``log``."""
+    warned: dict[str, float] = {}  # kind -> last warning (monotonic s)
+    periods = periods or {}
+
+    def warn(kind: str, message: str) -> None:
+        now = time.monotonic()
+        if now - warned.get(kind, float("-inf")) >= periods.get(kind, period):
+            warned[kind] = now
+            log(message)
+
+    return warn
+
+
+class PlantLoop:
+    """The loop of one plant run from the node's parameter ``values`` (mode, preset, initial state, hold,
+    watchdog, saturation, encoder, duration, wait_for_answer, timing_log), sample period ``period_ns``.
+
+    ``emit(data)`` publishes a state, ``finish()`` ends the run, ``warn(kind, message)`` reports stale,
+    non-finite and saturated commands and watchdog timeouts. ``counts`` are the counters of :data:`COUNTS`.
+    """
+
+    def __init__(
+        self,
+        values: dict[str, Any],
+        period_ns: int,
+        emit: Callable[[bytes], None],
+        finish: Callable[[], None],
+        warn: Warn,
+        joint: str = "screw",
+    ) -> None:
+        self.T_ns = period_ns
+        self.T = 1.0 / values["rate_hz"]  # the dt of sim.simulate, so lockstep makes the same step() calls
+        self.plant = BallScrewPlant(friction=get_preset(values["preset"]), mechanics=MECHANICS,
+                                    state=(values["theta0"], values["omega0"], values["z0"]))  # fmt: skip
+        scratch = BallScrewPlant(friction=self.plant.friction, mechanics=MECHANICS)
+        for u in (0.0, 12.0):  # load / compile the integrator now, not on the first 1 ms tick
+            scratch.step(u, self.T)
+        self.lockstep = values["mode"] == "lockstep"
+        self.wait_for_answer = values["wait_for_answer"]
+        self.resolution = values["encoder_resolution"]
+        self.n_steps = round(values["duration"] / self.T) if values["duration"] > 0 else -1
+        self.emit, self.finish, self.warn = emit, finish, warn
+        self.counts = collections.Counter(dict.fromkeys(COUNTS, 0))
+        tracing = bool(values["timing_log"]) and not self.lockstep
+        self.hold = CommandHold(period_ns, self.T, values["max_torque"], values["command_timeout"], values["hold"],
+                                self.counts, warn, trace=tracing)  # fmt: skip
+        self.writer = JointStateWriter([joint], 1, 1, 1)
+        self.k = 0
+        self.applied = 0.0  # torque held over the last interval (effort of the state message)
+        self.jitter, self.latency = realtime.Durations(), realtime.Durations()
+        self.published_at = np.zeros(RING, dtype=np.int64)
+        self.answered = np.zeros(RING, dtype=bool)
+        self.t_start_wall = self.t_end_wall = 0
+        self.started = self.finished = False
+        # realtime command hand-over: (recv_ns, sample answered, u) appended by the executor thread
+        self.arrivals: collections.deque[tuple[int, int, float]] = collections.deque()
+        self.origin = self.k_wall = 0
+        self.waiting_since = 0.0
+        self.awaiting_answer = False  # realtime: state 0 published, schedule not started yet
+        self.thread: threading.Thread | None = None
+
+    def retune(self, values: dict[str, Any]) -> None:
+        """The run-time parameters of the hold: ``max_torque``, ``command_timeout``, ``hold``."""
+        self.hold.max_torque, self.hold.command_timeout = values["max_torque"], values["command_timeout"]
+        self.hold.hold = values["hold"]
+
+    # ------------------------------------------------------------------------------------------ states
+    def state_bytes(self) -> bytes:
+        """State k (θ encoder-quantized, ω, effort = torque held over the last interval), stamped t_k, as CDR."""
+        theta, omega, _ = self.plant.state
+        theta = quantize(theta, self.resolution)
+        return self.writer.write(self.k * self.T_ns, (theta,), (omega,), (self.applied,))
+
+    def state(self) -> bytes:
+        """:meth:`state_bytes`, recorded as published now (the latency of its answer counts from here)."""
+        data = self.state_bytes()
+        self.published_at[self.k % RING] = time.perf_counter_ns()
+        self.answered[self.k % RING] = False
+        return data
+
+    def start(self, awaited: int) -> bool:
+        """The start gate opened (``awaited`` subscribers); True if the realtime schedule starts now, not with
+        the answer to state 0 (``wait_for_answer``, and only when answers are awaited at all)."""
+        self.started = True
+        self.t_start_wall = time.perf_counter_ns()
+        self.waiting_since = time.monotonic()
+        self.awaiting_answer = not self.lockstep and self.wait_for_answer and awaited > 0
+        return not self.lockstep and not self.awaiting_answer
+
+    def begin(self, origin: int) -> None:
+        """Realtime: period k covers [origin + k·T, origin + (k+1)·T] of the wall clock."""
+        self.origin = self.t_start_wall = origin  # the achieved rate counts from the closed loop on
+        self.k_wall = 0
+
+    def receive(self, recv: int, data: bytes) -> bool:
+        """A ``torque_command`` (CDR) received at ``recv`` (ns): :meth:`command` if it is well formed, else
+        counted and warned about as ``malformed`` (an effort not of exactly one value is no answer at all)."""
+        try:
+            stamp, _, _, _, effort = read_joint_state(data)
+            reason = "" if len(effort) == 1 else f"effort of length {len(effort)}, not 1"
+        except CdrError as exc:
+            reason = str(exc)
+        if reason:
+            self.counts["malformed"] += 1
+            self.warn("malformed", f"malformed torque_command ({reason}) ignored")
+            return False
+        return self.command(recv, (stamp + self.T_ns // 2) // self.T_ns, effort[0])  # k of the stamp t_k
+
+    def command(self, recv: int, k: int, u: float) -> bool:
+        """A well-formed command ``u`` answering sample ``k``, received at ``recv`` (ns); True if it closes the
+        realtime loop (then the schedule begins at ``recv``, the command applied from t = 0)."""
+        if 0 <= self.k - k < RING and not self.answered[k % RING]:
+            self.answered[k % RING] = True
+            self.latency.add(recv - int(self.published_at[k % RING]))
+        if self.lockstep:
+            if self.finished or k != self.k:
+                if k < self.k:  # a duplicate (after a resend) or an answer to a sample already stepped
+                    self.counts["stale"] += 1
+                    self.warn("stale", f"stale torque_command for sample {k} ignored")
+                return False
+            self.applied = self.hold.apply(u)
+            self.plant.step(self.applied, self.T)
+            self._stepped()
+            return False
+        if not self.awaiting_answer:
+            self.arrivals.append((recv, k, u))
+            return False
+        if k != 0:
+            return False
+        self.awaiting_answer = False
+        self.arrivals.append((recv, k, u))
+        return True
+
+    def _stepped(self) -> None:
+        """Sample k is stepped: emit state k+1, finish after ``duration``."""
+        self.k += 1
+        self.counts["ticks"] += 1
+        self.waiting_since = time.monotonic()
+        self.emit(self.state())
+        if self.k == self.n_steps:
+            self.finish()
+
+    def resend(self, period: float) -> bool:
+        """True (counted) if the pending state should go out again: unanswered for ``period`` s in lockstep
+        or before the realtime loop is closed."""
+        waiting = self.lockstep or self.awaiting_answer
+        if not (waiting and self.started and not self.finished and time.monotonic() - self.waiting_since > period):
+            return False
+        self.waiting_since = time.monotonic()
+        self.counts["resends"] += 1
+        return True
+
+    # ---------------------------------------------------------------------------------------- realtime
+    def start_thread(self, stop: Stop, fail: Callable[[Exception], None]) -> None:
+        """Tick from a dedicated thread (:attr:`thread`) until ``stop`` or the end; ``fail(exc)`` if it dies."""
+        self.thread = threading.Thread(target=self.run, args=(stop, fail), name="plant-1kHz", daemon=True)
+        self.thread.start()
+
+    def run(self, stop: Stop, fail: Callable[[Exception], None]) -> None:
+        """The realtime loop of a dedicated thread: sleep to each deadline S_{k+1}, :meth:`tick`."""
+        try:
+            while not stop.is_set() and not self.finished:
+                deadline = self.origin + (self.k_wall + 1) * self.T_ns
+                now = time.perf_counter_ns()
+                if deadline > now:
+                    time.sleep((deadline - now) * 1e-9)
+                self.tick(time.perf_counter_ns())
+        except Exception as exc:  # a dead loop must not leave a silent, healthy-looking node
+            fail(exc)
+
+    def tick(self, now: int) -> None:
+        """One wall-clock period at ``now`` (ns): step over [S_k, S_{k+1}], emit state k+1; a tick early for
+        the schedule (an executor timer) does nothing."""
+        if self.finished:
+            return
+        deadline = self.origin + (self.k_wall + 1) * self.T_ns
+        if now < deadline:
+            return
+        self.jitter.add(now - deadline)
+        for u, dt in self.hold.period(self.k, deadline - self.T_ns, deadline, self.arrivals):
+            self.plant.step(u, dt)
+        self.applied = self.hold.held
+        self.k_wall += 1
+        self._stepped()
+        if self.finished:
+            return
+        behind = (time.perf_counter_ns() - self.origin) // self.T_ns - self.k_wall
+        if behind > 0:  # overrun of more than a period: skip those wall-clock ticks (sim time does not jump)
+            self.counts["overruns"] += int(behind)
+            self.k_wall += int(behind)
+
+    # ------------------------------------------------------------------------------------- diagnostics
+    @property
+    def status(self) -> str:
+        return "finished" if self.finished else ("running" if self.started else "waiting")
+
+    def stats(self, process: dict[str, Any]) -> dict[str, Any]:
+        """Loop figures so far: counters, achieved rate, jitter and latency percentiles (µs), with the
+        ``process`` figures (real-time policy, GC) after the times."""
+        end = self.t_end_wall or time.perf_counter_ns()
+        elapsed = (end - self.t_start_wall) * 1e-9 if self.started else 0.0
+        out: dict[str, Any] = dict(self.counts)
+        out.update(samples=self.k, sim_time=self.k * self.T, wall_time=elapsed)
+        out.update(process)
+        out["rate_hz"] = self.counts["ticks"] / elapsed if elapsed > 0 else 0.0
+        out["answered"] = len(self.latency)
+        for name, durations in (("jitter_us", self.jitter), ("latency_us", self.latency)):
+            for key, v in durations.percentiles_us().items():
+                out[f"{name}_{key}"] = v
+        return out
+
+    def summary(self, process: dict[str, Any], tail: str) -> str:
+        """The close log line: :meth:`stats` with ``process``, then ``tail`` (the GC summary)."""
+        st = self.stats(process)
+        return (
+            f"plant: done after {self.k} samples ({self.k * self.T:g} s simulated): {st['rate_hz']:.1f} Hz, "
+            f"missed {st['missed']}, late {st['late']}, watchdog {st['timeouts']}, "
+            f"latency p50/p99 {st['latency_us_p50']:.0f}/{st['latency_us_p99']:.0f} µs, "
+            f"jitter p99 {st['jitter_us_p99']:.0f} µs; {tail}"
+        )
+
+    def write_timing_log(self, path: str) -> None:
+        """The realtime timing of the run (``timing_log``): what an offline replay needs to redo it exactly."""
+        if self.hold.trace:
+            self.hold.timing_log(self.k).save(path)
