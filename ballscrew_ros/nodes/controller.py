@@ -6,21 +6,18 @@ Pairs ``joint_states`` sample k with the ``reference`` setpoint stamped t_k and 
 resend) is answered again from the cache, never computed twice.
 
 Parameters map onto :class:`ControllerConfig`; gains left unset (``lam``, ``eta``, ``phi``) take the §6 value of
-the active law. A run-time change of ``controller`` (or any gain) is validated at once (rejected with the reason
-from ControllerConfig's own validation; the old law stays) and applied at the start of the next sample the node
-computes, bumplessly (:func:`switch_controller` carries ξ, e_{k−1} and ẑ over): that sample k is the first whose
-``controller_state`` names the new law, and it is logged and reported as ``switch_sample`` in ``diagnostics``.
+the active law. A run-time change of ``controller`` (or any gain) is validated at once and applied, bumplessly,
+at the next sample computed (:class:`~ballscrew_ros.loop.control_loop.ControlLoop`): that sample is the first
+whose ``controller_state`` names the new law, logged and reported as ``switch_sample`` in ``diagnostics``.
 
 Backlog: ``joint_states`` is read with queue depth ``state_depth`` (default 1), so a controller that fell behind
 (a restart into a running realtime loop, a stalled process) answers the newest state and skips the older ones
 (counted as ``skipped``; ξ and ẑ then integrate over the gap) instead of answering them late — a late answer is
 dead time the plant would apply. In lockstep only one state is ever outstanding, so nothing is skipped. Every
 law is run once at start-up (:func:`warm_up`), so neither the first sample nor a switch waits for the compiled
-fuzzy inference to load.
-
-Time jumps: a state stamp going backwards (the plant restarted) or jumping forward by more than ``max_gap``
-resets the law (ξ = 0, ẑ = ``z_hat0``) instead of integrating across the jump; each reset is logged and counted
-(``resets`` in ``diagnostics``, once a second and on every reset or switch).
+fuzzy inference to load. Time jumps: a state stamp going backwards (the plant restarted) or jumping forward by
+more than ``max_gap`` resets the law (ξ = 0, ẑ = ``z_hat0``) instead of integrating across the jump; each reset
+is logged and counted (``resets`` in ``diagnostics``, once a second and on every reset or switch).
 
 ``wait_for_subscribers`` / ``wait_for_diag_subscribers``: the node subscribes to ``joint_states`` only once
 ``torque_command`` / ``controller_state`` have that many matched subscribers, so a plant that waits for its
@@ -30,8 +27,6 @@ resets the law (ξ = 0, ẑ = ``z_hat0``) instead of integrating across the jump
 from __future__ import annotations
 
 import json
-import math
-from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock as RclpyClock
@@ -40,10 +35,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
-from ballscrew_ros import __version__
-from ballscrew_ros.control import CONTROLLERS, ControllerConfig, make_controller, switch_controller, warm_up
-from ballscrew_ros.control.config import overrides_from
-from ballscrew_ros.loop.pairing import Pair, SamplePairing
+from ballscrew_ros.control import CONTROLLERS, warm_up
+from ballscrew_ros.loop.control_loop import ControlLoop
 from ballscrew_ros.loop.trajectory import ReferenceSample
 from ballscrew_ros.nodes import common as c
 from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param, config_params, wait_for_nodes, wait_for_subscribers
@@ -67,35 +60,15 @@ PARAMS = (
 )  # fmt: skip
 
 
-def config_from_params(values: dict[str, Any]) -> ControllerConfig:
-    """The ControllerConfig the node parameters describe (ValueError with the reason if invalid)."""
-    overrides = {**overrides_from(values), "dt": 1.0 / values["rate_hz"]}
-    return ControllerConfig.for_controller(values["controller"], **overrides)
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, float) and not math.isfinite(value):
-        return str(value)
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    return value
-
-
 class ControllerNode(c.LoopNode):
+    """The ROS side of a :class:`ControlLoop`: start gate, streams, run description and diagnostics."""
+
     def __init__(self, stop: c.StopFlag) -> None:
-        super().__init__("controller", stop, PARAMS, on_change=self._reconfigure)
-        self.law = make_controller(self.p["controller"], config_from_params(self.p.values))
-        self.law.reset(self.p["z_hat0"])
+        super().__init__("controller", stop, PARAMS, on_change=lambda values: self.ctl.reconfigure(values))
+        log = self.get_logger()
+        error = lambda message: log.error(message, throttle_duration_sec=1.0)  # noqa: E731
+        self.ctl = ControlLoop(self.p.values, c.STREAM_DEPTH, log.warn, error, self._switched)
         self.T_ns = c.period_ns(self.p["rate_hz"])
-        self.T = 1.0 / self.p["rate_hz"]
-        self.pending_law: tuple[str, ControllerConfig] | None = None  # applied at the next computed sample
-        names = ("samples", "resets", "switches", "resends", "nonfinite", "unanswered", "skipped", "malformed")
-        self.counts = dict.fromkeys(names, 0)
-        self.pairing = SamplePairing(round(self.p["max_gap"] / self.T), c.STREAM_DEPTH, self.counts,
-                                     self.get_logger().warn)  # fmt: skip
-        self.switch_sample = -1
         # the hot path is raw CDR (ballscrew_ros.wire.cdr): pre-encoded messages re-filled in place per sample
         self.cmd = JointStateWriter([c.JOINT], n_effort=1)
         self.diag: dict[str, JointStateWriter] = {}  # per law: frame_id names it
@@ -111,10 +84,10 @@ class ControllerNode(c.LoopNode):
         self._gate = self.create_timer(0.01, self._subscribe_when_ready, clock=steady)
         self.create_timer(1.0, self._publish_status, clock=steady)
         self.diag_listened = c.Listened(self, self.pub_diag)  # controller_state is serialized only if listened to
-        warm_up(self.T)  # the first sample and a run-time switch must not stall the loop (numba cache load)
+        warm_up(self.ctl.T)  # the first sample and a run-time switch must not stall the loop (numba cache load)
         self.loop = c.LoopProcess(self, self.p.values)
         self._describe()
-        self.get_logger().info(f"controller: {self.law.name} {self._gains()}")
+        self.get_logger().info(f"controller: {self.ctl.law.name} {self.ctl.gains()}")
         self._subscribe_when_ready()
 
     def _subscribe_when_ready(self) -> None:
@@ -133,35 +106,17 @@ class ControllerNode(c.LoopNode):
         )
         self.get_logger().info("controller: ready, listening on joint_states")
 
-    def _gains(self) -> str:
-        cfg = self.law.config
-        return f"λ={cfg.lam:g} η={cfg.eta:g} φ={cfg.phi:g} reading={cfg.reading} f̂={cfg.friction_estimate}"
-
     def _describe(self) -> None:
-        desc = {
-            "node": "controller",
-            "controller": self.law.name,
-            "config": _jsonable(self.law.config.as_dict()),
-            "z_hat0": self.p["z_hat0"],
-            "switch_sample": self.switch_sample,
-            "realtime": self.loop.describe(),
-            "version": __version__,
-        }
-        self.pub_desc.publish(String(data=json.dumps(desc)))
+        self.pub_desc.publish(String(data=json.dumps(self.ctl.describe(self.loop.describe()))))
 
-    def _reconfigure(self, values: dict[str, Any]) -> None:
-        if not hasattr(self, "law"):
-            return
-        config = config_from_params(values)  # ValueError → rejected with the reason, old law kept
-        switch_controller(self.law, values["controller"], config)  # the switch itself must be possible too
-        target = self.pending_law or (self.law.name, self.law.config)
-        if (values["controller"], config) != target:
-            self.pending_law = (values["controller"], config)
-        self.pairing.max_gap = round(values["max_gap"] / self.T)
+    def _switched(self, k: int) -> None:
+        self.get_logger().info(f"controller: switched to {self.ctl.law.name} {self.ctl.gains()} at sample {k}")
+        self._describe()
+        self._publish_status()
 
     # ----------------------------------------------------------------------------------------- samples
     def _malformed(self, topic: str, reason: str) -> None:
-        self.counts["malformed"] += 1
+        self.ctl.counts["malformed"] += 1
         self.get_logger().warn(f"malformed {topic} ({reason}) ignored", throttle_duration_sec=1.0)
 
     def _on_reference(self, data: bytes) -> None:
@@ -169,13 +124,14 @@ class ControllerNode(c.LoopNode):
             stamp, points = read_trajectory(data)
         except CdrError as exc:
             return self._malformed("reference", str(exc))
+        pairing = self.ctl.pairing
         for offset, positions, velocities, accelerations in points:  # point i: sample stamp + time_from_start
             if not (positions and velocities and accelerations):
                 return self._malformed("reference", "a point without position, velocity and acceleration")
             ref = ReferenceSample(positions[0], velocities[0], accelerations[0])
-            self.pairing.reference(c.sample_index(stamp + offset, self.T_ns), ref)
-        for pair in self.pairing.drain():
-            self._answer(pair)
+            pairing.reference(c.sample_index(stamp + offset, self.T_ns), ref)
+        for pair in pairing.drain():
+            self._publish(pair.k, *self.ctl.answer(pair))
 
     def _on_state(self, data: bytes) -> None:
         try:
@@ -185,39 +141,15 @@ class ControllerNode(c.LoopNode):
         if not (position and velocity):
             return self._malformed("joint_states", "no position or velocity")
         k = c.sample_index(stamp, self.T_ns)
-        out = self.pairing.state(k, position[0], velocity[0])
+        out = self.ctl.pairing.state(k, position[0], velocity[0])
         if out.resend is not None:  # a resend: answer again, do not compute twice
             self._publish(k, *out.resend)
             return
         if out.reset:  # a time jump (the plant restarted, or a gap > max_gap): start the law afresh
-            self.law.reset(self.p["z_hat0"])
+            self.ctl.reset()
             self._publish_status()
         for pair in out.pairs:
-            self._answer(pair)
-
-    def _answer(self, pair: Pair) -> None:
-        k = pair.k
-        if self.pending_law is not None:  # a parameter change takes effect at this sample
-            name, config = self.pending_law
-            self.pending_law = None
-            self.law = switch_controller(self.law, name, config)
-            self.switch_sample = k
-            self.counts["switches"] += 1
-            self.get_logger().info(f"controller: switched to {self.law.name} {self._gains()} at sample {k}")
-            self._describe()
-            self._publish_status()
-        try:
-            out = self.law.compute(k * self.T, pair.theta, pair.omega, pair.ref, pair.steps)
-            values = [out.s, out.s_c, out.u_eq, out.u_switch, out.torque]
-            torque = out.torque
-        except ValueError as exc:  # non-finite input: no torque from this law (the plant's guard holds 0)
-            self.get_logger().error(f"sample {k}: {exc}", throttle_duration_sec=1.0)
-            self.counts["nonfinite"] += 1
-            torque = math.nan
-            values = [math.nan] * len(c.CONTROLLER_STATE_NAMES)
-        self.pairing.answered(k, (torque, values))
-        self.counts["samples"] += 1
-        self._publish(k, torque, values)
+            self._publish(pair.k, *self.ctl.answer(pair))
 
     def _publish(self, k: int, torque: float, values: list[float]) -> None:
         """torque_command first (the plant waits for it), then controller_state if listened to; stamped t_k."""
@@ -225,30 +157,26 @@ class ControllerNode(c.LoopNode):
         self.pub_cmd.publish(self.cmd.write(stamp, effort=(torque,)))
         if not self.diag_listened.value:
             return
-        diag = self.diag.get(self.law.name)
+        name = self.ctl.law.name
+        diag = self.diag.get(name)
         if diag is None:  # frame_id = the active law
             names = c.CONTROLLER_STATE_NAMES
-            diag = self.diag[self.law.name] = JointStateWriter(names, len(names), frame_id=self.law.name)
+            diag = self.diag[name] = JointStateWriter(names, len(names), frame_id=name)
         self.pub_diag.publish(diag.write(stamp, values))
 
     def _publish_status(self) -> None:
         ns = self.get_namespace().rstrip("/")
-        status = DiagnosticStatus(name=f"{ns}/controller", hardware_id="ballscrew_ros", message=self.law.name)
+        status = DiagnosticStatus(name=f"{ns}/controller", hardware_id="ballscrew_ros", message=self.ctl.law.name)
         status.level = DiagnosticStatus.OK
-        last = self.pairing.last_k
-        values = {**self.counts, "last_sample": last, "switch_sample": self.switch_sample, **self.loop.stats()}
+        values = self.ctl.status(self.loop.stats())
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         msg = DiagnosticArray(status=[status])
-        msg.header.stamp = c.stamp_from_ns(max(last, 0) * self.T_ns)
+        msg.header.stamp = c.stamp_from_ns(max(values["last_sample"], 0) * self.T_ns)
         self.pub_status.publish(msg)
 
     def close(self) -> None:
         self._publish_status()
-        n = self.counts
-        self.get_logger().info(
-            f"controller: done, {n['samples']} samples, {n['resets']} resets, {n['switches']} switches; "
-            f"{self.loop.gc_summary()}"
-        )
+        self.get_logger().info(self.ctl.summary(self.loop.gc_summary()))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -1,0 +1,64 @@
+"""The controller node's loop without ROS: the law's answers as the offline law's, a bumpless switch at the next
+sample computed, rejected reconfigurations, non-finite inputs and the diagnostics figures."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from ballscrew_ros.control import make_controller, switch_controller
+from ballscrew_ros.loop.control_loop import COUNTS, ControlLoop, config_from_params, jsonable
+from ballscrew_ros.loop.pairing import Pair
+from ballscrew_ros.loop.trajectory import ReferenceSample
+
+VALUES = {"controller": "smc", "rate_hz": 1000.0, "z_hat0": 0.0, "max_gap": 0.1}
+REF = ReferenceSample(1e-3, 0.0, 0.0)
+
+
+def _loop(**values: object) -> tuple[ControlLoop, list[str], list[int]]:
+    errors: list[str] = []
+    switches: list[int] = []
+    loop = ControlLoop({**VALUES, **values}, 1000, lambda _m: None, errors.append, switches.append)
+    return loop, errors, switches
+
+
+def test_answers_are_the_offline_laws_and_a_switch_is_bumpless_at_the_next_sample() -> None:
+    loop, _, switches = _loop()
+    offline = make_controller("smc", config_from_params(VALUES))
+    offline.reset(0.0)
+    for k in range(3):
+        torque, values = loop.answer(Pair(k, 1e-4 * k, 0.0, REF, 1))
+        out = offline.compute(k * 1e-3, 1e-4 * k, 0.0, REF, 1)
+        assert torque == out.torque and values == [out.s, out.s_c, out.u_eq, out.u_switch, out.torque]
+    loop.reconfigure({**VALUES, "controller": "fsmc"})
+    assert loop.law.name == "smc" and switches == []  # applied at the next sample computed, not now
+    offline = switch_controller(offline, "fsmc", config_from_params({**VALUES, "controller": "fsmc"}))
+    torque, _ = loop.answer(Pair(3, 3e-4, 0.0, REF, 1))
+    assert torque == offline.compute(3e-3, 3e-4, 0.0, REF, 1).torque
+    assert switches == [3] and loop.switch_sample == 3 and loop.counts["switches"] == 1
+    assert loop.describe({})["controller"] == "fsmc" and loop.describe({})["switch_sample"] == 3
+
+
+def test_invalid_changes_are_rejected_and_max_gap_follows() -> None:
+    loop, _, _ = _loop()
+    with pytest.raises(ValueError, match="lam"):
+        loop.reconfigure({**VALUES, "lam": -1.0})
+    assert loop.pending_law is None
+    loop.reconfigure({**VALUES, "max_gap": 0.5})
+    assert loop.pairing.max_gap == 500 and loop.pending_law is None  # the same law: nothing to switch
+
+
+def test_non_finite_input_gives_no_torque_and_is_counted() -> None:
+    loop, errors, _ = _loop()
+    torque, values = loop.answer(Pair(0, math.nan, 0.0, REF, 1))
+    assert math.isnan(torque) and all(math.isnan(v) for v in values) and loop.counts["nonfinite"] == 1
+    assert errors and errors[0].startswith("sample 0:")
+    assert loop.pairing.last_k == 0 and loop.counts["samples"] == 1  # answered all the same (resent as is)
+    status = loop.status({"gc_collections": 0})
+    assert list(status) == [*COUNTS, "last_sample", "switch_sample", "gc_collections"]
+    assert loop.summary("GC") == "controller: done, 1 samples, 0 resets, 0 switches; GC"
+
+
+def test_jsonable_names_non_finite_floats() -> None:
+    assert jsonable({"a": [math.inf, 1.0], "b": (math.nan,)}) == {"a": ["inf", 1.0], "b": ["nan"]}
