@@ -6,6 +6,7 @@
 * ``start_node`` — ``start_node("plant", "-p", "mode:=lockstep", ...)`` starts ``python -m ballscrew_ros <cmd>``
   as a real process in that domain (output to a log file); every process still running at teardown gets
   SIGINT, then SIGKILL. :class:`NodeProcess` has ``wait``, ``stop`` (SIGINT → exit code) and ``log``.
+* ``start_graph`` — ``start_graph(GraphSpec(...))`` starts a graph spec's nodes that way, start gates derived.
 * ``ros_node`` — an rclpy node of the test process in that domain, spun on a background thread; use
   :class:`Collector` on it to record messages of a topic.
 """
@@ -27,6 +28,7 @@ import pytest
 from ballscrew_ros.graph import spec
 from ballscrew_ros.graph.domain import claim_domain
 from ballscrew_ros.graph.process import spawn
+from ballscrew_ros.graph.spec import GraphSpec
 from ballscrew_ros.loop import realtime
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -118,6 +120,17 @@ def start_node(ros_domain: int, tmp_path: Path) -> Iterator[Callable[..., NodePr
         proc.signal(signal.SIGINT)
     for proc in reversed(started):
         proc.stop()
+
+
+@pytest.fixture
+def start_graph(start_node: Callable[..., NodeProcess]) -> Callable[..., dict[str, NodeProcess]]:
+    """Start every node of a :class:`~ballscrew_ros.graph.spec.GraphSpec` in the test's domain, with the start
+    gates the spec derives (a test's own subscriptions go in as ``listeners``); the processes by label."""
+
+    def start(graph: GraphSpec, env: dict[str, str] | None = None) -> dict[str, NodeProcess]:
+        return {n.label: start_node(*n.command(), env=env) for n in graph.gated()}
+
+    return start
 
 
 def ros_args(**params: Any) -> list[str]:
