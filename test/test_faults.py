@@ -22,6 +22,7 @@ from conftest import PYTHON, ROOT, Collector, NodeProcess, numeric_values, ros_a
 
 from ballscrew_ros.control import ControllerConfig, make_controller
 from ballscrew_ros.graph.domain import claim_domain
+from ballscrew_ros.graph.spec import GraphSpec, NodeSpec, with_params
 from ballscrew_ros.loop import realtime, sim
 from ballscrew_ros.loop.trajectory import Step
 from ballscrew_ros.nodes.common import stream_qos
@@ -34,6 +35,24 @@ T_NS = 1_000_000
 
 
 # --------------------------------------------------------------------------------------------- helpers
+
+STEP_REF = {"type": "step", "amplitude_mm": 1.0}  # the reference node's 1 mm step
+STATES, COMMANDS = ("", "joint_states"), ("", "torque_command")  # the test's own subscriptions: listeners
+
+
+def _step_graph(controller: dict, plant: dict, *first: NodeSpec, listeners=(STATES,)) -> GraphSpec:
+    """A 1 mm step: the ``first`` nodes (recorders), a controller and a plant with these parameters, the
+    reference, and the test's ``listeners``."""
+    nodes = (*first, NodeSpec("controller", controller), NodeSpec("reference", STEP_REF), NodeSpec("plant", plant))
+    return GraphSpec(nodes, listeners=listeners)
+
+
+def _start_but_the_plant(start_node, graph: GraphSpec) -> tuple[dict[str, NodeProcess], NodeSpec]:
+    """Start every node of ``graph`` but its last, the plant, with the gates the whole graph derives: their
+    processes by label, and the plant's gated spec for the test to start when it is ready."""
+    *others, plant = graph.gated()
+    assert plant.executable == "plant", plant
+    return {n.label: start_node(*n.command()) for n in others}, plant
 
 
 def _stamp_k(msg) -> int:
@@ -137,12 +156,13 @@ def test_killed_controller_watchdog_restart_and_the_bag_keeps_the_whole_episode(
     bag = tmp_path / "episode"
     states = Collector(ros_node, JointState, "joint_states")
     commands = Collector(ros_node, JointState, "torque_command")
-    recorder = start_node("recorder", "-o", str(bag))
-    controller_args = ros_args(controller="smc", **RT_CONFIG)
-    controller = start_node("controller", *controller_args)
-    start_node("reference", *ros_args(type="step", amplitude_mm=1.0))
+    recorder_spec = NodeSpec("recorder", args=("-o", str(bag)))
+    controller_params, plant_params = {"controller": "smc", **RT_CONFIG}, {"command_timeout": COMMAND_TIMEOUT}
+    graph = _step_graph(controller_params, plant_params, recorder_spec, listeners=(STATES, COMMANDS))
+    procs, plant_spec = _start_but_the_plant(start_node, graph)
+    recorder, controller = procs["recorder"], procs["controller"]
     assert wait_until(lambda: ros_node.count_subscribers("torque_command") >= 2, 30)  # recorder + this test
-    plant = start_node("plant", *ros_args(wait_for_subscribers=4, command_timeout=COMMAND_TIMEOUT))
+    plant = start_node(*plant_spec.command())
     assert commands.wait_for(round(RUN / T), 30), plant.log()  # the first controller has settled the 1 mm step
     controller.signal(signal.SIGKILL)
     assert controller.wait(10) == -signal.SIGKILL
@@ -152,9 +172,9 @@ def test_killed_controller_watchdog_restart_and_the_bag_keeps_the_whole_episode(
     assert moved.successful, moved.reason
     k_dead = _last_k(states)
     assert wait_until(lambda: _last_k(states) > k_dead + 300, 10), plant.log()  # ≥ 0.3 s without a controller
-    # the new controller answers only once plant, recorder and this test are matched on torque_command, so the
-    # bag holds its first answers (the watchdog check below counts from them)
-    start_node("controller", *ros_args(controller="smc", wait_for_subscribers=3, **RT_CONFIG))
+    # the new controller (the graph's, gates and all) answers only once plant, recorder and this test are matched
+    # on torque_command, so the bag holds its first answers (the watchdog check below counts from them)
+    start_node(*next(n for n in graph.gated() if n.label == "controller").command())
     assert wait_until(lambda: len(commands) > n_old + 10, 30), plant.log()
     k_new = _stamp_k(commands.messages[n_old])  # an upper bound: this test's reader may match it late
     assert wait_until(lambda: _last_k(states) >= k_new + round(RUN / T), 20), plant.log()
@@ -216,7 +236,7 @@ def test_killed_controller_watchdog_restart_and_the_bag_keeps_the_whole_episode(
 BACKLOG = 50  # states published while the controller process is stopped
 
 
-def _stalled_answers(start_node, ros_node, state_depth: int) -> tuple[set[int], dict[str, float]]:
+def _stalled_answers(start_graph, ros_node, state_depth: int) -> tuple[set[int], dict[str, float]]:
     """This test plays the plant: state 0, then BACKLOG states while the controller is SIGSTOPped, then one more
     after SIGCONT. Returns the samples answered among the backlog, and the controller's final counts."""
     from diagnostic_msgs.msg import DiagnosticArray
@@ -225,10 +245,10 @@ def _stalled_answers(start_node, ros_node, state_depth: int) -> tuple[set[int], 
     diagnostics = Collector(ros_node, DiagnosticArray, "diagnostics")
     commands = Collector(ros_node, JointState, "torque_command")
     pub = ros_node.create_publisher(JointState, "joint_states", stream_qos())
-    controller = start_node(
-        "controller", *ros_args(controller="smc", state_depth=state_depth, wait_for_subscribers=1)
-    )
-    reference = start_node("reference", *ros_args(type="step", amplitude_mm=1.0, wait_for_subscribers=1))
+    controller_spec = NodeSpec("controller", {"controller": "smc", "state_depth": state_depth})
+    graph = GraphSpec((controller_spec, NodeSpec("reference", STEP_REF)), listeners=(COMMANDS,))
+    procs = start_graph(graph)
+    controller, reference = procs["controller"], procs["reference"]
 
     def state(k: int) -> None:
         msg = JointState(name=["screw"], position=[0.0], velocity=[0.0], effort=[0.0])
@@ -263,17 +283,17 @@ def _stalled_answers(start_node, ros_node, state_depth: int) -> tuple[set[int], 
     return answered, _final_stats(diagnostics, "controller")
 
 
-def test_stalled_controller_answers_the_newest_state_not_its_backlog(start_node, ros_node) -> None:
+def test_stalled_controller_answers_the_newest_state_not_its_backlog(start_graph, ros_node) -> None:
     """Must survive: the controller process stopped while states keep coming (a stalled CPU, a debugger, a
     swap-out). With its joint_states queue of depth 1 (the default) it skips the states it missed and answers the
     newest: in a realtime loop an answer to an old state is dead time the plant applies. A 1000-deep queue is
     the contrast that shows the check can fail: it answers the whole backlog."""
-    answered, counts = _stalled_answers(start_node, ros_node, state_depth=1)
+    answered, counts = _stalled_answers(start_graph, ros_node, state_depth=1)
     print(f"\ndepth 1: answered {sorted(answered)} of the {BACKLOG}-state backlog; controller {counts}")
     assert BACKLOG in answered  # the newest state of the backlog is answered
     assert len(answered) <= 5, answered  # and (almost) nothing older
     assert counts["skipped"] == BACKLOG - len(answered), counts
-    answered, counts = _stalled_answers(start_node, ros_node, state_depth=1000)
+    answered, counts = _stalled_answers(start_graph, ros_node, state_depth=1000)
     print(f"depth 1000: answered {len(answered)} of the backlog; controller {counts}")
     assert answered == set(range(1, BACKLOG + 1)) and counts["skipped"] == 0, counts
 
@@ -281,7 +301,7 @@ def test_stalled_controller_answers_the_newest_state_not_its_backlog(start_node,
 # ------------------------------------------------------------------------------------ malformed commands
 
 
-def test_malformed_commands_never_reach_the_physics(start_node, ros_node, tmp_path: Path) -> None:
+def test_malformed_commands_never_reach_the_physics(start_graph, ros_node, tmp_path: Path) -> None:
     """Must survive: a controller process that sends, for every sample, an empty effort, a two-element effort
     and a command stamped for the previous sample before its answer, and answers some samples with NaN, +inf
     or −1e12 N·m (test/fault_injector.py; lockstep).
@@ -304,9 +324,8 @@ def test_malformed_commands_never_reach_the_physics(start_node, ros_node, tmp_pa
         env={**os.environ, "PYTHONPATH": str(ROOT)},
     )
     try:
-        plant = start_node(
-            "plant", *ros_args(mode="lockstep", duration=n * T, wait_for_subscribers=2, max_torque=max_torque)
-        )
+        plant_spec = NodeSpec("plant", {"mode": "lockstep", "duration": n * T, "max_torque": max_torque})
+        plant = start_graph(GraphSpec((plant_spec,), listeners=(STATES, STATES)))["plant"]  # injector, this test
         assert plant.wait(60) == 0, plant.log() + injector.log()
         assert wait_until(lambda: _final_stats(diagnostics).get("samples") == n, 5), _final_stats(diagnostics)
     finally:
@@ -378,10 +397,10 @@ def test_invalid_runtime_parameters_are_rejected_and_the_run_is_untouched(start_
     # SCHED_FIFO lockstep at > 3,000 steps/s
     duration, n = 4.0, 4000
     states = Collector(ros_node, JointState, "joint_states")
-    start_node("controller", *ros_args(controller="smc"))
-    start_node("reference", *ros_args(type="step", amplitude_mm=1.0))
+    graph = _step_graph({"controller": "smc"}, {"mode": "lockstep", "duration": duration})
+    _, plant_spec = _start_but_the_plant(start_node, graph)
     assert wait_until(lambda: ros_node.count_publishers("torque_command") >= 1, 30)
-    plant = start_node("plant", *ros_args(mode="lockstep", duration=duration, wait_for_subscribers=3))
+    plant = start_node(*plant_spec.command())
     assert states.wait_for(100, 30), plant.log()
     bad_controller = _set_params(ros_node, "controller", lam=-1.0, controller="pid", eta=math.nan, phi=0.0)
     bad_plant = _set_params(ros_node, "plant", max_torque=math.nan, command_timeout=-1.0, mode="realtime")
@@ -423,15 +442,15 @@ def test_recorder_stopped_mid_run_by_sigint_sigterm_sigkill(start_node, ros_node
     duration = 8.0
     bags = {name: tmp_path / name for name in ("SIGINT", "SIGTERM", "SIGKILL")}
     states = Collector(ros_node, JointState, "joint_states")
-    recorders = {
-        name: start_node("recorder", "-o", str(path), "--chunk-seconds", "0.2") for name, path in bags.items()
-    }
-    start_node("controller", *ros_args(controller="csmc"))
-    start_node("reference", *ros_args(type="step", amplitude_mm=1.0))
+    recorder_specs = [NodeSpec("recorder", args=("-o", str(path), "--chunk-seconds", "0.2"), name=name)
+                      for name, path in bags.items()]  # fmt: skip
+    graph = _step_graph({"controller": "csmc"}, {"mode": "lockstep", "duration": duration}, *recorder_specs)
+    procs, plant_spec = _start_but_the_plant(start_node, graph)
+    recorders = {name: procs[name] for name in bags}
     assert wait_until(lambda: ros_node.count_subscribers("torque_command") >= 3, 30)
     assert wait_until(lambda: ros_node.count_subscribers("controller_state") >= 3, 30)
     time.sleep(0.5)  # let the recorders' reliable readers finish matching the controller's writers
-    plant = start_node("plant", *ros_args(mode="lockstep", duration=duration, wait_for_subscribers=6))
+    plant = start_node(*plant_spec.command())
     assert states.wait_for(300, 30), plant.log()
     seen = {"SIGINT": _last_k(states)}
     recorders["SIGINT"].signal(signal.SIGINT)
@@ -507,17 +526,18 @@ def test_plant_restarted_while_the_controller_runs_gets_a_fresh_controller(start
     duration, n, k_kill = 0.3, 300, 150
     states = Collector(ros_node, JointState, "joint_states")
     commands = Collector(ros_node, JointState, "torque_command")
-    start_node("controller", *ros_args(controller="smc"))
-    start_node("reference", *ros_args(type="step", amplitude_mm=1.0))
+    graph = _step_graph({"controller": "smc"}, {"mode": "lockstep", "duration": 2.0}, listeners=(STATES, COMMANDS))
+    _, first_spec = _start_but_the_plant(start_node, graph)
     assert wait_until(lambda: commands.sub.get_publisher_count() >= 1, 30)
-    first = start_node("plant", *ros_args(mode="lockstep", duration=2.0, wait_for_subscribers=3))
+    first = start_node(*first_spec.command())
     assert states.wait_for(k_kill, 30), first.log()
     first.signal(signal.SIGKILL)
     assert first.wait(10) == -signal.SIGKILL
     time.sleep(0.3)  # the last answers to the killed plant arrive
     n_states, n_commands = len(states), len(commands)
     k_first = max(_stamp_k(m) for m in commands.messages)
-    second = start_node("plant", *ros_args(mode="lockstep", duration=duration, wait_for_subscribers=3))
+    (second_spec,) = with_params((first_spec,), ["plant"], duration=duration)  # the same gates
+    second = start_node(*second_spec.command())
     assert second.wait(60) == 0, second.log()
     assert commands.wait_for(n_commands + n, 10)
     run2 = unique_by_stamp(states.messages[n_states:])

@@ -182,20 +182,30 @@ def test_impaired_plant_checks_the_period() -> None:
 
 
 @pytest.mark.ros
-def test_relay_node_in_lockstep_equals_the_offline_impaired_run(start_node, ros_node) -> None:
+def test_relay_node_in_lockstep_equals_the_offline_impaired_run(start_node, start_graph, ros_node) -> None:
     """plant ⇄ relay (2 ms each way, 1 ms jitter, 5 % loss, seed 3) ⇄ controller over real DDS: the same states
     and held torques as ``sim.simulate`` through the same link, bit for bit."""
     from conftest import Collector, ros_args
     from sensor_msgs.msg import JointState
 
+    from ballscrew_ros.graph.spec import GraphSpec, NodeSpec
+
     duration, name = 0.3, "csmc"
     params = {"delay_ms": 2.0, "jitter_ms": 1.0, "loss": 0.05, "seed": 3}
     states = Collector(ros_node, JointState, "joint_states")
-    plant = start_node("plant", *ros_args(mode="lockstep", duration=duration, wait_for_subscribers=3))
-    relay = start_node("relay", *ros_args(**params))
+    # the relay (no start gate of its own) listens to the plant's joint_states; the controller, remapped onto the
+    # relay's impaired streams (which a graph spec does not describe), is started by hand and listens to the
+    # reference
+    nodes = (
+        NodeSpec("plant", {"mode": "lockstep", "duration": duration}),
+        NodeSpec("relay", params),
+        NodeSpec("reference", {"type": "step", "amplitude_mm": 1.0, "use_sim_time": True}),
+    )
+    listeners = (("", "joint_states"), ("", "joint_states"), ("", "reference"))  # this test, relay, controller
+    procs = start_graph(GraphSpec(nodes, listeners=listeners))
+    plant, relay = procs["plant"], procs["relay"]
     start_node("controller", *ros_args(controller=name, use_sim_time=True), "-r",
                "joint_states:=impaired/joint_states", "-r", "torque_command:=impaired/torque_command")  # fmt: skip
-    start_node("reference", *ros_args(type="step", amplitude_mm=1.0, use_sim_time=True))
     assert plant.wait(60) == 0, plant.log() + relay.log()
     n = round(duration * 1000)
     assert states.wait_for(n + 1, 10), len(states)

@@ -16,9 +16,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import PYTHON, NodeProcess, ros_args, wait_until
+from conftest import PYTHON, NodeProcess, wait_until
 
 from ballscrew_ros.bag import load
+from ballscrew_ros.graph.spec import GraphSpec, NodeSpec
 from ballscrew_ros.loop import sim
 from ballscrew_ros.loop.trajectory import Step
 
@@ -100,21 +101,22 @@ def test_loop_closes_across_namespaces(discovery: str, hosts: TwoHosts, ros_doma
             peers[side]["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"  # no multicast: only the named peer
             peers[side]["ROS_STATIC_PEERS"] = ADDR[other]
     bag = tmp_path / "bag"
+    ctrl_nodes = (  # in the ``ctrl`` namespace; the plant in ``plant``
+        NodeSpec("recorder", args=("-o", str(bag))),
+        NodeSpec("controller", {"controller": "smc", "use_sim_time": True}),
+        NodeSpec("reference", {"type": "step", "amplitude_mm": 1.0, "use_sim_time": True}),
+    )
+    plant_node = NodeSpec("plant", {"mode": "lockstep", "duration": DURATION})
+    *ctrl_side, plant_spec = GraphSpec((*ctrl_nodes, plant_node)).gated()  # the gates of the whole graph
     procs: list[NodeProcess] = []
     try:
-        procs.append(hosts.start("ctrl", tmp_path / "recorder.log", "recorder", "-o", str(bag), env=peers["ctrl"]))
-        procs.append(hosts.start("ctrl", tmp_path / "controller.log", "controller",
-                                 *ros_args(controller="smc", use_sim_time=True), env=peers["ctrl"]))  # fmt: skip
-        procs.append(hosts.start("ctrl", tmp_path / "reference.log", "reference",
-                                 *ros_args(type="step", amplitude_mm=1.0, use_sim_time=True),
-                                 env=peers["ctrl"]))  # fmt: skip
-        # the controller side discovers itself first, so the recorder's torque_command subscription is matched
-        # before the plant (which waits only for its own joint_states subscribers) starts the loop
+        for node in ctrl_side:
+            procs.append(hosts.start("ctrl", tmp_path / f"{node.label}.log", *node.command(), env=peers["ctrl"]))
+        # the controller side discovers itself first, so the recorder's subscriptions are matched before the plant
+        # starts the loop
         assert wait_until(lambda: "controller: smc" in procs[1].log(), 60), procs[1].log()
         time.sleep(3.0)
-        plant = hosts.start("plant", tmp_path / "plant.log", "plant",
-                            *ros_args(mode="lockstep", duration=DURATION, wait_for_subscribers=3),
-                            env=peers["plant"])  # fmt: skip
+        plant = hosts.start("plant", tmp_path / "plant.log", *plant_spec.command(), env=peers["plant"])
         procs.insert(0, plant)
         code = plant.wait(90)
         logs = "\n".join(f"--- {p.log_path.name}\n{p.log()[-3000:]}" for p in procs)
@@ -133,8 +135,9 @@ def test_loop_closes_across_namespaces(discovery: str, hosts: TwoHosts, ros_doma
     offline = sim.run("smc", Step(amplitude_mm=1.0), DURATION)
     np.testing.assert_array_equal(run.stamps_ns[: n + 1], np.arange(n + 1) * 1_000_000)
     np.testing.assert_array_equal(run.theta[:n], offline.theta)
-    # torque_command: the plant waits for the recorder on joint_states only, so the recorder's torque_command
-    # subscription may match a few samples late; every command it did record equals the offline one
+    # torque_command: the controller's gate counts the recorder's reader once the controller's writer has matched
+    # it; the reader's own side of the match may still come a few samples late. Every command it did record
+    # equals the offline one
     got = ~np.isnan(run.u[:n])
     assert got[n // 2 :].all(), np.nonzero(~got)[0]
     np.testing.assert_array_equal(run.u[:n][got], offline.torque[got])

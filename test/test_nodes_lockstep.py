@@ -13,8 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
-from conftest import Collector, ros_args, unique_by_stamp, wait_until
+from conftest import Collector, unique_by_stamp, wait_until
 
+from ballscrew_ros.graph.axes import reference_params
+from ballscrew_ros.graph.spec import GraphSpec, NodeSpec
 from ballscrew_ros.loop import sim
 from ballscrew_ros.loop.trajectory import Reference, Sine, Step
 from ballscrew_ros.physics import lugre
@@ -44,14 +46,14 @@ class Axis:
             return {}
         return {"z_hat0": float(lugre.steady_state_z(self.reference.sample(0.0).omega, NOMINAL))}
 
-    def reference_params(self) -> dict[str, float | str]:
-        desc = self.reference.describe()
-        return {
-            k: v for k, v in desc.items() if k in ("type", "amplitude_mm", "frequency_hz", "phase", "start_time")
-        }
-
-    def remap(self) -> list[str]:
-        return ["-r", f"__ns:=/{self.ns}", "-r", f"/clock:=/{self.ns}/clock"]
+    def nodes(self) -> list[NodeSpec]:
+        """Controller, reference (both on the axis's sim time) and plant in the axis's namespace."""
+        ctrl = {"controller": self.controller, "use_sim_time": True, **self.controller_params()}
+        return [
+            NodeSpec("controller", ctrl, self.ns),
+            NodeSpec("reference", {"use_sim_time": True, **reference_params(self.reference)}, self.ns),
+            NodeSpec("plant", {"mode": "lockstep", "duration": DURATION, **self.plant_params()}, self.ns),
+        ]
 
     def offline(self) -> sim.SimResult:
         return sim.run(self.controller, self.reference, DURATION, start_on_reference=self.reference.kind == "sine")
@@ -67,6 +69,9 @@ AXES = [
 
 class Streams:
     """The test's subscriptions to one axis."""
+
+    GATED = ("joint_states", "torque_command", "controller_state")
+    """The streams of :attr:`states`, :attr:`commands`, :attr:`diag`: listeners the axis's start gates wait for."""
 
     def __init__(self, node, ns: str) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
@@ -125,28 +130,17 @@ def check_equal(axis: Axis, streams: Streams) -> None:
         assert theta[0] == SINE.sample(0.0).theta and omega[0] == SINE.sample(0.0).omega
 
 
-def test_lockstep_equals_offline_simulation_and_survives_a_plant_restart(start_node, ros_node) -> None:
+def test_lockstep_equals_offline_simulation_and_survives_a_plant_restart(
+    start_node, start_graph, ros_node
+) -> None:
     streams = {a.ns: Streams(ros_node, a.ns) for a in AXES}
-    for a in AXES:
-        # each node subscribes to joint_states only once its outputs are matched: the plant's start gate (its
-        # joint_states subscribers) then covers every stream the test records, from the first sample on
-        start_node(
-            "controller",
-            *ros_args(
-                controller=a.controller,
-                use_sim_time=True,
-                wait_for_subscribers=2,  # plant + this test
-                wait_for_diag_subscribers=1,
-                **a.controller_params(),
-            ),
-            *a.remap(),
-        )
-        start_node(
-            "reference", *ros_args(use_sim_time=True, wait_for_subscribers=1, **a.reference_params()), *a.remap()
-        )
-    plant_args = {a.ns: ros_args(mode="lockstep", duration=DURATION, wait_for_subscribers=3, **a.plant_params())
-                  for a in AXES}  # fmt: skip
-    plants = {a.ns: start_node("plant", *plant_args[a.ns], *a.remap()) for a in AXES}
+    # each node subscribes to joint_states only once its outputs are matched (plant and this test): the plant's
+    # start gate (its joint_states subscribers) then covers every stream the test records, from the first sample
+    # on. Every controller and reference first, then the plants
+    nodes = sorted((n for a in AXES for n in a.nodes()), key=lambda n: n.executable == "plant")
+    graph = GraphSpec(tuple(nodes), listeners=tuple((a.ns, topic) for a in AXES for topic in Streams.GATED))
+    procs = start_graph(graph)
+    plants = {a.ns: procs[f"{a.ns}.plant"] for a in AXES}
     for a in AXES:
         assert plants[a.ns].wait(120) == 0, plants[a.ns].log()
     for a in AXES:
@@ -156,7 +150,7 @@ def test_lockstep_equals_offline_simulation_and_survives_a_plant_restart(start_n
     smc = AXES[0]
     s = streams[smc.ns]
     s.clear()
-    again = start_node("plant", *plant_args[smc.ns], *smc.remap())
+    again = start_node(*next(n for n in graph.gated() if n.label == f"{smc.ns}.plant").command())
     assert again.wait(120) == 0, again.log()
     check_equal(smc, s)
     assert wait_until(lambda: s.controller_status().get("resets") == "1", 30), s.controller_status()

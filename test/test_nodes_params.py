@@ -9,6 +9,7 @@ import pytest
 from conftest import Collector, ros_args, stamp_ns, unique_by_stamp, wait_until
 
 from ballscrew_ros.control import ControllerConfig, make_controller, switch_controller
+from ballscrew_ros.graph.spec import GraphSpec, NodeSpec
 from ballscrew_ros.loop.trajectory import Step
 from ballscrew_ros.physics.axis import BallScrewPlant
 
@@ -105,12 +106,19 @@ def test_runtime_swap_is_bumpless_and_matches_offline_switch(start_node, ros_nod
     diag = Collector(ros_node, JointState, "controller_state")
     status = Collector(ros_node, DiagnosticArray, "diagnostics")
     # the controller listens only once the plant and this test are matched on its outputs
-    start_node("controller", *ros_args(controller="smc", wait_for_subscribers=1, wait_for_diag_subscribers=1))
-    start_node("reference", *ros_args(type="step", amplitude_mm=1.0, wait_for_subscribers=1))
+    nodes = (
+        NodeSpec("controller", {"controller": "smc"}),
+        NodeSpec("reference", {"type": "step", "amplitude_mm": 1.0}),
+        NodeSpec("plant", {"mode": "lockstep", "duration": duration}),
+    )
+    graph = GraphSpec(nodes, listeners=(("", "joint_states"), ("", "controller_state")))  # states, diag
+    *others, plant_spec = graph.gated()
+    for node in others:
+        start_node(*node.command())
     from rcl_interfaces.srv import SetParameters
 
     _client(ros_node, "/controller/set_parameters", SetParameters)  # discovered before the run starts
-    plant = start_node("plant", *ros_args(mode="lockstep", duration=duration, wait_for_subscribers=3))
+    plant = start_node(*plant_spec.command())
     assert states.wait_for(150, 60), plant.log()
     (result,) = set_params(ros_node, "controller", controller="fsmc")
     assert result.successful, result.reason

@@ -14,15 +14,18 @@ import signal
 
 import numpy as np
 import pytest
-from conftest import Collector, numeric_values, ros_args, stamp_ns, wait_until
+from conftest import Collector, numeric_values, stamp_ns, wait_until
 
 from ballscrew_ros.control import ControllerConfig
+from ballscrew_ros.graph.spec import GraphSpec, NodeSpec
 from ballscrew_ros.loop import hold, sim
 from ballscrew_ros.loop.hold import TimingLog
 from ballscrew_ros.loop.trajectory import Step
 from ballscrew_ros.physics.params import MECHANICS
 
 pytestmark = pytest.mark.ros
+STEP_REF = NodeSpec("reference", {"type": "step", "amplitude_mm": 1.0})
+STATES = ("", "joint_states")  # the test's own joint_states subscription, a listener of the graph
 
 
 def _plant_stats(diagnostics: Collector) -> dict[str, float]:
@@ -34,15 +37,15 @@ def _plant_stats(diagnostics: Collector) -> dict[str, float]:
     return {}
 
 
-def test_watchdog_zeroes_torque_when_the_controller_is_killed(start_node, ros_node) -> None:
+def test_watchdog_zeroes_torque_when_the_controller_is_killed(start_graph, ros_node) -> None:
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
 
     states = Collector(ros_node, JointState, "joint_states")
     diagnostics = Collector(ros_node, DiagnosticArray, "diagnostics")
-    plant = start_node("plant", *ros_args(wait_for_subscribers=3, command_timeout=0.02))
-    controller = start_node("controller", *ros_args(controller="smc", wait_for_subscribers=1))
-    start_node("reference", *ros_args(type="step", amplitude_mm=1.0, wait_for_subscribers=1))
+    nodes = (NodeSpec("plant", {"command_timeout": 0.02}), NodeSpec("controller", {"controller": "smc"}), STEP_REF)
+    procs = start_graph(GraphSpec(nodes, listeners=(STATES,)))
+    plant, controller = procs["plant"], procs["controller"]
     assert states.wait_for(300, 60), plant.log()
     # the schedule started with the answer to state 0, so the controller drove the plant from sample 1 on
     assert states.messages[1].effort[0] != 0.0, "the controller never drove the plant"
@@ -60,7 +63,7 @@ def test_watchdog_zeroes_torque_when_the_controller_is_killed(start_node, ros_no
     assert "command timeout" in plant.log()
 
 
-def test_non_finite_commands_never_reach_the_physics(start_node, ros_node) -> None:
+def test_non_finite_commands_never_reach_the_physics(start_graph, ros_node) -> None:
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
 
@@ -70,9 +73,8 @@ def test_non_finite_commands_never_reach_the_physics(start_node, ros_node) -> No
     diagnostics = Collector(ros_node, DiagnosticArray, "diagnostics")
     pub = ros_node.create_publisher(JointState, "torque_command", stream_qos())
     # no wait_for_answer: this test answers by hand, and its first answer starts the loop
-    plant = start_node(
-        "plant", *ros_args(wait_for_subscribers=1, max_torque=20.0, command_timeout=1.0, wait_for_answer=False)
-    )
+    plant_spec = NodeSpec("plant", {"max_torque": 20.0, "command_timeout": 1.0, "wait_for_answer": False})
+    plant = start_graph(GraphSpec((plant_spec,), listeners=(STATES,)))["plant"]
     assert states.wait_for(1, 30), plant.log()
 
     def command(u: float, count: int = 100) -> list[float]:
@@ -166,7 +168,7 @@ def replay(timing: TimingLog, computed: set[int]) -> tuple[np.ndarray, np.ndarra
     return states[:, 0], states[:, 1]
 
 
-def test_realtime_step_is_the_offline_simulation_with_the_measured_timing(start_node, ros_node, tmp_path) -> None:
+def test_realtime_step_is_the_offline_simulation_with_the_measured_timing(start_graph, ros_node, tmp_path) -> None:
     """The realtime loop (transport delay inside the sample) is the offline simulator with this run's timing.
 
     The plant logs when each answer arrived (``timing_log``); the offline loop replayed with that timing must
@@ -190,12 +192,12 @@ def test_realtime_step_is_the_offline_simulation_with_the_measured_timing(start_
     diag = Collector(ros_node, JointState, "controller_state")
     diagnostics = Collector(ros_node, DiagnosticArray, "diagnostics")
     log = tmp_path / "timing.npz"
-    plant = start_node("plant", *ros_args(wait_for_subscribers=3, duration=STEP_DURATION, timing_log=str(log)))
-    start_node(
-        "controller",
-        *ros_args(controller="smc", wait_for_subscribers=1, wait_for_diag_subscribers=1, **STEP_CONFIG),
+    nodes = (
+        NodeSpec("plant", {"duration": STEP_DURATION, "timing_log": str(log)}),
+        NodeSpec("controller", {"controller": "smc", **STEP_CONFIG}),
+        STEP_REF,
     )
-    start_node("reference", *ros_args(type="step", amplitude_mm=1.0, wait_for_subscribers=2))
+    plant = start_graph(GraphSpec(nodes, listeners=(STATES, ("", "reference"), ("", "controller_state"))))["plant"]
     assert plant.wait(60) == 0, plant.log()
     assert wait_until(lambda: any(st.message == "finished" for m in diagnostics.messages for st in m.status), 5)
     stats = next(

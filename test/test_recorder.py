@@ -179,22 +179,26 @@ def test_sigkilled_recorder_bag_is_recovered(start_node, ros_node, tmp_path: Pat
 def test_real_lockstep_graph_is_recorded_whole(start_node, ros_node, tmp_path: Path) -> None:
     """plant + controller + reference in lockstep, recorded: every sample of every stream, values bit-equal to
     the offline simulation (which the lockstep graph reproduces bit for bit, test_nodes_lockstep)."""
-    from conftest import ros_args
-
     from ballscrew_ros.analysis.bag_figures import run_figures
+    from ballscrew_ros.graph.spec import GraphSpec, NodeSpec
     from ballscrew_ros.loop import sim
     from ballscrew_ros.loop.trajectory import Step
 
     duration, n = 0.3, 300
     bag = tmp_path / "graph"
-    rec = start_node("recorder", "-o", str(bag))
-    start_node("controller", *ros_args(controller="csmc", use_sim_time=True))
-    start_node("reference", *ros_args(type="step", amplitude_mm=1.0, use_sim_time=True))
+    graph = GraphSpec((
+        NodeSpec("recorder", args=("-o", str(bag))),
+        NodeSpec("controller", {"controller": "csmc", "use_sim_time": True}),
+        NodeSpec("reference", {"type": "step", "amplitude_mm": 1.0, "use_sim_time": True}),
+        NodeSpec("plant", {"mode": "lockstep", "duration": duration}),
+    ))  # fmt: skip
+    *others, plant_spec = graph.gated()  # the gates of the whole graph; the plant starts last
+    rec = {n.label: start_node(*n.command()) for n in others}["recorder"]
     subscribed = ("joint_states", "reference", "torque_command", "controller_state", "run_description")
     assert wait_until(lambda: all(ros_node.count_subscribers(t) >= 1 for t in subscribed)
                       and ros_node.count_publishers("controller_state") >= 1, 30)  # fmt: skip
     time.sleep(0.5)  # let the recorder's reliable readers finish matching the controller's writers
-    plant = start_node("plant", *ros_args(mode="lockstep", duration=duration, wait_for_subscribers=3))
+    plant = start_node(*plant_spec.command())
     assert wait_until(lambda: ros_node.count_publishers("/clock") >= 1, 20)
     assert ros_node.count_publishers("/clock") == 1  # the plant only: one clock per graph
     assert plant.wait(60) == 0, plant.log()

@@ -13,8 +13,9 @@ import re
 
 import numpy as np
 import pytest
-from conftest import Collector, numeric_values, ros_args, stamp_ns, wait_until
+from conftest import Collector, numeric_values, stamp_ns, wait_until
 
+from ballscrew_ros.graph.spec import GraphSpec, NodeSpec
 from ballscrew_ros.loop.impairment import LOST, DelayLine, DelayQueue, MessageDraws, PathImpairment
 from ballscrew_ros.loop.trajectory import Step
 from ballscrew_ros.physics.params import MECHANICS
@@ -26,6 +27,8 @@ MS = 1_000_000  # ns
 # to 4 ms (same command with --sampling-aware --delay-ms 2,2.5,3,4,5: stable up to 4 ms, |e| ≤ 14 µm after 1 s).
 CONTROLLER = {"controller": "fsmc", "sampling_aware": True}
 STABLE_M = 50e-6  # the sweep's stability threshold on the tail error (m of travel)
+IMPAIRED = ("-r", "joint_states:=impaired/joint_states", "-r", "torque_command:=impaired/torque_command")
+"""The controller's remaps onto the relay's side of the link."""
 
 
 # ----------------------------------------------------------------------------------- without ROS
@@ -90,7 +93,7 @@ def _relay_counts(relay) -> tuple[int, dict]:
     return int(found.group(1)), ast.literal_eval(found.group(2))
 
 
-def _run(start_node, ros_node, ns: str, duration: float, relay: dict | None, **plant) -> tuple:
+def _run(start_graph, start_node, ros_node, ns: str, duration: float, relay: dict | None, **plant) -> tuple:
     """A realtime plant + controller + step reference in namespace ``ns``, through a realtime relay with the
     ``relay`` parameters (None: controller on the plant's topics), and this test listening on ``joint_states``
     and ``diagnostics``. The plant waits for the test's listener too (so the test's node is discovered before
@@ -101,16 +104,24 @@ def _run(start_node, ros_node, ns: str, duration: float, relay: dict | None, **p
 
     diagnostics = Collector(ros_node, DiagnosticArray, f"{ns}/diagnostics")
     states = Collector(ros_node, JointState, f"{ns}/joint_states")
-    remap = ["-r", f"__ns:=/{ns}"]
-    p = start_node("plant", *ros_args(duration=duration, wait_for_subscribers=3, **plant), *remap)
+    plant_spec = NodeSpec("plant", {"duration": duration, **plant}, ns)
+    controller = NodeSpec("controller", CONTROLLER, ns)
+    reference = NodeSpec("reference", {"type": "step", "amplitude_mm": 1.0}, ns)
+    listeners = ((ns, "joint_states"),)  # this test
     r = None
-    ctrl_remap = list(remap)
-    if relay is not None:
-        r = start_node("relay", *ros_args(mode="realtime", **relay), *remap)
-        ctrl_remap += ["-r", "joint_states:=impaired/joint_states"]
-        ctrl_remap += ["-r", "torque_command:=impaired/torque_command"]
-    c = start_node("controller", *ros_args(wait_for_subscribers=1, **CONTROLLER), *ctrl_remap)
-    ref = start_node("reference", *ros_args(type="step", amplitude_mm=1.0, wait_for_subscribers=1), *remap)
+    if relay is None:
+        procs = start_graph(GraphSpec((plant_spec, controller, reference), listeners=listeners))
+    else:
+        # the controller talks to the relay on the impaired streams (remapped, which a graph spec does not
+        # describe): the relay (no start gate of its own) listens to the plant's joint_states and to the
+        # controller's torque_command, the controller to the reference
+        relay_spec = NodeSpec("relay", {"mode": "realtime", **relay}, ns)
+        around = (*listeners, (ns, "joint_states"), (ns, "reference"))
+        procs = start_graph(GraphSpec((plant_spec, relay_spec, reference), listeners=around))
+        r = procs[relay_spec.label]
+        (behind,) = GraphSpec((controller,), listeners=((ns, "torque_command"),)).gated()
+        procs[controller.label] = start_node(*behind.command(), *IMPAIRED)
+    p, c, ref = (procs[n.label] for n in (plant_spec, controller, reference))
     assert p.wait(60) == 0, p.log() + (r.log() if r else "") + c.log()
     seen = lambda: [(st.name, st.message) for m in diagnostics.messages for st in m.status]  # noqa: E731
     assert wait_until(lambda: _status(diagnostics, "plant", "finished"), 5), seen()
@@ -120,17 +131,19 @@ def _run(start_node, ros_node, ns: str, duration: float, relay: dict | None, **p
 
 
 @pytest.mark.ros
-def test_relay_delay_adds_to_the_plant_latency_and_the_loop_settles(start_node, ros_node) -> None:
+def test_relay_delay_adds_to_the_plant_latency_and_the_loop_settles(start_graph, start_node, ros_node) -> None:
     """2 ms on both paths: the plant's state → command latency rises by ≈ 4 ms over the same graph without the
     relay (measured here, one run after the other), nothing is lost or reordered, and the step settles."""
-    direct, _, _, others = _run(start_node, ros_node, "direct", 1.0, None)
+    direct, _, _, others = _run(start_graph, start_node, ros_node, "direct", 1.0, None)
     for node in others:
         node.stop()
 
     duration = 2.0
     relay_params = {"delay_ms": 2.0, "paths": "both"}
     # the plant's watchdog and stale check must allow for the 4 ms round trip (default command_timeout 5 ms)
-    relayed, states, relay, _ = _run(start_node, ros_node, "relayed", duration, relay_params, command_timeout=0.02)
+    relayed, states, relay, _ = _run(
+        start_graph, start_node, ros_node, "relayed", duration, relay_params, command_timeout=0.02
+    )
     k, counts = _relay_counts(relay)
 
     extra_us = relayed["latency_us_p50"] - direct["latency_us_p50"]
@@ -161,12 +174,13 @@ def test_relay_delay_adds_to_the_plant_latency_and_the_loop_settles(start_node, 
 
 
 @pytest.mark.ros
-def test_relay_command_loss_shows_in_the_plant_counts(start_node, ros_node) -> None:
+def test_relay_command_loss_shows_in_the_plant_counts(start_graph, start_node, ros_node) -> None:
     """20 % loss on the command path (seeded): the relay's lost count is the offline draws' count for the messages
     it forwarded (within the binomial band of 0.2 × forwarded), and the plant misses exactly those answers (and
     those of the states the controller skipped, if any)."""
     seed, loss, duration = 5, 0.2, 2.0
     stats, _, relay, _ = _run(
+        start_graph,
         start_node,
         ros_node,
         "lossy",
