@@ -13,25 +13,37 @@
 
   <buildtool_depend>ament_python</buildtool_depend>
 
+  <!-- ROS packages imported by ballscrew_ros/ and launch/ (test/test_package_xml.py checks this list) -->
   <exec_depend>rclpy</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
-  <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>python3-matplotlib</exec_depend>
-  <!-- not in rosdep's Debian keys; install from PyPI (requirements.txt): numba, mcap, mcap-ros2-support, rosbags -->
-  <exec_depend>python3-numba</exec_depend>
+
+  <!-- third-party Python, by rosdistro rosdep key (minimum versions as setup.py: a Jazzy install's) -->
+  <exec_depend version_gte="1.26">python3-numpy</exec_depend>
+  <exec_depend version_gte="1.11">python3-scipy</exec_depend>
+  <exec_depend version_gte="3.6">python3-matplotlib</exec_depend>
+  <exec_depend version_gte="0.59">python3-numba</exec_depend>
+  <exec_depend version_gte="6.0">python3-yaml</exec_depend>
+  <exec_depend version_gte="4.66">python3-tqdm</exec_depend>
+  <!-- pip-only keys: rosbags is in rosdistro; mcap is not, see rosdep/ballscrew_ros.yaml and doc/install.md -->
+  <exec_depend version_gte="0.10">python3-rosbags-pip</exec_depend>
+  <exec_depend version_gte="1.1">python3-mcap-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
-  <test_depend>python3-scipy</test_depend>
-  <test_depend>ament_copyright</test_depend>
+  <test_depend>mcap-ros2-support</test_depend>
+  <test_depend>python3-scikit-fuzzy-pip</test_depend>
+  <test_depend>python3-networkx</test_depend>
+  <test_depend>python3-colcon-common-extensions</test_depend>
+  <test_depend>python3-rosdep</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

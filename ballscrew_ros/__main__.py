@@ -11,7 +11,7 @@ import importlib
 import sys
 
 # One row a command: name, package (cli | nodes: ballscrew_ros.<package>.<name>), one-line help. Add a command
-# here and, if it is a ROS executable, in setup.py EXECUTABLES.
+# here only: setup.py makes every nodes row, and bringup, a ROS executable (console_scripts in lib/ballscrew_ros).
 _TABLE = """
 simulate   cli   one offline closed-loop run (smc/csmc/fsmc, step/sine), figures
 compare    cli   the chapter's 3 controllers x 4 scenarios table and §6 verdicts

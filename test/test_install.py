@@ -1,16 +1,17 @@
-"""Installs like a ROS package: ``pip install .`` and ``colcon build`` both put the executables at
-``<prefix>/lib/ballscrew_ros/<exe>``, where ``ros2 run`` finds them through the ament index; the installed
-plant runs.
+"""Installs like a ROS package: ``colcon build`` puts the executables at ``<prefix>/lib/ballscrew_ros/<exe>``,
+where ``ros2 run``, ``ros2 pkg executables`` and launch find them through the ament index, as console_scripts
+bound to the interpreter that built them (they start whatever ``python3`` is first on PATH, and under a
+``ros2 run --prefix``-style wrapper); ``pip install .`` installs the same entry points (in bin/), the package
+with its Python dependencies and the ``venv`` extra of the ROS wheels, and ``python -m ballscrew_ros`` runs them.
 
 pip builds in an isolated environment (setuptools and wheel from the package index, as any ``pip install .``).
 Both installs are built once per session, concurrently (the ``builds`` fixture), each from its own copy of the
-sources; the tests then check their own prefix. Every executable of setup.py's EXECUTABLES is checked, so a new
-one (e.g. ``relay``) needs no change here.
+sources; the tests then check their own prefix. Every ROS executable of the command table is checked, so a new
+one needs no change here.
 """
 
 from __future__ import annotations
 
-import ast
 import os
 import shutil
 import subprocess
@@ -27,11 +28,13 @@ pytestmark = pytest.mark.ros
 
 
 def _executables() -> list[str]:
-    """The names of setup.py's EXECUTABLES (read, not imported: importing setup.py would run setup())."""
-    for node in ast.walk(ast.parse((ROOT / "setup.py").read_text())):
-        if isinstance(node, ast.AnnAssign) and getattr(node.target, "id", "") == "EXECUTABLES":
-            return list(ast.literal_eval(node.value))
-    raise AssertionError("setup.py has no EXECUTABLES")
+    """The ROS executables: the ``nodes`` commands of ``python -m ballscrew_ros`` and ``bringup`` (setup.py
+    derives its console_scripts from the same table; this is the rule, stated independently)."""
+    from ballscrew_ros.__main__ import COMMANDS
+
+    return [
+        n for n, (module, _) in COMMANDS.items() if module.startswith("ballscrew_ros.nodes.") or n == "bringup"
+    ]
 
 
 EXES = _executables()
@@ -109,37 +112,74 @@ def builds(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Build
                 b.proc.communicate()
 
 
-def _run_installed_plant(path: Path, env: dict[str, str], cwd: Path) -> str:
-    """Run the installed plant alone (realtime, nobody awaited, watchdog torque 0) for 5 samples; its output."""
+def _run_installed_plant(argv: list[str], env: dict[str, str], cwd: Path) -> str:
+    """Run an installed plant alone (realtime, nobody awaited, watchdog torque 0) for 5 samples; its output."""
     args = ros_args(mode="realtime", wait_for_subscribers=0, duration=0.005)
-    out = subprocess.run([str(path), *args], env=env, cwd=cwd, capture_output=True, text=True, timeout=120)
+    out = subprocess.run([*argv, *args], env=env, cwd=cwd, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stdout + out.stderr
     return out.stdout + out.stderr
 
 
-def test_every_executable_has_a_launcher_and_a_command() -> None:
+def _shebang(path: Path) -> str:
+    first = path.read_text().splitlines()[0]
+    assert first.startswith("#!"), (path, first)
+    return first[2:].strip()
+
+
+def _requires(prefix: Path) -> list[str]:
+    """Requires-Dist of the installed distribution's metadata."""
+    (meta,) = prefix.glob(f"{SITE}/ballscrew_ros-*.dist-info/METADATA")
+    return [
+        line.split(":", 1)[1].strip()
+        for line in meta.read_text().splitlines()
+        if line.startswith("Requires-Dist:")
+    ]
+
+
+def _split(requirement: str, op: str) -> tuple[str, str]:
+    """``name[extras]<op>version`` -> (name[extras], version)."""
+    name, version = requirement.split("#")[0].split(op)
+    return name.strip(), version.strip()
+
+
+def _version(text: str) -> tuple[int, ...]:
+    return tuple(int(x) for x in text.split("."))
+
+
+def test_every_executable_is_a_command_and_the_launchers_are_gone() -> None:
     from ballscrew_ros.__main__ import COMMANDS
 
-    for exe in EXES:
-        launcher = ROOT / "ballscrew_ros" / "nodes" / "bin" / exe
-        assert launcher.is_file() and os.access(launcher, os.X_OK), launcher
-        assert exe in COMMANDS
+    assert {"plant", "controller", "reference", "recorder", "relay", "bringup"} <= set(EXES)
+    assert all(exe in COMMANDS for exe in EXES)
     assert "ros2" not in EXES
+    assert not (ROOT / "ballscrew_ros" / "nodes" / "bin").exists()  # the old shell launchers
     # `launch` is not on PyPI: the launch file can only be compiled here, and must name only real executables
     source = (ROOT / "launch" / "ballscrew.launch.py").read_text()
     compile(source, "ballscrew.launch.py", "exec")
     assert all(f'"{exe}"' in source for exe in ("plant", "controller", "reference"))
 
 
-def test_pip_install_puts_executables_where_ros2_run_looks(builds: dict[str, Build], ros_domain: int) -> None:
+def test_pip_install_has_the_dependencies_and_the_entry_points(builds: dict[str, Build], ros_domain: int) -> None:
     build = builds["pip"]
     build.wait()
     prefix = build.root / "prefix"
-    assert not (prefix / "bin" / "ros2").exists()
-    assert not any((prefix / "bin").glob("*")) if (prefix / "bin").exists() else True  # nothing put on PATH
+    # console_scripts of a wheel land in the environment's bin/, bound to the installing interpreter
+    assert sorted(p.name for p in (prefix / "bin").iterdir()) == sorted(EXES)
+    assert all(_shebang(prefix / "bin" / exe) == sys.executable for exe in EXES)
+    requires = _requires(prefix)
+    for name in ("numpy", "scipy", "matplotlib", "numba", "PyYAML", "tqdm", "rosbags", "mcap"):
+        assert any(r.startswith(f"{name}>=") for r in requires), (name, requires)
+    # `pip install .[venv]` pulls the ROS wheels requirements.txt pins (same names and extras), with floors
+    # those pins meet
+    venv = dict(_split(r.split(";")[0], ">=") for r in requires if r.replace(" ", "").endswith(';extra=="venv"'))
+    lines = (ROOT / "requirements.txt").read_text().splitlines()
+    pins = dict(_split(line, "==") for line in lines if line.startswith("ros-"))
+    assert set(venv) == set(pins), (venv, pins)
+    assert all(_version(pins[name]) >= _version(floor) for name, floor in venv.items()), (venv, pins)
     env = _env(prefix, [prefix / SITE])
-    assert _lookup(env, EXES) == [prefix / "lib" / "ballscrew_ros" / exe for exe in EXES]
-    log = _run_installed_plant(prefix / "lib" / "ballscrew_ros" / "plant", env, build.root)
+    log = _run_installed_plant([sys.executable, "-m", "ballscrew_ros", "plant"], env, build.root)
+    assert "done after 5 samples" in log
+    log = _run_installed_plant([str(prefix / "bin" / "plant")], env, build.root)
     assert "done after 5 samples" in log
     # it ran the installed copy, not the source tree
     code = "import ballscrew_ros, sys; print(ballscrew_ros.__file__)"
@@ -149,14 +189,31 @@ def test_pip_install_puts_executables_where_ros2_run_looks(builds: dict[str, Bui
     assert where.stdout.strip().startswith(str(prefix)), where.stdout
 
 
-def test_colcon_build_installs_a_runnable_plant(builds: dict[str, Build], ros_domain: int) -> None:
+def test_colcon_build_installs_entry_points_bound_to_the_building_python(
+    builds: dict[str, Build], ros_domain: int, tmp_path: Path
+) -> None:
     build = builds["colcon"]
     build.wait()
     prefix = build.root / "ws" / "install" / "ballscrew_ros"
+    lib = prefix / "lib" / "ballscrew_ros"
     env = _env(prefix, [prefix / SITE])
-    assert _lookup(env, EXES) == [prefix / "lib" / "ballscrew_ros" / exe for exe in EXES]
+    assert _lookup(env, EXES) == [lib / exe for exe in EXES]
+    # what `ros2 pkg executables ballscrew_ros` lists: the executable files of lib/ballscrew_ros
+    assert sorted(p.name for p in lib.iterdir() if p.is_file() and os.access(p, os.X_OK)) == sorted(EXES)
+    assert not (prefix / "bin").exists()
     assert (prefix / "share" / "ballscrew_ros" / "package.xml").is_file()
     assert (prefix / "share" / "ballscrew_ros" / "launch" / "ballscrew.launch.py").is_file()
     assert list((prefix / "share" / "ballscrew_ros" / "config").glob("*.yaml"))
-    log = _run_installed_plant(prefix / "lib" / "ballscrew_ros" / "plant", env, build.root)
-    assert "done after 5 samples" in log
+    for exe in EXES:  # a Python script bound to the interpreter colcon ran with (this venv's)
+        assert _shebang(lib / exe) == sys.executable, exe
+        compile((lib / exe).read_text(), str(lib / exe), "exec")
+    # a python3 that fails first on PATH: the executables must not depend on which python3 PATH finds
+    bad = tmp_path / "bad-python"
+    bad.mkdir()
+    (bad / "python3").write_text("#!/bin/sh\nexit 1\n")
+    (bad / "python3").chmod(0o755)
+    env["PATH"] = os.pathsep.join([str(bad), os.environ.get("PATH", "")])
+    assert subprocess.run(["python3", "-c", "pass"], env=env, timeout=30).returncode == 1  # it is the one found
+    for wrapper in ([], ["env"], ["nice", "-n", "0"]):  # ros2 run --prefix 'X' runs: X <executable> <args>
+        log = _run_installed_plant([*wrapper, str(lib / "plant")], env, build.root)
+        assert "done after 5 samples" in log, wrapper
