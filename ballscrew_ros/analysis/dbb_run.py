@@ -8,6 +8,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ballscrew_ros import require
 from ballscrew_ros.analysis.dbb_fit import fit_circle, fit_ellipse
 from ballscrew_ros.analysis.dbb_types import (
     GRID_POINTS,
@@ -227,6 +228,7 @@ def _axis_lag(
     starts from the mean angular rate ``omega`` and is refined by minimising the fit residual (variable
     projection, bounded Brent search within ±1 %), since a non-circular path turns at a non-uniform rate.
     """
+    require("scipy")
     from scipy.optimize import minimize_scalar
 
     xy = np.column_stack([x, y])

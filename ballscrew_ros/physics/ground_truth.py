@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ballscrew_ros import require
 from ballscrew_ros.physics.params import MECHANICS, TRUE, FrictionParams, MechanicalParams
 
 
@@ -31,6 +32,7 @@ def replay(
     atol: float = 1e-13,
 ) -> np.ndarray:
     """Integrate a zero-order-hold torque sequence; returns states (len(torques)+1, 3) at the sample instants."""
+    require("scipy")
     from scipy.integrate import solve_ivp
 
     J = mechanics.J
