@@ -242,7 +242,7 @@ def _stalled_answers(start_graph, ros_node, state_depth: int) -> tuple[set[int],
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
 
-    diagnostics = Collector(ros_node, DiagnosticArray, "diagnostics")
+    diagnostics = Collector(ros_node, DiagnosticArray, "/diagnostics")
     commands = Collector(ros_node, JointState, "torque_command")
     pub = ros_node.create_publisher(JointState, "joint_states", stream_qos())
     controller_spec = NodeSpec("controller", {"controller": "smc", "state_depth": state_depth})
@@ -317,7 +317,7 @@ def test_malformed_commands_never_reach_the_physics(start_graph, ros_node, tmp_p
 
     n, max_torque = 300, 20.0
     states = Collector(ros_node, JointState, "joint_states")
-    diagnostics = Collector(ros_node, DiagnosticArray, "diagnostics")
+    diagnostics = Collector(ros_node, DiagnosticArray, "/diagnostics")
     injector = NodeProcess(
         [PYTHON, str(ROOT / "test" / "fault_injector.py"), str(n)],
         tmp_path / "injector.log",

@@ -80,7 +80,8 @@ class Streams:
         self.states = Collector(node, JointState, f"/{ns}/joint_states")
         self.commands = Collector(node, JointState, f"/{ns}/torque_command")
         self.diag = Collector(node, JointState, f"/{ns}/controller_state")
-        self.status = Collector(node, DiagnosticArray, f"/{ns}/diagnostics")
+        self.status = Collector(node, DiagnosticArray, "/diagnostics")  # every axis: hardware_id tells them apart
+        self.hardware_id = f"/{ns}"
 
     def clear(self) -> None:
         for c in (self.states, self.commands, self.diag, self.status):
@@ -89,7 +90,7 @@ class Streams:
     def controller_status(self) -> dict[str, str]:
         for msg in reversed(self.status.messages):
             for st in msg.status:
-                if st.name.endswith("controller"):
+                if st.hardware_id == self.hardware_id and st.name.endswith("controller"):
                     return {kv.key: kv.value for kv in st.values}
         return {}
 

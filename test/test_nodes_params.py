@@ -104,7 +104,7 @@ def test_runtime_swap_is_bumpless_and_matches_offline_switch(start_node, ros_nod
     duration, n = 4.0, 4000  # still running when the test (normal priority) asks, at > 3,000 steps/s
     states = Collector(ros_node, JointState, "joint_states")
     diag = Collector(ros_node, JointState, "controller_state")
-    status = Collector(ros_node, DiagnosticArray, "diagnostics")
+    status = Collector(ros_node, DiagnosticArray, "/diagnostics")
     # the controller listens only once the plant and this test are matched on its outputs
     nodes = (
         NodeSpec("controller", {"controller": "smc"}),

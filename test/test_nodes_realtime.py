@@ -42,7 +42,7 @@ def test_watchdog_zeroes_torque_when_the_controller_is_killed(start_graph, ros_n
     from sensor_msgs.msg import JointState
 
     states = Collector(ros_node, JointState, "joint_states")
-    diagnostics = Collector(ros_node, DiagnosticArray, "diagnostics")
+    diagnostics = Collector(ros_node, DiagnosticArray, "/diagnostics")
     nodes = (NodeSpec("plant", {"command_timeout": 0.02}), NodeSpec("controller", {"controller": "smc"}), STEP_REF)
     procs = start_graph(GraphSpec(nodes, listeners=(STATES,)))
     plant, controller = procs["plant"], procs["controller"]
@@ -70,7 +70,7 @@ def test_non_finite_commands_never_reach_the_physics(start_graph, ros_node) -> N
     from ballscrew_ros.nodes.common import stream_qos
 
     states = Collector(ros_node, JointState, "joint_states")
-    diagnostics = Collector(ros_node, DiagnosticArray, "diagnostics")
+    diagnostics = Collector(ros_node, DiagnosticArray, "/diagnostics")
     pub = ros_node.create_publisher(JointState, "torque_command", stream_qos())
     # no wait_for_answer: this test answers by hand, and its first answer starts the loop
     plant_spec = NodeSpec("plant", {"max_torque": 20.0, "command_timeout": 1.0, "wait_for_answer": False})
@@ -190,7 +190,7 @@ def test_realtime_step_is_the_offline_simulation_with_the_measured_timing(start_
     states = Collector(ros_node, JointState, "joint_states")
     refs = Collector(ros_node, JointTrajectory, "reference")
     diag = Collector(ros_node, JointState, "controller_state")
-    diagnostics = Collector(ros_node, DiagnosticArray, "diagnostics")
+    diagnostics = Collector(ros_node, DiagnosticArray, "/diagnostics")
     log = tmp_path / "timing.npz"
     nodes = (
         NodeSpec("plant", {"duration": STEP_DURATION, "timing_log": str(log)}),
@@ -199,12 +199,14 @@ def test_realtime_step_is_the_offline_simulation_with_the_measured_timing(start_
     )
     plant = start_graph(GraphSpec(nodes, listeners=(STATES, ("", "reference"), ("", "controller_state"))))["plant"]
     assert plant.wait(60) == 0, plant.log()
-    assert wait_until(lambda: any(st.message == "finished" for m in diagnostics.messages for st in m.status), 5)
+    assert wait_until(
+        lambda: any(st.message.startswith("finished") for m in diagnostics.messages for st in m.status), 5
+    )
     stats = next(
         numeric_values(st)
         for m in reversed(diagnostics.messages)
         for st in m.status
-        if st.name.endswith("plant") and st.message == "finished"
+        if st.name.endswith("plant") and st.message.startswith("finished")
     )
     n = round(STEP_DURATION * 1000)
     assert states.wait_for(n + 1, 10), (len(states), stats)

@@ -145,7 +145,7 @@ def test_a_node_refused_the_priority_warns_once_and_runs(ros_domain, tmp_path, r
     ]
     env = {k: v for k, v in os.environ.items() if k != realtime.PRIORITY_ENV}  # the default: 50
     proc = NodeProcess(argv, tmp_path / "plant.log", env=env)
-    diags = Collector(ros_node, DiagnosticArray, "diagnostics", depth=10)
+    diags = Collector(ros_node, DiagnosticArray, "/diagnostics", depth=10)
     try:
         policies = _policies_when_up(proc, "plant: SCHED_OTHER priority 0")
         assert set(policies.values()) == {("SCHED_OTHER", 0)}

@@ -77,10 +77,11 @@ def test_delay_queue_takes_a_plant_restart_for_no_reorder() -> None:
 
 
 def _status(diagnostics: Collector, suffix: str, message: str | None = None) -> dict[str, float]:
-    """The newest status named ``*suffix`` (with that message, if given) on ``diagnostics``; {} if none yet."""
+    """The newest status named ``*suffix`` (its message starting with ``message``, if given) on ``diagnostics``;
+    {} if none yet."""
     for msg in reversed(diagnostics.messages):
         for st in msg.status:
-            if st.name.endswith(suffix) and (message is None or st.message == message):
+            if st.name.endswith(suffix) and (message is None or st.message.startswith(message)):
                 return numeric_values(st)
     return {}
 
@@ -102,7 +103,7 @@ def _run(start_graph, start_node, ros_node, ns: str, duration: float, relay: dic
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
 
-    diagnostics = Collector(ros_node, DiagnosticArray, f"{ns}/diagnostics")
+    diagnostics = Collector(ros_node, DiagnosticArray, "/diagnostics")
     states = Collector(ros_node, JointState, f"{ns}/joint_states")
     plant_spec = NodeSpec("plant", {"duration": duration, **plant}, ns)
     controller = NodeSpec("controller", CONTROLLER, ns)

@@ -4,9 +4,11 @@ of each message, the run descriptions it collects, and its command line.
 The contract topics (:data:`~ballscrew_ros.wire.topics.CONTRACT`) are resolved in the node's namespace, or for
 each of ``--axes`` (``x`` → ``/x/joint_states``, …, and the axis's own clock ``/x/clock``); discovery adds the
 other topics of one type that appear under the recorded axes (never ``/rosout``, ``/parameter_events`` or action
-internals). A reader is RELIABLE unless every publisher of its topic offers best effort only (then it would never
-match). Log time: on sim time a stamped message's own stamp (the latest simulated time then advances with it),
-any other message the latest simulated time received; else the wall-clock receive time, as ``ros2 bag record``.
+internals). Of the shared ``/diagnostics`` only the statuses of the recorded axes are kept (``hardware_id`` = an
+axis namespace; :func:`hardware_id`). A reader is RELIABLE unless every publisher of its topic offers best effort
+only (then it would never match). Log time: on sim time a stamped message's own stamp (the latest simulated time
+then advances with it), any other message the latest simulated time received; else the wall-clock receive time, as
+``ros2 bag record``.
 Each ``run_description`` (JSON) is kept per namespace and node; its ``rate_hz`` is the stamp period of the
 stamped topics, ``clock_rate_hz`` that of ``/clock``.
 """
@@ -27,6 +29,7 @@ from ballscrew_ros.wire.cdr import stamp_ns as cdr_stamp_ns
 from ballscrew_ros.wire.topics import (
     CLOCK,
     CONTRACT,
+    DIAGNOSTICS,
     IGNORED_TOPICS,
     JOINT_STATES,
     RUN_DESCRIPTION,
@@ -70,6 +73,24 @@ def contract_topics(
     return out
 
 
+def hardware_id(data: bytes) -> str:
+    """The ``hardware_id`` of the first status of a DiagnosticArray (CDR); '' if it has none or is malformed."""
+    try:
+        offset = 12 + int.from_bytes(data[12:16], "little") + 4  # encapsulation, stamp, frame_id
+        offset = (offset + 3) & ~3
+        if not int.from_bytes(data[offset : offset + 4], "little"):
+            return ""
+        offset += 5  # status count, level
+        for _ in range(2):  # name, message
+            offset = (offset + 3) & ~3
+            offset += 4 + int.from_bytes(data[offset : offset + 4], "little")
+        offset = (offset + 3) & ~3
+        n = int.from_bytes(data[offset : offset + 4], "little")
+        return data[offset + 4 : offset + 3 + n].decode() if n else ""
+    except (UnicodeDecodeError, ValueError):
+        return ""
+
+
 @dataclass
 class Reader:
     """One recorded topic: its ``spec``, the bag ``handle`` it writes to and whether its reader is reliable."""
@@ -93,6 +114,7 @@ class RecordingPlan:
         # discovery stays within the recorded axes (other axes of the graph have their own recorders)
         base = namespace.rstrip("/")
         self.prefixes = tuple(f"{base}/{ns.strip('/')}/" for ns in axes) if axes else (base + "/",)
+        self.hardware_ids = {prefix.rstrip("/") or "/" for prefix in self.prefixes}  # the axes' namespaces
 
     def add(self, topic: str, spec: TopicSpec, reliable: bool, handle: int | None = None) -> Reader:
         """The reader of ``topic`` (``handle``: the bag topic to keep writing to when re-subscribing)."""
@@ -107,6 +129,15 @@ class RecordingPlan:
         """The subscription callback of ``topic``: enqueue the message with its log time, count it, ``then``."""
         put, received, handle = self.writer.put, self.received, self.readers[topic].handle
         log_time = self.log_time(self.readers[topic].spec)
+        if topic == DIAGNOSTICS.name:  # the statuses of the recorded axes only (hardware_id = their namespace)
+            ids = self.hardware_ids
+
+            def diagnostics(data: bytes) -> None:
+                if hardware_id(data) in ids:
+                    put(handle, log_time(data), data)
+                    received[0] += 1
+
+            return diagnostics
         if then is None:
 
             def callback(data: bytes) -> None:

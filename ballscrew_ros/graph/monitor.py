@@ -14,21 +14,23 @@ from ballscrew_ros.physics.params import MECHANICS
 class Monitor:
     """In-process rclpy node: tracking error per sample (state k vs reference k) and the plant's diagnostics.
 
-    ``track=False``: the plant's diagnostics only (no 1 kHz subscription, so it adds no load to the loop).
+    ``track=False``: the plant's diagnostics only (no 1 kHz subscription, so it adds no load to the loop). Of the
+    shared ``/diagnostics`` it keeps the statuses of the monitored ``namespace`` (their ``hardware_id``).
     """
 
-    def __init__(self, qos: str, track: bool = True) -> None:
+    def __init__(self, qos: str, track: bool = True, namespace: str = "/") -> None:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from sensor_msgs.msg import JointState
         from trajectory_msgs.msg import JointTrajectory
 
-        from ballscrew_ros.nodes.common import make_executor, ns_from_stamp, stream_qos
+        from ballscrew_ros.nodes.common import DIAGNOSTICS_TOPIC, make_executor, ns_from_stamp, stream_qos
 
         self._ns = ns_from_stamp
         self.context = rclpy.Context()
         rclpy.init(context=self.context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-        self.node = rclpy.create_node(MONITOR, context=self.context)
+        self.node = rclpy.create_node(MONITOR, context=self.context, namespace=namespace)
+        self.hardware_id = self.node.get_namespace()  # the monitored axis: '/', '/x'
         self.refs: dict[int, float] = {}  # setpoints waiting for their state, by stamp
         self.states: dict[int, float] = {}  # states waiting for their setpoint
         self.errors: list[tuple[int, float]] = []  # (stamp, θ − θ_r) per sample (rad)
@@ -42,7 +44,7 @@ class Monitor:
         if track:
             self.node.create_subscription(JointTrajectory, "reference", self._on_ref, q)
             self.node.create_subscription(JointState, "joint_states", self._on_state, q)
-        self.node.create_subscription(DiagnosticArray, "diagnostics", self._on_diag, 10)
+        self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diag, 10)
         self.executor = make_executor(self.context)
         self.executor.add_node(self.node)
         self.stop = threading.Event()
@@ -83,10 +85,12 @@ class Monitor:
 
     def _on_diag(self, msg: Any) -> None:
         for status in msg.status:
+            if status.hardware_id != self.hardware_id:
+                continue
             if status.name.endswith("plant"):
                 self.plant_stats = {kv.key: kv.value for kv in status.values}
                 self.plant_history.append(self.plant_stats)
-                self.started = self.started or status.message != "waiting"
+                self.started = self.started or not status.message.startswith("waiting")
             elif status.name.endswith("controller"):
                 self.controller_stats = {kv.key: kv.value for kv in status.values}
 

@@ -18,11 +18,20 @@ from ballscrew_ros import __version__
 from ballscrew_ros.control import ControllerConfig, make_controller, switch_controller
 from ballscrew_ros.control.config import overrides_from
 from ballscrew_ros.loop.pairing import Pair, SamplePairing
+from ballscrew_ros.loop.plant_loop import level
 
 STATE_NAMES = ("s", "s_c", "u_eq", "u_switch", "torque")
 """Order of the values of an answer (``controller_state.position``)."""
 COUNTS = ("samples", "resets", "switches", "resends", "nonfinite", "unanswered", "skipped", "malformed")
 """The controller's counters, in the order of its diagnostics."""
+CONTROLLER_WARN = ("skipped", "unanswered", "malformed")
+CONTROLLER_ERROR = ("nonfinite",)
+
+
+def controller_level(counts: dict[str, int], before: dict[str, int]) -> tuple[int, str]:
+    """The controller's (level, message): ERROR for non-finite inputs, WARN while skipped / unanswered /
+    malformed counts rose since ``before`` (updated), else OK. It never stalls on its own: it answers states."""
+    return level(counts, before, CONTROLLER_WARN, CONTROLLER_ERROR)
 
 
 def config_from_params(values: dict[str, Any]) -> ControllerConfig:

@@ -16,7 +16,7 @@ from __future__ import annotations
 import collections
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any, Protocol
 
 import numpy as np
@@ -34,6 +34,11 @@ COUNTS = ("ticks", "missed", "late", "overruns", "timeouts", "nonfinite", "satur
           "stale")  # fmt: skip
 """The plant's counters, in the order of its diagnostics: missed = a sample not answered within its period,
 overruns = wall-clock ticks skipped."""
+OK, WARN, ERROR = 0, 1, 2
+"""Diagnostic levels (the values of ``diagnostic_msgs/DiagnosticStatus``)."""
+STALL_S = 1.0  # a running loop with no step (tick or answer) for longer than this (s) is stalled
+PLANT_WARN = ("timeouts", "missed", "late", "stale")
+PLANT_ERROR = ("nonfinite",)
 
 
 class Stop(Protocol):
@@ -60,7 +65,33 @@ def clock_depth(clock_every: int, stream_depth: int) -> int:
 def describe(values: dict[str, Any], policy: dict[str, Any]) -> dict[str, Any]:
     """The plant's ``run_description``: its parameters that define the run and the real-time ``policy``."""
     return {"node": "plant", **{k: values[k] for k in ("mode", "rate_hz", "preset", "clock_rate_hz")},
-            "realtime": policy, "version": __version__}  # fmt: skip
+            "realtime": policy, "version": __version__,
+            "initial_state": {k: values[k] for k in ("theta0", "omega0", "z0")}}  # fmt: skip
+
+
+def level(
+    counts: dict[str, int], before: dict[str, int], warn: Sequence[str], error: Sequence[str], stalled: str = ""
+) -> tuple[int, str]:
+    """(level, message) of a report: ERROR if ``stalled`` (why) or a count of ``error`` rose since ``before``,
+    WARN if one of ``warn`` rose, else OK; the message names what rose and by how much. ``before`` is updated."""
+
+    def rose(keys: Sequence[str]) -> list[str]:
+        return [f"{k} +{counts[k] - before.get(k, 0)}" for k in keys if counts[k] > before.get(k, 0)]
+
+    errors, warnings = rose(error), rose(warn)
+    before.update({k: counts[k] for k in (*warn, *error)})
+    if stalled or errors:
+        return ERROR, ", ".join([stalled, *errors] if stalled else errors)
+    return (WARN, ", ".join(warnings)) if warnings else (OK, "")
+
+
+def plant_level(run: PlantLoop, before: dict[str, int], now: float) -> tuple[int, str]:
+    """The plant's level at monotonic ``now`` (s): ERROR for non-finite commands or a running loop with no step
+    for over :data:`STALL_S`, WARN while watchdog / missed / late / stale counts rose, else OK."""
+    idle = now - run.progress_at
+    running = run.started and not run.finished and not run.paused
+    stalled = f"stalled: no step for {idle:.1f} s" if running and idle > STALL_S else ""
+    return level(run.counts, before, PLANT_WARN, PLANT_ERROR, stalled)
 
 
 def throttled(log: Callable[[str], None], period: float = 1.0, periods: dict[str, float] | None = None) -> Warn:
@@ -97,8 +128,8 @@ class PlantLoop:
     ) -> None:
         self.T_ns = period_ns
         self.T = 1.0 / values["rate_hz"]  # the dt of sim.simulate, so lockstep makes the same step() calls
-        self.plant = BallScrewPlant(friction=get_preset(values["preset"]), mechanics=MECHANICS,
-                                    state=(values["theta0"], values["omega0"], values["z0"]))  # fmt: skip
+        self.initial = (values["theta0"], values["omega0"], values["z0"])
+        self.plant = BallScrewPlant(friction=get_preset(values["preset"]), mechanics=MECHANICS, state=self.initial)
         scratch = BallScrewPlant(friction=self.plant.friction, mechanics=MECHANICS)
         for u in (0.0, 12.0):  # load / compile the integrator now, not on the first 1 ms tick
             scratch.step(u, self.T)
@@ -125,6 +156,9 @@ class PlantLoop:
         self.waiting_since = 0.0
         self.awaiting_answer = False  # realtime: state 0 published, schedule not started yet
         self.thread: threading.Thread | None = None
+        self.progress_at = 0.0  # monotonic s of the last step (or start, unpause, reset): the stall check
+        self.paused, self.paused_at = False, 0  # paused since paused_at (perf_counter ns)
+        self.lock = threading.Lock()  # a tick against the services (pause, reset) of the executor thread
 
     def retune(self, values: dict[str, Any]) -> None:
         """The run-time parameters of the hold: ``max_torque``, ``command_timeout``, ``hold``."""
@@ -150,7 +184,7 @@ class PlantLoop:
         the answer to state 0 (``wait_for_answer``, and only when answers are awaited at all)."""
         self.started = True
         self.t_start_wall = time.perf_counter_ns()
-        self.waiting_since = time.monotonic()
+        self.waiting_since = self.progress_at = time.monotonic()
         self.awaiting_answer = not self.lockstep and self.wait_for_answer and awaited > 0
         return not self.lockstep and not self.awaiting_answer
 
@@ -180,7 +214,7 @@ class PlantLoop:
             self.answered[k % RING] = True
             self.latency.add(recv - int(self.published_at[k % RING]))
         if self.lockstep:
-            if self.finished or k != self.k:
+            if self.finished or self.paused or k != self.k:  # paused: answered again after the unpause's resend
                 if k < self.k:  # a duplicate (after a resend) or an answer to a sample already stepped
                     self.counts["stale"] += 1
                     self.warn("stale", f"stale torque_command for sample {k} ignored")
@@ -202,7 +236,7 @@ class PlantLoop:
         """Sample k is stepped: emit state k+1, finish after ``duration``."""
         self.k += 1
         self.counts["ticks"] += 1
-        self.waiting_since = time.monotonic()
+        self.waiting_since = self.progress_at = time.monotonic()
         self.emit(self.state())
         if self.k == self.n_steps:
             self.finish()
@@ -210,7 +244,7 @@ class PlantLoop:
     def resend(self, period: float) -> bool:
         """True (counted) if the pending state should go out again: unanswered for ``period`` s in lockstep
         or before the realtime loop is closed."""
-        waiting = self.lockstep or self.awaiting_answer
+        waiting = (self.lockstep or self.awaiting_answer) and not self.paused
         if not (waiting and self.started and not self.finished and time.monotonic() - self.waiting_since > period):
             return False
         self.waiting_since = time.monotonic()
@@ -227,6 +261,9 @@ class PlantLoop:
         """The realtime loop of a dedicated thread: sleep to each deadline S_{k+1}, :meth:`tick`."""
         try:
             while not stop.is_set() and not self.finished:
+                if self.paused:
+                    time.sleep(self.T)
+                    continue
                 deadline = self.origin + (self.k_wall + 1) * self.T_ns
                 now = time.perf_counter_ns()
                 if deadline > now:
@@ -237,8 +274,12 @@ class PlantLoop:
 
     def tick(self, now: int) -> None:
         """One wall-clock period at ``now`` (ns): step over [S_k, S_{k+1}], emit state k+1; a tick early for
-        the schedule (an executor timer) does nothing."""
-        if self.finished:
+        the schedule (an executor timer) or while paused does nothing."""
+        with self.lock:
+            self._tick(now)
+
+    def _tick(self, now: int) -> None:
+        if self.finished or self.paused:
             return
         deadline = self.origin + (self.k_wall + 1) * self.T_ns
         if now < deadline:
@@ -256,10 +297,54 @@ class PlantLoop:
             self.counts["overruns"] += int(behind)
             self.k_wall += int(behind)
 
+    # ---------------------------------------------------------------------------------------- services
+    def pause(self, now: int) -> None:
+        """Pause at ``now`` (perf_counter ns): no step and no new state until :meth:`unpause`."""
+        with self.lock:
+            if not self.paused:
+                self.paused, self.paused_at = True, now
+
+    def unpause(self, now: int) -> bytes | None:
+        """Resume at ``now`` (ns). Realtime: every wall-clock time of the run moves on by the pause (an answer
+        that arrived during it counts as arrived at the resume), so the schedule resumes mid-period where it
+        stopped with nothing missed. Lockstep: the pending state, to publish again (its answer is repeated)."""
+        with self.lock:
+            if not self.paused:
+                return None
+            shift = now - self.paused_at
+            self.origin += shift
+            self.t_start_wall += shift
+            self.published_at += shift
+            if self.hold.last_valid_recv >= 0:
+                self.hold.last_valid_recv += shift
+            arrivals = [(min(recv, self.paused_at) + shift, k, u) for recv, k, u in self.arrivals]
+            self.arrivals.clear()
+            self.arrivals.extend(arrivals)
+            self.paused = False
+            self.waiting_since = self.progress_at = time.monotonic()
+            return self.state() if self.lockstep and self.started and not self.finished else None
+
+    def reset(self, now: int) -> None:
+        """State and simulated time back to their initial values at ``now`` (ns), as a restarted plant: state 0
+        is emitted (the controller and reference follow the stamp going back); realtime: period 0 starts now."""
+        with self.lock:
+            self.plant = BallScrewPlant(friction=self.plant.friction, mechanics=MECHANICS, state=self.initial)
+            self.k = self.k_wall = 0
+            self.applied = self.hold.held = 0.0
+            self.hold.last_valid_recv = -1
+            self.arrivals.clear()
+            self.answered[:] = False
+            self.origin = now
+            self.waiting_since = self.progress_at = time.monotonic()
+            if self.started and not self.paused:
+                self.emit(self.state())
+
     # ------------------------------------------------------------------------------------- diagnostics
     @property
     def status(self) -> str:
-        return "finished" if self.finished else ("running" if self.started else "waiting")
+        if self.finished or not self.started:
+            return "finished" if self.finished else "waiting"
+        return "paused" if self.paused else "running"
 
     def stats(self, process: dict[str, Any]) -> dict[str, Any]:
         """Loop figures so far: counters, achieved rate, jitter and latency percentiles (µs), with the

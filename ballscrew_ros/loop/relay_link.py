@@ -22,9 +22,19 @@ from typing import Any
 
 from ballscrew_ros.loop import realtime
 from ballscrew_ros.loop.impairment import LOST, DelayQueue, Impairment, Link
+from ballscrew_ros.loop.plant_loop import level
 
 PATHS = ("states", "commands")
 """The relay's paths: plant → controller (``state`` impairment), controller → plant (``command``)."""
+RELAY_WARN = ("states_stale", "commands_stale", "timeouts", "states_reordered", "commands_reordered")
+"""Counts that put the relay in WARN when they rose (losses are the impairment asked for, not a fault)."""
+
+
+def relay_level(counts: dict[str, Any], before: dict[str, int]) -> tuple[int, str]:
+    """The relay's (level, message): WARN while stale / watchdog / reordered counts of either mode rose since
+    ``before`` (updated), else OK."""
+    present = tuple(key for key in RELAY_WARN if key in counts)
+    return level(counts, before, present, ())
 
 
 def impairment_from_params(values: dict[str, Any]) -> Impairment:

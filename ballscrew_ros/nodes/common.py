@@ -26,8 +26,9 @@ from ballscrew_ros.nodes.parameters import QOS_CHOICES, REALTIME_PARAMS, Param, 
 from ballscrew_ros.nodes.spin import StopFlag, make_executor, run_node, spin_until_stopped
 
 __all__ = [
-    "CLOCK_RATE_HZ", "CONTROLLER_STATE_NAMES", "JOINT", "LATCHED_QOS", "QOS_CHOICES", "REALTIME_PARAMS",
-    "STREAM_DEPTH", "Listened", "LoopNode", "LoopProcess", "Param", "Params", "StopFlag", "make_executor",
+    "CLOCK_RATE_HZ", "CONTROLLER_STATE_NAMES", "DIAGNOSTICS_TOPIC", "JOINT", "LATCHED_QOS", "QOS_CHOICES",
+    "REALTIME_PARAMS", "STREAM_DEPTH", "Diagnostics", "Listened", "LoopNode", "LoopProcess", "Param", "Params",
+    "StopFlag", "make_executor",
     "ns_from_stamp", "period_ns", "run_node", "sample_index", "sim_time_by_default", "spin_until_stopped",
     "stamp_from_ns", "stream_qos",
 ]  # fmt: skip
@@ -158,6 +159,34 @@ def sim_time_by_default(node: Node) -> None:
     in a params file: a simulator's nodes are expected on sim time (gazebo_ros)."""
     if "use_sim_time" not in node._parameter_overrides:  # what --ros-args / --params-file set for this node
         node.set_parameters([Parameter("use_sim_time", Parameter.Type.BOOL, True)])
+
+
+# ---------------------------------------------------------------------------------------- diagnostics
+
+DIAGNOSTICS_TOPIC = "/diagnostics"
+"""Absolute, as rqt_robot_monitor and diagnostic_aggregator read it; ``hardware_id`` tells the axes apart."""
+
+
+class Diagnostics:
+    """The node's status on ``/diagnostics``: ``name`` = its fully qualified name (``/x/plant``), ``hardware_id``
+    = its axis namespace (``/``, ``/x``), level and message from the loop's level function."""
+
+    def __init__(self, node: Node) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+        self._array, self._status, self._kv = DiagnosticArray, DiagnosticStatus, KeyValue
+        self.name, self.hardware_id = node.get_fully_qualified_name(), node.get_namespace()
+        self.pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
+
+    def publish(
+        self, level: int, message: str, values: dict[str, Any], stamp_ns: int, fmt: Callable[[Any], str] = str
+    ) -> None:
+        """One status of ``values`` (each formatted by ``fmt``), stamped ``stamp_ns``."""
+        status = self._status(name=self.name, hardware_id=self.hardware_id, level=bytes([level]), message=message)
+        status.values = [self._kv(key=k, value=fmt(v)) for k, v in values.items()]
+        msg = self._array(status=[status])
+        msg.header.stamp = stamp_from_ns(stamp_ns)
+        self.pub.publish(msg)
 
 
 # --------------------------------------------------------------------------------------- spin and main

@@ -8,7 +8,7 @@ resend) is answered again from the cache, never computed twice.
 Parameters map onto :class:`ControllerConfig`; gains left unset (``lam``, ``eta``, ``phi``) take the §6 value of
 the active law. A run-time change of ``controller`` (or any gain) is validated at once and applied, bumplessly,
 at the next sample computed (:class:`~ballscrew_ros.loop.control_loop.ControlLoop`): that sample is the first
-whose ``controller_state`` names the new law, logged and reported as ``switch_sample`` in ``diagnostics``.
+whose ``controller_state`` names the new law, logged and reported as ``switch_sample`` in ``/diagnostics``.
 
 Backlog: ``joint_states`` is read with queue depth ``state_depth`` (default 1), so a controller that fell behind
 (a restart into a running realtime loop, a stalled process) answers the newest state and skips the older ones
@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import json
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock as RclpyClock
 from rclpy.clock import ClockType
 from sensor_msgs.msg import JointState
@@ -36,7 +35,7 @@ from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
 from ballscrew_ros.control import CONTROLLERS, warm_up
-from ballscrew_ros.loop.control_loop import ControlLoop
+from ballscrew_ros.loop.control_loop import ControlLoop, controller_level
 from ballscrew_ros.loop.trajectory import ReferenceSample
 from ballscrew_ros.nodes import common as c
 from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param, config_params, wait_for_nodes, wait_for_subscribers
@@ -77,7 +76,7 @@ class ControllerNode(c.LoopNode):
         self.pub_cmd = self.create_publisher(JointState, "torque_command", self.qos)
         self.pub_diag = self.create_publisher(JointState, "controller_state", self.qos)
         self.pub_desc = self.create_publisher(String, "run_description", c.LATCHED_QOS)
-        self.pub_status = self.create_publisher(DiagnosticArray, "diagnostics", 10)
+        self.diagnostics, self.reported = c.Diagnostics(self), {}  # reported: the counts of the last report
         self.create_subscription(JointTrajectory, "reference", self._on_reference, self.qos, raw=True)
         self.sub_state = None
         steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
@@ -165,14 +164,10 @@ class ControllerNode(c.LoopNode):
         self.pub_diag.publish(diag.write(stamp, values))
 
     def _publish_status(self) -> None:
-        ns = self.get_namespace().rstrip("/")
-        status = DiagnosticStatus(name=f"{ns}/controller", hardware_id="ballscrew_ros", message=self.ctl.law.name)
-        status.level = DiagnosticStatus.OK
+        level, why = controller_level(self.ctl.counts, self.reported)
+        message = f"{self.ctl.law.name}: {why}" if why else self.ctl.law.name
         values = self.ctl.status(self.loop.stats())
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = c.stamp_from_ns(max(values["last_sample"], 0) * self.T_ns)
-        self.pub_status.publish(msg)
+        self.diagnostics.publish(level, message, values, max(values["last_sample"], 0) * self.T_ns)
 
     def close(self) -> None:
         self._publish_status()

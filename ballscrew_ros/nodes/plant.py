@@ -4,12 +4,15 @@ loop.plant_loop.PlantLoop`.
 Publishes ``joint_states`` (θ, ω, effort = torque held over the interval that ended at the sample; stamp t_k =
 k·T) and, as the owner of simulated time, ``/clock`` t_k at every ``rate_hz / clock_rate_hz``-th sample (0 = none,
 a graph's second axis); subscribes ``torque_command`` (stamp = the sample it answers; both raw CDR); publishes
-``diagnostics`` (rate, jitter, latency, missed samples, watchdog count) once a second and at the end. Malformed
-commands (an effort not of one value) and, in lockstep, answers to a sample already stepped (``stale``) are
-counted, warned about and ignored. Start gate: ``joint_states`` has ``wait_for_subscribers`` matched subscribers
-and ``torque_command`` a publisher (controllers and references gating their own ``joint_states`` subscription on
-their listeners make this cover the whole graph). ``mode:=lockstep`` steps one period per answer, the calls of
-``sim.simulate``; ``mode:=realtime`` publishes (and resends) state 0 until it is answered, starts the wall-clock
+``/diagnostics`` (rate, jitter, latency, missed samples, watchdog count; level from :func:`~ballscrew_ros.loop.
+plant_loop.plant_level`) once a second and at the end. Services (as gazebo_ros's simulator): ``~/reset`` (state
+and simulated time back to the initial values, as a restart), ``~/pause``, ``~/unpause`` (std_srvs/Trigger).
+Malformed commands (an effort not of one value) and, in lockstep, answers to a sample already stepped (``stale``)
+are counted, warned about and ignored. Start gate: ``joint_states`` has ``wait_for_subscribers`` matched
+subscribers and ``torque_command`` a publisher (controllers and references gating their own ``joint_states``
+subscription on their listeners make this cover the whole graph). ``mode:=lockstep`` steps one period per answer,
+the calls of ``sim.simulate``;
+``mode:=realtime`` publishes (and resends) state 0 until it is answered, starts the wall-clock
 schedule at that answer (``wait_for_answer``; not with ``wait_for_subscribers:=0``) and ticks on a dedicated
 thread or an executor timer (``scheduler``), the torque of each period from the command hold
 (:mod:`ballscrew_ros.loop.hold`: ``hold``, ``command_timeout``, ``max_torque``).
@@ -19,8 +22,9 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Callable
+from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock as RclpyClock
 from rclpy.clock import ClockType
 from rclpy.duration import Duration
@@ -28,8 +32,9 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
+from std_srvs.srv import Trigger
 
-from ballscrew_ros.loop.plant_loop import PlantLoop, clock_depth, clock_period, describe, throttled
+from ballscrew_ros.loop.plant_loop import PlantLoop, clock_depth, clock_period, describe, plant_level, throttled
 from ballscrew_ros.nodes import common as c
 from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param, wait_for_nodes, wait_for_subscribers
 from ballscrew_ros.physics.params import PRESETS
@@ -89,7 +94,9 @@ class PlantNode(c.LoopNode):
             self.create_publisher(Clock, "/clock", clock_qos(self.clock_every)) if self.clock_every else None
         )
         self.pub_desc = self.create_publisher(String, "run_description", c.LATCHED_QOS)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
+        self.diagnostics, self.reported = c.Diagnostics(self), {}  # reported: the counts of the last report
+        for name, action in (("reset", self._reset), ("pause", self.run.pause), ("unpause", self._unpause)):
+            self.create_service(Trigger, f"~/{name}", self._service(name, action))
         # the hot path is raw CDR (ballscrew_ros.wire.cdr): no message objects built or converted per sample
         self.sub_cmd = self.create_subscription(JointState, "torque_command", self._on_command, qos, raw=True)
         self.clock_msg = Clock()
@@ -169,13 +176,29 @@ class PlantNode(c.LoopNode):
         self._publish_diagnostics()
 
     def _publish_diagnostics(self) -> None:
-        status = DiagnosticStatus(name=f"{self.get_namespace().rstrip('/')}/plant", hardware_id="ballscrew_ros")
-        status.level = DiagnosticStatus.OK
-        status.message = self.run.status
-        status.values = [KeyValue(key=k, value=repr(v)) for k, v in self.run.stats(self.loop.stats()).items()]
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = c.stamp_from_ns(self.run.k * self.T_ns)
-        self.pub_diag.publish(msg)
+        level, why = plant_level(self.run, self.reported, time.monotonic())
+        message = f"{self.run.status}: {why}" if why else self.run.status
+        self.diagnostics.publish(level, message, self.run.stats(self.loop.stats()), self.run.k * self.T_ns, repr)
+
+    # ---------------------------------------------------------------------------------------- services
+    def _service(self, name: str, action: Callable[[int], None]) -> Callable[[Any, Any], Any]:
+        def serve(_request: Any, response: Any) -> Any:
+            action(time.perf_counter_ns())
+            response.success, response.message = True, f"{name}: sample {self.run.k}, {self.run.status}"
+            self.get_logger().info(f"plant: {response.message}")
+            return response
+
+        return serve
+
+    def _reset(self, now: int) -> None:
+        self.run.reset(now)
+        if self.pub_clock is not None and self.run.paused:
+            self._publish_clock()  # sim time goes back to 0 now (unpaused, with state 0)
+
+    def _unpause(self, now: int) -> None:
+        pending = self.run.unpause(now)
+        if pending is not None:  # lockstep: the pending state again, its answer repeated from the cache
+            self.pub_state.publish(pending)
 
     def close(self) -> None:
         self.stop.set()

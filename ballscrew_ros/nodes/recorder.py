@@ -4,9 +4,10 @@ Raw subscriptions: the CDR bytes DDS delivered go to :class:`~ballscrew_ros.bag.
 plan of :mod:`ballscrew_ros.bag.plan` (topics, reader QoS, log time: on sim time, the default, the messages' own
 stamps, so ``ros2 bag play --clock`` replays a clock that matches the data). The callbacks only enqueue;
 compression and disk writes run on the writer thread, at normal priority while the receiving threads run
-SCHED_FIFO (``--thread-priority``). Topics that appear later (e.g. the plant's ``diagnostics``) are added when
-discovered (every second). On a stop request the samples still in flight are drained before the bag is closed
-(benchmarks/recorder_load.py). The latched ``run_description`` messages are recorded and, on close, copied into
+SCHED_FIFO (``--thread-priority``). ``/diagnostics`` is recorded with the statuses of the recorded axes only
+(``hardware_id``). Topics that appear later are added when discovered (every second). On a stop request the samples
+still in flight are drained before the bag is closed (benchmarks/recorder_load.py). The latched ``run_description``
+messages are recorded and, on close, copied into
 ``metadata.yaml`` ``custom_data`` (``ballscrew_ros.run_description``); the drop report (received, expected,
 missing per topic) is logged and stored as ``ballscrew_ros.recorder_stats``. SIGINT/SIGTERM finalize the bag;
 after a SIGKILL, ``python -m ballscrew_ros bag recover DIR``. Usage: ``python -m ballscrew_ros recorder -o DIR
@@ -31,7 +32,7 @@ from rclpy.utilities import remove_ros_args
 from ballscrew_ros.bag.plan import RecordingPlan, contract_topics, parse_args, reader_depth
 from ballscrew_ros.bag.writer import BagWriter, RecordingStats
 from ballscrew_ros.nodes.common import LoopProcess, StopFlag, make_executor, run_node, sim_time_by_default
-from ballscrew_ros.wire.topics import TopicSpec
+from ballscrew_ros.wire.topics import DIAGNOSTICS, TopicSpec
 
 
 def _message_class(msgtype: str) -> Any:
@@ -59,8 +60,8 @@ class RecorderNode(Node):
         self.plan = RecordingPlan(self.writer, self.get_namespace(), args.axes, self.sim_time)
         self.stats: RecordingStats | None = None
         self._subs: dict[str, Any] = {}
-        for topic, spec in contract_topics(self.resolve_topic_name, args.axes):
-            self._subscribe(topic, spec)
+        for topic, spec in (*contract_topics(self.resolve_topic_name, args.axes), (DIAGNOSTICS.name, DIAGNOSTICS)):
+            self._subscribe(topic, spec)  # of /diagnostics, the plan keeps the statuses of the recorded axes
         steady = RclpyClock(clock_type=ClockType.STEADY_TIME)  # sim time may not run yet (or ever)
         if not args.no_discover:
             self.create_timer(1.0, self._discover, clock=steady)

@@ -12,7 +12,7 @@ itself, with the torque the :class:`~ballscrew_ros.loop.impairment.Link` says th
 it forwards state k to the controller only if the link delivers it in order, and then waits for the controller's
 answer before answering the plant. Delay, jitter and loss are in simulated time, so the run equals the offline
 sweep run with the same seed bit for bit. Counts (lost, stale, timeouts) go to the log at the end and to
-``diagnostics``.
+``/diagnostics``.
 
 ``mode:=realtime`` (the plant in ``mode:=realtime``): a delay line on the wall clock. Each message on an impaired
 path is lost with probability ``loss`` or published after ``delay + U[0, jitter]`` from its arrival at the relay;
@@ -27,7 +27,7 @@ its law). Either way it is counted ``reordered``. Due messages are published by 
 to the earliest perf_counter_ns deadline of a heap (the executor only enqueues); the unimpaired direction is
 forwarded at once from the callback. Messages are forwarded serialized and untouched (raw subscriptions; only
 the stamp is read). Per path, ``<path>_sent`` / ``_delivered`` / ``_lost`` / ``_reordered`` /
-``_in_flight`` and the publish lateness past the due time (µs) go to ``diagnostics`` (1 Hz) and the close log.
+``_in_flight`` and the publish lateness past the due time (µs) go to ``/diagnostics`` (1 Hz) and the close log.
 The plant's ``command_timeout`` must exceed the round trip (2·delay + jitter + transport), or its watchdog and
 stale check discard the delayed answers.
 """
@@ -36,13 +36,12 @@ from __future__ import annotations
 
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock as RclpyClock
 from rclpy.clock import ClockType
 from sensor_msgs.msg import JointState
 
 from ballscrew_ros.loop.plant_loop import throttled
-from ballscrew_ros.loop.relay_link import DelayLineRelay, LockstepRelay, impairment_from_params
+from ballscrew_ros.loop.relay_link import DelayLineRelay, LockstepRelay, impairment_from_params, relay_level
 from ballscrew_ros.nodes import common as c
 from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param
 from ballscrew_ros.wire.cdr import stamp_ns as cdr_stamp_ns
@@ -77,7 +76,7 @@ class RelayNode(c.LoopNode):
         qos = c.stream_qos(self.p["qos"])
         self.to_plant = self.create_publisher(JointState, "torque_command", qos)
         self.to_ctrl = self.create_publisher(JointState, "impaired/joint_states", qos)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
+        self.diagnostics, self.reported = c.Diagnostics(self), {}  # reported: the counts of the last report
         if self.realtime:
             outputs = {"states": self.to_ctrl.publish, "commands": self.to_plant.publish}
             self.relay = DelayLineRelay(self.impairment, self.p["paths"], self.p["reorder"], outputs)
@@ -136,13 +135,10 @@ class RelayNode(c.LoopNode):
 
     # ------------------------------------------------------------------------------------------ common
     def _publish_diagnostics(self) -> None:
-        status = DiagnosticStatus(name=f"{self.get_namespace().rstrip('/')}/relay", hardware_id="ballscrew_ros")
-        status.message = f"{'realtime, ' if self.realtime else ''}sample {self.k}"
-        values = {**self.relay.counts(), **self.loop.stats()}
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = c.stamp_from_ns(max(self.k, 0) * self.T_ns)
-        self.pub_diag.publish(msg)
+        counts = self.relay.counts()
+        level, why = relay_level(counts, self.reported)
+        message = f"{'realtime, ' if self.realtime else ''}sample {self.k}" + (f": {why}" if why else "")
+        self.diagnostics.publish(level, message, {**counts, **self.loop.stats()}, max(self.k, 0) * self.T_ns)
 
     def close(self) -> None:
         if self.realtime:

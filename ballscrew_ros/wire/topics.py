@@ -1,7 +1,8 @@
 """The graph's topic contract (README "Topic contract") as data: names, ROS types, QoS, without rclpy.
 
-Names are relative, so a namespace (``x/``) yields a second axis; ``/clock`` is absolute. The QoS here is what the
-recorder requests and what a bag's ``offered_qos_profiles`` say, so ``ros2 bag play`` and ``play`` re-offer it.
+Names are relative, so a namespace (``x/``) yields a second axis; ``/clock`` and ``/diagnostics`` are absolute. The
+QoS here is what the recorder requests and what a bag's ``offered_qos_profiles`` say, so ``ros2 bag play`` and
+``play`` re-offer it.
 """
 
 from __future__ import annotations
@@ -47,6 +48,9 @@ CONTROLLER_STATE = TopicSpec("controller_state", "sensor_msgs/msg/JointState")
 # publisher offers only that.
 CLOCK = TopicSpec("/clock", "rosgraph_msgs/msg/Clock")
 RUN_DESCRIPTION = TopicSpec("run_description", "std_msgs/msg/String", transient_local=True, stamped=False)
+# Absolute, shared by every axis (the nodes' status, 1 Hz; hardware_id = the axis namespace): the recorder keeps
+# the statuses of its own axes (bag/plan.py). Unstamped for the drop report: its stamps are not on the sample grid.
+DIAGNOSTICS = TopicSpec("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", depth=100, stamped=False)
 
 CONTRACT: tuple[TopicSpec, ...] = (
     JOINT_STATES,
@@ -74,6 +78,6 @@ def resolve(name: str, namespace: str = "/") -> str:
 
 def relative(topic: str) -> str:
     """Contract name of an absolute bag topic: its last element (``/x/joint_states`` → ``joint_states``)."""
-    if topic == CLOCK.name:
+    if topic in (CLOCK.name, DIAGNOSTICS.name):
         return topic
     return topic.rsplit("/", 1)[-1]
