@@ -84,6 +84,28 @@ def test_hardware_id_of_a_serialized_array() -> None:
     assert hardware_id(b"\x00\x01") == ""
 
 
+def test_a_bag_of_axis_x_keeps_only_the_statuses_of_x(tmp_path) -> None:
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from rclpy.serialization import serialize_message
+    from rosbags.highlevel import AnyReader
+
+    from ballscrew_ros.bag.plan import RecordingPlan
+    from ballscrew_ros.bag.writer import BagWriter
+    from ballscrew_ros.wire.topics import DIAGNOSTICS
+
+    with BagWriter(tmp_path / "bag", threaded=False) as writer:
+        plan = RecordingPlan(writer, "/", ["x"], sim_time=True)
+        plan.add(DIAGNOSTICS.name, DIAGNOSTICS, reliable=True)
+        record = plan.callback(DIAGNOSTICS.name)
+        for axis in ("/x", "/y", "/x", "/", "/xy"):
+            status = DiagnosticStatus(name=f"{axis.rstrip('/')}/plant", hardware_id=axis, level=WARN.to_bytes())
+            record(serialize_message(DiagnosticArray(status=[status])))
+        assert plan.received == [2]
+    with AnyReader([tmp_path / "bag"]) as reader:
+        kept = [reader.deserialize(raw, DIAGNOSTICS.msgtype) for _, _, raw in reader.messages()]
+    assert [m.status[0].hardware_id for m in kept] == ["/x", "/x"] and kept[0].status[0].name == "/x/plant"
+
+
 # ----------------------------------------------------------------------------------------- real nodes
 
 

@@ -223,6 +223,10 @@ def test_real_lockstep_graph_is_recorded_whole(start_node, ros_node, tmp_path: P
     with AnyReader([bag]) as reader:
         messages = [(c.topic, log_time, raw) for c, log_time, raw in reader.messages()]
         clock = [reader.deserialize(raw, "rosgraph_msgs/msg/Clock") for t, _, raw in messages if t == "/clock"]
+        statuses = [st for t, _, raw in messages if t == "/diagnostics"
+                    for st in reader.deserialize(raw, "diagnostic_msgs/msg/DiagnosticArray").status]  # fmt: skip
+    # /diagnostics of the recorded axis (hardware_id "/"): the plant's final report among them
+    assert {st.hardware_id for st in statuses} == {"/"} and "/plant" in {st.name for st in statuses}, statuses
     # the plant's /clock: every 10th sample (clock_rate_hz 100), t = 0 included, stamps = the samples' times
     every = round(1000 / CLOCK_RATE_HZ)
     assert [m.clock.sec * 10**9 + m.clock.nanosec for m in clock] == list(np.arange(0, n + 1, every) * T_NS)
