@@ -91,18 +91,18 @@ def _quiet(states: Collector, seconds: float = 0.5) -> int:
 
 @pytest.mark.ros
 def test_pause_reset_unpause_in_lockstep_then_equal_the_offline_loop(start_graph, ros_node) -> None:
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
     from std_msgs.msg import String
-
-    from ballscrew_ros.nodes.common import LATCHED_QOS
 
     duration = 3.0  # s simulated after the reset (and at most before it: the pause comes well before)
     topics = ("joint_states", "torque_command")
     states, commands = (Collector(ros_node, JointState, f"/svc/{t}") for t in topics)
-    descriptions: list[str] = []
-    ros_node.create_subscription(
-        String, "/svc/run_description", lambda m: descriptions.append(m.data), LATCHED_QOS
+    descriptions: list[str] = []  # every node's latched description on one topic: a depth that holds them all
+    latched = QoSProfile(
+        depth=32, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
     )
+    ros_node.create_subscription(String, "/svc/run_description", lambda m: descriptions.append(m.data), latched)
     nodes = (
         NodeSpec("controller", {"controller": "smc", "use_sim_time": True}, "svc"),
         NodeSpec("reference", {"type": "step", "amplitude_mm": 1.0, "use_sim_time": True}, "svc"),
@@ -151,27 +151,33 @@ def test_realtime_pause_unpause_and_reset_mid_run(start_graph, ros_node) -> None
     assert states.wait_for(300, 30), plant.log()
 
     def plant_stats() -> dict[str, float]:
-        """Sample, overruns (wall-clock ticks skipped) and missed samples of the newest plant status."""
-        for m in reversed(list(diagnostics.messages)):
+        """Samples, ticks, overruns (wall-clock ticks skipped), wall time (s) of the newest plant status, and
+        when it arrived (``received``, monotonic s)."""
+        keys = ("samples", "ticks", "overruns", "wall_time")
+        for m, received in reversed(list(zip(diagnostics.messages, diagnostics.times, strict=False))):
             for st in m.status:
                 if st.name == "/rt/plant":
                     return {
-                        kv.key: float(kv.value) for kv in st.values if kv.key in ("samples", "overruns", "missed")
+                        **{kv.key: float(kv.value) for kv in st.values if kv.key in keys},
+                        "received": received,
                     }
         return {}
 
-    assert wait_until(plant_stats, 5)
+    assert wait_until(lambda: plant_stats().get("samples", 0) >= 300, 5)  # a status of the running loop
     before = plant_stats()
     _call(ros_node, "/rt", "pause")
-    n = _quiet(states)
+    n = _quiet(states, 1.0)
     _call(ros_node, "/rt", "unpause")
     assert states.wait_for(n + 300, 10), plant.log()
     stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in unique_by_stamp(states.messages)]
     assert stamps == [k * MS for k in range(len(stamps))], "a hole in the stamps"
-    # the 0.7 s paused (700 periods) are neither skipped ticks nor missed samples once the schedule resumes
+    # every wall-clock period of the run is a tick or a skipped one, whatever the load; the 1.2 s paused (1200
+    # periods) are neither, and not in the run's wall time
     assert wait_until(lambda: plant_stats()["samples"] > n + 500, 10)  # a status of 0.5 s after the resume
     after = plant_stats()
-    assert after["overruns"] - before["overruns"] < 300 and after["missed"] - before["missed"] < 300, (
+    periods = after["ticks"] + after["overruns"] - before["ticks"] - before["overruns"]
+    wall = after["wall_time"] - before["wall_time"]
+    assert abs(periods - wall * 1000) < 300 and wall < after["received"] - before["received"] - 0.7, (
         before,
         after,
     )
