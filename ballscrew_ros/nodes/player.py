@@ -76,11 +76,11 @@ def play(args: argparse.Namespace) -> int:
         time.sleep(args.delay)  # e.g. let a just-matched reliable reader finish its handshake
         total = 0
         while True:
-            start_wall = time.monotonic()
+            start_wall = 0.0
             start_log: int | None = None
             for conn, log_time, raw in reader.messages(connections=conns):
-                if start_log is None:
-                    start_log = log_time
+                if start_log is None:  # the clock starts at the first message (the reader loads a chunk first)
+                    start_log, start_wall = log_time, time.monotonic()
                 due = start_wall + (log_time - start_log) * 1e-9 / args.rate
                 delay = due - time.monotonic()
                 if delay > 0:
