@@ -82,13 +82,14 @@ def test_missing_samples_are_named_by_their_spans() -> None:
 
 
 def test_a_bag_that_lost_commands_is_incomplete(tmp_path: Path) -> None:
+    from ballscrew_ros.bag import load
     from ballscrew_ros.bag.export import write_run
 
     res = sim.run("smc", SCENARIOS["step_1mm"], 0.05)
     samples = Path(__file__).resolve().parents[1] / "bags" / "samples"
-    checks.require_commands(samples / "step_1mm_smc", [None], 1000)
+    checks.require_commands(samples / "step_1mm_smc", [load(samples / "step_1mm_smc")], 1000)
     u = res.torque.copy()
     u[10:20] = np.nan  # answers the recorder never got
     write_run(tmp_path / "lost", res.t, res.theta, res.reference, u)
     with pytest.raises(BagError, match="commands 40 of 50 samples recorded, k = 10–19 missing"):
-        checks.require_commands(tmp_path / "lost", [None], 50)
+        checks.require_commands(tmp_path / "lost", [load(tmp_path / "lost")], 50)

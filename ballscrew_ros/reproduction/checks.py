@@ -12,7 +12,7 @@ import numpy as np
 
 from ballscrew_ros import reporting as rp
 from ballscrew_ros.analysis.metrics import scenario_figures
-from ballscrew_ros.bag import BagError
+from ballscrew_ros.bag import BagError, Run
 from ballscrew_ros.loop import sim
 from ballscrew_ros.loop.trajectory import SCENARIOS
 
@@ -37,13 +37,11 @@ def require_samples(bag: Path, k: np.ndarray, n: int) -> None:
         raise BagError(f"{bag}: {missing(k, n)}")
 
 
-def require_commands(bag: Path, namespaces: Sequence[str | None], n: int) -> None:
-    """BagError unless the bag holds the controller's answer to every state k < n of each axis: a recorder that
-    fell behind can lose commands while the states are all there (the applied torque then stands in for them)."""
-    from ballscrew_ros.bag import load
-
-    for ns in namespaces:
-        run = load(bag, namespace=ns)
+def require_commands(bag: Path, runs: Sequence[Run], n: int) -> None:
+    """BagError unless each axis ``runs`` loaded from ``bag`` holds the controller's answer to every state k < n: a
+    recorder that fell behind can lose commands while the states are all there (the applied torque then stands in
+    for them)."""
+    for run in runs:
         k = np.rint(run.t * 1000.0)[np.isfinite(run.u)]
         if not np.array_equal(k[k < n], np.arange(n)):
             raise BagError(f"{bag}: commands {missing(k[k < n], n)}")

@@ -78,9 +78,10 @@ def ros(job: Job) -> list[rp.RunRecord]:
         axis = axes[s]
         n = round(axis.duration * 1000.0)
         until = (n - 0.5) / 1000.0  # the samples k < n of an offline run
-        rec = rp.record_from_bag(load(axis.bag), f"ROS graph 1 kHz {mode}", s, until)
+        run = load(axis.bag)
+        rec = rp.record_from_bag(run, f"ROS graph 1 kHz {mode}", s, until)
         checks.require_samples(axis.bag, np.rint(rec.t * 1000.0), n)
-        checks.require_commands(axis.bag, [None], n)
+        checks.require_commands(axis.bag, [run], n)
         return envelope(replace(rec, checks=checks.cross_check(rec, job.controller, s, axis.duration)))
 
     out, reruns = checks.with_retry(
@@ -130,7 +131,8 @@ def circle_ros(
     """Every circle of ``job`` (CW and CCW at every feed) as axis pairs run together, each circle its own graph
     (x and y axes and their recorder in one DDS domain), one bag per circle; paths, checks (a circle repeated
     because its first bag lacked samples says why in ``rerun``)."""
-    from ballscrew_ros.studies.circle_runs import load_runs
+    from ballscrew_ros.bag import load
+    from ballscrew_ros.studies.circle_runs import circle_of_axes
 
     bags = Path(job.out_dir)
     circles = [(f, d) for f in job.frequencies_hz for d in ("cw", "ccw")]
@@ -141,13 +143,14 @@ def circle_ros(
         """The recorded circle and its check against the offline circle; BagError unless the bag holds every
         sample k <= n of both axes (state n answers the offline run's last command)."""
         off, bag = offline[c], axes[c][0].bag
-        (run,) = load_runs(str(bag), settle=off.settle)
+        ax, ay = (load(bag, a.ns) for a in axes[c])
+        run = circle_of_axes(ax, ay, settle=off.settle)
         run = run.until(off.t[-1] + 1e-3)
         # the commanded circle (circle_from_axes estimates R and f from the reference path, to the last bit)
         run = replace(run, radius=off.radius, frequency_hz=off.frequency_hz)
         k = np.rint(run.t * 1000.0).astype(int)
         checks.require_samples(bag, k, off.t.size + 1)
-        checks.require_commands(bag, [a.ns for a in axes[c]], off.t.size)
+        checks.require_commands(bag, [ax, ay], off.t.size)
         ok = k < off.t.size
         return run, {
             "controller": job.controller, "circle": axes[c][0].ns.split("/")[0], "frequency_hz": c[0],

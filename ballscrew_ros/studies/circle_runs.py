@@ -11,6 +11,7 @@ import dataclasses
 from collections import defaultdict
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ballscrew_ros.analysis.dbb_bidirectional import radius_shrink
 from ballscrew_ros.analysis.dbb_format import format_report, format_shrink, format_single
@@ -24,6 +25,9 @@ from ballscrew_ros.studies.circle import (
     load_circle,
     simulate_circle,
 )
+
+if TYPE_CHECKING:
+    from ballscrew_ros.bag.load import Run
 
 RunKey = tuple[str, float, float]
 """(controller, radius in µm rounded to 1 nm, frequency in Hz rounded to 1 µHz) of a run: its CW/CCW group."""
@@ -46,24 +50,14 @@ def load_runs(path: str, settle: float | None = None) -> list[CirclePath]:
     prefixes = circle_namespaces(spaces)
     if not prefixes:
         raise ValueError(f"{path}: a circular test needs an x and a y axis (/x and /y), the bag has {spaces}")
-    runs = []
-    for prefix in prefixes:
-        ax, ay = load(path, f"{prefix}/x"), load(path, f"{prefix}/y")
-        runs.append(
-            circle_from_axes(
-                ax.t,
-                ax.x,
-                ax.x_r,
-                ay.t,
-                ay.x,
-                ay.x_r,
-                ax.controller,
-                settle,
-                torque_x=ax.torque,
-                torque_y=ay.torque,
-            )
-        )
-    return runs
+    return [circle_of_axes(load(path, f"{prefix}/x"), load(path, f"{prefix}/y"), settle) for prefix in prefixes]
+
+
+def circle_of_axes(ax: Run, ay: Run, settle: float | None = None) -> CirclePath:
+    """The circle run of two recorded axes (:func:`circle_from_axes` of their travel, reference and torque)."""
+    return circle_from_axes(
+        ax.t, ax.x, ax.x_r, ay.t, ay.x, ay.x_r, ax.controller, settle, torque_x=ax.torque, torque_y=ay.torque
+    )
 
 
 def load_run(path: str, settle: float | None = None) -> CirclePath:
