@@ -51,7 +51,8 @@ def echo(qos_name: str, priority: int, typed: bool = False) -> int:
     from rclpy.executors import ExternalShutdownException
     from sensor_msgs.msg import JointState
 
-    from ballscrew_ros.nodes.common import make_executor, stream_qos
+    from ballscrew_ros.nodes.common import stream_qos
+    from ballscrew_ros.nodes.spin import make_executor
 
     rclpy.init()
     node = rclpy.create_node("floor_echo")
@@ -93,7 +94,8 @@ def ping(duration: float, qos_name: str, priority: int = 50, typed: bool = False
     import rclpy
     from sensor_msgs.msg import JointState
 
-    from ballscrew_ros.nodes.common import make_executor, stream_qos
+    from ballscrew_ros.nodes.common import stream_qos
+    from ballscrew_ros.nodes.spin import make_executor
 
     context = rclpy.Context()
     rclpy.init(context=context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)

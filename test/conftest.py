@@ -142,7 +142,7 @@ def ros_args(**params: Any) -> list[str]:
 def ros_node(ros_domain: int) -> Iterator[Any]:
     """An rclpy node of the test process (own context) in the test's domain, spun on a background thread."""
     rclpy = pytest.importorskip("rclpy")
-    from ballscrew_ros.nodes.common import make_executor
+    from ballscrew_ros.nodes.spin import make_executor
 
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=ros_domain)

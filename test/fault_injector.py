@@ -51,12 +51,12 @@ def main(argv: list[str]) -> int:
 
     from ballscrew_ros.nodes.common import (
         JOINT,
-        make_executor,
         ns_from_stamp,
         sample_index,
         stamp_from_ns,
         stream_qos,
     )
+    from ballscrew_ros.nodes.spin import make_executor
 
     n = int(argv[0])
     rclpy.init(signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)

@@ -24,7 +24,8 @@ class Monitor:
         from sensor_msgs.msg import JointState
         from trajectory_msgs.msg import JointTrajectory
 
-        from ballscrew_ros.nodes.common import DIAGNOSTICS_TOPIC, make_executor, ns_from_stamp, stream_qos
+        from ballscrew_ros.nodes.common import DIAGNOSTICS_TOPIC, ns_from_stamp, stream_qos
+        from ballscrew_ros.nodes.spin import make_executor
 
         self._ns = ns_from_stamp
         self.context = rclpy.Context()

@@ -6,7 +6,7 @@ loaded machine loses nothing), VOLATILE. Over loopback shared memory a reliable 
 best-effort one when nothing is lost, and lockstep needs every sample; the ``qos`` parameter switches the streams
 to BEST_EFFORT for comparison. ``run_description`` is TRANSIENT_LOCAL so late joiners (the recorder) get it.
 Declared parameters are in :mod:`~ballscrew_ros.nodes.parameters`, the spin loop in :mod:`~ballscrew_ros.nodes.
-spin` (both re-exported here).
+spin`.
 """
 
 from __future__ import annotations
@@ -22,15 +22,13 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ballscrew_ros.loop import realtime
-from ballscrew_ros.nodes.parameters import QOS_CHOICES, REALTIME_PARAMS, Param, Params
-from ballscrew_ros.nodes.spin import StopFlag, make_executor, run_node, spin_until_stopped
+from ballscrew_ros.nodes.parameters import QOS_CHOICES, Param, Params
+from ballscrew_ros.nodes.spin import StopFlag
 
 __all__ = [
-    "CLOCK_RATE_HZ", "CONTROLLER_STATE_NAMES", "DIAGNOSTICS_TOPIC", "JOINT", "LATCHED_QOS", "QOS_CHOICES",
-    "REALTIME_PARAMS", "STREAM_DEPTH", "Diagnostics", "Listened", "LoopNode", "LoopProcess", "Param", "Params",
-    "StopFlag", "make_executor",
-    "ns_from_stamp", "period_ns", "run_node", "sample_index", "sim_time_by_default", "spin_until_stopped",
-    "stamp_from_ns", "stream_qos",
+    "CLOCK_RATE_HZ", "CONTROLLER_STATE_NAMES", "DIAGNOSTICS_TOPIC", "JOINT", "LATCHED_QOS", "STREAM_DEPTH",
+    "Diagnostics", "Listened", "LoopNode", "LoopProcess", "ns_from_stamp", "period_ns", "sample_index",
+    "sim_time_by_default", "stamp_from_ns", "stream_qos",
 ]  # fmt: skip
 
 JOINT = "screw"

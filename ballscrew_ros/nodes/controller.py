@@ -39,6 +39,7 @@ from ballscrew_ros.loop.control_loop import ControlLoop, controller_level
 from ballscrew_ros.loop.trajectory import ReferenceSample
 from ballscrew_ros.nodes import common as c
 from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param, config_params, wait_for_nodes, wait_for_subscribers
+from ballscrew_ros.nodes.spin import StopFlag, run_node
 from ballscrew_ros.wire.cdr import CdrError, JointStateWriter, read_joint_state, read_trajectory
 
 PARAMS = (
@@ -62,7 +63,7 @@ PARAMS = (
 class ControllerNode(c.LoopNode):
     """The ROS side of a :class:`ControlLoop`: start gate, streams, run description and diagnostics."""
 
-    def __init__(self, stop: c.StopFlag) -> None:
+    def __init__(self, stop: StopFlag) -> None:
         super().__init__("controller", stop, PARAMS, on_change=lambda values: self.ctl.reconfigure(values))
         log = self.get_logger()
         error = lambda message: log.error(message, throttle_duration_sec=1.0)  # noqa: E731
@@ -175,7 +176,7 @@ class ControllerNode(c.LoopNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    return c.run_node(ControllerNode, args)
+    return run_node(ControllerNode, args)
 
 
 if __name__ == "__main__":

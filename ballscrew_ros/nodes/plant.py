@@ -37,6 +37,7 @@ from std_srvs.srv import Trigger
 from ballscrew_ros.loop.plant_loop import PlantLoop, clock_depth, clock_period, describe, plant_level, throttled
 from ballscrew_ros.nodes import common as c
 from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param, wait_for_nodes, wait_for_subscribers
+from ballscrew_ros.nodes.spin import StopFlag, run_node
 from ballscrew_ros.physics.params import PRESETS
 
 PARAMS = (
@@ -82,7 +83,7 @@ def clock_qos(clock_every: int) -> QoSProfile:
 class PlantNode(c.LoopNode):
     """The ROS side of a :class:`PlantLoop`: its start gate, streams, timers and diagnostics."""
 
-    def __init__(self, stop: c.StopFlag) -> None:
+    def __init__(self, stop: StopFlag) -> None:
         super().__init__("plant", stop, PARAMS, on_change=lambda values: self.run.retune(values), sim_time=False)
         self.T_ns = c.period_ns(self.p["rate_hz"])
         warn = throttled(self.get_logger().warn)
@@ -216,7 +217,7 @@ class PlantNode(c.LoopNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    return c.run_node(PlantNode, args)
+    return run_node(PlantNode, args)
 
 
 if __name__ == "__main__":

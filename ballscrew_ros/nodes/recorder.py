@@ -31,7 +31,8 @@ from rclpy.utilities import remove_ros_args
 
 from ballscrew_ros.bag.plan import RecordingPlan, contract_topics, parse_args, reader_depth
 from ballscrew_ros.bag.writer import BagWriter, RecordingStats
-from ballscrew_ros.nodes.common import LoopProcess, StopFlag, make_executor, run_node, sim_time_by_default
+from ballscrew_ros.nodes.common import LoopProcess, sim_time_by_default
+from ballscrew_ros.nodes.spin import StopFlag, make_executor, run_node
 from ballscrew_ros.wire.topics import DIAGNOSTICS, TopicSpec
 
 

@@ -30,6 +30,7 @@ from ballscrew_ros import __version__
 from ballscrew_ros.loop.trajectory import REFERENCES, Reference, make_reference
 from ballscrew_ros.nodes import common as c
 from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param, wait_for_nodes, wait_for_subscribers
+from ballscrew_ros.nodes.spin import StopFlag, run_node
 from ballscrew_ros.wire.cdr import CdrError, TrajectoryWriter, stamp_ns
 
 CHUNK = 50
@@ -72,7 +73,7 @@ def build_reference(values: dict[str, Any]) -> Reference:
 
 
 class ReferenceNode(c.LoopNode):
-    def __init__(self, stop: c.StopFlag) -> None:
+    def __init__(self, stop: StopFlag) -> None:
         super().__init__("reference", stop, PARAMS, on_change=self._rebuild)
         self.ref = build_reference(self.p.values)
         self.T_ns = c.period_ns(self.p["rate_hz"])
@@ -138,7 +139,7 @@ class ReferenceNode(c.LoopNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    return c.run_node(ReferenceNode, args)
+    return run_node(ReferenceNode, args)
 
 
 if __name__ == "__main__":

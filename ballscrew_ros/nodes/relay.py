@@ -44,6 +44,7 @@ from ballscrew_ros.loop.plant_loop import throttled
 from ballscrew_ros.loop.relay_link import DelayLineRelay, LockstepRelay, impairment_from_params, relay_level
 from ballscrew_ros.nodes import common as c
 from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param
+from ballscrew_ros.nodes.spin import StopFlag, run_node
 from ballscrew_ros.wire.cdr import stamp_ns as cdr_stamp_ns
 
 PARAMS = (
@@ -67,7 +68,7 @@ PARAMS = (
 class RelayNode(c.LoopNode):
     """The ROS side of a :class:`LockstepRelay` or :class:`DelayLineRelay`: streams, gate and diagnostics."""
 
-    def __init__(self, stop: c.StopFlag) -> None:
+    def __init__(self, stop: StopFlag) -> None:
         super().__init__("relay", stop, PARAMS)
         self.T_ns = c.period_ns(self.p["rate_hz"])
         self.impairment = impairment_from_params(self.p.values)
@@ -147,7 +148,7 @@ class RelayNode(c.LoopNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    return c.run_node(RelayNode, args)
+    return run_node(RelayNode, args)
 
 
 if __name__ == "__main__":
