@@ -39,8 +39,8 @@ CONTROLLER_STATE_NAMES = ("s", "s_c", "u_eq", "u_switch", "torque")
 
 CLOCK_RATE_HZ = 100.0
 """Default rate of the plant's ``/clock`` (simulated time). gazebo_ros publishes 10 Hz; the graph's sim-time
-nodes only need it to follow the run, and a 1 kHz clock cost each of them a delivery per sample (README
-"Benchmarks")."""
+nodes only need it to follow the run, and a 1 kHz clock cost each of them a delivery per sample
+(doc/measurements.md)."""
 STREAM_DEPTH = 1000  # 1 s at 1 kHz: a process stalled for up to a second loses no sample
 
 

@@ -35,7 +35,7 @@ from ballscrew_ros.wire.cdr import CdrError, TrajectoryWriter, stamp_ns
 
 CHUNK = 50
 """Default setpoints per ``reference`` message: one delivery every 50 ms instead of one per sample (each
-delivery costs the controller ≈ 30 µs of rclpy time; README "Benchmarks")."""
+delivery costs the controller ≈ 30 µs of rclpy time; doc/measurements.md)."""
 
 PARAMS = (
     Param("type", "step", "reference shape", choices=tuple(REFERENCES)),
