@@ -1,7 +1,13 @@
-"""The spin loop of every node: a stop flag set by SIGINT/SIGTERM, the executor, ``main()`` of an executable."""
+"""The spin loop of every node: a stop flag set by SIGINT/SIGTERM, the executor, ``main()`` of an executable.
+
+``main()`` refuses to start (exit 2, one ``error:`` line) on bad ROS arguments, an unreadable or malformed params
+file, a params-file node key that names no node of the package or nothing for this node, and a parameter the node
+does not declare (:mod:`ballscrew_ros.nodes.parameters`).
+"""
 
 from __future__ import annotations
 
+import re
 import signal
 import threading
 from collections.abc import Callable
@@ -10,6 +16,8 @@ import rclpy
 from rclpy.clock import Clock as RclpyClock
 from rclpy.clock import ClockType
 from rclpy.node import Node
+
+from ballscrew_ros.nodes.parameters import check_node_keys, check_overrides, params_files, read_params_file
 
 
 def make_executor(context: rclpy.context.Context | None = None) -> rclpy.executors.Executor:
@@ -84,13 +92,23 @@ def run_node(
     import sys
 
     argv = list(sys.argv if args is None else ["ballscrew_ros", *args])
-    rclpy.init(args=argv, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    try:
+        files = {path: read_params_file(path) for path in params_files(argv)}
+        rclpy.init(args=argv, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except rclpy.impl.implementation_singleton.rclpy_implementation.RCLError as exc:  # bad --ros-args
+        print(f"error: {rcl_message(exc)}", file=sys.stderr)
+        return 2
     stop = StopFlag()
     signals = (signal.SIGINT, signal.SIGTERM)
     previous = {s: signal.signal(s, lambda signum, _frame: stop.set(signum)) for s in signals}
     node = None
     try:
         node = factory(stop)
+        check_overrides(node)  # nodes without declared Params too (the recorder)
+        check_node_keys(files, node.get_fully_qualified_name(), node_names())
         spin(node, stop)
         return int(getattr(node, "exit_code", 0))
     except (ValueError, rclpy.exceptions.ParameterException) as exc:  # bad start-up parameters: a clear message
@@ -106,3 +124,16 @@ def run_node(
             signal.signal(s, handler)
         if rclpy.ok():
             rclpy.shutdown()
+
+
+def node_names() -> tuple[str, ...]:
+    """The package's nodes: its ``nodes`` executables (``ballscrew_ros.__main__``), each named after itself."""
+    from ballscrew_ros.__main__ import COMMANDS
+
+    return tuple(name for name, (module, _) in COMMANDS.items() if module.startswith("ballscrew_ros.nodes."))
+
+
+def rcl_message(exc: Exception) -> str:
+    """rcl's error text on one line, without its source locations (``, at /src/parse.c:841``)."""
+    text = re.sub(r",? at \S+:\d+", "", str(exc))
+    return " ".join(text.split()).removeprefix("failed to initialize rcl: ")
