@@ -19,6 +19,7 @@ demo       cli   open-loop plant demo: stick, presliding, break-away, Stribeck c
 plant      nodes ROS node: the simulated axis on joint_states (realtime or lockstep)
 controller nodes ROS node: SMC / CSMC / FSMC on joint_states + reference
 reference  nodes ROS node: step / sine setpoints on reference
+live       nodes ROS node: the graph on a Foxglove WebSocket (ws://127.0.0.1:8765), derived µm/mm channels
 bringup    cli   start plant, controller, reference as processes; print a summary
 recorder   nodes ROS node: record every topic of the graph to a rosbag2 MCAP bag
 relay      nodes ROS node: seeded delay/jitter/loss between plant and controller

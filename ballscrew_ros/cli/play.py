@@ -3,7 +3,9 @@
 The stand-in for ``ros2 bag play`` in a venv: each message's serialized bytes are published unchanged at its
 recorded log time (scaled by ``--rate``), on a publisher with the QoS the bag says was offered (so the latched
 ``run_description`` is transient-local again). ``--namespace NS`` moves the axis topics into NS, e.g. to drive
-another controller with a recorded reference. Ctrl-C stops. The node is :mod:`ballscrew_ros.nodes.player`.
+another controller with a recorded reference. ``--live`` also starts the ``live`` node on the played axes, so the
+bag shows in Foxglove as a live run would (``ws://127.0.0.1:8765``, doc/live.md); the view stays up after the
+bag until Ctrl-C. Ctrl-C stops. The node is :mod:`ballscrew_ros.nodes.player`.
 """
 
 from __future__ import annotations
@@ -30,6 +32,9 @@ def _parse(argv: list[str]) -> argparse.Namespace:
         help="wait up to S seconds until every topic has a subscriber before playing",
     )
     parser.add_argument("--delay", type=float, default=0.0, metavar="S", help="sleep S seconds before playing")
+    parser.add_argument("--live", action="store_true", help="serve the played axes on a Foxglove WebSocket too")
+    parser.add_argument("--live-host", default="127.0.0.1", help="address of --live's server (default loopback)")
+    parser.add_argument("--live-port", type=int, default=8765, help="port of --live's server (0 = a free one)")
     args = parser.parse_args(argv)
     if args.delay < 0:
         parser.error("--delay must be >= 0")
@@ -37,6 +42,8 @@ def _parse(argv: list[str]) -> argparse.Namespace:
         parser.error(f"--rate must be a finite number > 0, got {args.rate}")
     if args.wait_for_subscribers < 0:
         parser.error("--wait-for-subscribers must be >= 0")
+    if not 0 <= args.live_port <= 65535:
+        parser.error(f"--live-port must be 0-65535, got {args.live_port}")
     return args
 
 

@@ -2,19 +2,24 @@
 
 Each message's bytes are published unchanged, scaled in time by ``rate``, on a publisher with the QoS the bag
 says was offered (so the latched ``run_description`` is transient-local again); ``namespace`` moves the axis
-topics. The argparse shell is :mod:`ballscrew_ros.cli.play`.
+topics. ``live``: a ``live`` node process (:mod:`ballscrew_ros.nodes.live`) serves the played axes; playing
+waits (up to ``wait_for_subscribers`` s, at least :data:`LIVE_WAIT_S`) until it subscribes, and after the bag the
+view stays up until Ctrl-C. The argparse shell is :mod:`ballscrew_ros.cli.play`.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import signal
+import subprocess
 import sys
 import time
 from typing import Any
 
 from ballscrew_ros.bag.errors import BagError
 from ballscrew_ros.bag.load import bag_dir
+from ballscrew_ros.wire import live_channels
 from ballscrew_ros.wire.topics import relative, resolve
 
 
@@ -40,6 +45,30 @@ def _qos(offered: list[Any]) -> Any:
     return qos
 
 
+LIVE_WAIT_S = 30.0
+"""With ``live``: the longest wait for the live node to subscribe before playing (its start-up, discovery)."""
+
+
+def _start_live(args: argparse.Namespace, topics: list[str]) -> tuple[subprocess.Popen, set[str]]:
+    """The ``live`` node serving the axes of the played ``topics`` (their namespaces), on this stderr; and the
+    topics it subscribes to."""
+    axes = sorted({t.rsplit("/", 1)[0] or "/" for t in topics if relative(t) == "joint_states"}) or ["/"]
+    params = {"axes": ",".join(axes), "host": args.live_host, "port": args.live_port}
+    ros = [a for name, value in params.items() for a in ("-p", f"{name}:={value}")]
+    proc = subprocess.Popen([sys.executable, "-m", "ballscrew_ros", "live", "--ros-args", *ros])
+    return proc, set(live_channels.channels(axes))
+
+
+def _stop(proc: subprocess.Popen | None) -> None:
+    if proc is not None and proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(5)
+
+
 def _selected(topic: str, wanted: list[str] | None) -> bool:
     return wanted is None or topic in wanted or relative(topic) in wanted
 
@@ -55,6 +84,7 @@ def play(args: argparse.Namespace) -> int:
     folder = bag_dir(args.bag)
     rclpy.init()
     node = Node("bag_player")
+    live = None
     try:
         try:
             reader = AnyReader([folder])
@@ -70,8 +100,14 @@ def play(args: argparse.Namespace) -> int:
             name = c.topic if args.namespace is None else resolve(relative(c.topic), args.namespace)
             offered = getattr(c.ext, "offered_qos_profiles", [])
             pubs[c.id] = node.create_publisher(_message_class(c.msgtype), name, _qos(offered))
-        deadline = time.monotonic() + args.wait_for_subscribers
-        while time.monotonic() < deadline and any(p.get_subscription_count() == 0 for p in pubs.values()):
+        wait, waited = args.wait_for_subscribers, list(pubs.values())
+        if getattr(args, "live", False):
+            live, served = _start_live(args, [p.topic_name for p in waited])
+            wait, waited = max(wait, LIVE_WAIT_S), [p for p in waited if p.topic_name in served]
+        deadline = time.monotonic() + wait
+        while time.monotonic() < deadline and any(p.get_subscription_count() == 0 for p in waited):
+            if live is not None and live.poll() is not None:
+                return live.returncode  # it could not serve (it said why)
             time.sleep(0.01)
         time.sleep(args.delay)  # e.g. let a just-matched reliable reader finish its handshake
         total = 0
@@ -91,11 +127,14 @@ def play(args: argparse.Namespace) -> int:
                 break
         reader.close()
         time.sleep(0.2)  # let reliable writers deliver the tail before the node goes away
-        print(f"played {total} messages from {folder}", file=sys.stderr)
-        return 0
+        print(f"played {total} messages from {folder}", file=sys.stderr, flush=True)
+        while live is not None and live.poll() is None:  # the view stays up until Ctrl-C
+            time.sleep(0.1)
+        return 0 if live is None else live.returncode
     except KeyboardInterrupt:
         return 0
     finally:
+        _stop(live)
         node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
