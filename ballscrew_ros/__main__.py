@@ -23,6 +23,7 @@ live       nodes ROS node: the graph on a Foxglove WebSocket (ws://127.0.0.1:876
 bringup    cli   start plant, controller, reference as processes; print a summary
 recorder   nodes ROS node: record every topic of the graph to a rosbag2 MCAP bag
 relay      nodes ROS node: seeded delay/jitter/loss between plant and controller
+manager    nodes ROS node: configures, then activates, a graph's lifecycle nodes
 sweep      cli   delay x loss x controller (x friction mismatch) grid, tabulated
 bag        cli   bag recover DIR (rebuild a killed recording), bag info DIR
 play       cli   republish a bag with its original timing (--rate, --topics, --loop)

@@ -2,67 +2,54 @@
 [thread_priority:=50] [lock_memory:=false]
 
 Plant, controller and reference with the YAML defaults of share/ballscrew_ros/config, overridden by the
-launch arguments. Controller and reference run on the plant's /clock (sim time, their default); every node runs
-SCHED_FIFO at ``thread_priority`` (0 = normal scheduling). (``python -m ballscrew_ros bringup`` does the same
-from a venv, where ``launch`` is absent.)
+launch arguments, and the ``manager`` that configures and then activates them (lifecycle nodes; the plant last),
+as bringup starts them: the processes, their start gates and the manager's node list come from the same
+:class:`~ballscrew_ros.graph.spec.GraphSpec`. Controller and reference run on the plant's /clock (sim time, their
+default); every node runs SCHED_FIFO at ``thread_priority`` (0 = normal scheduling). (``python -m ballscrew_ros
+bringup`` does the same from a venv, where ``launch`` is absent.)
 """
 
 import os
 
 from ament_index_python.packages import get_package_share_directory
-from launch.actions import DeclareLaunchArgument
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.launch_context import LaunchContext
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
-from launch_ros.parameter_descriptions import ParameterValue
 
 from ballscrew_ros.graph.spec import GraphSpec, NodeSpec
 from launch import LaunchDescription
 
+ARGUMENTS = (
+    ("controller", "smc", "smc | csmc | fsmc"),
+    ("reference", "step", "step | sine"),
+    ("amplitude_mm", "1.0", "reference amplitude (mm)"),
+    ("mode", "realtime", "realtime | lockstep"),
+    ("namespace", "", "namespace of the axis (x, y, ...)"),
+    ("thread_priority", "50", "SCHED_FIFO priority of the nodes; 0 = normal"),
+    ("lock_memory", "false", "mlockall in every node"),
+)
+
+
+def nodes(context: LaunchContext) -> list[Node]:
+    """The graph's processes as launch_ros Nodes, once the launch arguments are known."""
+    arg = {name: LaunchConfiguration(name).perform(context) for name, _, _ in ARGUMENTS}
+    ns = arg["namespace"].strip("/")
+    realtime = {"thread_priority": int(arg["thread_priority"]), "lock_memory": arg["lock_memory"] == "true"}
+    reference = {"type": arg["reference"], "amplitude_mm": float(arg["amplitude_mm"])}
+    graph = GraphSpec((
+        NodeSpec("plant", {"mode": arg["mode"], **realtime}, namespace=ns),
+        NodeSpec("controller", {"controller": arg["controller"], **realtime}, namespace=ns),
+        NodeSpec("reference", {**reference, **realtime}, namespace=ns),
+    ))  # fmt: skip
+    config = os.path.join(get_package_share_directory("ballscrew_ros"), "config")
+    out = []
+    for n in graph.processes():
+        files = [f for f in (os.path.join(config, f"{n.executable}.yaml"),) if os.path.isfile(f)]
+        out.append(Node(output="screen", **n.launch_arguments(files)))
+    return out
+
 
 def generate_launch_description() -> LaunchDescription:
-    config = os.path.join(get_package_share_directory("ballscrew_ros"), "config")
-    mode = LaunchConfiguration("mode")
-    args = [
-        DeclareLaunchArgument("controller", default_value="smc", description="smc | csmc | fsmc"),
-        DeclareLaunchArgument("reference", default_value="step", description="step | sine"),
-        DeclareLaunchArgument("amplitude_mm", default_value="1.0", description="reference amplitude (mm)"),
-        DeclareLaunchArgument("mode", default_value="realtime", description="realtime | lockstep"),
-        DeclareLaunchArgument("namespace", default_value="", description="namespace of the axis (x, y, ...)"),
-        DeclareLaunchArgument(
-            "thread_priority", default_value="50", description="SCHED_FIFO priority of the nodes; 0 = normal"
-        ),
-        DeclareLaunchArgument("lock_memory", default_value="false", description="mlockall in every node"),
-    ]
-    realtime = {
-        "thread_priority": ParameterValue(LaunchConfiguration("thread_priority"), value_type=int),
-        "lock_memory": ParameterValue(LaunchConfiguration("lock_memory"), value_type=bool),
-    }
-    ns = LaunchConfiguration("namespace")
-    # the start gates (how many listeners each stream waits for) follow from the graph, as in bringup
-    graph = GraphSpec((NodeSpec("plant"), NodeSpec("controller"), NodeSpec("reference")))
-    gates = {n.executable: dict(n.params) for n in graph.gated()}
-
-    def node(exe: str, overrides: dict) -> Node:
-        return Node(
-            package="ballscrew_ros",
-            executable=exe,
-            name=exe,
-            namespace=ns,
-            output="screen",
-            parameters=[os.path.join(config, f"{exe}.yaml"), {**realtime, **gates[exe], **overrides}],
-        )
-
-    return LaunchDescription(
-        [
-            *args,
-            node("plant", {"mode": mode}),
-            node("controller", {"controller": LaunchConfiguration("controller")}),
-            node(
-                "reference",
-                {
-                    "type": LaunchConfiguration("reference"),
-                    "amplitude_mm": LaunchConfiguration("amplitude_mm"),
-                },
-            ),
-        ]
-    )
+    declared = [DeclareLaunchArgument(name, default_value=d, description=text) for name, d, text in ARGUMENTS]
+    return LaunchDescription([*declared, OpaqueFunction(function=nodes)])

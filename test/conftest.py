@@ -128,7 +128,7 @@ def start_graph(start_node: Callable[..., NodeProcess]) -> Callable[..., dict[st
     gates the spec derives (a test's own subscriptions go in as ``listeners``); the processes by label."""
 
     def start(graph: GraphSpec, env: dict[str, str] | None = None) -> dict[str, NodeProcess]:
-        return {n.label: start_node(*n.command(), env=env) for n in graph.gated()}
+        return {n.label: start_node(*n.command(), env=env) for n in graph.processes()}
 
     return start
 

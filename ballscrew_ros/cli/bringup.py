@@ -79,7 +79,7 @@ def graph(args: argparse.Namespace) -> GraphSpec:
 
 def overrides(spec: GraphSpec, items: list[str]) -> tuple[NodeSpec, ...]:
     """The gated nodes of ``spec`` with the ``-p NODE:NAME=VALUE`` parameters applied last."""
-    nodes = {n.executable: n for n in spec.gated()}
+    nodes = {n.label: n for n in spec.processes()}
     for item in items:
         try:
             exe, rest = item.split(":", 1)

@@ -60,7 +60,7 @@ def run_graph(
         bag.parent.mkdir(parents=True, exist_ok=True)
     if timeout is None:
         timeout = 120.0 + (max(a.duration for a in axes) + margin) * (5.0 if realtime else 40.0)
-    nodes = spec.gated()
+    nodes = spec.processes()
     with domains((n.group for n in nodes), graph_environment(logs)) as envs, Supervisor(logs, fork, ROOT) as sup:
         for n in nodes:
             nice = LOCKSTEP_NICE if fork and not realtime and n.executable != "recorder" else 0

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import re
 import sys
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -38,6 +38,10 @@ GATES: Mapping[str, Mapping[str, tuple[str, str]]] = {
 """Per executable, each start-gate parameter (how many subscribers), the topic it publishes whose subscribers
 it counts, and the parameter naming the nodes among them that must be there (a subscriber from outside the graph,
 ``ros2 topic echo`` or a second recorder, then never opens the gate in their place)."""
+
+MANAGED = ("relay", "controller", "reference", "plant")
+"""The lifecycle executables (:mod:`ballscrew_ros.nodes.lifecycle`), in the order a manager activates them: the
+plant, which starts the run, last."""
 
 MONITOR = "bringup_monitor"
 """The node name of the in-process monitor of a :class:`GraphSpec`'s ``monitored`` namespaces."""
@@ -105,6 +109,14 @@ class NodeSpec:
         """The whole command line of the process."""
         return [sys.executable, "-m", "ballscrew_ros", *self.command()]
 
+    def launch_arguments(self, files: Sequence[str] = ()) -> dict[str, Any]:
+        """The arguments of a launch_ros ``Node`` action for this process (the launch file's nodes): parameters
+        from the YAML ``files`` first, then ``params``."""
+        remaps = [("/clock", f"/{self.namespace}/clock")] if self.namespace else []
+        return {"package": "ballscrew_ros", "executable": self.executable, "name": self.executable,
+                "namespace": f"/{self.namespace}" if self.namespace else "", "arguments": list(self.args),
+                "parameters": [*files, dict(self.params)], "remappings": remaps}  # fmt: skip
+
     @property
     def node_name(self) -> str:
         """The fully qualified ROS name of the node (``/x/plant``)."""
@@ -155,6 +167,21 @@ class GraphSpec:
                     gates[names] = named
             out.append(replace(n, params={**n.params, **gates}))
         return tuple(out)
+
+    def processes(self) -> tuple[NodeSpec, ...]:
+        """What to start: the :meth:`gated` nodes, the lifecycle ones with ``autostart:=false``, and one
+        ``manager`` per DDS group that configures them all and activates them in :data:`MANAGED` order."""
+        nodes = [replace(n, params={**n.params, "autostart": False}) if n.executable in MANAGED else n
+                 for n in self.gated()]  # fmt: skip
+        managers = []
+        for group in dict.fromkeys(n.group for n in nodes):
+            managed = sorted((n for n in nodes if n.group == group and n.executable in MANAGED),
+                             key=lambda n: MANAGED.index(n.executable))  # fmt: skip
+            if managed:
+                names = ",".join(n.node_name for n in managed)
+                label = f"manager.{group}" if group else "manager"
+                managers.append(NodeSpec("manager", {"node_names": names}, group=group, name=label))
+        return (*nodes, *managers)
 
 
 def with_params(nodes: Iterable[NodeSpec], executables: Iterable[str], **params: Any) -> tuple[NodeSpec, ...]:

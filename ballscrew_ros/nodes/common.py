@@ -11,6 +11,7 @@ spin`.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -22,12 +23,11 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ballscrew_ros.loop import realtime
-from ballscrew_ros.nodes.parameters import QOS_CHOICES, Param, Params
-from ballscrew_ros.nodes.spin import StopFlag
+from ballscrew_ros.nodes.parameters import QOS_CHOICES
 
 __all__ = [
     "CLOCK_RATE_HZ", "CONTROLLER_STATE_NAMES", "DIAGNOSTICS_TOPIC", "JOINT", "LATCHED_QOS", "STREAM_DEPTH",
-    "Diagnostics", "Listened", "LoopNode", "LoopProcess", "ns_from_stamp", "period_ns", "sample_index",
+    "Diagnostics", "Gate", "Listened", "LoopProcess", "ns_from_stamp", "period_ns", "sample_index",
     "sim_time_by_default", "stamp_from_ns", "stream_qos",
 ]  # fmt: skip
 
@@ -133,25 +133,6 @@ class LoopProcess:
         return f"GC {g['gc_collections']:.0f} collections, longest {g['gc_longest_us']:.0f} µs"
 
 
-class LoopNode(Node):
-    """A node of the graph: the ``stop`` flag of its spin loop, its ``exit_code`` and its validated parameters
-    ``p``; on sim time (the plant's ``/clock``) unless ``sim_time`` is False (the plant) or told otherwise."""
-
-    def __init__(
-        self,
-        name: str,
-        stop: StopFlag,
-        params: Sequence[Param],
-        on_change: Callable[[dict[str, Any]], None] | None = None,
-        sim_time: bool = True,
-    ) -> None:
-        super().__init__(name)
-        if sim_time:
-            sim_time_by_default(self)
-        self.stop, self.exit_code = stop, 0
-        self.p = Params(self, params, on_change=on_change)
-
-
 def sim_time_by_default(node: Node) -> None:
     """Run ``node`` on sim time (the plant's ``/clock``) unless ``use_sim_time`` was given on the command line or
     in a params file: a simulator's nodes are expected on sim time (gazebo_ros)."""
@@ -190,17 +171,41 @@ class Diagnostics:
 # --------------------------------------------------------------------------------------- spin and main
 
 
-def listened_by(node: Node, publisher: Any, count: int, names: str = "") -> bool:
-    """A start gate: ``publisher`` has ``count`` matched subscribers, and every node of the comma-separated
-    ``names`` (fully qualified, ``/ns/name``) subscribes to its topic."""
-    if publisher.get_subscription_count() < count:
-        return False
-    wanted = [n.strip() for n in names.split(",") if n.strip()]
-    if not wanted:
-        return True
-    infos = node.get_subscriptions_info_by_topic(publisher.topic_name)
-    present = {f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos}
-    return all(n in present for n in wanted)
+JOIN_GRACE = 1.0
+"""s a start gate waits, once the graph's own listeners are there, for the other subscribers already discovered
+(a recorder or viewer started beforehand) to be matched too; one that never matches (incompatible QoS) only delays
+the start by this much."""
+
+
+class Gate:
+    """A start gate on ``publisher``: ``count`` matched subscribers, every node of the comma-separated ``names``
+    (fully qualified, ``/ns/name``) among them, and every other subscriber already discovered on the topic
+    matched as well (for at most :data:`JOIN_GRACE` s), so a recorder started before the run records it from
+    k = 0 while one from outside never opens the gate."""
+
+    def __init__(self, node: Node, publisher: Any, count: int, names: str = "") -> None:
+        self.node, self.publisher, self.count = node, publisher, count
+        self.names = [n.strip() for n in names.split(",") if n.strip()]
+        self._since: float | None = None  # when the graph's own listeners were first all there
+
+    def _own(self) -> bool:
+        if self.publisher.get_subscription_count() < self.count:
+            return False
+        if not self.names:
+            return True
+        infos = self.node.get_subscriptions_info_by_topic(self.publisher.topic_name)
+        present = {f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos}
+        return all(n in present for n in self.names)
+
+    def open(self) -> bool:
+        """Whether the gate is open now (checked by the node's gate timer)."""
+        if not self._own():
+            self._since = None
+            return False
+        now = time.monotonic()
+        self._since = now if self._since is None else self._since
+        seen = self.node.count_subscribers(self.publisher.topic_name)
+        return self.publisher.get_subscription_count() >= seen or now - self._since > JOIN_GRACE
 
 
 class Listened:

@@ -19,9 +19,11 @@ fuzzy inference to load. Time jumps: a state stamp going backwards (the plant re
 more than ``max_gap`` resets the law (ξ = 0, ẑ = ``z_hat0``) instead of integrating across the jump; each reset
 is logged and counted (``resets`` in ``diagnostics``, once a second and on every reset or switch).
 
-``wait_for_subscribers`` / ``wait_for_diag_subscribers``: the node subscribes to ``joint_states`` only once
-``torque_command`` / ``controller_state`` have that many matched subscribers, so a plant that waits for its
-``joint_states`` subscribers starts only when every listener of the answers (plant, recorder, a test) is matched.
+A lifecycle node (:mod:`~ballscrew_ros.nodes.lifecycle`). Activated, it subscribes to ``joint_states`` once
+``torque_command`` / ``controller_state`` have ``wait_for_subscribers`` / ``wait_for_diag_subscribers`` matched
+subscribers (the named ``wait_for_nodes`` / ``wait_for_diag_nodes`` among them), so a plant that waits for its
+``joint_states`` subscribers starts only when every listener of the answers (plant, recorder, a test) is matched;
+deactivated, it drops that subscription and answers nothing.
 """
 
 from __future__ import annotations
@@ -38,6 +40,7 @@ from ballscrew_ros.control import CONTROLLERS, warm_up
 from ballscrew_ros.loop.control_loop import ControlLoop, controller_level
 from ballscrew_ros.loop.trajectory import ReferenceSample
 from ballscrew_ros.nodes import common as c
+from ballscrew_ros.nodes.lifecycle import LoopNode
 from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param, config_params, wait_for_nodes, wait_for_subscribers
 from ballscrew_ros.nodes.spin import StopFlag, run_node
 from ballscrew_ros.wire.cdr import CdrError, JointStateWriter, read_joint_state, read_trajectory
@@ -60,15 +63,23 @@ PARAMS = (
 )  # fmt: skip
 
 
-class ControllerNode(c.LoopNode):
+class ControllerNode(LoopNode):
     """The ROS side of a :class:`ControlLoop`: start gate, streams, run description and diagnostics."""
 
     def __init__(self, stop: StopFlag) -> None:
         super().__init__("controller", stop, PARAMS, on_change=lambda values: self.ctl.reconfigure(values))
+        self.T_ns = c.period_ns(self.p["rate_hz"])
+        self.sub_state = self._gate = None
+        self.cleanup()
+        warm_up(self.ctl.T)  # the first sample and a run-time switch must not stall the loop (numba cache load)
+
+    def cleanup(self) -> None:
+        """A fresh law and pairing (the state of a new process)."""
         log = self.get_logger()
         error = lambda message: log.error(message, throttle_duration_sec=1.0)  # noqa: E731
         self.ctl = ControlLoop(self.p.values, c.STREAM_DEPTH, log.warn, error, self._switched)
-        self.T_ns = c.period_ns(self.p["rate_hz"])
+
+    def configure(self) -> None:
         # the hot path is raw CDR (ballscrew_ros.wire.cdr): pre-encoded messages re-filled in place per sample
         self.cmd = JointStateWriter([c.JOINT], n_effort=1)
         self.diag: dict[str, JointStateWriter] = {}  # per law: frame_id names it
@@ -79,27 +90,37 @@ class ControllerNode(c.LoopNode):
         self.pub_desc = self.create_publisher(String, "run_description", c.LATCHED_QOS)
         self.diagnostics, self.reported = c.Diagnostics(self), {}  # reported: the counts of the last report
         self.create_subscription(JointTrajectory, "reference", self._on_reference, self.qos, raw=True)
-        self.sub_state = None
-        steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
-        self._gate = self.create_timer(0.01, self._subscribe_when_ready, clock=steady)
-        self.create_timer(1.0, self._publish_status, clock=steady)
+        self.steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(1.0, self._publish_status, clock=self.steady)
         self.diag_listened = c.Listened(self, self.pub_diag)  # controller_state is serialized only if listened to
-        warm_up(self.ctl.T)  # the first sample and a run-time switch must not stall the loop (numba cache load)
         self.loop = c.LoopProcess(self, self.p.values)
         self._describe()
         self.get_logger().info(f"controller: {self.ctl.law.name} {self.ctl.gains()}")
+
+    def activate(self) -> None:
+        """Arm: subscribe to joint_states once the answers have their listeners."""
+        p = self.p
+        self._gates = (
+            c.Gate(self, self.pub_cmd, p["wait_for_subscribers"], p["wait_for_nodes"]),
+            c.Gate(self, self.pub_diag, p["wait_for_diag_subscribers"], p["wait_for_diag_nodes"]),
+        )
+        self._gate = self.create_timer(0.01, self._subscribe_when_ready, clock=self.steady)
         self._subscribe_when_ready()
 
+    def deactivate(self) -> None:
+        """Stop answering: no joint_states subscription."""
+        for entity, destroy in ((self._gate, self.destroy_timer), (self.sub_state, self.destroy_subscription)):
+            if entity is not None:
+                destroy(entity)
+        self.sub_state = self._gate = None
+
     def _subscribe_when_ready(self) -> None:
-        if self.sub_state is not None:
+        if self.sub_state is not None or self._gate is None:
             return
-        p = self.p
-        if not (
-            c.listened_by(self, self.pub_cmd, p["wait_for_subscribers"], p["wait_for_nodes"])
-            and c.listened_by(self, self.pub_diag, p["wait_for_diag_subscribers"], p["wait_for_diag_nodes"])
-        ):
+        if not all([gate.open() for gate in self._gates]):  # both checked: each keeps its own grace time
             return
-        self._gate.cancel()
+        self.destroy_timer(self._gate)
+        self._gate = None
         self.diag_listened.refresh()
         self.sub_state = self.create_subscription(
             JointState, "joint_states", self._on_state, self.state_qos, raw=True
@@ -111,6 +132,8 @@ class ControllerNode(c.LoopNode):
 
     def _switched(self, k: int) -> None:
         self.get_logger().info(f"controller: switched to {self.ctl.law.name} {self.ctl.gains()} at sample {k}")
+        if not self.configured:
+            return
         self._describe()
         self._publish_status()
 
@@ -170,7 +193,7 @@ class ControllerNode(c.LoopNode):
         values = self.ctl.status(self.loop.stats())
         self.diagnostics.publish(level, message, values, max(values["last_sample"], 0) * self.T_ns)
 
-    def close(self) -> None:
+    def finish(self) -> None:
         self._publish_status()
         self.get_logger().info(self.ctl.summary(self.loop.gc_summary()))
 

@@ -8,14 +8,14 @@ a graph's second axis); subscribes ``torque_command`` (stamp = the sample it ans
 plant_loop.plant_level`) once a second and at the end. Services (as gazebo_ros's simulator): ``~/reset`` (state
 and simulated time back to the initial values, as a restart), ``~/pause``, ``~/unpause`` (std_srvs/Trigger).
 Malformed commands (an effort not of one value) and, in lockstep, answers to a sample already stepped (``stale``)
-are counted, warned about and ignored. Start gate: ``joint_states`` has ``wait_for_subscribers`` matched
-subscribers and ``torque_command`` a publisher (controllers and references gating their own ``joint_states``
-subscription on their listeners make this cover the whole graph). ``mode:=lockstep`` steps one period per answer,
-the calls of ``sim.simulate``;
-``mode:=realtime`` publishes (and resends) state 0 until it is answered, starts the wall-clock
-schedule at that answer (``wait_for_answer``; not with ``wait_for_subscribers:=0``) and ticks on a dedicated
-thread or an executor timer (``scheduler``), the torque of each period from the command hold
-(:mod:`ballscrew_ros.loop.hold`: ``hold``, ``command_timeout``, ``max_torque``).
+are counted, warned about and ignored. A lifecycle node (:mod:`~ballscrew_ros.nodes.lifecycle`): activated, it
+starts once ``joint_states`` has ``wait_for_subscribers`` matched subscribers, the ``wait_for_nodes`` among them,
+and ``torque_command`` a publisher (controllers and references gating their own ``joint_states`` subscription on
+their listeners make this cover the whole graph); deactivated, it pauses, as ``~/pause``. ``mode:=lockstep`` steps
+one period per answer, the calls of ``sim.simulate``; ``mode:=realtime`` publishes (and resends) state 0 until it
+is answered, starts the wall-clock schedule at that answer (``wait_for_answer``; not with
+``wait_for_subscribers:=0``) and ticks on a dedicated thread or an executor timer (``scheduler``), the torque of
+each period from the command hold (:mod:`ballscrew_ros.loop.hold`: ``hold``, ``command_timeout``, ``max_torque``).
 """
 
 from __future__ import annotations
@@ -36,6 +36,7 @@ from std_srvs.srv import Trigger
 
 from ballscrew_ros.loop.plant_loop import PlantLoop, clock_depth, clock_period, describe, plant_level, throttled
 from ballscrew_ros.nodes import common as c
+from ballscrew_ros.nodes.lifecycle import LoopNode
 from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param, wait_for_nodes, wait_for_subscribers
 from ballscrew_ros.nodes.spin import StopFlag, run_node
 from ballscrew_ros.physics.params import PRESETS
@@ -80,17 +81,26 @@ def clock_qos(clock_every: int) -> QoSProfile:
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)  # fmt: skip
 
 
-class PlantNode(c.LoopNode):
+class PlantNode(LoopNode):
     """The ROS side of a :class:`PlantLoop`: its start gate, streams, timers and diagnostics."""
 
     def __init__(self, stop: StopFlag) -> None:
         super().__init__("plant", stop, PARAMS, on_change=lambda values: self.run.retune(values), sim_time=False)
         self.T_ns = c.period_ns(self.p["rate_hz"])
+        self.clock_every = clock_period(self.p["rate_hz"], self.p["clock_rate_hz"])
+        self._start_timer = None
+        self.cleanup()
+
+    def cleanup(self) -> None:
+        """A fresh run (the state of a new process); refused once the run has started (``~/reset`` restarts it)."""
+        if getattr(self, "run", None) is not None and self.run.started:
+            raise ValueError("the run has started: ~/reset takes it back to its initial state")
         warn = throttled(self.get_logger().warn)
         self.run = PlantLoop(self.p.values, self.T_ns, self._emit, self._finish, warn, c.JOINT)
+
+    def configure(self) -> None:
         qos = c.stream_qos(self.p["qos"])
         self.pub_state = self.create_publisher(JointState, "joint_states", qos)
-        self.clock_every = clock_period(self.p["rate_hz"], self.p["clock_rate_hz"])
         self.pub_clock = (
             self.create_publisher(Clock, "/clock", clock_qos(self.clock_every)) if self.clock_every else None
         )
@@ -103,15 +113,30 @@ class PlantNode(c.LoopNode):
         self.clock_msg = Clock()
         # the plant is the clock source of sim time: its own timers run on the steady wall clock
         self.steady = steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
-        self._start_timer = self.create_timer(0.01, self._try_start, clock=steady)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         self.create_timer(self.p["resend_period"] / 2, self._resend, clock=steady)
         self.loop = c.LoopProcess(self, self.p.values)
         self.pub_desc.publish(String(data=json.dumps(describe(self.p.values, self.loop.describe()))))
+
+    def activate(self) -> None:
+        """Arm the start gate (first activation) or resume a deactivated run, as ``~/unpause``."""
+        if self.run.started:
+            self._unpause(time.perf_counter_ns())
+            return
+        self._gate = c.Gate(self, self.pub_state, self.p["wait_for_subscribers"], self.p["wait_for_nodes"])
+        self._start_timer = self.create_timer(0.01, self._try_start, clock=self.steady)
         self.get_logger().info(
             f"plant: mode={self.p['mode']} rate={self.p['rate_hz']:g} Hz preset={self.p['preset']} "
             f"waiting for {self.p['wait_for_subscribers']} subscriber(s) of joint_states"
         )
+
+    def deactivate(self) -> None:
+        """Pause a started run (as ``~/pause``), or disarm the start gate."""
+        if self.run.started:
+            self.run.pause(time.perf_counter_ns())
+        elif self._start_timer is not None:
+            self.destroy_timer(self._start_timer)
+            self._start_timer = None
 
     def _emit(self, data: bytes) -> None:
         """A new state: joint_states first (it is on the critical path), then /clock at every clock_every-th."""
@@ -127,10 +152,10 @@ class PlantNode(c.LoopNode):
     def _try_start(self) -> None:
         """Start once joint_states has its subscribers and (unless none are awaited) a torque_command publisher."""
         waited = self.p["wait_for_subscribers"]
-        listened = c.listened_by(self, self.pub_state, waited, self.p["wait_for_nodes"])
-        if self.run.started or not listened or (waited and self.sub_cmd.get_publisher_count() < 1):
+        if self.run.started or (waited and self.sub_cmd.get_publisher_count() < 1) or not self._gate.open():
             return
-        self._start_timer.cancel()
+        self.destroy_timer(self._start_timer)
+        self._start_timer = None
         schedule_now = self.run.start(waited)
         self.get_logger().info("plant: starting")
         if self.pub_clock is not None:
@@ -201,7 +226,7 @@ class PlantNode(c.LoopNode):
         if pending is not None:  # lockstep: the pending state again, its answer repeated from the cache
             self.pub_state.publish(pending)
 
-    def close(self) -> None:
+    def finish(self) -> None:
         self.stop.set()
         if self.run.thread is not None:
             self.run.thread.join(timeout=2.0)

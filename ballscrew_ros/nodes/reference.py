@@ -10,8 +10,9 @@ hop out of the state → command latency, and one delivery per chunk instead of 
 controller's loop. A state stamp going backwards (the plant restarted) or repeated (a lockstep resend) starts
 the stream again from that sample. Changing the reference parameters at run time takes effect for the samples
 not yet sent (at most ``chunk`` + ``lookahead`` samples later).
-``wait_for_subscribers``: listen on ``joint_states`` only once ``reference`` has that many matched subscribers
-(the controller, a recorder), so the plant's start gate covers this hop too.
+A lifecycle node (:mod:`~ballscrew_ros.nodes.lifecycle`): activated, it listens on ``joint_states`` once
+``reference`` has ``wait_for_subscribers`` matched subscribers (the controller, a recorder; the named
+``wait_for_nodes`` among them), so the plant's start gate covers this hop too.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from trajectory_msgs.msg import JointTrajectory
 from ballscrew_ros import __version__
 from ballscrew_ros.loop.trajectory import REFERENCES, Reference, make_reference
 from ballscrew_ros.nodes import common as c
+from ballscrew_ros.nodes.lifecycle import LoopNode
 from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param, wait_for_nodes, wait_for_subscribers
 from ballscrew_ros.nodes.spin import StopFlag, run_node
 from ballscrew_ros.wire.cdr import CdrError, TrajectoryWriter, stamp_ns
@@ -72,38 +74,54 @@ def build_reference(values: dict[str, Any]) -> Reference:
     )
 
 
-class ReferenceNode(c.LoopNode):
+class ReferenceNode(LoopNode):
     def __init__(self, stop: StopFlag) -> None:
         super().__init__("reference", stop, PARAMS, on_change=self._rebuild)
         self.ref = build_reference(self.p.values)
         self.T_ns = c.period_ns(self.p["rate_hz"])
         self.T = 1.0 / self.p["rate_hz"]
         self.lookahead = self.p["lookahead"]
+        self.writers: dict[int, TrajectoryWriter] = {}  # raw CDR by point count, re-filled in place
+        self.sub_state = self._gate = None
+        self.cleanup()
+
+    def cleanup(self) -> None:
         self.next_k: int | None = None  # first sample not yet published
         self.last_state: int | None = None  # newest joint_states sample seen
-        self.writers: dict[int, TrajectoryWriter] = {}  # raw CDR by point count, re-filled in place
+
+    def configure(self) -> None:
         self.qos = c.stream_qos(self.p["qos"])
         self.pub = self.create_publisher(JointTrajectory, "reference", self.qos)
         self.pub_desc = self.create_publisher(String, "run_description", c.LATCHED_QOS)
-        self.sub_state = None
-        steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
-        self._gate = self.create_timer(0.01, self._subscribe_when_ready, clock=steady)
+        self.steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
         self.loop = c.LoopProcess(self, self.p.values)
         self._describe()
+
+    def activate(self) -> None:
+        """Arm: follow joint_states once ``reference`` has its listeners."""
+        self._listeners = c.Gate(self, self.pub, self.p["wait_for_subscribers"], self.p["wait_for_nodes"])
+        self._gate = self.create_timer(0.01, self._subscribe_when_ready, clock=self.steady)
         self._subscribe_when_ready()
 
+    def deactivate(self) -> None:
+        """Stop streaming: no joint_states subscription (the stream restarts from the next state seen)."""
+        for entity, destroy in ((self._gate, self.destroy_timer), (self.sub_state, self.destroy_subscription)):
+            if entity is not None:
+                destroy(entity)
+        self.sub_state = self._gate = None
+        self.last_state = None
+
     def _subscribe_when_ready(self) -> None:
-        if self.sub_state is None and c.listened_by(
-            self, self.pub, self.p["wait_for_subscribers"], self.p["wait_for_nodes"]
-        ):
-            self._gate.cancel()
+        if self.sub_state is None and self._gate is not None and self._listeners.open():
+            self.destroy_timer(self._gate)
+            self._gate = None
             self.sub_state = self.create_subscription(
                 JointState, "joint_states", self._on_state, self.qos, raw=True
             )
 
     def _rebuild(self, values: dict[str, Any]) -> None:
         self.ref = build_reference(values)  # raises ValueError → the change is rejected, old reference stays
-        if hasattr(self, "loop"):
+        if self.configured:
             self._describe()
 
     def _describe(self) -> None:

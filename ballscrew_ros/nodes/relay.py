@@ -43,6 +43,7 @@ from sensor_msgs.msg import JointState
 from ballscrew_ros.loop.plant_loop import throttled
 from ballscrew_ros.loop.relay_link import DelayLineRelay, LockstepRelay, impairment_from_params, relay_level
 from ballscrew_ros.nodes import common as c
+from ballscrew_ros.nodes.lifecycle import LoopNode
 from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param
 from ballscrew_ros.nodes.spin import StopFlag, run_node
 from ballscrew_ros.wire.cdr import stamp_ns as cdr_stamp_ns
@@ -65,7 +66,7 @@ PARAMS = (
 )  # fmt: skip
 
 
-class RelayNode(c.LoopNode):
+class RelayNode(LoopNode):
     """The ROS side of a :class:`LockstepRelay` or :class:`DelayLineRelay`: streams, gate and diagnostics."""
 
     def __init__(self, stop: StopFlag) -> None:
@@ -74,6 +75,11 @@ class RelayNode(c.LoopNode):
         self.impairment = impairment_from_params(self.p.values)
         self.realtime = self.p["mode"] == "realtime"
         self.k = -1  # last plant sample seen (realtime) or handled (lockstep)
+        self._gate = self._sub_state = None
+
+    def configure(self) -> None:
+        if self.realtime and getattr(self, "relay", None) is not None:
+            raise ValueError("a realtime relay is configured once: restart the process")
         qos = c.stream_qos(self.p["qos"])
         self.to_plant = self.create_publisher(JointState, "torque_command", qos)
         self.to_ctrl = self.create_publisher(JointState, "impaired/joint_states", qos)
@@ -92,17 +98,29 @@ class RelayNode(c.LoopNode):
         self._qos = qos
         steady = RclpyClock(clock_type=ClockType.STEADY_TIME)  # sim time runs only once the plant has started
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
-        # subscribe to the plant only once the controller is connected: the plant starts when it has its
-        # subscribers, and a state forwarded to no one would stall the lockstep until the plant's resend
-        self._gate = self.create_timer(0.01, self._connect, clock=steady)
+        self._steady = steady
         self.loop = c.LoopProcess(self, self.p.values)
         self.get_logger().info(f"relay: mode={self.p['mode']} {self.impairment.as_dict()}")
 
+    def activate(self) -> None:
+        # subscribe to the plant only once the controller is connected: the plant starts when it has its
+        # subscribers, and a state forwarded to no one would stall the lockstep until the plant's resend
+        self._gate = self.create_timer(0.01, self._connect, clock=self._steady)
+
+    def deactivate(self) -> None:
+        for entity, destroy in ((self._gate, self.destroy_timer), (self._sub_state, self.destroy_subscription)):
+            if entity is not None:
+                destroy(entity)
+        self._gate = self._sub_state = None
+
     def _connect(self) -> None:
         if self.to_ctrl.get_subscription_count() >= 1 and self.count_publishers("impaired/torque_command") >= 1:
-            self._gate.cancel()
+            self.destroy_timer(self._gate)
+            self._gate = None
             on_state = self._rt_on_state if self.realtime else self._on_state
-            self.create_subscription(JointState, "joint_states", on_state, self._qos, raw=self.realtime)
+            self._sub_state = self.create_subscription(
+                JointState, "joint_states", on_state, self._qos, raw=self.realtime
+            )
             self.get_logger().info("relay: controller connected, relaying")
 
     def _failed(self, exc: Exception) -> None:
@@ -141,7 +159,7 @@ class RelayNode(c.LoopNode):
         message = f"{'realtime, ' if self.realtime else ''}sample {self.k}" + (f": {why}" if why else "")
         self.diagnostics.publish(level, message, {**counts, **self.loop.stats()}, max(self.k, 0) * self.T_ns)
 
-    def close(self) -> None:
+    def finish(self) -> None:
         if self.realtime:
             self.relay.close()
         self.get_logger().info(f"relay: done at sample {self.k}: {self.relay.counts()}; {self.loop.gc_summary()}")

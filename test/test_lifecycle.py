@@ -1,0 +1,185 @@
+"""Managed start (:mod:`ballscrew_ros.nodes.lifecycle`, :mod:`ballscrew_ros.nodes.manager`): the lifecycle
+transitions over real services, the manager, and subscribers from outside the graph that leave the run as it is."""
+
+from __future__ import annotations
+
+import sys
+import textwrap
+import time
+
+import numpy as np
+import pytest
+from conftest import Collector, stamp_ns, unique_by_stamp, wait_until
+
+from ballscrew_ros.graph.spec import MANAGED, GraphSpec, NodeSpec
+from ballscrew_ros.loop import sim
+from ballscrew_ros.loop.trajectory import Step
+
+MS = 1_000_000
+
+
+def _graph(ns: str, duration: float, listeners: tuple[str, ...] = ()) -> GraphSpec:
+    nodes = (
+        NodeSpec("controller", {"controller": "smc"}, ns),
+        NodeSpec("reference", {"type": "step", "amplitude_mm": 1.0}, ns),
+        NodeSpec("plant", {"mode": "lockstep", "duration": duration}, ns),
+    )
+    return GraphSpec(nodes, listeners=tuple((ns, t) for t in listeners))
+
+
+def _offline_equal(states: list, duration: float) -> None:
+    steps = round(duration * 1000)
+    got = unique_by_stamp(states)
+    assert [stamp_ns(m) for m in got] == [k * MS for k in range(steps + 1)]
+    offline = sim.run("smc", Step(amplitude_mm=1.0), duration)
+    np.testing.assert_array_equal([m.position[0] for m in got[:steps]], offline.theta)
+    np.testing.assert_array_equal([m.velocity[0] for m in got[:steps]], offline.omega)
+
+
+class Lifecycle:
+    """The lifecycle services of the nodes of one namespace, called from the test's node."""
+
+    def __init__(self, node, ns: str) -> None:
+        from lifecycle_msgs.srv import ChangeState, GetState
+
+        self.node, self.ns = node, ns
+        self.change = {e: node.create_client(ChangeState, f"/{ns}/{e}/change_state") for e in MANAGED}
+        self.get = {e: node.create_client(GetState, f"/{ns}/{e}/get_state") for e in MANAGED}
+
+    def _call(self, client, request):
+        assert client.wait_for_service(timeout_sec=30), client.srv_name
+        future = client.call_async(request)
+        assert wait_until(future.done, 30), client.srv_name
+        return future.result()
+
+    def state(self, exe: str) -> str:
+        from lifecycle_msgs.srv import GetState
+
+        return self._call(self.get[exe], GetState.Request()).current_state.label
+
+    def transition(self, exe: str, label: str) -> bool:
+        from lifecycle_msgs.msg import Transition
+        from lifecycle_msgs.srv import ChangeState
+
+        request = ChangeState.Request(transition=Transition(id=getattr(Transition, f"TRANSITION_{label.upper()}")))
+        return self._call(self.change[exe], request).success
+
+
+@pytest.mark.ros
+def test_the_run_starts_at_activate_pauses_at_deactivate_and_equals_the_offline_loop(start_node, ros_node) -> None:
+    """Every listener is there from the start, yet nothing streams until the plant is activated; cleanup and a
+    second configure before the start leave no trace; a deactivated plant pauses, and the run resumed by
+    activate equals the offline loop bit for bit."""
+    from sensor_msgs.msg import JointState
+
+    duration, ns = 3.0, "lc"
+    states = Collector(ros_node, JointState, f"/{ns}/joint_states")
+    graph = _graph(ns, duration, ("joint_states",))
+    procs = {n.executable: start_node(*n.command()) for n in graph.processes() if n.executable != "manager"}
+    life = Lifecycle(ros_node, ns)
+    assert [life.state(e) for e in ("controller", "reference", "plant")] == ["unconfigured"] * 3
+    for exe in ("controller", "reference", "plant"):
+        assert life.transition(exe, "configure"), procs[exe].log()
+    assert life.transition("controller", "cleanup") and life.state("controller") == "unconfigured"
+    assert life.transition("controller", "configure") and life.state("controller") == "inactive"
+    time.sleep(1.0)
+    assert len(states) == 0, "a configured, inactive graph streamed"
+    for exe in ("controller", "reference", "plant"):
+        assert life.transition(exe, "activate"), procs[exe].log()
+    assert states.wait_for(300, 30), procs["plant"].log()
+    assert life.transition("plant", "deactivate") and life.state("plant") == "inactive"
+    time.sleep(0.3)
+    n = len(states)
+    time.sleep(0.7)
+    assert len(states) == n and n < duration * 1000, "states while deactivated"
+    assert not life.transition("plant", "cleanup"), "a started run was cleaned up"  # refused: ~/reset does that
+    assert life.transition("plant", "activate")
+    assert procs["plant"].wait(120) == 0, procs["plant"].log()
+    _offline_equal(states.messages, duration)
+
+
+ECHO = textwrap.dedent(
+    """
+    import sys, time, rclpy
+    from rclpy.qos import QoSProfile, DurabilityPolicy, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+    rclpy.init()
+    node = rclpy.create_node("echo_" + sys.argv[2])
+    durability = DurabilityPolicy.TRANSIENT_LOCAL if sys.argv[2] == "latched" else DurabilityPolicy.VOLATILE
+    qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=durability)
+    stamps = []
+    node.create_subscription(JointState, sys.argv[1], lambda m: stamps.append(m.header.stamp.nanosec +
+                             m.header.stamp.sec * 10**9), qos)
+    print("subscribed", flush=True)
+    try:
+        while rclpy.ok():
+            rclpy.spin_once(node, timeout_sec=0.05)
+    except KeyboardInterrupt:
+        pass
+    print("received", len(set(stamps)), "first", min(stamps) if stamps else -1, flush=True)
+    """
+)
+
+
+@pytest.mark.ros
+def test_subscribers_from_outside_the_graph_leave_the_run_unchanged(start_node, start_graph, ros_node,
+                                                                     tmp_path) -> None:  # fmt: skip
+    """Two ``ros2 topic echo``-style subscribers started first, one of them with a QoS that can never match the
+    stream (transient local): the managed graph starts and runs as without them, equal to the offline loop, and
+    the compatible one receives every sample from k = 0."""
+    import subprocess
+
+    from sensor_msgs.msg import JointState
+
+    duration, ns = 2.0, "ex"
+    echoes = {}
+    for kind in ("volatile", "latched"):
+        log = open(tmp_path / f"echo_{kind}.log", "w")  # noqa: SIM115 - closed below
+        echoes[kind] = (subprocess.Popen([sys.executable, "-c", ECHO, f"/{ns}/joint_states", kind], stdout=log,
+                                         stderr=subprocess.STDOUT), log)  # fmt: skip
+    assert wait_until(lambda: all("subscribed" in (tmp_path / f"echo_{k}.log").read_text() for k in echoes), 60)
+    states = Collector(ros_node, JointState, f"/{ns}/joint_states")
+    procs = start_graph(_graph(ns, duration, ("joint_states",)))
+    assert procs[f"{ns}.plant"].wait(120) == 0, procs[f"{ns}.plant"].log()
+    assert states.wait_for(round(duration * 1000) + 1, 10)
+    _offline_equal(states.messages, duration)
+    for proc, log in echoes.values():
+        proc.send_signal(2)
+        proc.wait(20)
+        log.close()
+    volatile = (tmp_path / "echo_volatile.log").read_text()
+    assert f"received {round(duration * 1000) + 1} first 0" in volatile, volatile
+    assert "received 0" in (tmp_path / "echo_latched.log").read_text()  # incompatible: never matched
+
+
+@pytest.mark.ros
+def test_the_manager_names_a_node_that_never_appears(start_node) -> None:
+    proc = start_node("manager", "--ros-args", "-p", "node_names:=/nowhere/plant", "-p", "timeout:=1.0")
+    assert proc.wait(30) == 1
+    assert "/nowhere/plant offers no lifecycle services within 1 s" in proc.log()
+
+
+def test_a_graph_is_managed_by_one_manager_per_domain_with_the_plants_last(tmp_path) -> None:
+    from ballscrew_ros.graph.axes import circle_axes, recorded_graph
+
+    axes = circle_axes("fsmc", 1.0, [0.5, 1.0], tmp_path, settle_turns=0.5)
+    for domain_per_bag in (False, True):
+        nodes = recorded_graph(axes, domain_per_bag=domain_per_bag).processes()
+        managers = [n for n in nodes if n.executable == "manager"]
+        assert len(managers) == (4 if domain_per_bag else 1)
+        for m in managers:
+            names = m.params["node_names"].split(",")
+            managed = [n for n in nodes if n.group == m.group and n.executable in MANAGED]
+            assert sorted(names) == sorted(n.node_name for n in managed)
+            assert all(n.params["autostart"] is False for n in managed)
+            first_plant = min(i for i, n in enumerate(names) if n.endswith("/plant"))
+            assert all(n.endswith("/plant") for n in names[first_plant:])
+
+
+def test_the_launch_file_gets_the_namespaced_graph_and_its_manager() -> None:
+    graph = _graph("x", 1.0)
+    args = {n.label: n.launch_arguments(["plant.yaml"]) for n in graph.processes()}
+    assert args["manager"]["parameters"][-1]["node_names"] == "/x/controller,/x/reference,/x/plant"
+    assert args["manager"]["namespace"] == "" and args["x.plant"]["namespace"] == "/x"
+    assert args["x.plant"]["remappings"] == [("/clock", "/x/clock")]
+    assert args["x.plant"]["parameters"][0] == "plant.yaml" and args["x.plant"]["parameters"][1]["autostart"] is False
