@@ -182,4 +182,5 @@ def test_the_launch_file_gets_the_namespaced_graph_and_its_manager() -> None:
     assert args["manager"]["parameters"][-1]["node_names"] == "/x/controller,/x/reference,/x/plant"
     assert args["manager"]["namespace"] == "" and args["x.plant"]["namespace"] == "/x"
     assert args["x.plant"]["remappings"] == [("/clock", "/x/clock")]
-    assert args["x.plant"]["parameters"][0] == "plant.yaml" and args["x.plant"]["parameters"][1]["autostart"] is False
+    files, params = args["x.plant"]["parameters"]
+    assert files == "plant.yaml" and params["autostart"] is False
