@@ -1,0 +1,94 @@
+"""Issue 14, case 11: start-up parameters a node would ignore (a misspelt name, a wrong node key, ``-p`` of an
+undeclared name) and params files rcl cannot read are refused with one ``error:`` line, exit 2, before the run.
+
+Real node processes (``python -m ballscrew_ros <node> --ros-args ...``) in the test's DDS domain; the shipped
+config/*.yaml files, which the launch file passes, run a lockstep graph to its end as before.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+from ballscrew_ros.graph.spec import GraphSpec, NodeSpec
+
+ROOT = Path(__file__).resolve().parents[1]
+PLANT_YAML = ROOT / "config" / "plant.yaml"
+
+
+def _refused(proc, *words: str) -> str:
+    """The one ``error:`` line of a node that refused to start (exit 2, no traceback) naming every word."""
+    code, log = proc.wait(30), proc.log()
+    errors = [line for line in log.splitlines() if line.startswith("error:")]
+    assert code == 2 and "Traceback" not in log and len(errors) == 1, f"exit {code}, log:\n{log}"
+    assert all(w in errors[0] for w in words), errors[0]
+    return errors[0]
+
+
+def _shipped_graph(extra: tuple[str, ...] = ()) -> GraphSpec:
+    """Plant, controller, reference, each with its config/<node>.yaml (as the launch file), lockstep, 0.2 s;
+    ``extra`` params files go to the plant after its own (at normal priority: a lockstep ping-pong)."""
+    nodes = []
+    for exe, params in (("plant", {"mode": "lockstep", "duration": 0.2}), ("controller", {}), ("reference", {})):
+        files = ("--params-file", str(ROOT / "config" / f"{exe}.yaml"))
+        more = tuple(a for f in extra for a in ("--params-file", f)) if exe == "plant" else ()
+        nodes.append(NodeSpec(exe, {**params, "thread_priority": 0}, args=("--ros-args", *files, *more)))
+    return GraphSpec(tuple(nodes))
+
+
+def test_case_11_misspelt_parameter_in_a_params_file(start_graph, tmp_path: Path) -> None:
+    """case 11: a misspelt params-file name (comand_timeout) stops the plant, exit 2, naming the closest one"""
+    typo = tmp_path / "typo.yaml"
+    typo.write_text("/**/plant:\n  ros__parameters:\n    comand_timeout: 0.01\n")
+    procs = start_graph(_shipped_graph())  # the shipped files alone: the run ends normally
+    code, log = procs["plant"].wait(60), procs["plant"].log()
+    assert code == 0 and "error:" not in log, log
+    procs = start_graph(_shipped_graph((str(typo),)))
+    _refused(procs["plant"], "'comand_timeout'", "'command_timeout'", "/plant")
+
+
+def test_case_11_wrong_node_key_in_a_params_file(start_node, tmp_path: Path) -> None:
+    """case 11: a params file whose node key names no node (plnat) or not this one stops the node, exit 2"""
+    wrong = tmp_path / "wrong.yaml"
+    wrong.write_text("/**/plnat:\n  ros__parameters:\n    duration: 0.5\n")
+    other = tmp_path / "other.yaml"
+    other.write_text("/y/plant:\n  ros__parameters:\n    duration: 0.5\n")
+    a = start_node("plant", "--ros-args", "--params-file", str(wrong), "-p", "mode:=lockstep")
+    b = start_node("plant", "--ros-args", "-r", "__ns:=/x", "--params-file", str(other), "-p", "mode:=lockstep")
+    _refused(a, "'/**/plnat'", "'/**/plant'")
+    _refused(b, "sets nothing for node /x/plant", "'/y/plant'")
+
+
+def test_case_11_unknown_minus_p_parameter_of_a_node(start_node) -> None:
+    """case 11: -p bogus:=1 (global or node-prefixed) stops the plant, exit 2, naming it"""
+    a = start_node("plant", "--ros-args", "-p", "bogus:=1", "-p", "mode:=lockstep")
+    b = start_node("plant", "--ros-args", "-p", "plant:comand_timeout:=0.1", "-p", "mode:=lockstep")
+    _refused(a, "unknown parameter 'bogus'")
+    _refused(b, "'comand_timeout'", "'command_timeout'")
+
+
+def test_case_11_bringup_with_an_unknown_plant_parameter_fails(ros_domain: int) -> None:
+    """case 11: bringup -p plant:bogus=1 fails (non-zero) with the plant's one error line on its stderr"""
+    argv = [sys.executable, "-m", "ballscrew_ros", "bringup", "--mode", "lockstep", "--duration", "0.2",
+            "-p", "plant:bogus=1"]  # fmt: skip
+    run = subprocess.run(argv, capture_output=True, text=True, timeout=120, cwd=ROOT, env=dict(os.environ))
+    errors = [line for line in run.stderr.splitlines() if line.startswith("error:")]
+    assert run.returncode != 0, run.stdout + run.stderr
+    assert errors == ["error: unknown parameter 'bogus' for node /plant"], run.stderr
+    assert "Traceback" not in run.stdout + run.stderr
+
+
+def test_case_11_missing_or_malformed_params_file(start_node, tmp_path: Path) -> None:
+    """case 11: a missing, malformed or folder params file is one error line, exit 2, no RCLError traceback"""
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("/**/plant:\n  ros__parameters: [1, \n    mode: }\n")
+    cases = {
+        "no such file": tmp_path / "missing.yaml",
+        "not valid YAML at line": bad,
+        "is a folder": tmp_path,
+    }
+    procs = {w: start_node("plant", "--ros-args", "--params-file", str(p)) for w, p in cases.items()}
+    for words, proc in procs.items():
+        _refused(proc, words)
