@@ -35,14 +35,17 @@
   <exec_depend version_gte="0.59">python3-numba</exec_depend>
   <exec_depend version_gte="6.0">python3-yaml</exec_depend>
   <exec_depend version_gte="4.66">python3-tqdm</exec_depend>
-  <!-- pip-only keys: rosbags is in rosdistro; mcap is not, see rosdep/ballscrew_ros.yaml and doc/install.md -->
+  <!-- pip-only keys: rosbags is in rosdistro; mcap and foxglove-sdk are not, see rosdep/ballscrew_ros.yaml and
+       doc/install.md -->
   <exec_depend version_gte="0.10">python3-rosbags-pip</exec_depend>
   <exec_depend version_gte="1.1">python3-mcap-pip</exec_depend>
+  <exec_depend version_gte="0.30">python3-foxglove-sdk-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>mcap-ros2-support</test_depend>
   <test_depend>python3-scikit-fuzzy-pip</test_depend>
   <test_depend>python3-networkx</test_depend>
+  <test_depend>python3-websockets</test_depend>
   <test_depend>python3-colcon-common-extensions</test_depend>
   <test_depend>python3-rosdep</test_depend>
 

@@ -41,6 +41,7 @@ INSTALL_REQUIRES = [
     "tqdm>=4.66",  # sweep progress bar
     "rosbags>=0.10",  # typestores (Stores.ROS2_JAZZY), rosbag2 MCAP writer and reader
     "mcap>=1.1",  # bag recover
+    "foxglove-sdk>=0.30",  # live: the Foxglove WebSocket server
 ]
 EXTRAS_REQUIRE = {
     # a plain venv has no /opt/ros: the ROS 2 Jazzy wheels of requirements.txt (rclpy + Fast DDS, the messages)
@@ -58,6 +59,7 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
+        (f"share/{PACKAGE}/layouts", glob("layouts/*")),  # Foxglove and PlotJuggler (doc/live.md)
     ],
     install_requires=["setuptools", *INSTALL_REQUIRES],
     extras_require=EXTRAS_REQUIRE,

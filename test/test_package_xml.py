@@ -46,6 +46,8 @@ MODULE_KEYS: dict[str, str | None] = {
     "tqdm": "python3-tqdm",
     "rosbags": "python3-rosbags-pip",
     "mcap": "python3-mcap-pip",
+    "foxglove": "python3-foxglove-sdk-pip",
+    "websockets": "python3-websockets",
     "mcap_ros2": "mcap-ros2-support",
     "skfuzzy": "python3-scikit-fuzzy-pip",
     "pytest": "python3-pytest",
@@ -70,6 +72,7 @@ PIP_NAMES = {
     "python3-tqdm": "tqdm",
     "python3-rosbags-pip": "rosbags",
     "python3-mcap-pip": "mcap",
+    "python3-foxglove-sdk-pip": "foxglove-sdk",
 }
 
 
@@ -159,7 +162,7 @@ def test_custom_keys_are_the_declared_keys_rosdistro_lacks() -> None:
     deps = _depends()
     declared = set(deps["exec_depend"]) | set(deps["test_depend"])
     assert set(CUSTOM) <= declared
-    assert {"python3-mcap-pip", "python3-scikit-fuzzy-pip"} == set(CUSTOM)
+    assert {"python3-mcap-pip", "python3-scikit-fuzzy-pip", "python3-foxglove-sdk-pip"} == set(CUSTOM)
     for key, rule in CUSTOM.items():
         assert set(rule) == {"debian", "ubuntu"}, key
         for os_rule in rule.values():
@@ -220,6 +223,7 @@ def test_requirements_ros_has_no_ros_wheels_and_the_pins_of_requirements_txt() -
     assert not [n for n in ros if n.startswith("ros-") or n in ("numpy", "rclpy")]
     assert all(venv[n] == v for n, v in ros.items()), (ros, venv)
     # exactly the pip-only keys of package.xml
-    pip_keys = {"python3-rosbags-pip", "python3-mcap-pip", "mcap-ros2-support", "python3-scikit-fuzzy-pip"}
+    pip_keys = {"python3-rosbags-pip", "python3-mcap-pip", "mcap-ros2-support", "python3-scikit-fuzzy-pip",
+                "python3-foxglove-sdk-pip"}  # fmt: skip
     assert pip_keys <= set().union(*(set(v) for v in _depends().values()))
-    assert set(ros) == {"rosbags", "mcap", "mcap-ros2-support", "scikit-fuzzy"}
+    assert set(ros) == {"rosbags", "mcap", "mcap-ros2-support", "scikit-fuzzy", "foxglove-sdk"}
