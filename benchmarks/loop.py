@@ -5,6 +5,7 @@
     .venv/bin/python benchmarks/loop.py --duration 60 --qos reliable --observer none --priority 0 50  # A/B
     .venv/bin/python benchmarks/loop.py --duration 60 --qos reliable --observer none --hogs 2        # loaded
     .venv/bin/python benchmarks/loop.py --duration 0 --lockstep-runs 3   # lockstep only, with / without sim time
+    .venv/bin/python benchmarks/loop.py --duration 60 --qos reliable --observer none --live   # live view cost
 
 Every run is done once per ``--priority`` value (default 50), passed as ``thread_priority`` to plant, controller
 and reference: SCHED_FIFO at that priority for every thread of each process, 0 = normal scheduling (refused
@@ -14,6 +15,8 @@ Realtime: achieved plant rate, period jitter p50/p99/max (µs late against the 1
 latency p50/p99/max (plant publishes state k → plant receives the command stamped t_k), lost samples (the
 plant's ``missed``: no answer within the period, never answered included), late answers, watchdog ticks, CPU
 per process (% of one core, from /proc), GC (count and longest cyclic-GC pause of plant and controller).
+``--live`` runs each case twice: without, then with the ``live`` node (doc/live.md) and a WebSocket client
+subscribed to every channel it serves (this process; the messages it received are printed).
 ``--hogs N`` runs N busy-looping processes at normal priority during each realtime run and its floor run.
 Floor (``--no-floor`` to skip): right after each realtime run, ``dds_floor.py``'s bare rclpy ping-pong for the
 same duration, at the same priority and hogs; the loop's lost fraction is compared with the floor's missed one.
@@ -43,6 +46,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+import _live
 import dds_floor
 
 from ballscrew_ros.graph.monitor import Monitor
@@ -71,6 +75,7 @@ def run_graph(
     observer: bool = False,
     plant_params: dict[str, str] | None = None,
     priority: int = 50,
+    live: bool = False,
 ) -> tuple[dict[str, str], dict[str, float]]:
     """One run; the plant's final diagnostics and the CPU seconds of each process over the run.
 
@@ -111,16 +116,18 @@ def run_graph(
             },
         ),
     ]
-    specs = GraphSpec(tuple(specs), monitored=("",) if observer else ()).gated()  # the start gates
+    specs += [_live.NODE] if live else []
+    listeners = _live.LISTENS if live else ()
+    specs = GraphSpec(tuple(specs), monitored=("",) if observer else (), listeners=listeners).gated()  # gates
     monitor = Monitor(qos, track=observer)
     plant_log = tempfile.TemporaryFile()  # noqa: SIM115 - read back after the run, closed in ``finally``
     quiet = subprocess.DEVNULL
+    live_log = tempfile.TemporaryFile()  # noqa: SIM115 - the live node's URL; closed in ``finally``
+    logs = {"plant": plant_log, "live": live_log}
     procs = {
-        s.executable: subprocess.Popen(
-            s.argv(), stderr=plant_log if s.executable == "plant" else quiet, stdout=quiet
-        )
-        for s in specs
+        s.executable: subprocess.Popen(s.argv(), stderr=logs.get(s.executable, quiet), stdout=quiet) for s in specs
     }
+    client = _live.Client(live_log) if live else None
     try:
         deadline = time.monotonic() + 60
         while not (monitor.samples or monitor.started) and time.monotonic() < deadline:  # wait for the start
@@ -147,6 +154,7 @@ def run_graph(
             stats = stats_from_log(text)
         stats.update({f"controller_{k}": v for k, v in monitor.controller_stats.items()})
         stats["per_second"] = per_second(monitor.plant_history)
+        stats["live_received"] = str(client.close()) if client is not None else "n/a"
         # CPU over the run only if its start was seen (else the baseline was taken after it)
         return stats, {name: cpu[name] - cpu0[name] if seen_start else math.nan for name in cpu}
     finally:
@@ -160,6 +168,7 @@ def run_graph(
                 p.kill()
         monitor.close()
         plant_log.close()
+        live_log.close()
 
 
 def per_second(history: list[dict[str, str]]) -> str:
@@ -257,6 +266,7 @@ def main(argv: list[str] | None = None) -> int:
         metavar="P",
         help="thread_priority of plant, controller, reference: each run once per value (0 = normal; default 50)",
     )
+    ap.add_argument("--live", action="store_true", help="each run without, then with the live node and a client")
     ap.add_argument("--hogs", type=int, default=0, help="CPU-hog processes during each run (and floor run)")
     ap.add_argument(
         "--idle-pollers",
@@ -284,8 +294,9 @@ def main(argv: list[str] | None = None) -> int:
         f"{load()}"
     )
     plant_params = dict(p.split("=", 1) for p in args.plant_param)
-    runs = [(qos, obs, prio) for obs in args.observer for qos in args.qos for prio in args.priority]
-    for qos, obs, prio in runs if args.duration > 0 else []:
+    lives = (False, True) if args.live else (False,)
+    runs = [(q, o, p, lv) for o in args.observer for q in args.qos for p in args.priority for lv in lives]
+    for qos, obs, prio, live in runs if args.duration > 0 else []:
         with realtime.busy_loops(args.hogs, "OTHER"), realtime.busy_loops(args.idle_pollers):
             before = load()
             stats, cpu = run_graph(
@@ -296,6 +307,7 @@ def main(argv: list[str] | None = None) -> int:
                 observer=obs == "tracking",
                 plant_params=plant_params,
                 priority=prio,
+                live=live,
             )
             after = load()
             wall = f(stats, "wall_time")
@@ -305,6 +317,7 @@ def main(argv: list[str] | None = None) -> int:
             lost_frac = lost / samples if samples > 0 else math.nan
             print(
                 f"\nrealtime {args.duration:g} s, qos {qos}, observer {obs}, priority {prio}, hogs {args.hogs}, "
+                f"live {'node + client (' + stats['live_received'] + ' messages received)' if live else 'none'}, "
                 f"idle pollers {args.idle_pollers} "
                 f"({before} before, {after} after)"
             )
@@ -354,9 +367,9 @@ def main(argv: list[str] | None = None) -> int:
                 f"  targets (60 s idle)  ≥ 999 Hz: {mark(ok_rate)}  latency p99 < 1 ms: {mark(ok_p99)}  "
                 f"lost ≤ 1.5× floor: {mark(within_floor)}"
             )
-    lockstep = [(s, o, p) for o in args.observer for s in (True, False) for p in args.priority]
+    lockstep = [(s, o, p, lv) for o in args.observer for s in (True, False) for p in args.priority for lv in lives]
     for _ in range(args.lockstep_runs):
-        for sim_time, obs, prio in lockstep:
+        for sim_time, obs, prio, live in lockstep:
             before = load()
             with realtime.busy_loops(args.hogs, "OTHER"), realtime.busy_loops(args.idle_pollers):
                 stats, cpu = run_graph(
@@ -367,12 +380,14 @@ def main(argv: list[str] | None = None) -> int:
                     sim_time,
                     obs == "tracking",
                     priority=prio,
+                    live=live,
                 )
             n, wall = f(stats, "samples"), f(stats, "wall_time")
             target = f"  (target ≥ 4,000: {mark(n / wall >= 4000 if wall > 0 else None)})" if sim_time else ""
             print(
                 f"\nlockstep {args.lockstep_duration:g} s simulated, use_sim_time {str(sim_time).lower()}, "
-                f"observer {obs}, priority {prio}, hogs {args.hogs}, idle pollers {args.idle_pollers}: "
+                f"observer {obs}, priority {prio}, hogs {args.hogs}, idle pollers {args.idle_pollers}, "
+                f"live {'node + client (' + stats['live_received'] + ' messages received)' if live else 'none'}: "
                 f"{n / wall:.0f} steps/s ({n:.0f} steps in {wall:.2f} s; {before} before, {load()} after){target}"
             )
             print("  CPU µs per step   " + "  ".join(f"{k} {1e6 * v / n:.0f}" for k, v in cpu.items()))
