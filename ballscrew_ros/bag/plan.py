@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -227,6 +229,19 @@ class RecordingPlan:
             self.writer.custom_data[RUN_DESCRIPTION_KEY] = json.dumps(list(self.descriptions.values()))
 
 
+def unwritable(output: Path) -> str | None:
+    """Why the bag folder ``output`` cannot be created (its nearest existing parent is no folder, or read-only),
+    else None: checked before a recorder starts."""
+    parent = output.absolute().parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        return f"{parent} is not a folder"
+    if not os.access(parent, os.W_OK | os.X_OK):
+        return f"{parent} is not writable"
+    return None
+
+
 def parse_args(argv: list[str], description: str = "") -> argparse.Namespace:
     """The recorder's command line (README "Recording"); exits with the reason on a bad option."""
     parser = argparse.ArgumentParser(prog="ballscrew_ros recorder", description=description)
@@ -266,6 +281,10 @@ def parse_args(argv: list[str], description: str = "") -> argparse.Namespace:
         args.output = Path(time.strftime("bags/run_%Y%m%d_%H%M%S"))
     if args.output.exists():
         parser.error(f"{args.output} exists already; a bag is never overwritten")
+    problem = unwritable(args.output)
+    if problem:
+        print(f"error: -o {args.output}: {problem}", file=sys.stderr)
+        raise SystemExit(2)
     if args.chunk_kib < 1:
         parser.error("--chunk-kib must be >= 1")
     if not args.chunk_seconds > 0:

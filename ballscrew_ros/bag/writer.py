@@ -6,41 +6,52 @@
 * Optional zstd chunk compression (``CompressionMode.STORAGE``: the MCAP chunks are compressed, as rosbag2 does).
 * Crash loss is bounded: a chunk is closed and flushed to the OS every ``chunk_bytes`` or every ``chunk_seconds``,
   so a SIGKILL loses at most the open chunk; ``ballscrew_ros.bag.recover`` rebuilds a bag from the complete ones.
+* The writer holds the folder's lock (:mod:`ballscrew_ros.bag.lock`) for its life: ``bag recover`` refuses it.
+* A failed write (a full disk) ends the recording, not the process: the file is cut back to its last complete
+  chunk, the disk-full reserve freed, and :meth:`BagWriter.close` closes the bag there (``stats.error``).
 * Writes happen on a background thread fed by a queue (:meth:`BagWriter.put` only enqueues), so a subscription
   callback never waits for compression or disk.
-* Every stamped message's ``header.stamp`` is read from its CDR bytes (no deserialization) and counted per topic:
-  stamps are k·T, so the gaps are the messages published but not received (:class:`StampCounter`).
+* Every stamped message's ``header.stamp`` is read from its CDR bytes (no deserialization) and counted per topic
+  from k = 0 (:mod:`ballscrew_ros.bag.stats`).
 """
 
 from __future__ import annotations
 
-import itertools
+import contextlib
 import json
 import queue
+import shutil
 import threading
 import time
-from dataclasses import asdict, dataclass, field
+from collections import defaultdict
+from dataclasses import dataclass
+from io import BytesIO
 from pathlib import Path
 from typing import Any, ClassVar
 
 from rosbags.interfaces import Connection, Qos
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
-from rosbags.rosbag2.storage_mcap import McapWriter
+from rosbags.rosbag2.storage_mcap import McapWriter, PendingChunk
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
 
-from ballscrew_ros.wire.cdr import stamp_ns as cdr_stamp_ns
-from ballscrew_ros.wire.cdr import trajectory_stamps
+from ballscrew_ros.bag.errors import BagError
+from ballscrew_ros.bag.lock import BagLock
+from ballscrew_ros.bag.stats import ANSWER_TOPICS, RecordingStats, StampCounter, TopicStats  # noqa: F401
+from ballscrew_ros.wire.cdr import stamp_ns as cdr_stamp_ns  # noqa: F401 - tests read stamps from here
 
 ROSBAG2_VERSION = 9
 """rosbag2 metadata version written: Jazzy's (8 is Iron's; Jazzy reads both)."""
 
-ANSWER_TOPICS = ("torque_command", "controller_state")
-"""Stamped with the sample they answer: a gap there can be a sample the controller skipped, not a drop."""
-
 RUN_DESCRIPTION_KEY = "ballscrew_ros.run_description"
 RECORDER_STATS_KEY = "ballscrew_ros.recorder_stats"
 """``custom_data`` keys of ``metadata.yaml`` (and the MCAP ``rosbag2`` metadata record) written on close."""
+
+DISK_RESERVE = 256 * 1024
+"""Bytes of the disk-full reserve (a recorder's): what closing the bag needs after a write failed for lack of
+space — schemas, channels, the metadata record, ``metadata.yaml`` — plus :data:`RESERVE_PER_CHUNK` per chunk."""
+RESERVE_PER_CHUNK = 256
+"""Reserve per complete chunk: its chunk index in the summary (about 150 bytes with 7 channels)."""
 
 _TYPESTORE: Typestore | None = None
 
@@ -53,93 +64,11 @@ def typestore() -> Typestore:
     return _TYPESTORE
 
 
-@dataclass(slots=True)
-class TopicStats:
-    """Per-topic counts: ``received`` messages, distinct stamps, and ``missing`` = stamps absent from k·T."""
-
-    topic: str
-    received: int = 0
-    distinct_stamps: int = 0
-    duplicates: int = 0
-    first_stamp_ns: int | None = None
-    last_stamp_ns: int | None = None
-    period_ns: int | None = None
-    expected: int | None = None
-    missing: int | None = None
-
-
-class StampCounter:
-    """Counts the k·T stamps of one topic and finds the gaps (messages published but never received)."""
-
-    def __init__(self, topic: str, period_ns: int | None = None, trajectory: bool = False) -> None:
-        self.topic = topic
-        self.period_ns = period_ns
-        self.trajectory = trajectory
-        self.stamps: list[int] = []
-
-    def add(self, stamp_ns: int) -> None:
-        self.stamps.append(stamp_ns)
-
-    def add_message(self, data: bytes | memoryview) -> None:
-        """The stamp of a message, or of each point of a trajectory (stamp + time_from_start)."""
-        if self.trajectory:
-            self.stamps += trajectory_stamps(bytes(data))
-        else:
-            self.stamps.append(cdr_stamp_ns(data))
-
-    def stats(self, received: int) -> TopicStats:
-        out = TopicStats(self.topic, received=received)
-        if not self.stamps:
-            return out
-        distinct = sorted(set(self.stamps))
-        out.distinct_stamps = len(distinct)
-        out.duplicates = len(self.stamps) - len(distinct)
-        out.first_stamp_ns, out.last_stamp_ns = distinct[0], distinct[-1]
-        period = self.period_ns
-        if period is None and len(distinct) >= 2:
-            diffs = sorted(b - a for a, b in itertools.pairwise(distinct))
-            period = diffs[len(diffs) // 2]  # the median spacing is T even with a few gaps
-        if period:
-            out.period_ns = period
-            out.expected = round((distinct[-1] - distinct[0]) / period) + 1
-            out.missing = max(0, out.expected - len(distinct))
-        return out
-
-
-@dataclass(slots=True)
-class RecordingStats:
-    """What a recording got: per-topic stats, totals, wall duration, the largest write-queue backlog."""
-
-    path: str
-    topics: dict[str, TopicStats] = field(default_factory=dict)
-    messages: int = 0
-    bytes: int = 0
-    wall_s: float = 0.0
-    max_backlog: int = 0
-
-    @property
-    def missing(self) -> int:
-        return sum(s.missing or 0 for s in self.topics.values())
-
-    def as_dict(self) -> dict[str, Any]:
-        out = asdict(self)
-        out["missing"] = self.missing
-        return out
-
-    def summary(self) -> str:
-        size = f"{self.bytes / 1e6:.2f} MB"
-        lines = [f"recorded {self.messages} messages ({size}) in {self.wall_s:.1f} s to {self.path}"]
-        for s in self.topics.values():
-            gap = "" if s.missing is None else f", expected {s.expected}, missing {s.missing}"
-            lines.append(f"  {s.topic}: received {s.received}{gap}")
-        answers = sum(s.missing or 0 for t, s in self.topics.items() if t.rsplit("/", 1)[-1] in ANSWER_TOPICS)
-        lines.append(f"drops: {self.missing} (largest write backlog {self.max_backlog} messages)")
-        if answers:
-            lines.append(
-                f"  of which {answers} in {'/'.join(ANSWER_TOPICS)}: samples the controller may not have answered "
-                "(compare the plant's watchdog count) - the source streams' gaps are the recorder's drops"
-            )
-        return "\n".join(lines)
+def describe_error(exc: BaseException, path: Path) -> str:
+    """One line for a failed write: the OS's reason and the file (``No space left on device writing …``)."""
+    if isinstance(exc, OSError):
+        return f"{exc.strerror or exc} writing {getattr(exc, 'filename', None) or path}"
+    return f"{type(exc).__name__}: {exc} writing {path}"
 
 
 class _ChunkedMcap(McapWriter):
@@ -164,6 +93,21 @@ class _Rosbag2Writer(Writer):
     STORAGE_PLUGINS: ClassVar = {**Writer.STORAGE_PLUGINS, StoragePlugin.MCAP: _ChunkedMcap}
 
 
+@dataclass(frozen=True, slots=True)
+class _Mark:
+    """Everything a bag counts, as of the end of its last complete chunk (the file offset after it)."""
+
+    offset: int
+    chunks: int
+    channel_stats: dict[int, int]
+    time_range: tuple[int, int]
+    counts: dict[int, int]
+    timestamps: tuple[int, int]
+    received: list[int]
+    stamps: list[int]
+    bytes: int
+
+
 _STOP = object()
 
 
@@ -173,6 +117,10 @@ class BagWriter:
     ``add_topic`` registers a topic (standard Jazzy types, or pass ``msgdef``/``rihs01``); ``put`` enqueues one
     serialized message with its log time (ns) and returns at once; ``close`` drains the queue, finalizes the bag
     (summary, ``metadata.yaml``) and returns the :class:`RecordingStats`. ``threaded=False`` writes synchronously.
+    ``reserve``: keep the disk-full reserve (:data:`DISK_RESERVE`; a recorder does); ``wall_clock=False``: the
+    stats carry no wall duration (a bag rebuilt from another, whose recording time this writer does not know).
+    After a failed write :attr:`error` says why; later messages are discarded (counted) and ``close`` closes the
+    bag at its last complete chunk.
     """
 
     def __init__(
@@ -183,6 +131,8 @@ class BagWriter:
         chunk_bytes: int = 256 * 1024,
         chunk_seconds: float = 0.5,
         threaded: bool = True,
+        reserve: bool = False,
+        wall_clock: bool = True,
     ) -> None:
         if chunk_bytes < 1024:
             raise ValueError(f"chunk_bytes must be >= 1024, got {chunk_bytes}")
@@ -199,20 +149,33 @@ class BagWriter:
         assert isinstance(storage, _ChunkedMcap)
         storage.chunk_bytes = chunk_bytes
         self._storage = storage
+        try:
+            self._bag_lock = BagLock(self.path, "recording", DISK_RESERVE if reserve else 0)
+            storage.bio.flush()  # the MCAP header on disk: the first complete prefix
+        except OSError:
+            with contextlib.suppress(OSError):
+                self._writer.abort()
+            shutil.rmtree(self.path, ignore_errors=True)  # created just now (it did not exist)
+            raise
+        self._reserve = reserve
         self.chunk_seconds = chunk_seconds
+        self.wall_clock = wall_clock
         self._lock = threading.Lock()
         self._connections: list[Connection] = []
         self._counters: list[StampCounter | None] = []
         self._received: list[int] = []
         self.custom_data: dict[str, str] = {}
+        self.error: str | None = None
+        self.finalized = False
+        self._discarded = 0
         self._bytes = 0
         self._max_backlog = 0
         self._t0 = time.monotonic()
         self._last_chunk = self._t0
         self._closed = False
+        self._mark = self._take_mark()
         self._queue: queue.SimpleQueue[Any] = queue.SimpleQueue()
         self._thread: threading.Thread | None = None
-        self._error: BaseException | None = None
         if threaded:
             self._thread = threading.Thread(target=self._run, name="bag-writer", daemon=True)
             self._thread.start()
@@ -271,15 +234,25 @@ class BagWriter:
 
     # --- writing ------------------------------------------------------------------------------------------
     def put(self, handle: int, log_time_ns: int, data: bytes) -> None:
-        """Enqueue one serialized CDR message (thread-safe, returns at once)."""
-        if self._error is not None:
-            raise RuntimeError(f"bag writer failed: {self._error}") from self._error
-        if self._thread is None:
+        """Enqueue one serialized CDR message (thread-safe, returns at once); discarded after a failed write."""
+        if self.error is not None:
+            self._discarded += 1
+        elif self._thread is None:
             with self._lock:
-                self._write(handle, log_time_ns, data)
-                self._maybe_close_chunk()
+                self._guarded(self._write, handle, log_time_ns, data)
+                self._guarded(self._maybe_close_chunk)
         else:
             self._queue.put((handle, log_time_ns, data))
+
+    def _guarded(self, step: Any, *args: Any) -> None:
+        """``step(*args)`` under the lock; a failure ends the recording at the last complete chunk."""
+        if self.error is not None:
+            self._discarded += bool(args)
+            return
+        try:
+            step(*args)
+        except Exception as exc:  # a full disk, an I/O error: the bag is cut back, never the process killed
+            self._fail(exc)
 
     def _write(self, handle: int, log_time_ns: int, data: bytes) -> None:
         self._writer.write(self._connections[handle], log_time_ns, data)
@@ -288,6 +261,8 @@ class BagWriter:
         counter = self._counters[handle]
         if counter is not None:
             counter.add_message(data)
+        if len(self._storage.chunks) != self._mark.chunks:  # this message closed a chunk
+            self._mark = self._take_mark()
 
     def _maybe_close_chunk(self) -> None:
         now = time.monotonic()
@@ -295,6 +270,50 @@ class BagWriter:
             self._last_chunk = now
             if self._storage.has_messages():
                 self._storage.close_chunk()
+                self._mark = self._take_mark()
+
+    def _take_mark(self) -> _Mark:
+        """The state after the last complete chunk; grows the disk-full reserve with the summary it needs."""
+        st, w = self._storage, self._writer
+        mark = _Mark(st.bio.tell(), len(st.chunks), dict(st.channel_stats),
+                     (st.message_start_time, st.message_end_time), dict(w.counts),
+                     (w.min_timestamp, w.max_timestamp), list(self._received),
+                     [len(c.stamps) if c else 0 for c in self._counters], self._bytes)  # fmt: skip
+        self._mark = mark
+        if self._reserve:
+            need = DISK_RESERVE + RESERVE_PER_CHUNK * len(st.chunks)
+            if need > self._bag_lock.reserved:
+                self._bag_lock.grow(need + 64 * RESERVE_PER_CHUNK)  # OSError on a full disk: ends at this mark
+        return mark
+
+    def _fail(self, exc: BaseException) -> None:
+        """Record why, cut the file back to the last complete chunk, give the reserve back to the disk."""
+        if self.error is None:
+            self.error = describe_error(exc, self._storage.path)
+        self._rollback()
+        self._bag_lock.free_reserve()
+
+    def _rollback(self) -> None:
+        st, w, m = self._storage, self._writer, self._mark
+        with contextlib.suppress(Exception):
+            st.bio.close()  # may still flush part of its buffer: cut below
+        try:
+            st.bio = st.path.open("r+b")
+            st.bio.truncate(m.offset)
+            st.bio.seek(m.offset)
+        except OSError:
+            st.bio = BytesIO()  # nothing more reaches the file; close() leaves it as it is
+        del st.chunks[m.chunks :]
+        st.channel_stats = {cid: m.channel_stats.get(cid, 0) for cid in st.channel_stats}
+        st.message_start_time, st.message_end_time = m.time_range
+        st.chunk = PendingChunk(2**63 - 1, 0, BytesIO(), defaultdict(list))
+        w.counts = {cid: m.counts.get(cid, 0) for cid in w.counts}
+        w.min_timestamp, w.max_timestamp = m.timestamps
+        self._received = m.received + [0] * (len(self._received) - len(m.received))
+        for counter, n in zip(self._counters, m.stamps + [0] * len(self._counters), strict=False):
+            if counter is not None:
+                del counter.stamps[n:]
+        self._bytes = m.bytes
 
     def _run(self) -> None:
         get = self._queue.get
@@ -303,58 +322,78 @@ class BagWriter:
                 item = get(timeout=self.chunk_seconds / 2)
             except queue.Empty:
                 with self._lock:
-                    self._maybe_close_chunk()
+                    self._guarded(self._maybe_close_chunk)
                 continue
             if item is _STOP:
                 return
-            try:
-                with self._lock:
-                    backlog = self._queue.qsize()
-                    if backlog > self._max_backlog:
-                        self._max_backlog = backlog
-                    self._write(*item)
-                    while backlog > 0:  # drain what is there under one lock
-                        nxt = get()
-                        if nxt is _STOP:
-                            self._queue.put(_STOP)
-                            break
-                        self._write(*nxt)
-                        backlog -= 1
-                    self._maybe_close_chunk()
-            except BaseException as exc:  # surface in put()/close(), never die silently
-                self._error = exc
-                return
+            with self._lock:
+                backlog = self._queue.qsize()
+                self._max_backlog = max(self._max_backlog, backlog)
+                self._guarded(self._write, *item)
+                while backlog > 0:  # drain what is there under one lock
+                    nxt = get()
+                    if nxt is _STOP:
+                        self._queue.put(_STOP)
+                        break
+                    self._guarded(self._write, *nxt)
+                    backlog -= 1
+                self._guarded(self._maybe_close_chunk)
 
     # --- finishing ----------------------------------------------------------------------------------------
     def stats(self) -> RecordingStats:
-        out = RecordingStats(str(self.path), bytes=self._bytes, max_backlog=self._max_backlog)
+        wall = time.monotonic() - self._t0 if self.wall_clock else None
+        out = RecordingStats(str(self.path), bytes=self._bytes, max_backlog=self._max_backlog, wall_s=wall,
+                             error=self.error, discarded=self._discarded)  # fmt: skip
         for conn, counter, received in zip(self._connections, self._counters, self._received, strict=True):
             out.topics[conn.topic] = counter.stats(received) if counter else TopicStats(conn.topic, received)
         out.messages = sum(self._received)
-        out.wall_s = time.monotonic() - self._t0
         return out
 
-    def close(self) -> RecordingStats:
-        """Drain the queue, finalize the bag (MCAP summary + ``metadata.yaml``) and return the stats."""
+    def close(self, check: bool = True) -> RecordingStats:
+        """Drain the queue, finalize the bag (MCAP summary + ``metadata.yaml``) and return the stats. After a
+        failed write the bag is closed at its last complete chunk; ``check`` then raises BagError (else the
+        reason is in ``stats.error``, and ``finalized`` says whether the summary and metadata could be written)."""
         if self._closed:
             raise RuntimeError(f"bag {self.path} is closed already")
         self._closed = True
         if self._thread is not None:
             self._queue.put(_STOP)
             self._thread.join()
-        stats = self.stats()
         with self._lock:
-            for key, value in self.custom_data.items():
-                self._writer.set_custom_data(key, value)
-            self._writer.set_custom_data(RECORDER_STATS_KEY, json.dumps(stats.as_dict()))
-            self._writer.close()
-        if self._error is not None:
-            raise RuntimeError(f"bag writer failed: {self._error}") from self._error
+            while not self._queue.empty():  # what the thread left after a failed write
+                self._discarded += self._queue.get_nowait() is not _STOP
+            stats = self._finalize()
+        self._bag_lock.release()
+        if check and self.error is not None:
+            raise BagError(f"{self.error}; the bag {self.path} is incomplete")
         return stats
+
+    def _finalize(self) -> RecordingStats:
+        """Summary and ``metadata.yaml``; once more from the last complete chunk with the reserve freed if that
+        fails; if that fails too, the file is left cut at its last complete chunk (``bag recover`` reads it)."""
+        for attempt in range(2):
+            stats = self.stats()
+            try:
+                for key, value in {**self.custom_data, RECORDER_STATS_KEY: json.dumps(stats.as_dict())}.items():
+                    self._writer.set_custom_data(key, value)
+                self._writer.close()
+                self.finalized = True
+                return stats
+            except Exception as exc:
+                if self._writer.storage is None:  # the .mcap is whole, only metadata.yaml failed
+                    self.error = self.error or describe_error(exc, self._writer.metapath)
+                    self._writer.metapath.with_suffix(".yaml.tmp").unlink(missing_ok=True)
+                    return self.stats()
+                self._fail(exc)
+                if attempt:
+                    with contextlib.suppress(Exception):
+                        self._storage.bio.close()
+                    self._writer.metapath.with_suffix(".yaml.tmp").unlink(missing_ok=True)
+        return self.stats()
 
     def __enter__(self) -> BagWriter:
         return self
 
     def __exit__(self, *exc: object) -> None:
         if not self._closed:
-            self.close()
+            self.close(check=exc[0] is None)

@@ -8,7 +8,8 @@ import sys
 
 from ballscrew_ros.bag.errors import BagError
 from ballscrew_ros.bag.load import bag_topics, custom_data
-from ballscrew_ros.bag.recover import recover
+from ballscrew_ros.bag.recover import RECOVERED_KEY, recover
+from ballscrew_ros.bag.stats import report
 from ballscrew_ros.bag.writer import RECORDER_STATS_KEY, RUN_DESCRIPTION_KEY
 
 
@@ -28,8 +29,13 @@ def _info(args: argparse.Namespace) -> int:
     if RUN_DESCRIPTION_KEY in extra:
         print(f"run description: {extra[RUN_DESCRIPTION_KEY]}")
     if RECORDER_STATS_KEY in extra:
-        stats = json.loads(extra[RECORDER_STATS_KEY])
-        print(f"recorder: {stats['messages']} messages in {stats['wall_s']:.1f} s, drops {stats['missing']}")
+        try:
+            stats = json.loads(extra[RECORDER_STATS_KEY])
+            recovered = json.loads(extra[RECOVERED_KEY]) if RECOVERED_KEY in extra else None
+            lines = report(stats, recovered)
+        except (json.JSONDecodeError, AttributeError, TypeError, KeyError) as exc:
+            raise BagError(f"{args.bag}: the recorder report in metadata.yaml is malformed ({exc})") from None
+        print("recorder: " + "\n".join(lines))
     return 0
 
 

@@ -30,7 +30,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.utilities import remove_ros_args
 
 from ballscrew_ros.bag.plan import RecordingPlan, contract_topics, parse_args, reader_depth
-from ballscrew_ros.bag.writer import BagWriter, RecordingStats
+from ballscrew_ros.bag.writer import BagWriter, RecordingStats, describe_error
 from ballscrew_ros.nodes.common import LoopProcess, sim_time_by_default
 from ballscrew_ros.nodes.spin import StopFlag, make_executor, run_node
 from ballscrew_ros.wire.topics import DIAGNOSTICS, TopicSpec
@@ -55,9 +55,12 @@ class RecorderNode(Node):
         self.sim_time = bool(self.get_parameter("use_sim_time").value)
         self.stop = stop
         self.exit_code = 0
-        args.output.parent.mkdir(parents=True, exist_ok=True)
-        self.writer = BagWriter(args.output, compress=not args.no_compress, chunk_bytes=args.chunk_kib * 1024,
-                                chunk_seconds=args.chunk_seconds)  # fmt: skip
+        try:
+            args.output.parent.mkdir(parents=True, exist_ok=True)
+            self.writer = BagWriter(args.output, compress=not args.no_compress, chunk_bytes=args.chunk_kib * 1024,
+                                    chunk_seconds=args.chunk_seconds, reserve=True)  # fmt: skip
+        except OSError as exc:
+            raise ValueError(f"cannot create the bag {args.output}: {describe_error(exc, args.output)}") from None
         self.plan = RecordingPlan(self.writer, self.get_namespace(), args.axes, self.sim_time)
         self.stats: RecordingStats | None = None
         self._subs: dict[str, Any] = {}
@@ -69,6 +72,7 @@ class RecorderNode(Node):
         self._gates: list[Any] = []
         if args.gate:
             self._gate_timer = self.create_timer(0.02, self._open_gate, clock=steady)
+        self.create_timer(0.1, self._check_writer, clock=steady)
         if args.duration > 0:
             self.create_timer(args.duration, lambda: self.stop.set(), clock=steady)
         values = {"thread_priority": args.thread_priority, "cpu_affinity": args.cpu_affinity,
@@ -139,6 +143,12 @@ class RecorderNode(Node):
                 continue
             self.get_logger().info(f"discovered {topic} ({types[0]}), recording it")
 
+    def _check_writer(self) -> None:
+        """A failed write (a full disk) ends the recording: stop, and close the bag where it is whole."""
+        if self.writer.error is not None and not self.stop.is_set():
+            self.get_logger().error(f"recording stopped: {self.writer.error}")
+            self.stop.set()
+
     def drain(self, quiet: float = 0.25, limit: float = 30.0) -> None:
         """Take what DDS still holds for us after the stop request: spin until ``quiet`` s pass without a
         message (at most ``limit`` s), so a recorder that lagged behind under CPU load loses nothing."""
@@ -158,15 +168,25 @@ class RecorderNode(Node):
         """Drain what is still in flight, stop the subscriptions, finalize the bag, log the drop report."""
         if self.stats is not None:
             return
-        self.drain()
+        if self.writer.error is None:
+            self.drain()
         for sub in self._subs.values():
             if sub is not None:
                 self.destroy_subscription(sub)
         self.plan.finish()
-        self.stats = self.writer.close()
-        print(self.stats.summary(), file=sys.stderr, flush=True)
-        if self.stats.missing:
-            self.get_logger().warning(f"{self.stats.missing} messages published but not received")
+        stats = self.stats = self.writer.close(check=False)
+        print(stats.summary(), file=sys.stderr, flush=True)
+        if stats.error is not None:
+            self.exit_code = 1
+            js = [t for t in stats.topics.values() if t.topic.endswith("/joint_states") and t.last_stamp_ns]
+            span = f", samples up to t = {js[0].last_stamp_ns / 1e9:.3f} s" if js else ""
+            closed = (
+                "metadata.yaml written" if self.writer.finalized else "not finalized: `bag recover` it elsewhere"
+            )
+            print(f"error: recording stopped: {stats.error}; the bag is closed at its last complete chunk "
+                  f"({stats.messages} messages{span}; {closed})", file=sys.stderr, flush=True)  # fmt: skip
+        elif stats.drops:
+            self.get_logger().warning(f"{stats.drops} samples published but not received")
 
 
 def _spin(kind: str) -> Callable[[Node, StopFlag], None]:
@@ -184,6 +204,8 @@ def _spin(kind: str) -> Callable[[Node, StopFlag], None]:
         finally:
             executor.remove_node(node)
             executor.shutdown(timeout_sec=1.0)
+        if isinstance(node, RecorderNode):
+            node.close()  # here, so that the exit code says whether the bag was closed whole
 
     return spin
 
