@@ -170,7 +170,8 @@ def test_case_02_recorder_counts_missing_samples_from_k0(start_node, ros_node, t
     ctl = load(bag).recorder_stats["topics"]["/controller_state"]
     assert (ctl["expected"], ctl["missing"], ctl.get("before_first")) == (n, late, late), ctl
     info = _cli("bag", "info", str(bag))
-    assert f"/controller_state: received {n - late}, expected {n} (k = 0 … {n - 1}), missing {late}" in info.stdout
+    line = f"/controller_state: received {n - late}, expected {n} (t = 0 … {(n - 1) / 1000:.3f} s), missing {late}"
+    assert line in info.stdout, info.stdout
     for sample in sorted((ROOT / "bags" / "samples").glob("step_1mm_*")):
         mcap = next(sample.glob("*.mcap"))
         for topic in ("/joint_states", "/torque_command", "/controller_state"):

@@ -3,48 +3,44 @@
     .venv/bin/python bags/samples/make_samples.py [--duration 2] [--out bags/samples]
 
 One bag per controller (smc, csmc, fsmc) for the chapter's 1 mm step, ``--duration`` s of simulated time at
-1 kHz, zstd chunks: ``bags/samples/step_1mm_<controller>/``. Each run: the recorder starts first (its own DDS
-domain), then ``bringup --mode lockstep``; the recorder is stopped with SIGINT once bringup has finished.
+1 kHz, zstd chunks: ``bags/samples/step_1mm_<controller>/``. Each run is ``bringup --mode lockstep --record``
+in its own DDS domain: the recorder is part of the graph, so the start gates wait for it (the plant starts only
+once the recorder's readers are matched, the controller only once its ``controller_state`` has the recorder as a
+listener) and every topic is recorded from k = 0. A recorder started on its own beside ``bringup`` is outside
+those gates: the controller then checks its ``controller_state`` listeners before the recorder has matched and
+serializes nothing for up to one 20 Hz re-check, which is how earlier samples lost their first 30-48 ms.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
-import random
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT))
+
+from ballscrew_ros.bag.load import custom_data  # noqa: E402
+from ballscrew_ros.bag.writer import RECORDER_STATS_KEY  # noqa: E402
+from ballscrew_ros.graph.domain import claim_domain  # noqa: E402
 
 
 def record(controller: str, duration: float, out: Path) -> None:
-    env = {
-        **os.environ,
-        "ROS_DOMAIN_ID": str(random.randint(201, 230)),
-        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
-    }
-    cmd = [sys.executable, "-m", "ballscrew_ros"]
-    rec = subprocess.Popen([*cmd, "recorder", "-o", str(out)], env=env, cwd=ROOT)
-    time.sleep(2.0)
-    bringup = [
-        "bringup",
-        "--mode",
-        "lockstep",
-        "--controller",
-        controller,
-        "--reference",
-        "step",
-        "--amplitude-mm",
-        "1",
-    ]
-    subprocess.run([*cmd, *bringup, "--duration", str(duration)], env=env, cwd=ROOT, check=True)
-    rec.send_signal(signal.SIGINT)
-    if rec.wait(60) != 0:
-        raise SystemExit(f"recorder failed for {controller}")
+    domain, lock = claim_domain()
+    env = {**os.environ, "ROS_DOMAIN_ID": str(domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    bringup = ["bringup", "--mode", "lockstep", "--controller", controller, "--reference", "step",
+               "--amplitude-mm", "1", "--duration", str(duration), "--record", str(out)]  # fmt: skip
+    try:
+        subprocess.run([sys.executable, "-m", "ballscrew_ros", *bringup], env=env, cwd=ROOT, check=True)
+    finally:
+        lock.close()
+    stats = json.loads(custom_data(out)[RECORDER_STATS_KEY])
+    late = {t: s["first_stamp_ns"] for t, s in stats["topics"].items() if s.get("first_stamp_ns")}
+    if stats["missing"] or late:
+        raise SystemExit(f"{out}: {stats['missing']} samples missing, topics starting late: {late}")
 
 
 def main() -> int:

@@ -150,7 +150,8 @@ def report(stats: Mapping[str, Any], recovered: Mapping[str, Any] | None = None)
     for name, s in topics.items():
         gap = ""
         if s.get("expected") is not None:
-            gap = f", expected {s['expected']} (k = 0 … {s['expected'] - 1}), missing {s['missing']}"
+            span = (s["expected"] - 1) * s["period_ns"] / 1e9
+            gap = f", expected {s['expected']} (t = 0 … {span:.3f} s), missing {s['missing']}"
             if s.get("before_first"):
                 gap += f" ({s['before_first']} before the first received)"
         lines.append(f"  {name}: received {s.get('received', 0)}{gap}")

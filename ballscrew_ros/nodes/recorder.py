@@ -9,10 +9,12 @@ SCHED_FIFO (``--thread-priority``). ``/diagnostics`` is recorded with the status
 still in flight are drained before the bag is closed (benchmarks/recorder_load.py). The latched ``run_description``
 messages are recorded and, on close, copied into
 ``metadata.yaml`` ``custom_data`` (``ballscrew_ros.run_description``); the drop report (received, expected,
-missing per topic) is logged and stored as ``ballscrew_ros.recorder_stats``. SIGINT/SIGTERM finalize the bag;
-after a SIGKILL, ``python -m ballscrew_ros bag recover DIR``. Usage: ``python -m ballscrew_ros recorder -o DIR
-[--axes NS ...] [--gate] … [--ros-args -r __ns:=/x]`` (``--help``); ``--axes x y`` records several namespaced
-axes of one graph into one bag (the §7 circle).
+missing per topic, from k = 0) is logged and stored as ``ballscrew_ros.recorder_stats``. SIGINT/SIGTERM finalize
+the bag; after a SIGKILL, ``python -m ballscrew_ros bag recover DIR`` (refused while the recorder is alive). A
+failed write (a full disk) stops the recorder: the bag is closed at its last complete chunk, one ``error:`` line,
+exit code 1. An output folder that cannot be created is refused before anything starts. Usage: ``python -m
+ballscrew_ros recorder -o DIR [--axes NS ...] [--gate] … [--ros-args -r __ns:=/x]`` (``--help``); ``--axes x y``
+records several namespaced axes of one graph into one bag (the §7 circle).
 """
 
 from __future__ import annotations
