@@ -4,7 +4,7 @@
 graph of :func:`graph` (start gates derived from it), watches the run from an in-process monitor (joint_states
 vs reference by stamp, and the plant's diagnostics), forwards Ctrl-C / SIGTERM to the children, stops them when
 the plant has simulated ``--duration`` seconds (a recorder first, so it drains), and prints a one-screen summary.
-Exit code 0 only if every node ran and stopped cleanly.
+Exit code 0 only if every node ran and stopped cleanly; 128 + the signal if one cut the run short.
 """
 
 from __future__ import annotations
@@ -23,6 +23,10 @@ from typing import Any
 from ballscrew_ros.graph.spec import GraphSpec, NodeSpec
 from ballscrew_ros.loop import realtime
 
+PARAM_HELP = "a ROS parameter of one node, e.g. controller:sampling_aware=true (repeatable)"
+IDLE_POLL_HELP = ("keep every CPU from halting (a SCHED_IDLE busy loop per CPU, as idle=poll): on a VM it takes "
+                  "the vCPU wake-up off the loop's latency")  # fmt: skip
+
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(prog="ballscrew_ros bringup", description=__doc__.splitlines()[0])
@@ -35,21 +39,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--qos", default="reliable", choices=("reliable", "best_effort"))
     ap.add_argument("--hold", default="arrival", choices=("arrival", "tick"), help="realtime command hold")
     ap.add_argument("--record", type=Path, metavar="DIR", help="record the run from its first sample to this bag")
-    ap.add_argument(
-        "-p",
-        "--param",
-        action="append",
-        default=[],
-        metavar="NODE:NAME=VALUE",
-        help="extra ROS parameter for one node, e.g. controller:sampling_aware=true (repeatable)",
-    )
+    ap.add_argument("-p", "--param", action="append", default=[], metavar="NODE:NAME=VALUE", help=PARAM_HELP)
     realtime.add_arguments(ap, "every node and this monitor; default 50 in realtime, 0 in lockstep")
-    ap.add_argument(
-        "--idle-poll",
-        action="store_true",
-        help="keep every CPU from halting (one SCHED_IDLE busy loop per CPU, as idle=poll): on a VM "
-        "this takes the vCPU wake-up off the loop's latency, at full CPU power",
-    )
+    ap.add_argument("--idle-poll", action="store_true", help=IDLE_POLL_HELP)
     args = ap.parse_args(argv)
     args.policy = realtime.policy_from_arguments(
         ap, args, realtime.default_priority() if args.mode == "realtime" else 0
@@ -119,6 +111,7 @@ def run(args: argparse.Namespace) -> int:
                 sup.start(n, os.environ)
             died = sup.watch(["plant"], stop=stop)
             wall = time.monotonic() - t0
+            finished = sup.procs["plant"].poll() == 0  # the plant ended its run by itself
             if sup.procs["plant"].poll() not in (None, 0):
                 died.append("plant")
             time.sleep(0.2)  # let the final diagnostics arrive
@@ -131,8 +124,12 @@ def run(args: argparse.Namespace) -> int:
         if died:
             print(f"  FAILED: {', '.join(dict.fromkeys(died))}", file=sys.stderr)
             return 1
-        if received:
-            print(f"  stopped by signal {received[0]}; all nodes shut down cleanly")
+        if received and not finished:  # a run cut short must not look like a whole one
+            print(
+                f"  STOPPED by signal {received[0]} before the end of the run ({args.duration:g} s)",
+                file=sys.stderr,
+            )
+            return 128 + received[0]
         return 0
     finally:
         monitor.close()

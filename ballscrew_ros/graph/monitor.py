@@ -1,4 +1,4 @@
-"""bringup's in-process monitor: the tracking error per sample (state k against reference k, matched by stamp)
+"""bringup's in-process monitor: the tracking error per sample (state k against reference k, each validated)
 and the plant's diagnostics, and the one-screen summary of a run."""
 
 from __future__ import annotations
@@ -9,6 +9,8 @@ from typing import Any
 
 from ballscrew_ros.graph.spec import MONITOR
 from ballscrew_ros.physics.params import MECHANICS
+from ballscrew_ros.wire import validate
+from ballscrew_ros.wire.validate import KINDS
 
 
 class Monitor:
@@ -18,24 +20,25 @@ class Monitor:
     shared ``/diagnostics`` it keeps the statuses of the monitored ``namespace`` (their ``hardware_id``).
     """
 
-    def __init__(self, qos: str, track: bool = True, namespace: str = "/") -> None:
+    def __init__(self, qos: str, track: bool = True, namespace: str = "/", period_ns: int = 1_000_000) -> None:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from sensor_msgs.msg import JointState
         from trajectory_msgs.msg import JointTrajectory
 
-        from ballscrew_ros.nodes.common import DIAGNOSTICS_TOPIC, ns_from_stamp, stream_qos
+        from ballscrew_ros.nodes.common import DIAGNOSTICS_TOPIC, stream_qos
         from ballscrew_ros.nodes.spin import make_executor
 
-        self._ns = ns_from_stamp
+        self.T_ns = period_ns
         self.context = rclpy.Context()
         rclpy.init(context=self.context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
         self.node = rclpy.create_node(MONITOR, context=self.context, namespace=namespace)
         self.hardware_id = self.node.get_namespace()  # the monitored axis: '/', '/x'
-        self.refs: dict[int, float] = {}  # setpoints waiting for their state, by stamp
+        self.refs: dict[int, float] = {}  # setpoints waiting for their state, by sample k
         self.states: dict[int, float] = {}  # states waiting for their setpoint
-        self.errors: list[tuple[int, float]] = []  # (stamp, θ − θ_r) per sample (rad)
+        self.errors: list[tuple[int, float]] = []  # (k, θ − θ_r) per sample (rad)
         self.samples = 0
+        self.rejected = dict.fromkeys(KINDS, 0)  # messages of joint_states / reference that failed validation
         self.started = False  # the plant's diagnostics report a started loop
         self.controller_stats: dict[str, str] = {}
         self.plant_stats: dict[str, str] = {}
@@ -43,8 +46,8 @@ class Monitor:
         self.lock = threading.Lock()
         q = stream_qos(qos, depth=1000)
         if track:
-            self.node.create_subscription(JointTrajectory, "reference", self._on_ref, q)
-            self.node.create_subscription(JointState, "joint_states", self._on_state, q)
+            self.node.create_subscription(JointTrajectory, "reference", self._on_ref, q, raw=True)
+            self.node.create_subscription(JointState, "joint_states", self._on_state, q, raw=True)
         self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diag, 10)
         self.executor = make_executor(self.context)
         self.executor.add_node(self.node)
@@ -56,32 +59,40 @@ class Monitor:
         while not self.stop.is_set() and self.context.ok():
             self.executor.spin_once(timeout_sec=0.05)
 
-    def _on_ref(self, msg: Any) -> None:
-        t0 = self._ns(msg.header.stamp)
-        for point in msg.points:  # one point per sample: stamp + time_from_start
-            if len(point.positions):
-                self._match(t0 + self._ns(point.time_from_start), theta_r=point.positions[0])
+    def _on_ref(self, data: bytes) -> None:
+        try:
+            points = validate.reference(data, self.T_ns)
+        except validate.Rejected as exc:
+            self.rejected[exc.kind] += 1
+            return
+        for k, theta_r, _, _ in points:  # one point per sample
+            self._match(k, theta_r=theta_r)
 
-    def _on_state(self, msg: Any) -> None:
+    def _on_state(self, data: bytes) -> None:
+        try:
+            k, theta, _ = validate.state(data, self.T_ns)
+        except validate.Rejected as exc:
+            self.rejected[exc.kind] += 1
+            return
         self.samples += 1
-        self._match(self._ns(msg.header.stamp), theta=msg.position[0])
+        self._match(k, theta=theta)
 
-    def _match(self, stamp: int, theta: float | None = None, theta_r: float | None = None) -> None:
-        """Pair state and setpoint of one stamp, whichever arrives first; unmatched halves expire after 1 s."""
+    def _match(self, k: int, theta: float | None = None, theta_r: float | None = None) -> None:
+        """Pair state and setpoint of one sample, whichever arrives first; unmatched halves expire after 1 s."""
         if theta is not None:
-            theta_r = self.refs.pop(stamp, None)
+            theta_r = self.refs.pop(k, None)
             if theta_r is None:
-                self.states[stamp] = theta
+                self.states[k] = theta
         else:
-            theta = self.states.pop(stamp, None)
+            theta = self.states.pop(k, None)
             if theta is None:
-                self.refs[stamp] = theta_r
+                self.refs[k] = theta_r
         if theta is not None and theta_r is not None:
             with self.lock:
-                self.errors.append((stamp, theta - theta_r))
+                self.errors.append((k, theta - theta_r))
         for pending in (self.refs, self.states):
             if len(pending) > 2000:
-                for old in [s for s in pending if s < stamp - 1_000_000_000]:
+                for old in [s for s in pending if s < k - 1000]:
                     del pending[old]
 
     def _on_diag(self, msg: Any) -> None:
@@ -116,6 +127,11 @@ def summary(args: argparse.Namespace, monitor: Monitor, exits: dict[str, int | N
         except (KeyError, ValueError):
             return "n/a"
 
+    sources = (("plant", stats), ("controller", monitor.controller_stats), ("monitor", monitor.rejected))
+
+    def rejected(counts: dict[str, Any]) -> str:
+        return " / ".join(str(int(float(counts.get(kind, 0)))) for kind in KINDS)
+
     lines = [
         f"ballscrew_ros bringup: {args.controller} on {args.reference} {args.amplitude_mm:g} mm, {args.mode}, "
         f"{args.duration:g} s simulated in {wall:.1f} s wall, qos {args.qos}",
@@ -134,6 +150,9 @@ def summary(args: argparse.Namespace, monitor: Monitor, exits: dict[str, int | N
         f"non-finite {stat('nonfinite')}  saturated {stat('saturated')}",
         f"  latency (µs)     p50 {stat('latency_us_p50', '{:.0f}')}  p99 {stat('latency_us_p99', '{:.0f}')}  "
         f"max {stat('latency_us_max', '{:.0f}')}   jitter p99 {stat('jitter_us_p99', '{:.0f}')}",
+        "  rejected         "
+        + "   ".join(f"{who} {rejected(counts)}" for who, counts in sources)
+        + "   (malformed / non-finite / out of window)",
         "  nodes            "
         + "  ".join(
             f"{name}: {'exit ' + str(code) if code is not None else 'running'}" for name, code in exits.items()

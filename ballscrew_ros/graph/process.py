@@ -9,6 +9,7 @@ imported by :func:`preload`, never initialised in the parent.
 
 from __future__ import annotations
 
+import functools
 import gc
 import importlib
 import os
@@ -90,7 +91,7 @@ class Forked:
 
     def __init__(self, command: Sequence[str], log: IO[bytes], env: Mapping[str, str], nice: int = 0) -> None:
         self.args = list(command)
-        self.nice = nice
+        self.nice, self.parent = nice, os.getpid()
         self.returncode: int | None = None
         sys.stdout.flush()
         sys.stderr.flush()
@@ -109,8 +110,7 @@ class Forked:
         code = 1
         try:
             os.setsid()
-            if self.nice:
-                os.nice(self.nice)
+            die_with_parent(self.parent, self.nice)
             null = os.open(os.devnull, os.O_RDONLY)
             os.dup2(null, 0)
             os.dup2(log_fd, 1)
@@ -157,6 +157,22 @@ class Forked:
         self.send_signal(signal.SIGKILL)
 
 
+PR_SET_PDEATHSIG = 1
+
+
+def die_with_parent(parent: int, nice: int = 0) -> None:
+    """In a new child: SIGTERM when the process that started it dies, SIGKILL included (``PR_SET_PDEATHSIG``;
+    the node then shuts down as on Ctrl-C, a recorder finalizing its bag), at once if that happened already;
+    then niceness ``nice``."""
+    import ctypes
+
+    ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    if os.getppid() != parent:  # the parent died before the prctl
+        os.kill(os.getpid(), signal.SIGTERM)
+    if nice:
+        os.nice(nice)
+
+
 def spawn(
     command: Sequence[str],
     log: IO[bytes] | None,
@@ -166,8 +182,9 @@ def spawn(
     cwd: Path | None = None,
 ) -> Process:
     """Start ``python -m ballscrew_ros *command`` in its own session (so a terminal's Ctrl-C reaches only the
-    supervisor, which forwards it in order): forked from this process if ``fork`` (after :func:`preload`), else
-    a new interpreter in ``cwd``; output to ``log`` (None: this process's stdout and stderr)."""
+    supervisor, which forwards it in order), bound to die with this process (:func:`die_with_parent`): forked from
+    this process if ``fork`` (after :func:`preload`), else a new interpreter in ``cwd``; output to ``log`` (None:
+    this process's stdout and stderr)."""
     if fork:
         if log is None:
             raise ValueError("a forked node needs a log file")
@@ -179,5 +196,5 @@ def spawn(
         env=dict(env),
         cwd=cwd,
         start_new_session=True,
-        preexec_fn=(lambda: os.nice(nice)) if nice else None,
+        preexec_fn=functools.partial(die_with_parent, os.getpid(), nice),
     )

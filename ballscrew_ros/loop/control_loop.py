@@ -19,12 +19,13 @@ from ballscrew_ros.control import ControllerConfig, make_controller, switch_cont
 from ballscrew_ros.control.config import overrides_from
 from ballscrew_ros.loop.pairing import Pair, SamplePairing
 from ballscrew_ros.loop.plant_loop import level
+from ballscrew_ros.wire.validate import KINDS
 
 STATE_NAMES = ("s", "s_c", "u_eq", "u_switch", "torque")
 """Order of the values of an answer (``controller_state.position``)."""
-COUNTS = ("samples", "resets", "switches", "resends", "nonfinite", "unanswered", "skipped", "malformed")
-"""The controller's counters, in the order of its diagnostics."""
-CONTROLLER_WARN = ("skipped", "unanswered", "malformed")
+COUNTS = ("samples", "resets", "switches", "resends", "nonfinite", "unanswered", "skipped", *KINDS)
+"""The controller's counters, in the order of its diagnostics (the last: messages rejected, by kind)."""
+CONTROLLER_WARN = ("skipped", "unanswered", *KINDS)
 CONTROLLER_ERROR = ("nonfinite",)
 
 

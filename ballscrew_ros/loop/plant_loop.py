@@ -27,17 +27,19 @@ from ballscrew_ros.loop.hold import CommandHold, Warn
 from ballscrew_ros.physics.axis import BallScrewPlant
 from ballscrew_ros.physics.encoder import quantize
 from ballscrew_ros.physics.params import MECHANICS, get_preset
-from ballscrew_ros.wire.cdr import CdrError, JointStateWriter, read_joint_state
+from ballscrew_ros.wire import validate
+from ballscrew_ros.wire.cdr import JointStateWriter
+from ballscrew_ros.wire.validate import KINDS
 
 RING = 1 << 14  # per-sample bookkeeping (publish and answer times) in a ring of this many samples
-COUNTS = ("ticks", "missed", "late", "overruns", "timeouts", "nonfinite", "saturated", "resends", "malformed",
+COUNTS = ("ticks", "missed", "late", "overruns", "timeouts", "nonfinite", "saturated", "resends", *KINDS,
           "stale")  # fmt: skip
 """The plant's counters, in the order of its diagnostics: missed = a sample not answered within its period,
 overruns = wall-clock ticks skipped."""
 OK, WARN, ERROR = 0, 1, 2
 """Diagnostic levels (the values of ``diagnostic_msgs/DiagnosticStatus``)."""
 STALL_S = 1.0  # a running loop with no step (tick or answer) for longer than this (s) is stalled
-PLANT_WARN = ("timeouts", "missed", "late", "stale")
+PLANT_WARN = ("timeouts", "missed", "late", "stale", *KINDS)
 PLANT_ERROR = ("nonfinite",)
 
 
@@ -194,18 +196,16 @@ class PlantLoop:
         self.k_wall = 0
 
     def receive(self, recv: int, data: bytes) -> bool:
-        """A ``torque_command`` (CDR) received at ``recv`` (ns): :meth:`command` if it is well formed, else
-        counted and warned about as ``malformed`` (an effort not of exactly one value is no answer at all)."""
+        """A ``torque_command`` (CDR) received at ``recv`` (ns): :meth:`command` if it passes
+        :func:`~ballscrew_ros.wire.validate.command` (one effort, answering a sample already published), else
+        counted by its kind (``malformed``, ``out_of_window``) and warned about."""
         try:
-            stamp, _, _, _, effort = read_joint_state(data)
-            reason = "" if len(effort) == 1 else f"effort of length {len(effort)}, not 1"
-        except CdrError as exc:
-            reason = str(exc)
-        if reason:
-            self.counts["malformed"] += 1
-            self.warn("malformed", f"malformed torque_command ({reason}) ignored")
+            k, u = validate.command(data, self.T_ns, self.k)
+        except validate.Rejected as exc:
+            self.counts[exc.kind] += 1
+            self.warn(exc.kind, f"{exc.kind} torque_command ({exc}) ignored")
             return False
-        return self.command(recv, (stamp + self.T_ns // 2) // self.T_ns, effort[0])  # k of the stamp t_k
+        return self.command(recv, k, u)
 
     def command(self, recv: int, k: int, u: float) -> bool:
         """A well-formed command ``u`` answering sample ``k``, received at ``recv`` (ns); True if it closes the

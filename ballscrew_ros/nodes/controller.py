@@ -43,7 +43,8 @@ from ballscrew_ros.nodes import common as c
 from ballscrew_ros.nodes.lifecycle import LoopNode
 from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param, config_params, wait_for_nodes, wait_for_subscribers
 from ballscrew_ros.nodes.spin import StopFlag, run_node
-from ballscrew_ros.wire.cdr import CdrError, JointStateWriter, read_joint_state, read_trajectory
+from ballscrew_ros.wire import validate
+from ballscrew_ros.wire.cdr import JointStateWriter
 
 PARAMS = (
     Param("controller", "smc", "active law; switch at run time, bumpless", choices=tuple(CONTROLLERS)),
@@ -138,33 +139,27 @@ class ControllerNode(LoopNode):
         self._publish_status()
 
     # ----------------------------------------------------------------------------------------- samples
-    def _malformed(self, topic: str, reason: str) -> None:
-        self.ctl.counts["malformed"] += 1
-        self.get_logger().warn(f"malformed {topic} ({reason}) ignored", throttle_duration_sec=1.0)
+    def _rejected(self, topic: str, exc: validate.Rejected) -> None:
+        self.ctl.counts[exc.kind] += 1
+        self.get_logger().warn(f"{exc.kind} {topic} ({exc}) ignored", throttle_duration_sec=1.0)
 
     def _on_reference(self, data: bytes) -> None:
         try:
-            stamp, points = read_trajectory(data)
-        except CdrError as exc:
-            return self._malformed("reference", str(exc))
+            points = validate.reference(data, self.T_ns)
+        except validate.Rejected as exc:
+            return self._rejected("reference", exc)
         pairing = self.ctl.pairing
-        for offset, positions, velocities, accelerations in points:  # point i: sample stamp + time_from_start
-            if not (positions and velocities and accelerations):
-                return self._malformed("reference", "a point without position, velocity and acceleration")
-            ref = ReferenceSample(positions[0], velocities[0], accelerations[0])
-            pairing.reference(c.sample_index(stamp + offset, self.T_ns), ref)
+        for k, position, velocity, acceleration in points:  # point i: sample stamp + time_from_start
+            pairing.reference(k, ReferenceSample(position, velocity, acceleration))
         for pair in pairing.drain():
             self._publish(pair.k, *self.ctl.answer(pair))
 
     def _on_state(self, data: bytes) -> None:
         try:
-            stamp, _, position, velocity, _ = read_joint_state(data)
-        except CdrError as exc:
-            return self._malformed("joint_states", str(exc))
-        if not (position and velocity):
-            return self._malformed("joint_states", "no position or velocity")
-        k = c.sample_index(stamp, self.T_ns)
-        out = self.ctl.pairing.state(k, position[0], velocity[0])
+            k, theta, omega = validate.state(data, self.T_ns)
+        except validate.Rejected as exc:
+            return self._rejected("joint_states", exc)
+        out = self.ctl.pairing.state(k, theta, omega)
         if out.resend is not None:  # a resend: answer again, do not compute twice
             self._publish(k, *out.resend)
             return

@@ -33,7 +33,8 @@ from ballscrew_ros.nodes import common as c
 from ballscrew_ros.nodes.lifecycle import LoopNode
 from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param, wait_for_nodes, wait_for_subscribers
 from ballscrew_ros.nodes.spin import StopFlag, run_node
-from ballscrew_ros.wire.cdr import CdrError, TrajectoryWriter, stamp_ns
+from ballscrew_ros.wire import validate
+from ballscrew_ros.wire.cdr import TrajectoryWriter
 
 CHUNK = 50
 """Default setpoints per ``reference`` message: one delivery every 50 ms instead of one per sample (each
@@ -83,6 +84,7 @@ class ReferenceNode(LoopNode):
         self.lookahead = self.p["lookahead"]
         self.writers: dict[int, TrajectoryWriter] = {}  # raw CDR by point count, re-filled in place
         self.sub_state = self._gate = None
+        self.rejected = dict.fromkeys(validate.KINDS, 0)  # joint_states messages that failed validation
         self.cleanup()
 
     def cleanup(self) -> None:
@@ -135,9 +137,11 @@ class ReferenceNode(LoopNode):
 
     def _on_state(self, data: bytes) -> None:
         try:
-            k = c.sample_index(stamp_ns(data), self.T_ns)
-        except CdrError:
-            return  # not a stamped message: nothing to follow
+            k, _, _ = validate.state(data, self.T_ns)
+        except validate.Rejected as exc:  # never followed: it would restart the stream from its stamp
+            self.rejected[exc.kind] += 1
+            self.get_logger().warn(f"{exc.kind} joint_states ({exc}) ignored", throttle_duration_sec=1.0)
+            return
         last = k + self.lookahead
         if self.next_k is None or self.last_state is None or k < self.last_state:
             self.next_k = k  # first state, or the plant was restarted from an earlier time
@@ -154,6 +158,9 @@ class ReferenceNode(LoopNode):
         sample, T = self.ref.sample, self.T
         self.pub.publish(writer.write(j * self.T_ns, [tuple(sample((j + i) * T)) for i in range(n)]))
         self.next_k = j + n
+
+    def finish(self) -> None:
+        self.get_logger().info(f"reference: done at sample {self.last_state}; rejected {self.rejected}")
 
 
 def main(args: list[str] | None = None) -> int:

@@ -1,0 +1,183 @@
+"""Issue-14 cases 5-10: malformed or implausible messages on every stream a node takes in (the validation layer,
+:mod:`ballscrew_ros.wire.validate`) and the supervisor's processes under signals — over real nodes and DDS."""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import signal
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import Collector, numeric_values, stamp_ns, unique_by_stamp, wait_until
+
+from ballscrew_ros.graph.spec import GraphSpec, NodeSpec
+from ballscrew_ros.loop import sim
+from ballscrew_ros.loop.trajectory import Step
+
+MS = 1_000_000
+
+
+def _joint_state(k: int, position=(), velocity=(), effort=(), stamp: int | None = None):
+    from sensor_msgs.msg import JointState
+
+    from ballscrew_ros.nodes.common import stamp_from_ns
+
+    msg = JointState(name=["screw"], position=list(position), velocity=list(velocity), effort=list(effort))
+    msg.header.stamp = stamp_from_ns(k * MS if stamp is None else stamp)
+    return msg
+
+
+def _status(diagnostics: Collector, name: str) -> dict[str, float]:
+    """The numeric values of the newest ``/diagnostics`` status of node ``name``."""
+    for m in reversed(diagnostics.messages):
+        for st in m.status:
+            if st.name == name:
+                return numeric_values(st)
+    return {}
+
+
+def _publish(node, msg_type, topic: str, messages: list) -> None:
+    from ballscrew_ros.nodes.common import stream_qos
+
+    pub = node.create_publisher(msg_type, topic, stream_qos())
+    assert wait_until(lambda: pub.get_subscription_count() >= 1, 20), topic
+    time.sleep(0.3)  # every subscriber of the topic matched
+    for msg in messages:  # one at a time: the controller reads joint_states with a queue of 1
+        pub.publish(msg)
+        time.sleep(0.05)
+    time.sleep(0.5)
+
+
+def _rejected(log: str, who: str) -> tuple[int, int, int]:
+    """(malformed, non-finite, out of window) of ``who`` in bringup's summary."""
+    match = re.search(rf"{who} (\d+) / (\d+) / (\d+)", log)
+    assert match, log
+    return tuple(int(g) for g in match.groups())
+
+
+@pytest.mark.ros
+def test_case_05_bad_states_are_rejected_by_kind_and_never_reach_the_law(start_graph, ros_node) -> None:
+    """case 5: joint_states with no position, a NaN position or a stamp before t = 0 never reach the law; counted
+    malformed / non_finite_input / out_of_window by the controller; the run equals the offline loop."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+
+    ns, duration = "c5", 6.0
+    states = Collector(ros_node, JointState, f"/{ns}/joint_states")
+    diagnostics = Collector(ros_node, DiagnosticArray, "/diagnostics")
+    nodes = (
+        # a deep state queue: with the default of 1 the plant's next state may overwrite an injected one first
+        NodeSpec("controller", {"controller": "smc", "state_depth": 100}, ns),
+        NodeSpec("reference", {"type": "step", "amplitude_mm": 1.0}, ns),
+        NodeSpec("plant", {"mode": "lockstep", "duration": duration}, ns),
+    )
+    procs = start_graph(GraphSpec(nodes, listeners=((ns, "joint_states"),)))
+    assert states.wait_for(200, 60), procs[f"{ns}.plant"].log()
+    far = 10**6  # stamps no sample of the run has
+    bad = [_joint_state(far), _joint_state(far, [math.nan], [0.0]), _joint_state(0, [0.0], [0.0], stamp=-5 * MS)]
+    _publish(ros_node, JointState, f"/{ns}/joint_states", bad)
+    assert procs[f"{ns}.plant"].poll() is None, "the run ended before the bad states came"
+    assert procs[f"{ns}.plant"].wait(120) == 0, procs[f"{ns}.plant"].log()
+    for label in (f"{ns}.controller", f"{ns}.reference"):
+        assert procs[label].poll() is None, procs[label].log()
+    assert wait_until(lambda: _status(diagnostics, f"/{ns}/controller").get("samples", 0) >= 6000, 10)
+    counts = _status(diagnostics, f"/{ns}/controller")
+    assert (counts["malformed"], counts["non_finite_input"], counts["out_of_window"]) == (1, 1, 1), counts
+    steps = round(duration * 1000)
+    got = unique_by_stamp([m for m in states.messages if 0 <= stamp_ns(m) <= steps * MS])
+    assert [stamp_ns(m) for m in got] == [k * MS for k in range(steps + 1)]
+    offline = sim.run("smc", Step(amplitude_mm=1.0), duration)
+    np.testing.assert_array_equal([m.position[0] for m in got[:steps]], offline.theta)
+
+
+@pytest.mark.ros
+def test_case_06_case_08_bad_references_and_commands_are_counted_in_the_summary(start_node, ros_node) -> None:
+    """case 6 and case 8: a reference point without positions and a torque_command of 3 efforts leave bringup's
+    monitor and loop running (all 3,001 samples); counted malformed for monitor, controller and plant in the
+    summary."""
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    proc = start_node("bringup", "--mode", "lockstep", "--duration", "3")
+    assert wait_until(lambda: "plant: starting" in proc.log(), 60), proc.log()
+    empty = JointTrajectory(joint_names=["screw"], points=[JointTrajectoryPoint(), JointTrajectoryPoint()])
+    empty.header.stamp.sec = 1
+    _publish(ros_node, JointTrajectory, "/reference", [empty])
+    _publish(ros_node, JointState, "/torque_command", [_joint_state(0, effort=[1.0, 2.0, 3.0])])
+    assert proc.wait(120) == 0, proc.log()
+    log = proc.log()
+    assert "(3001 samples)" in log, log
+    assert _rejected(log, "monitor") == (1, 0, 0)
+    assert _rejected(log, "controller") == (1, 0, 0)
+    assert _rejected(log, "plant") == (1, 0, 0)
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("mode", ["realtime", "lockstep"])
+def test_case_07_a_command_for_a_sample_not_yet_published_is_never_applied(start_node, ros_node, mode) -> None:
+    """case 7: a torque_command stamped 10⁶ s ahead is never applied, in realtime or lockstep; counted
+    out_of_window by the plant (the axis stays at rest)."""
+    from conftest import ros_args
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+
+    states = Collector(ros_node, JointState, "/joint_states")
+    diagnostics = Collector(ros_node, DiagnosticArray, "/diagnostics")
+    plant = start_node("plant", *ros_args(mode=mode, wait_for_subscribers=0, command_timeout=1.0, duration=0.0))
+    assert states.wait_for(1, 30), plant.log()
+    future = [_joint_state(10**9, effort=[50.0]) for _ in range(10)]
+    _publish(ros_node, JointState, "/torque_command", future)
+    assert wait_until(lambda: _status(diagnostics, "/plant").get("out_of_window") == 10, 10), plant.log()
+    assert all(m.position[0] == 0.0 for m in states.messages), "the axis moved"
+    assert plant.poll() is None
+
+
+def _children(pid: int) -> list[int]:
+    """The processes whose parent is ``pid``."""
+    out = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                out.append(int(entry.name))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.ros
+def test_case_09_sigkill_to_bringup_leaves_no_orphans(start_node) -> None:
+    """case 9: SIGKILL to bringup mid-run: its plant, controller, reference and manager all exit within
+    seconds (they die with their parent); none is left running."""
+    proc = start_node("bringup", "--duration", "60", "--thread-priority", "0")
+    assert wait_until(lambda: "plant: starting" in proc.log(), 60), proc.log()
+    children = _children(proc.pid)
+    assert len(children) == 4, children  # plant, controller, reference, manager
+    os.kill(proc.pid, signal.SIGKILL)
+    assert wait_until(lambda: not any(_alive(c) for c in children), 20), [c for c in children if _alive(c)]
+
+
+@pytest.mark.ros
+def test_case_10_a_run_cut_short_by_a_signal_exits_non_zero(start_node) -> None:
+    """case 10: SIGINT to bringup before the run's end: every node stops cleanly, and bringup says the run was
+    cut short and exits 128 + 2."""
+    proc = start_node("bringup", "--duration", "60", "--thread-priority", "0")
+    assert wait_until(lambda: "plant: starting" in proc.log(), 60), proc.log()
+    time.sleep(1.0)
+    proc.signal(signal.SIGINT)
+    assert proc.wait(60) == 128 + signal.SIGINT, proc.log()
+    assert "STOPPED by signal 2 before the end of the run" in proc.log()
+    assert re.search(r"plant: exit 0\s+controller: exit 0\s+reference: exit 0", proc.log()), proc.log()
