@@ -170,7 +170,7 @@ def test_dbb_command_reports_bad_input(tmp_path, capsys):
     from ballscrew_ros.cli.dbb import main
 
     assert main([str(tmp_path / "missing")]) == 1
-    assert "dbb:" in capsys.readouterr().err
+    assert "error:" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main([])
 

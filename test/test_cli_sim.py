@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from ballscrew_ros.cli import compare, simulate
 
@@ -29,10 +30,10 @@ def test_simulate_json_and_npz_carry_the_run(tmp_path, capsys):
 
 
 def test_simulate_rejects_bad_input_with_the_reason(capsys):
-    assert simulate.main(["--duration", "-1"]) == 1
-    assert "duration" in capsys.readouterr().err
-    assert simulate.main(["--encoder-counts", "0"]) == 1
-    assert "counts_per_rev" in capsys.readouterr().err
+    for flag in ("--duration", "--encoder-counts"):  # refused by argparse before any work (exit 2)
+        with pytest.raises(SystemExit) as exc:
+            simulate.main([flag, "-1" if flag == "--duration" else "0"])
+        assert exc.value.code == 2 and f"argument {flag}: must be > 0" in capsys.readouterr().err
     assert simulate.main(["--controller", "smc", "--reading", "literal", "--duration", "0.1"]) == 1
     assert "smc (reading=literal" in capsys.readouterr().err  # diverged, named
 

@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 
+from ballscrew_ros.cli import checks
 from ballscrew_ros.cli.simulate import add_config_arguments, config_overrides
 
 COLUMNS = (
@@ -22,14 +23,16 @@ COLUMNS = (
 
 def main(argv: list[str] | None = None) -> int:
     from ballscrew_ros.analysis.claims import evaluate
-    from ballscrew_ros.loop.sim import SimulationDiverged
+    from ballscrew_ros.loop.sim import SCENARIO_DURATIONS, SimulationDiverged
     from ballscrew_ros.studies.scenarios import run_scenarios
 
     p = argparse.ArgumentParser(prog="python -m ballscrew_ros compare", description=__doc__)
-    p.add_argument("--time-scale", type=float, default=1.0, help="shorten every run by this factor")
+    p.add_argument("--time-scale", type=checks.positive, default=1.0, help="scale every run's length by this")
     p.add_argument("--json", action="store_true", help="print table and verdicts as JSON")
     add_config_arguments(p)
     args = p.parse_args(argv)
+    longest = max(SCENARIO_DURATIONS.values()) * args.time_scale
+    checks.check_samples(p.error, "the longest scenario", longest, args.rate_hz)
     try:
         table = run_scenarios(rate_hz=args.rate_hz, time_scale=args.time_scale, **config_overrides(args))
     except (ValueError, SimulationDiverged) as exc:

@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 from ballscrew_ros.bag.errors import BagError
+from ballscrew_ros.cli import checks
 from ballscrew_ros.loop.sim import SimulationDiverged
 from ballscrew_ros.studies.circle import CirclePath, circle_frequency
 from ballscrew_ros.studies.circle_runs import analyse_runs, load_runs, plot_runs, report_runs, simulate_runs
@@ -24,24 +24,29 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("runs", nargs="*", metavar="RUN", help="two-axis bag folder or circle .npz")
     parser.add_argument("--simulate", action="store_true", help="run the circles offline instead of reading RUNs")
     parser.add_argument("--controllers", nargs="+", default=["smc", "csmc", "fsmc"], metavar="NAME")
-    parser.add_argument("--radius-mm", type=float, default=5.0)
-    parser.add_argument("--frequency-hz", type=float, nargs="+", default=None, metavar="F", help="turns per s")
-    parser.add_argument("--feed-mm-min", type=float, nargs="+", default=None, metavar="V", help="path speeds")
-    parser.add_argument("--rate-hz", type=float, default=1000.0, help="control rate of --simulate")
-    parser.add_argument("--settle", type=float, default=None, help="s before the analysed turns (default 1 turn)")
-    parser.add_argument("--plot", type=Path, default=None, metavar="PNG", help="write the polar ΔR plot(s)")
-    parser.add_argument("--save", type=Path, default=None, metavar="DIR", help="save simulated runs as .npz")
+    parser.add_argument("--radius-mm", type=checks.travel_mm, default=5.0)
+    parser.add_argument("--frequency-hz", type=checks.positive, nargs="+", default=None, metavar="F",
+                        help="turns per s")  # fmt: skip
+    parser.add_argument("--feed-mm-min", type=checks.positive, nargs="+", default=None, metavar="V",
+                        help="path speeds")  # fmt: skip
+    parser.add_argument("--rate-hz", type=checks.positive, default=1000.0, help="control rate of --simulate")
+    parser.add_argument("--settle", type=checks.non_negative, default=None,
+                        help="s before the analysed turns (default 1 turn)")  # fmt: skip
+    parser.add_argument("--plot", type=checks.output_file, default=None, metavar="PNG",
+                        help="write the polar ΔR plot(s)")  # fmt: skip
+    parser.add_argument("--save", type=checks.output_folder, default=None, metavar="DIR",
+                        help="save simulated runs as .npz")  # fmt: skip
     args = parser.parse_args(argv)
     try:
         if args.simulate:
-            runs = _simulate(args)
+            runs = _simulate(args, parser.error)
         elif args.runs:
             runs = [r for p in args.runs for r in load_runs(p, args.settle)]
         else:
             parser.error("give RUN paths or --simulate")
         results = analyse_runs(runs)
     except (ValueError, OSError, BagError, SimulationDiverged) as exc:
-        print(f"dbb: {exc}", file=sys.stderr)
+        print(f"error: {exc}", file=sys.stderr)
         return 1
     print(report_runs(results))
     if args.plot is not None:
@@ -50,8 +55,12 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _simulate(args: argparse.Namespace) -> list[CirclePath]:
+def _simulate(args: argparse.Namespace, error: checks.Error) -> list[CirclePath]:
     if args.frequency_hz and args.feed_mm_min:
         raise ValueError("give --frequency-hz or --feed-mm-min, not both")
     freqs = args.frequency_hz or [circle_frequency(args.radius_mm, v) for v in (args.feed_mm_min or [])] or [0.5]
+    for f in freqs:  # a circle: both axes at once, settle (default one turn) + one turn
+        checks.check_sine(error, args.radius_mm, f, args.rate_hz)
+        duration = (1.0 / f if args.settle is None else args.settle) + 1.0 / f
+        checks.check_samples(error, f"a circle at {f:g} Hz", duration, args.rate_hz, at_once=2)
     return simulate_runs(args.controllers, args.radius_mm, freqs, args.rate_hz, args.settle, args.save)

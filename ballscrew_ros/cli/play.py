@@ -15,33 +15,32 @@ import sys
 from pathlib import Path
 
 from ballscrew_ros.bag.errors import BagError
+from ballscrew_ros.cli import checks
 
 
 def _parse(argv: list[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="ballscrew_ros play", description=__doc__.split("\n\n")[0])
     parser.add_argument("bag", type=Path)
-    parser.add_argument("--rate", type=float, default=1.0, help="playback speed factor (1 = recorded timing)")
+    parser.add_argument(
+        "--rate", type=checks.positive, default=1.0, help="playback speed factor (1 = recorded timing)"
+    )
     parser.add_argument("--topics", nargs="+", default=None, help="only these topics (full or contract name)")
     parser.add_argument("--loop", action="store_true", help="start over at the end, until Ctrl-C")
     parser.add_argument("--namespace", default=None, help="republish the axis topics under this namespace")
     parser.add_argument(
         "--wait-for-subscribers",
-        type=float,
+        type=checks.non_negative,
         default=0.0,
         metavar="S",
         help="wait up to S seconds until every topic has a subscriber before playing",
     )
-    parser.add_argument("--delay", type=float, default=0.0, metavar="S", help="sleep S seconds before playing")
+    parser.add_argument(
+        "--delay", type=checks.non_negative, default=0.0, metavar="S", help="sleep S seconds before playing"
+    )
     parser.add_argument("--live", action="store_true", help="serve the played axes on a Foxglove WebSocket too")
     parser.add_argument("--live-host", default="127.0.0.1", help="address of --live's server (default loopback)")
     parser.add_argument("--live-port", type=int, default=8765, help="port of --live's server (0 = a free one)")
     args = parser.parse_args(argv)
-    if args.delay < 0:
-        parser.error("--delay must be >= 0")
-    if not (args.rate > 0 and args.rate < float("inf")):
-        parser.error(f"--rate must be a finite number > 0, got {args.rate}")
-    if args.wait_for_subscribers < 0:
-        parser.error("--wait-for-subscribers must be >= 0")
     if not 0 <= args.live_port <= 65535:
         parser.error(f"--live-port must be 0-65535, got {args.live_port}")
     return args

@@ -9,15 +9,18 @@ import argparse
 import sys
 
 from ballscrew_ros.bag.errors import BagError
+from ballscrew_ros.cli import checks
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="ballscrew_ros plot", description=__doc__.split("\n\n")[0])
     parser.add_argument("bags", nargs="+", metavar="BAG")
-    parser.add_argument("-o", "--output", required=True, help="PNG file to write")
-    parser.add_argument("--width", type=int, default=1200, help="image width (px)")
-    parser.add_argument("--height", type=int, default=None, help="image height (px); default 300 per bag")
-    parser.add_argument("--dpi", type=int, default=100)
+    parser.add_argument("-o", "--output", type=checks.output_file, required=True, help="PNG file to write")
+    parser.add_argument("--width", type=checks.positive_int, default=1200, help="image width (px)")
+    parser.add_argument(
+        "--height", type=checks.positive_int, default=None, help="image height (px); default 300 per bag"
+    )
+    parser.add_argument("--dpi", type=checks.positive_int, default=100)
     parser.add_argument("--title", default=None, help="figure title (default: the scenarios)")
     parser.add_argument("--namespace", default=None, help="the axis to plot when a bag holds several")
     args = parser.parse_args(argv)

@@ -15,8 +15,9 @@ import math
 import subprocess
 import sys
 import time
-from pathlib import Path
 
+from ballscrew_ros.cli import checks
+from ballscrew_ros.loop.sim import SCENARIO_DURATIONS
 from ballscrew_ros.reproduction.jobs import CIRCLE_FREQUENCIES_HZ, Settings
 
 
@@ -32,12 +33,12 @@ def _frequencies(text: str) -> tuple[float, ...]:
 
 def parse_args(argv: list[str] | None) -> Settings:
     p = argparse.ArgumentParser(prog="python -m ballscrew_ros report", description=__doc__.split("\n\n")[0])
-    p.add_argument("--out", type=Path, default=Path("report"), help="output folder (default report/)")
+    p.add_argument("--out", type=checks.output_folder, default="report", help="output folder (default report/)")
     p.add_argument("--realtime", action="store_true", help="run the ROS graph on the wall clock (not lockstep)")
     p.add_argument("--duration-scale", type=float, default=1.0, help="shorten every run by this factor (tests)")
     p.add_argument("--no-ros", action="store_true", help="1 kHz column from the offline loop, no ROS processes")
     p.add_argument("--near-rate-hz", type=float, default=100_000.0, help="near-continuous control rate (Hz)")
-    p.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    p.add_argument("--jobs", type=checks.positive_int, default=2, help="worker processes (default 2)")
     p.add_argument("--no-circle", action="store_true", help="leave out the §7 circular test")
     default_hz = ",".join(f"{f:g}" for f in CIRCLE_FREQUENCIES_HZ)
     p.add_argument("--circle-hz", type=_frequencies, default=CIRCLE_FREQUENCIES_HZ,
@@ -49,8 +50,8 @@ def parse_args(argv: list[str] | None) -> Settings:
         p.error(f"--duration-scale must be in (0, 10], got {a.duration_scale}")
     if not (math.isfinite(a.near_rate_hz) and a.near_rate_hz >= 100_000.0):
         p.error(f"--near-rate-hz must be >= 100000 (near-continuous), got {a.near_rate_hz}")
-    if a.jobs < 1:
-        p.error(f"--jobs must be >= 1, got {a.jobs}")
+    longest = max(SCENARIO_DURATIONS.values()) * a.duration_scale
+    checks.check_samples(p.error, "--near-rate-hz", longest, a.near_rate_hz, at_once=a.jobs)
     return Settings(out=a.out, realtime=a.realtime, duration_scale=a.duration_scale, no_ros=a.no_ros,
                     near_rate_hz=a.near_rate_hz, jobs=a.jobs, circle=not a.no_circle, circle_hz=a.circle_hz,
                     quiet=a.quiet)  # fmt: skip
@@ -64,10 +65,10 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         report = driver.run(settings)
-    except (RuntimeError, ValueError, subprocess.TimeoutExpired) as exc:
+        paths = rp.write_report(report, settings.out)
+    except (RuntimeError, ValueError, OSError, subprocess.TimeoutExpired) as exc:  # OSError: a full disk
         print(f"error: {exc}", file=sys.stderr)
         return 1
-    paths = rp.write_report(report, settings.out)
     for row in report.claim_rows():
         print(f"{row.near.verdict:9s} | {row.networked.verdict:9s} {row.claim}")
     if report.circle:

@@ -7,6 +7,7 @@ import json
 import math
 import sys
 
+from ballscrew_ros.cli import checks
 from ballscrew_ros.control import CONTROLLERS, ControllerConfig
 from ballscrew_ros.control.config import options, overrides_from
 from ballscrew_ros.physics.encoder import resolution
@@ -15,7 +16,7 @@ from ballscrew_ros.physics.encoder import resolution
 def add_config_arguments(p: argparse.ArgumentParser) -> None:
     """Options shared by ``simulate``, ``compare`` and ``sweep``: ``--rate-hz`` and one per ControllerConfig
     field with an :class:`~ballscrew_ros.control.config.Option` (not given: the config's default)."""
-    p.add_argument("--rate-hz", type=float, default=1000.0, help="control sample rate (default 1000)")
+    p.add_argument("--rate-hz", type=checks.positive, default=1000.0, help="control sample rate (default 1000)")
     for opt in options():
         flag = "--" + opt.name.replace("_", "-")
         shown = "" if opt.unset is None else f" (default {opt.default!r})"  # None: the help says it
@@ -40,15 +41,21 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m ballscrew_ros simulate", description=__doc__)
     p.add_argument("--controller", choices=sorted(CONTROLLERS), default="smc")
     p.add_argument("--reference", choices=("step", "sine"), default="step")
-    p.add_argument("--amplitude-mm", type=float, default=1.0)
-    p.add_argument("--frequency-hz", type=float, default=1.0 / (2.0 * math.pi), help="sine only (default 1/2π)")
-    p.add_argument("--duration", type=float, default=1.0, help="simulated seconds")
+    p.add_argument("--amplitude-mm", type=checks.travel_mm, default=1.0, help="of table travel (default 1)")
+    p.add_argument("--frequency-hz", type=checks.positive, default=1.0 / (2.0 * math.pi),
+                   help="sine only (default 1/2π)")  # fmt: skip
+    p.add_argument("--duration", type=checks.positive, default=1.0, help="simulated seconds")
     p.add_argument("--from-rest", action="store_true", help="sine: start at rest, not on the reference")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
-    p.add_argument("--out", help="save all arrays to this .npz file")
-    p.add_argument("--encoder-counts", type=float, help="quantize the measured θ to 2π/counts rad (default ideal)")
+    p.add_argument("--out", type=checks.npz_file, help="save all arrays to this .npz file")
+    p.add_argument(
+        "--encoder-counts", type=checks.positive, help="quantize the measured θ to 2π/counts rad (default ideal)"
+    )
     add_config_arguments(p)
     args = p.parse_args(argv)
+    if args.reference == "sine":
+        checks.check_sine(p.error, args.amplitude_mm, args.frequency_hz, args.rate_hz)
+    checks.check_samples(p.error, "--duration", args.duration, args.rate_hz)
     try:
         params: dict[str, float] = {"amplitude_mm": args.amplitude_mm}
         if args.reference == "sine":
@@ -63,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     figs = scenario_figures(res)
     if args.out:
-        res.save(args.out)
+        res.save(str(args.out))
     if args.json:
         print(json.dumps({"controller": args.controller, "reference": ref.describe(), "rate_hz": args.rate_hz,
                           "config": cfg.as_dict(), "figures": figs}, indent=2))  # fmt: skip

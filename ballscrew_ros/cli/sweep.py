@@ -14,6 +14,7 @@ import math
 import sys
 from typing import Any
 
+from ballscrew_ros.cli import checks
 from ballscrew_ros.cli.simulate import add_config_arguments, config_overrides
 from ballscrew_ros.control import CONTROLLERS
 
@@ -83,17 +84,18 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--mismatch", type=int, default=0, metavar="N", help="N plant friction draws around Table 2")
     p.add_argument("--mismatch-spread", type=float, default=0.3, help="log-normal σ of the draws (default 0.3)")
     p.add_argument("--scenario", choices=sorted(SCENARIOS), default=DEFAULT_SCENARIO)
-    p.add_argument("--duration", type=float, default=DEFAULT_DURATION, help="simulated seconds per run")
+    p.add_argument("--duration", type=checks.positive, default=DEFAULT_DURATION, help="simulated s per run")
     p.add_argument("--seed", type=int, default=0, help="seed of the loss/jitter draws and the friction draws")
     p.add_argument("--command-timeout-ms", type=float, help="plant watchdog: zero torque after this silence")
     p.add_argument("--stable-um", type=float, default=50.0, help="stability threshold on the tail error (µm)")
     p.add_argument("--workers", type=int, default=2, help="local worker processes (default 2)")
     p.add_argument("--scheduler", help="Dask distributed scheduler address (tcp://host:port)")
-    p.add_argument("--bags", metavar="DIR", help="write every run as a rosbag2 MCAP bag under DIR")
+    p.add_argument("--bags", type=checks.output_folder, metavar="DIR", help="write every run as a bag under DIR")
     p.add_argument("--json", action="store_true", help="print rows, summary and throughput as JSON")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_config_arguments(p)
     args = p.parse_args(argv)
+    checks.check_samples(p.error, "--duration", args.duration, args.rate_hz, at_once=max(1, args.workers))
     try:
         overrides = config_overrides(args)
         overrides["dt"] = 1.0 / args.rate_hz
@@ -111,7 +113,7 @@ def main(argv: list[str] | None = None) -> int:
             command_timeout=None if args.command_timeout_ms is None else args.command_timeout_ms * 1e-3,
             overrides=tuple(sorted(overrides.items())),
             stable_um=args.stable_um,
-            bag_dir=args.bags,
+            bag_dir=None if args.bags is None else str(args.bags),
         )
         from tqdm import tqdm
 

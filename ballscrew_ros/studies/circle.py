@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import math
+import zipfile
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -146,19 +147,26 @@ class CirclePath:
 
     def save(self, path: str | Path) -> None:
         """Write the arrays and the description (JSON in ``meta``) to an ``.npz`` file."""
-        arrays = {k: getattr(self, k) for k in ("t", "x", "y", "x_ref", "y_ref", "torque_x", "torque_y")}
+        arrays = {k: getattr(self, k) for k in _ARRAYS}
         np.savez_compressed(path, **arrays, meta=np.array(json.dumps(self.describe())))
 
 
+_ARRAYS = ("t", "x", "y", "x_ref", "y_ref", "torque_x", "torque_y")
+"""The arrays of a :meth:`CirclePath.save` file (with its ``meta``)."""
+
+
 def load_circle(path: str | Path) -> CirclePath:
-    """Read a :meth:`CirclePath.save` file."""
+    """Read a :meth:`CirclePath.save` file; ValueError with the reason if ``path`` is not one."""
+    if not Path(path).is_file():
+        raise ValueError(f"{path}: no such file")
+    if not zipfile.is_zipfile(path):  # np.load would call any other file pickled data
+        raise ValueError(f"{path} is not an .npz file (a zip of arrays, as dbb --save writes)")
     with np.load(path, allow_pickle=False) as data:
-        if "meta" not in data:
-            raise ValueError(f"{path} is not a circle run (no 'meta' entry)")
+        missing = [k for k in ("meta", *_ARRAYS) if k not in data]
+        if missing:
+            raise ValueError(f"{path} is not a circle run: it lacks {', '.join(map(repr, missing))}")
         meta = json.loads(str(data["meta"]))
-        arrays = {
-            k: np.asarray(data[k], dtype=float) for k in ("t", "x", "y", "x_ref", "y_ref", "torque_x", "torque_y")
-        }
+        arrays = {k: np.asarray(data[k], dtype=float) for k in _ARRAYS}
     return CirclePath(**arrays, **meta)
 
 

@@ -1,0 +1,149 @@
+"""Argument checks of the cli modules, made before any work starts: argparse ``type=`` functions (finite numbers,
+positive ones, a position within the axis' travel, a writable output file or folder; a bad value is argparse's
+one ``error:`` line, exit 2) and ``parser.error`` checks of combined values (run sizes, sine speed and rate)."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import os
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+Error = Callable[[str], object]  # where a combined check reports: parser.error
+
+TRAVEL = 0.1
+"""Travel of the table either side of its start (m), |x_r| ≤ 100 mm: assumed (the chapter gives no stroke), and
+within the offline loop's divergence bound (100 rad = 159 mm), so a larger input is refused, not "diverged"."""
+TOP_SPEED = 1.0
+"""Top table speed (m/s): 6000 rpm, a servo motor's usual rating, on Table 1's 10 mm lead (also assumed)."""
+
+
+def number(text: str) -> float:
+    """A finite number."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+def positive(text: str) -> float:
+    """A finite number > 0 (a rate, a duration, a scale)."""
+    if (value := number(text)) <= 0.0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
+    return value
+
+
+def non_negative(text: str) -> float:
+    """A finite number >= 0 (a delay, a settling time)."""
+    if (value := number(text)) < 0.0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """An integer >= 1 (a count of workers, of pixels)."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
+    return value
+
+
+def travel_mm(text: str) -> float:
+    """A position of the table (mm), within its :data:`TRAVEL` either side of the start."""
+    value = number(text)
+    if abs(value) > TRAVEL * 1e3:
+        raise argparse.ArgumentTypeError(f"{value:g} mm is beyond the axis' travel of ±{TRAVEL * 1e3:g} mm")
+    return value
+
+
+def _probe(folder: Path) -> None:
+    """ArgumentTypeError unless a file can be created in ``folder`` (tried: mode bits do not stop root)."""
+    try:
+        tempfile.TemporaryFile(dir=folder).close()
+    except OSError as exc:
+        raise argparse.ArgumentTypeError(f"cannot write in {folder}: {exc.strerror}") from None
+
+
+def output_file(text: str, suffix: str = "") -> Path:
+    """A file that can be written: not a folder, in an existing writable folder; ``suffix`` is added when
+    missing, as the writer will (numpy's ``.npz``)."""
+    path = Path(text)
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{path} is a folder; give a file name")
+    if suffix and path.suffix != suffix:
+        path = path.with_name(path.name + suffix)
+    if not path.parent.is_dir():
+        raise argparse.ArgumentTypeError(f"cannot write {path}: folder {path.parent} does not exist")
+    _probe(path.parent)
+    try:  # an existing file must be writable too (opened to append, it is left as it is)
+        if path.exists():
+            open(path, "ab").close()
+    except OSError as exc:
+        raise argparse.ArgumentTypeError(f"cannot write {path}: {exc.strerror}") from None
+    return path
+
+
+def npz_file(text: str) -> Path:
+    """An ``.npz`` output file (numpy adds the suffix when missing)."""
+    return output_file(text, ".npz")
+
+
+def output_folder(text: str) -> Path:
+    """A folder that can be written: an existing one, or one to create under the nearest existing folder."""
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{path} is a file; give a folder")
+    existing = next(p for p in (path, *path.parents) if p.exists())
+    if not existing.is_dir():
+        raise argparse.ArgumentTypeError(f"cannot create {path}: {existing} is a file")
+    _probe(existing)
+    return path
+
+
+def _memory_bytes() -> int:
+    """The memory available to a new allocation: MemAvailable (physical memory where that is unknown)."""
+    try:
+        return int(Path("/proc/meminfo").read_text().split("MemAvailable:")[1].split()[0]) * 1024
+    except (OSError, IndexError, ValueError):
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+
+
+def _size(n: float) -> str:
+    """``n`` bytes in the binary unit that keeps it below 1024 (TiB at most)."""
+    exp = min(max(int(math.log(max(n, 1.0), 1024)), 0), 4)
+    return f"{n / 1024**exp:.3g} {('B', 'KiB', 'MiB', 'GiB', 'TiB')[exp]}"
+
+
+def check_samples(error: Error, what: str, duration: float, rate_hz: float, at_once: int = 1) -> None:
+    """``error(reason)`` unless ``at_once`` offline runs of ``duration`` s at ``rate_hz`` fit in memory (a
+    float64 per sample and array of :class:`~ballscrew_ros.loop.sim.SimResult`)."""
+    from ballscrew_ros.loop.sim import SimResult
+
+    samples = duration * rate_hz
+    need = samples * 8 * sum("ndarray" in str(f.type) for f in dataclasses.fields(SimResult)) * at_once
+    have = _memory_bytes()
+    if need > 0.5 * have:
+        runs = f" × {at_once} runs at once" if at_once > 1 else ""
+        error(f"{what}: {duration:g} s at {rate_hz:g} Hz is {samples:.3g} samples{runs}, {_size(need)} of "
+              f"arrays; more than half the {_size(have)} of memory available")  # fmt: skip
+
+
+def check_sine(error: Error, amplitude_mm: float, frequency_hz: float, rate_hz: float) -> None:
+    """``error(reason)`` unless a sine of ``amplitude_mm``, ``frequency_hz`` is sampled above its Nyquist rate
+    and its peak speed A·2πf is within the axis' :data:`TOP_SPEED`."""
+    speed = abs(amplitude_mm) * 1e-3 * 2.0 * math.pi * frequency_hz
+    if not frequency_hz < 0.5 * rate_hz:
+        error(f"--frequency-hz {frequency_hz:g} is not below the Nyquist frequency {0.5 * rate_hz:g} Hz of "
+              f"--rate-hz {rate_hz:g}")  # fmt: skip
+    if speed > TOP_SPEED:
+        error(f"a sine of {amplitude_mm:g} mm at {frequency_hz:g} Hz peaks at {speed:.3g} m/s (A·2πf), beyond "
+              f"the axis' top speed of {TOP_SPEED:g} m/s")  # fmt: skip
