@@ -1,6 +1,6 @@
 """``bringup``: plant, controller and reference as separate processes (like the launch file), plus a summary.
 
-``python -m ballscrew_ros bringup --controller fsmc --reference step --duration 5 [--record DIR]`` starts the
+``python -m ballscrew_ros bringup --controller fsmc --duration 5 [--record DIR] [--live]`` starts the
 graph of :func:`graph` (start gates derived from it), watches the run from an in-process monitor (joint_states
 vs reference by stamp, and the plant's diagnostics), forwards Ctrl-C / SIGTERM to the children, stops them when
 the plant has simulated ``--duration`` seconds (a recorder first, so it drains), and prints a one-screen summary.
@@ -39,6 +39,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--qos", default="reliable", choices=("reliable", "best_effort"))
     ap.add_argument("--hold", default="arrival", choices=("arrival", "tick"), help="realtime command hold")
     ap.add_argument("--record", type=Path, metavar="DIR", help="record the run from its first sample to this bag")
+    ap.add_argument("--live", action="store_true", help="serve the run on a Foxglove WebSocket (doc/live.md)")
     ap.add_argument("-p", "--param", action="append", default=[], metavar="NODE:NAME=VALUE", help=PARAM_HELP)
     realtime.add_arguments(ap, "every node and this monitor; default 50 in realtime, 0 in lockstep")
     ap.add_argument("--idle-poll", action="store_true", help=IDLE_POLL_HELP)
@@ -63,6 +64,8 @@ def graph(args: argparse.Namespace) -> GraphSpec:
         NodeSpec("controller", {"controller": args.controller, **common}),
         NodeSpec("reference", {**ref, **common}),
     ]
+    if args.live:  # a viewer: it never gates the start (-p live:port=... to move it)
+        nodes.append(NodeSpec("live"))
     if args.record is not None:
         priority = ("--thread-priority", str(args.thread_priority))
         nodes.append(NodeSpec("recorder", args=("-o", str(args.record), "--gate", *priority), gate=True))
