@@ -74,8 +74,12 @@ class RecoveryReport:
         per_topic = ", ".join(f"{t}: {n}" for t, n in self.topics.items())
         return (
             f"recovered {self.messages} messages from {self.chunks} complete chunks of {self.source} into "
-            f"{self.output} (dropped a torn tail of {self.dropped_bytes} bytes; k·T stamps from k = 0: "
-            f"{self.drops} missing in the source streams, {self.missing - self.drops} unanswered)"
+            f"{self.output} (dropped a torn tail of {self.dropped_bytes} bytes; {self.missing} gaps in k·T stamps)"
+            + (
+                f"\n  of which {self.missing - self.drops} are samples the controller did not answer, not drops"
+                if self.missing > self.drops
+                else ""
+            )
             + (f"\n  {per_topic}" if per_topic else "")
         )
 
