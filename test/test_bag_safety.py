@@ -126,7 +126,7 @@ def read_only_folder(tmp_path: Path) -> Iterator[Path]:
 @pytest.mark.ros
 def test_case_01_recover_refuses_a_live_bag(start_node, ros_node, tmp_path: Path) -> None:
     """case 1: `bag recover` on a bag still being recorded is refused in one line and renames nothing; the
-    recorder then closes it with every message, metadata counts = the .mcap's"""
+    recorder then closes it with every message. Counted: metadata counts = the .mcap's."""
     n = 3000
     bag = tmp_path / "bag"
     rec = start_node("recorder", "-o", str(bag), "--chunk-seconds", "0.2")
@@ -155,8 +155,8 @@ def test_case_01_recover_refuses_a_live_bag(start_node, ros_node, tmp_path: Path
 
 @pytest.mark.ros
 def test_case_02_recorder_counts_missing_samples_from_k0(start_node, ros_node, tmp_path: Path) -> None:
-    """case 2: samples missing before the first one received count as missing (from k = 0 of the run), and the
-    committed sample bags hold every stamped topic from k = 0 without a gap"""
+    """case 2: the committed sample bags hold every stamped topic from k = 0 without a gap. Counted: samples
+    missing before the first one received, as missing from k = 0 of the run."""
     n, late = 600, 40
     bag = tmp_path / "bag"
     rec = start_node("recorder", "-o", str(bag))
@@ -185,7 +185,8 @@ def test_case_02_recorder_counts_missing_samples_from_k0(start_node, ros_node, t
 @pytest.mark.ros
 def test_case_03_recorder_survives_a_full_disk(start_node, ros_node, small_disk: Path, tmp_path: Path) -> None:
     """case 3: a recorder that fills its disk stops with one error line and exit 1, its bag closed at the last
-    complete chunk (gap-free from k = 0, metadata = the .mcap's); `bag recover` on the full disk: one line"""
+    complete chunk; `bag recover` on the full disk: one line. Counted: gap-free from k = 0, metadata = the
+    .mcap's."""
     bag = small_disk / "bag"
     rec = start_node("recorder", "-o", str(bag), "--no-compress", "--chunk-kib", "16")
     graph = FakeGraph(ros_node)
@@ -231,8 +232,8 @@ def test_case_03_recorder_survives_a_full_disk(start_node, ros_node, small_disk:
 
 @pytest.mark.ros
 def test_case_04_bag_info_of_a_recovered_bag(start_node, ros_node, tmp_path: Path) -> None:
-    """case 4: `bag info` on a recovered bag counts the controller's unanswered samples apart from drops (0) and
-    claims no recording time (the recovery's is not the recording's)"""
+    """case 4: `bag info` on a recovered bag claims no recording time (the recovery's is not the recording's).
+    Counted: the controller's unanswered samples apart from drops (0)."""
     n = 800
     skipped = set(range(100, 200, 10))
     bag = tmp_path / "bag"
@@ -255,7 +256,7 @@ def test_case_04_bag_info_of_a_recovered_bag(start_node, ros_node, tmp_path: Pat
 
 
 def test_case_12_recorder_refuses_a_read_only_output_folder(read_only_folder: Path) -> None:
-    """case 12: `recorder -o` into a read-only folder: one error line and exit 2 before any ROS work"""
+    """case 12 (also): `recorder -o` into a read-only folder: one error line and exit 2 before any ROS work"""
     t0 = time.monotonic()
     out = _cli("recorder", "-o", str(read_only_folder / "bag"))
     line = _one_error_line(out.stderr)
@@ -264,8 +265,8 @@ def test_case_12_recorder_refuses_a_read_only_output_folder(read_only_folder: Pa
 
 
 def test_case_13_recover_rebuilds_garbage_metadata_of_an_intact_mcap(tmp_path: Path) -> None:
-    """case 13: `bag recover` on an intact .mcap with garbage (or lying) metadata.yaml rebuilds it from the
-    .mcap, which it leaves untouched, and `analyze` then reads the bag"""
+    """case 13 (also): `bag recover` on an intact .mcap with garbage (or lying) metadata.yaml rebuilds it from
+    the .mcap, which it leaves untouched, and `analyze` then reads the bag"""
     bag = tmp_path / "bag"
     make_bag(bag, n=400)
     mcap = bag / "bag.mcap"

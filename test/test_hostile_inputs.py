@@ -61,8 +61,8 @@ def _rejected(log: str, who: str) -> tuple[int, int, int]:
 
 @pytest.mark.ros
 def test_case_05_bad_states_are_rejected_by_kind_and_never_reach_the_law(start_graph, ros_node) -> None:
-    """case 5: joint_states with no position, a NaN position or a stamp before t = 0 never reach the law; counted
-    malformed / non_finite_input / out_of_window by the controller; the run equals the offline loop."""
+    """case 5: joint_states with no position, a NaN position or a stamp before t = 0 never reach the law; the run
+    equals the offline loop. Counted: malformed, non_finite_input, out_of_window (controller's /diagnostics)."""
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
 
@@ -97,8 +97,7 @@ def test_case_05_bad_states_are_rejected_by_kind_and_never_reach_the_law(start_g
 @pytest.mark.ros
 def test_case_06_case_08_bad_references_and_commands_are_counted_in_the_summary(start_node, ros_node) -> None:
     """case 6 and case 8: a reference point without positions and a torque_command of 3 efforts leave bringup's
-    monitor and loop running (all 3,001 samples); counted malformed for monitor, controller and plant in the
-    summary."""
+    monitor and the loop running (all 3,001 samples). Counted: malformed, per node in bringup's summary."""
     from sensor_msgs.msg import JointState
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -119,8 +118,8 @@ def test_case_06_case_08_bad_references_and_commands_are_counted_in_the_summary(
 @pytest.mark.ros
 @pytest.mark.parametrize("mode", ["realtime", "lockstep"])
 def test_case_07_a_command_for_a_sample_not_yet_published_is_never_applied(start_node, ros_node, mode) -> None:
-    """case 7: a torque_command stamped 10⁶ s ahead is never applied, in realtime or lockstep; counted
-    out_of_window by the plant (the axis stays at rest)."""
+    """case 7: a torque_command stamped 10⁶ s ahead is never applied, in realtime or lockstep (the axis stays at
+    rest). Counted: out_of_window (plant's /diagnostics, bringup's summary)."""
     from conftest import ros_args
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
@@ -160,8 +159,8 @@ def _alive(pid: int) -> bool:
 
 @pytest.mark.ros
 def test_case_09_sigkill_to_bringup_leaves_no_orphans(start_node) -> None:
-    """case 9: SIGKILL to bringup mid-run: its plant, controller, reference and manager all exit within
-    seconds (they die with their parent); none is left running."""
+    """case 9: SIGKILL to bringup mid-run: its plant, controller, reference and manager exit within seconds
+    (they die with their parent). Counted: no process is left running."""
     proc = start_node("bringup", "--duration", "60", "--thread-priority", "0")
     assert wait_until(lambda: "plant: starting" in proc.log(), 60), proc.log()
     children = _children(proc.pid)
@@ -172,8 +171,8 @@ def test_case_09_sigkill_to_bringup_leaves_no_orphans(start_node) -> None:
 
 @pytest.mark.ros
 def test_case_10_a_run_cut_short_by_a_signal_exits_non_zero(start_node) -> None:
-    """case 10: SIGINT to bringup before the run's end: every node stops cleanly, and bringup says the run was
-    cut short and exits 128 + 2."""
+    """case 10: SIGINT to bringup before the run's end: every node stops cleanly and bringup says the run was
+    cut short. Counted: exit code 128 + 2, not 0."""
     proc = start_node("bringup", "--duration", "60", "--thread-priority", "0")
     assert wait_until(lambda: "plant: starting" in proc.log(), 60), proc.log()
     time.sleep(1.0)
