@@ -7,6 +7,11 @@ rtol 1e-10, atol 1e-13. Then the start-up cost: import + first step with a cold 
 the cache warm, each in a fresh interpreter.
 
     .venv/bin/python benchmarks/plant_step.py [--tol 1e-11] [--radau-ms 20] [--skip-startup]
+
+``--backlash-um B`` instead times the two-mass axis with a deadband of B µm (``physics/backlash.py``, default
+coupling otherwise) against today's plant on the same torques, per fixture: median µs per 1 ms step of each, the
+ratio, substeps and contact events per ms, and (``--truth``) the worst table-travel error against scipy LSODA
+with the same contact events (slow: up to a minute per fixture).
 """
 
 from __future__ import annotations
@@ -50,7 +55,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--tol", type=float, default=integrator.DEFAULT_TOL, help="integrator tolerance on θ (rad)")
     ap.add_argument("--radau-ms", type=int, default=20, help="length of the Radau comparison (samples)")
     ap.add_argument("--skip-startup", action="store_true")
+    ap.add_argument("--backlash-um", type=float, default=None, help="time the two-mass axis with this deadband")
+    ap.add_argument("--truth", action="store_true", help="with --backlash-um: error against LSODA too")
     args = ap.parse_args(argv)
+    if args.backlash_um is not None:
+        return two_mass(args.backlash_um * 1e-6, args.tol, args.truth)
 
     BallScrewPlant().step(1.0)  # compile / load outside the timings
     print(f"plant integrator: Radau IIA-5 + v=0 events, tol {args.tol:g} rad, numba cache={integrator.CACHE}")
@@ -89,6 +98,56 @@ def main(argv: list[str] | None = None) -> int:
     if not args.skip_startup:
         print(f"start-up (fresh interpreter, import + first step): cold {_startup_pair()}")
     return 0
+
+
+def two_mass(backlash: float, tol: float, truth: bool) -> int:
+    """Median µs per 1 ms step of the two-mass axis and of today's plant on every replay fixture (best of 3)."""
+    from ballscrew_ros.physics import twomass
+    from ballscrew_ros.physics.backlash import TwoMassPlant
+    from ballscrew_ros.physics.ground_truth import replay_two_mass
+    from ballscrew_ros.physics.params import BacklashParams
+
+    coupling = BacklashParams(backlash=backlash)
+    TwoMassPlant(coupling).step(1.0)
+    print(f"two-mass axis, {coupling}, tol {tol:g} rad, numba cache={integrator.CACHE}")
+    head = f"{'replay':18s} {'ms':>4s} {'rigid µs':>8s} {'2-mass µs':>9s} {'ratio':>5s} {'steps/ms':>8s} "
+    head += f"{'contacts/ms':>11s}"
+    print(head + (f" {'max|Δx_t| nm':>12s}" if truth else ""))
+    ratios = []
+    for path in sorted(DATA.glob("replay_*.npz")):
+        with np.load(path) as d:
+            torques, y0 = d["torques"], d["y0"]
+        rigid = min(float(np.median(time_plant(torques, y0, tol)[1])) for _ in range(3))
+        runs = [_time_two_mass(TwoMassPlant(coupling, state=tuple(y0), tol=tol), torques) for _ in range(3)]
+        states, plant = runs[0][1], runs[0][2]
+        med = min(r[0] for r in runs)
+        ratios.append(med / rigid)
+        n, st = len(torques), plant.stats
+        line = (
+            f"{path.stem.removeprefix('replay_'):18s} {n:4d} {rigid:8.1f} {med:9.1f} {med / rigid:5.2f} "
+            f"{st[integrator.ACCEPTED] / n:8.1f} {st[twomass.CONTACTS] / n:11.2f}"
+        )
+        if truth:
+            x0 = MECHANICS.l_p * y0[0] - states[0, 3]
+            ref, _ = replay_two_mass(torques, coupling, y0=(*y0, MECHANICS.l_p * y0[0] - x0, states[0, 4]))
+            ref_x = MECHANICS.l_p * ref[:, 0] - ref[:, 3]
+            line += f" {np.max(np.abs(states[:, 3] - ref_x)) * 1e9:12.4f}"
+        print(line)
+    print(f"ratio to today's plant: median {np.median(ratios):.2f}, worst {max(ratios):.2f}")
+    return 0
+
+
+def _time_two_mass(plant, torques: np.ndarray) -> tuple[float, np.ndarray, object]:
+    """(median µs per step, rows (θ, ω, z, x_t, ẋ_t) at the sample instants, plant) of one replay."""
+    rows = [(*plant.state, *plant.table)]
+    times = np.empty(len(torques))
+    clock = time.perf_counter_ns
+    for k, u in enumerate(torques.tolist()):
+        t0 = clock()
+        plant.step(u)
+        times[k] = clock() - t0
+        rows.append((*plant.state, *plant.table))
+    return float(np.median(times)) * 1e-3, np.array(rows), plant
 
 
 def _startup_pair() -> str:

@@ -1,4 +1,5 @@
-"""Plant physics: LuGre friction (eqs 1-3), the ball-screw axis (eqs 4-5), its stiff integrator and presets."""
+"""Plant physics: LuGre friction (eqs 1-3), the ball-screw axis (eqs 4-5), its stiff integrator and presets; the
+optional two-mass axis with backlash (§2.1, :mod:`ballscrew_ros.physics.backlash`)."""
 
 from ballscrew_ros.physics.params import (
     BOUND,
@@ -6,6 +7,7 @@ from ballscrew_ros.physics.params import (
     NOMINAL,
     PRESETS,
     TRUE,
+    BacklashParams,
     FrictionParams,
     MechanicalParams,
     get_preset,
@@ -17,6 +19,7 @@ __all__ = [
     "NOMINAL",
     "PRESETS",
     "TRUE",
+    "BacklashParams",
     "FrictionParams",
     "MechanicalParams",
     "get_preset",

@@ -90,6 +90,75 @@ BOUND = FrictionParams(sigma0=1e5, sigma1=math.sqrt(1e5), sigma2=1.0, Fc=6.24, F
 PRESETS: dict[str, FrictionParams] = {"true": TRUE, "nominal": NOMINAL, "bound": BOUND}
 
 
+AXIAL_STIFFNESS = 1.0e8
+"""Axial rigidity k_a of screw, nut and bearings (N/m) for Table 1's screw (:class:`BacklashParams`)."""
+
+CONTACT_DAMPING = 2.0 * math.sqrt(AXIAL_STIFFNESS * MECHANICS.m)
+"""c_a (N·s/m): the table critically damped on k_a, a fully plastic impact (§2.1; :class:`BacklashParams`)."""
+
+
+@dataclass(frozen=True, slots=True)
+class BacklashParams:
+    """The screw/nut coupling of the two-mass axis with a deadband (§2.1; :mod:`ballscrew_ros.physics.backlash`).
+
+    backlash: total width of the deadband (m of table travel, ≥ 0); asymmetry: a ∈ (−1, 1) splits it into the
+    edges b₊ = backlash·(1 + a)/2 (screw ahead, pushing the table forward) and b₋ = backlash·(1 − a)/2, the
+    chapter's unsymmetrical deadband; stiffness: axial stiffness k_a of screw, nut and support bearings (N/m;
+    ``math.inf`` = rigid, only with backlash 0); damping: c_a (N·s/m) across the contact; table_viscous: c_t
+    (N·s/m), viscous friction of the table's guides (0: Table 2's F already lumps the guides into the screw's
+    friction torque, eq (4)).
+
+    Defaults. k_a = 1e8 N/m (:data:`AXIAL_STIFFNESS`) is the feed-screw system's axial rigidity from THK's
+    catalogue formula ("Rigidity of the feed screw system", THK Ball Screw general catalogue): 1/K = 1/K_S +
+    1/K_N + 1/K_B + 1/K_H with the shaft K_S = A·E/(1000·L) N/µm (fixed–free; A = π·d₁²/4 mm², E = 2.06e5
+    N/mm², L mm). Table 1's lead 2π·l_p = 10 mm and 62.4 kg are a Ø25 mm, 10 mm-lead screw's class: root
+    d₁ ≈ 21.4 mm and L = 500 mm give K_S ≈ 148 N/µm; with a preloaded nut and a bearing pair of the catalogues'
+    usual several hundred to 1000 N/µm (K_N ≈ 600, K_B ≈ 1000, K_H → ∞) K ≈ 106 N/µm. c_a (:data:`CONTACT_DAMPING`
+    = 2·√(k_a·m) ≈ 1.6e5 N·s/m) damps the table on the contact critically, so an impact does not rebound: the
+    classical model's "fully plastic" impacts of §2.1. A structural damping ratio (ζ ≈ 0.05 of the 266 Hz
+    contact mode, c_a ≈ 6e3 N·s/m) gives the "modern" model's almost elastic impacts and transient vibrations.
+    Like eq (4), the model lets a contact pull (F_c < 0 while δ̇ < 0 in contact ahead) until δ leaves it.
+    """
+
+    backlash: float = 0.0
+    asymmetry: float = 0.0
+    stiffness: float = AXIAL_STIFFNESS
+    damping: float = CONTACT_DAMPING
+    table_viscous: float = 0.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not (isinstance(value, (int, float)) and not math.isnan(value)):
+                raise ValueError(f"BacklashParams.{f.name} must be a real number, got {value!r}")
+        for name in ("backlash", "damping", "table_viscous"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"BacklashParams.{name} must be finite and >= 0, got {value!r}")
+        if not -1.0 < self.asymmetry < 1.0:
+            raise ValueError(f"BacklashParams.asymmetry must be in (-1, 1), got {self.asymmetry!r}")
+        if not self.stiffness > 0.0:
+            raise ValueError(f"BacklashParams.stiffness must be > 0 (math.inf = rigid), got {self.stiffness!r}")
+        if self.rigid and self.backlash > 0.0:
+            raise ValueError("BacklashParams: a deadband (backlash > 0) needs a finite stiffness")
+
+    @property
+    def rigid(self) -> bool:
+        """Infinite stiffness: the axis is one body, eq (5)."""
+        return math.isinf(self.stiffness)
+
+    @property
+    def edges(self) -> tuple[float, float]:
+        """(b₊, b₋) (m): contact ahead at δ = l_p·θ − x_t ≥ b₊, behind at δ ≤ −b₋."""
+        return 0.5 * self.backlash * (1.0 + self.asymmetry), 0.5 * self.backlash * (1.0 - self.asymmetry)
+
+    def as_dict(self) -> dict[str, float]:
+        return asdict(self)
+
+    def replace(self, **changes: float) -> BacklashParams:
+        return BacklashParams(**{**asdict(self), **changes})
+
+
 def get_preset(name: str) -> FrictionParams:
     """Return the Table 2 preset ``true``, ``nominal`` or ``bound``; a clear ValueError otherwise."""
     try:
