@@ -25,6 +25,7 @@ import numpy as np
 from ballscrew_ros.physics import integrator, twomass
 from ballscrew_ros.physics.axis import BallScrewPlant, PlantState
 from ballscrew_ros.physics.params import MECHANICS, TRUE, BacklashParams, FrictionParams, MechanicalParams
+from ballscrew_ros.physics.twomass_stage import _contact
 
 _NO_LOG = np.empty((0, 3))
 
@@ -143,7 +144,7 @@ class TwoMassPlant:
         """F_c at the current state (N); 0 in the gap."""
         c = self.contact if self.coupling.backlash > 0.0 else 1
         dd = self.mechanics.l_p * self._y[0] - self._y[3]
-        return float(twomass._contact(self._y[2], dd, float(c), self._q)[0])
+        return float(_contact(self._y[2], dd, float(c), self._q)[0])
 
     def friction_torque(self) -> float:
         """Eq (2) at the current state (N·m)."""
