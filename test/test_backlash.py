@@ -13,6 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from ballscrew_ros.loop.sim import run
+from ballscrew_ros.loop.trajectory import SCENARIOS
 from ballscrew_ros.physics import integrator, twomass
 from ballscrew_ros.physics.axis import BallScrewPlant
 from ballscrew_ros.physics.backlash import TwoMassPlant, make_plant, pack_coupling, table_state
@@ -155,3 +157,43 @@ def test_plant_step_matches_the_compiled_replay_and_rejects_bad_input():
         plant.reset((0.0, 0.0))
     with pytest.raises(ValueError, match="asymmetry"):
         BacklashParams(backlash=1e-6, asymmetry=1.0)
+
+
+# ------------------------------------------------------------------------------------- the loop's feedback
+@pytest.mark.parametrize("law", ["smc", "fsmc"])
+@pytest.mark.parametrize("name", ["step_1mm", "sine_5mm", "sine_1mm_1hz"])
+def test_default_offline_loop_is_todays_bit_for_bit(name, law):
+    want = golden()
+    kwargs = {"start_on_reference": name != "step_1mm"}
+    for extra in ({}, {"feedback": "motor", "coupling": None}):
+        res = run(law, SCENARIOS[name], 0.25, 1000.0, **kwargs, **extra)
+        for key in ("theta", "omega", "x", "torque", "z", "error"):
+            np.testing.assert_array_equal(getattr(res, key), want[f"sim/{name}/{law}/{key}"], err_msg=key)
+        assert res.feedback == "motor" and res.coupling is None and res.v_table.size == 0
+
+
+def test_semi_closed_loop_table_lags_by_the_edge_full_closed_loop_tracks_with_the_table():
+    """5 sin t mm at 10 kHz: fed back from the screw, the table trails it by b₊ going forward and leads by b₋ going
+    back; fed back from the linear scale, the table is on the reference and the screw takes the gap."""
+    coupling = BacklashParams(backlash=5e-6, asymmetry=0.2, table_viscous=500.0)
+    bp, bm = coupling.edges
+    forward, backward = {}, {}
+    for feedback in ("motor", "table"):
+        res = run("fsmc", SCENARIOS["sine_5mm"], 2.5, 10_000.0, start_on_reference=True, coupling=coupling,
+                  feedback=feedback)  # fmt: skip
+        fwd, bwd = (res.t > 0.3) & (res.t < 1.2), (res.t > 1.9) & (res.t < 2.4)  # ẋ_r > 0, then < 0
+        forward[feedback], backward[feedback] = res.table_error[fwd].mean(), res.table_error[bwd].mean()
+        measured = res.x / L_P if feedback == "table" else res.theta
+        np.testing.assert_array_equal(res.theta_measured, measured)
+        assert res.feedback == feedback and res.coupling == coupling.as_dict()
+        assert res.v_table.size == res.t.size
+    assert forward["motor"] == pytest.approx(-bp, abs=0.3e-6)
+    assert backward["motor"] == pytest.approx(bm, abs=0.3e-6)
+    assert abs(forward["table"]) < 0.1e-6 and abs(backward["table"]) < 0.1e-6
+
+
+def test_loop_rejects_a_bad_feedback_and_a_plant_with_a_coupling():
+    with pytest.raises(ValueError, match="feedback must be one of motor, table"):
+        run("smc", SCENARIOS["step_1mm"], 0.01, feedback="scale")
+    with pytest.raises(ValueError, match="not both"):
+        run("smc", SCENARIOS["step_1mm"], 0.01, plant=BallScrewPlant(), coupling=BacklashParams())

@@ -2,8 +2,11 @@
 torque with reference sample k (``controller.compute``), hold it over one period (``plant.step(u, dt)``).
 
 ``rate_hz`` is the control sample rate: 1 kHz is the ROS graph, ≥ 100 kHz approximates the chapter's
-continuous-time Simulink runs. A run that goes non-finite (or leaves ``divergence_limit``) stops with a
-:class:`SimulationDiverged` naming the controller, reading and rate.
+continuous-time Simulink runs. ``coupling`` makes the plant the two-mass axis with backlash (§2.1,
+:mod:`ballscrew_ros.physics.backlash`), and ``feedback`` picks what the law is given: ``motor`` (semi-closed loop,
+the rotary encoder on the screw, as the chapter) or ``table`` (full-closed loop, a linear scale on the table,
+x_t/l_p and ẋ_t/l_p as the equivalent screw angle and speed). A run that goes non-finite (or leaves
+``divergence_limit``) stops with a :class:`SimulationDiverged` naming the controller, reading and rate.
 """
 
 from __future__ import annotations
@@ -18,8 +21,13 @@ from ballscrew_ros.control import Controller, ControllerConfig, make_controller
 from ballscrew_ros.loop.trajectory import Reference
 from ballscrew_ros.physics import lugre
 from ballscrew_ros.physics.axis import BallScrewPlant
+from ballscrew_ros.physics.backlash import Plant, TwoMassPlant, make_plant, screw_angle_for_table
 from ballscrew_ros.physics.encoder import quantize
-from ballscrew_ros.physics.params import NOMINAL, TRUE, FrictionParams, travel
+from ballscrew_ros.physics.params import NOMINAL, TRUE, BacklashParams, FrictionParams, travel
+
+FEEDBACKS = ("motor", "table")
+"""What the law is given: the screw's rotary encoder (semi-closed loop) or the table's linear scale (full-closed
+loop)."""
 
 
 class SimulationDiverged(RuntimeError):
@@ -32,8 +40,9 @@ class SimResult:
 
     Angles in rad, travel in m, torque in N·m, s and s_c in rad/s. ``theta``, ``omega`` and ``z`` are the true
     plant state (θ, ω, bristle deflection z of eq 1); ``theta_measured`` is the θ the controller was given
-    (encoder-quantized when ``encoder_resolution`` is set). ``error`` is true θ − θ_r (rad);
-    :attr:`error_travel` is l_p·(θ − θ_r) (m).
+    (encoder-quantized when ``encoder_resolution`` is set; with ``feedback`` = table, x_t/l_p). ``x`` is the table
+    travel (m; l_p·θ for the rigid axis) and ``v_table`` its speed (two-mass axis only). ``error`` is true
+    θ − θ_r (rad); :attr:`error_travel` is l_p·(θ − θ_r) (m), :attr:`table_error` x − l_p·θ_r (m).
     """
 
     t: np.ndarray
@@ -55,9 +64,17 @@ class SimResult:
     reference_description: dict[str, Any] = field(default_factory=dict)
     z: np.ndarray = field(default_factory=lambda: np.empty(0))
     theta_measured: np.ndarray = field(default_factory=lambda: np.empty(0))
+    v_table: np.ndarray = field(default_factory=lambda: np.empty(0))
+    feedback: str = "motor"
+    coupling: dict[str, float] | None = None
 
     error_travel = travel("error")
     x_reference = travel("reference")
+
+    @property
+    def table_error(self) -> np.ndarray:
+        """Table travel error x − l_p·θ_r (m): with backlash the lost motion shows here, not in ``error``."""
+        return self.x - self.x_reference
 
     def save(self, path: str) -> None:
         """Write all arrays and the run description (JSON string) to an ``.npz`` file."""
@@ -70,6 +87,8 @@ class SimResult:
             "l_p": self.l_p,
             "config": self.config,
             "reference": self.reference_description,
+            "feedback": self.feedback,
+            "coupling": self.coupling,
         }
         np.savez_compressed(path, **arrays, meta=np.array(json.dumps(meta)))
 
@@ -104,25 +123,33 @@ def simulate(
     duration: float,
     rate_hz: float = 1000.0,
     *,
-    plant: BallScrewPlant | None = None,
+    plant: Plant | None = None,
+    coupling: BacklashParams | None = None,
+    feedback: str = "motor",
     start_on_reference: bool = False,
     encoder_resolution: float | None = None,
     divergence_limit: float = 100.0,
     initial_offset: float = 0.0,
 ) -> SimResult:
-    """Run ``controller`` against ``plant`` (default: Table 2 true friction at rest) for ``duration`` s.
+    """Run ``controller`` against ``plant`` (default: Table 2 true friction at rest, the two-mass axis of
+    ``coupling`` when it is given) for ``duration`` s, fed back from the ``motor`` or the ``table``.
 
     The controller must be built with ``dt = 1/rate_hz`` (see :func:`run`). ``start_on_reference`` puts plant
     and friction estimate on the reference at t = 0 (θ_r, θ̇_r, steady z) instead of at rest, which removes the
     start-up transient of the sines. ``encoder_resolution`` (rad) quantizes the θ the controller is given
     (:func:`ballscrew_ros.physics.encoder.quantize`); ω and the recorded true state are not quantized.
     ``divergence_limit`` (rad) bounds |θ − θ_r| before the run is declared diverged. ``initial_offset`` (rad) is
-    added to the plant's initial θ (e.g. 1e-12 rad to measure how chaotic a chattering loop is).
+    added to the plant's initial θ (e.g. 1e-12 rad to measure how chaotic a chattering loop is). Started on the
+    reference, the fed-back member is put on it (with ``table``, the screw leads by the gap's edge).
     """
     if not (math.isfinite(rate_hz) and rate_hz > 0.0):
         raise ValueError(f"rate_hz must be finite and > 0, got {rate_hz!r}")
     if not (math.isfinite(duration) and duration > 0.0):
         raise ValueError(f"duration must be finite and > 0, got {duration!r}")
+    if feedback not in FEEDBACKS:
+        raise ValueError(f"feedback must be one of {', '.join(FEEDBACKS)}, got {feedback!r}")
+    if plant is not None and coupling is not None:
+        raise ValueError("give a plant or a coupling, not both (the coupling builds the plant)")
     if encoder_resolution is not None and not (math.isfinite(encoder_resolution) and encoder_resolution >= 0.0):
         raise ValueError(f"encoder_resolution must be finite and >= 0 rad (or None), got {encoder_resolution!r}")
     dt = 1.0 / rate_hz
@@ -131,10 +158,12 @@ def simulate(
         raise ValueError(f"controller dt={cfg.dt} s does not match rate_hz={rate_hz} (T={dt} s)")
     n = round(duration * rate_hz)
     if plant is None:
-        plant = BallScrewPlant()
+        plant = BallScrewPlant() if coupling is None else make_plant(coupling=coupling)
+    two_mass, table_fb = isinstance(plant, TwoMassPlant), feedback == "table"
     if start_on_reference:
         s0 = initial_state(reference, plant.friction, cfg.nominal_params)
-        plant.reset((s0.theta, s0.omega, s0.z), 0.0)
+        theta0 = screw_angle_for_table(plant, s0.theta, s0.omega) if table_fb else s0.theta
+        plant.reset((theta0, s0.omega, s0.z), 0.0)
         controller.reset(s0.z_hat)
     else:
         controller.reset()
@@ -144,30 +173,36 @@ def simulate(
         theta0, omega0, z0 = plant.state
         plant.reset((theta0 + initial_offset, omega0, z0), plant.t)
     t0 = plant.t
+    l_p = plant.mechanics.l_p
     out = np.empty((12, n))
+    table = np.empty((2, n)) if two_mass else None
     f_hat = cfg.friction_estimate_for(controller.name)
     what = f"{controller.name} (reading={cfg.reading}, f_hat={f_hat}, rate={rate_hz:g} Hz)"
     compute, step, sample = controller.compute, plant.step, reference.sample
     for k in range(n):
         t = t0 + k * dt
         theta, omega, z = plant.state
+        theta_f, omega_f = theta, omega
+        if table is not None:
+            table[:, k] = x_t, v_t = plant.table
+            if table_fb:
+                theta_f, omega_f = x_t / l_p, v_t / l_p
         ref = sample(t)
-        e = theta - ref.theta
-        if not (math.isfinite(theta) and math.isfinite(omega)) or abs(e) > divergence_limit:
-            raise SimulationDiverged(f"{what} diverged at t={t:.6g} s: theta={theta!r}, error={e!r} rad")
-        theta_m = quantize(theta, encoder_resolution)
+        e = theta_f - ref.theta
+        if not (math.isfinite(theta_f) and math.isfinite(omega_f)) or abs(e) > divergence_limit:
+            raise SimulationDiverged(f"{what} diverged at t={t:.6g} s: theta={theta_f!r}, error={e!r} rad")
+        theta_m = quantize(theta_f, encoder_resolution)
         try:
-            u = compute(t, theta_m, omega, ref)
+            u = compute(t, theta_m, omega_f, ref)
             step(u.torque, dt)
         except (ValueError, RuntimeError) as exc:
             raise SimulationDiverged(f"{what} failed at t={t:.6g} s: {exc}") from exc
         out[:, k] = (t, theta, omega, ref.theta, ref.omega, u.torque, u.s, u.s_c, u.u_eq, u.u_switch, z, theta_m)
-    l_p = plant.mechanics.l_p
     return SimResult(
         t=out[0],
         theta=out[1],
         omega=out[2],
-        x=l_p * out[1],
+        x=l_p * out[1] if table is None else table[0],
         reference=out[3],
         reference_omega=out[4],
         error=out[1] - out[3],
@@ -183,6 +218,9 @@ def simulate(
         reference_description=reference.describe(),
         z=out[10],
         theta_measured=out[11],
+        v_table=np.empty(0) if table is None else table[1],
+        feedback=feedback,
+        coupling=None if not two_mass else plant.coupling.as_dict(),
     )
 
 
