@@ -91,8 +91,7 @@ def test_case_12_report_into_a_read_only_folder_is_refused_at_start(read_only: P
 
 
 def test_case_12_hostile_values_of_the_other_commands(tmp_path: Path, read_only: Path) -> None:
-    """case 12: zero rates, huge runs, NaN delays, folders as files, read-only outputs of dbb, sweep, report,
-    play, simulate: one error line each, nothing written"""
+    """case 12: dbb, sweep, report, play refuse zero rates, huge runs, NaN, bad outputs: one line, nothing run"""
     cases = [
         (("dbb", "--simulate", "--rate-hz", "0"), "--rate-hz"),
         (("dbb", "--simulate", "--frequency-hz", "1", "--save", str(read_only / "runs")), "cannot write in"),
@@ -102,6 +101,8 @@ def test_case_12_hostile_values_of_the_other_commands(tmp_path: Path, read_only:
         (("report", "--near-rate-hz", "1e12", "--no-ros", "--no-circle", "--quiet"), "memory available"),
         (("play", str(SAMPLE_BAG), "--delay", "nan"), "--delay"),
         (("simulate", "--duration", "0.01", "--out", str(tmp_path)), "is a folder"),
+        (("simulate", "--rate-hz", "1e-3"), "at least 2"),
+        (("simulate", "--lam", "1e300"), "--lam: must be <= 1e+06"),  # the node parameter's bound
     ]
     failures = []
     for args, words in cases:

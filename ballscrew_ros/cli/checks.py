@@ -32,18 +32,22 @@ def number(text: str) -> float:
     return value
 
 
-def positive(text: str) -> float:
-    """A finite number > 0 (a rate, a duration, a scale)."""
-    if (value := number(text)) <= 0.0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
-    return value
+def within(lo: float | None = None, hi: float | None = None, lo_open: bool = False) -> Callable[[str], float]:
+    """A ``type=`` function: a finite number in [lo, hi] ((lo, hi] with ``lo_open``; None: unbounded)."""
+
+    def check(text: str) -> float:
+        value = number(text)
+        if lo is not None and (value <= lo if lo_open else value < lo):
+            raise argparse.ArgumentTypeError(f"must be {'>' if lo_open else '>='} {lo:g}, got {text!r}")
+        if hi is not None and value > hi:
+            raise argparse.ArgumentTypeError(f"must be <= {hi:g}, got {text!r}")
+        return value
+
+    return check
 
 
-def non_negative(text: str) -> float:
-    """A finite number >= 0 (a delay, a settling time)."""
-    if (value := number(text)) < 0.0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
-    return value
+positive = within(0.0, lo_open=True)  # a rate, a duration, a scale
+non_negative = within(0.0)  # a delay, a settling time
 
 
 def positive_int(text: str) -> int:
@@ -74,8 +78,7 @@ def _probe(folder: Path) -> None:
 
 
 def output_file(text: str, suffix: str = "") -> Path:
-    """A file that can be written: not a folder, in an existing writable folder; ``suffix`` is added when
-    missing, as the writer will (numpy's ``.npz``)."""
+    """A writable file, not a folder, in an existing folder; with ``suffix`` added if missing (as numpy does)."""
     path = Path(text)
     if path.is_dir():
         raise argparse.ArgumentTypeError(f"{path} is a folder; give a file name")
@@ -90,11 +93,6 @@ def output_file(text: str, suffix: str = "") -> Path:
     except OSError as exc:
         raise argparse.ArgumentTypeError(f"cannot write {path}: {exc.strerror}") from None
     return path
-
-
-def npz_file(text: str) -> Path:
-    """An ``.npz`` output file (numpy adds the suffix when missing)."""
-    return output_file(text, ".npz")
 
 
 def output_folder(text: str) -> Path:
@@ -129,6 +127,8 @@ def check_samples(error: Error, what: str, duration: float, rate_hz: float, at_o
     from ballscrew_ros.loop.sim import SimResult
 
     samples = duration * rate_hz
+    if samples < 2.0:
+        error(f"{what}: {duration:g} s at {rate_hz:g} Hz is {samples:.3g} samples; a run needs at least 2")
     need = samples * 8 * sum("ndarray" in str(f.type) for f in dataclasses.fields(SimResult)) * at_once
     have = _memory_bytes()
     if need > 0.5 * have:

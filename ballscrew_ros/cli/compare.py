@@ -31,8 +31,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--json", action="store_true", help="print table and verdicts as JSON")
     add_config_arguments(p)
     args = p.parse_args(argv)
-    longest = max(SCENARIO_DURATIONS.values()) * args.time_scale
-    checks.check_samples(p.error, "the longest scenario", longest, args.rate_hz)
+    for which in (min, max):  # the shortest needs 2 samples, the longest must fit in memory
+        duration = which(SCENARIO_DURATIONS.values()) * args.time_scale
+        checks.check_samples(p.error, "a scenario", duration, args.rate_hz)
     try:
         table = run_scenarios(rate_hz=args.rate_hz, time_scale=args.time_scale, **config_overrides(args))
     except (ValueError, SimulationDiverged) as exc:

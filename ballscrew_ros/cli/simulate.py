@@ -6,6 +6,7 @@ import argparse
 import json
 import math
 import sys
+from functools import partial
 
 from ballscrew_ros.cli import checks
 from ballscrew_ros.control import CONTROLLERS, ControllerConfig
@@ -25,7 +26,7 @@ def add_config_arguments(p: argparse.ArgumentParser) -> None:
         elif opt.choices:
             p.add_argument(flag, choices=opt.choices, help=f"{opt.text} (default {opt.default})")
         else:
-            p.add_argument(flag, type=float, help=opt.text + shown)
+            p.add_argument(flag, type=checks.within(opt.lo, opt.hi, opt.lo_open), help=opt.text + shown)
 
 
 def config_overrides(args: argparse.Namespace) -> dict[str, object]:
@@ -47,7 +48,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--duration", type=checks.positive, default=1.0, help="simulated seconds")
     p.add_argument("--from-rest", action="store_true", help="sine: start at rest, not on the reference")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
-    p.add_argument("--out", type=checks.npz_file, help="save all arrays to this .npz file")
+    p.add_argument("--out", type=partial(checks.output_file, suffix=".npz"), help="save all arrays to this .npz")
     p.add_argument(
         "--encoder-counts", type=checks.positive, help="quantize the measured θ to 2π/counts rad (default ideal)"
     )

@@ -96,6 +96,9 @@ def main(argv: list[str] | None = None) -> int:
     add_config_arguments(p)
     args = p.parse_args(argv)
     checks.check_samples(p.error, "--duration", args.duration, args.rate_hz, at_once=max(1, args.workers))
+    runs = len(args.controller) * len(args.delay_ms) * len(args.loss) * max(1, args.mismatch)
+    if runs > 1_000_000:  # every run is a spec built up front and a row of the result
+        p.error(f"the grid has {runs:.3g} runs (controllers × delays × losses × mismatch draws); at most 1e6")
     try:
         overrides = config_overrides(args)
         overrides["dt"] = 1.0 / args.rate_hz
