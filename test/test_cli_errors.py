@@ -60,20 +60,21 @@ def read_only(tmp_path: Path) -> Iterator[Path]:
 
 
 def test_case_12_zero_rate_of_simulate_and_compare() -> None:
-    """case 12: simulate / compare --rate-hz 0 are refused at parsing (no ZeroDivisionError), nothing is run"""
+    """case 12: a zero rate, a run too big for memory, an unwritable output: one error line and a non-zero exit,
+    before any work. Counted: nothing, no run starts."""
     for command in ("simulate", "compare"):
         line = _refused(command, "--rate-hz", "0")
         assert "--rate-hz" in line and "must be > 0" in line
 
 
 def test_case_12_run_that_cannot_fit_in_memory() -> None:
-    """case 12: simulate --duration 1e9 (87 TiB of arrays) is refused with the size and the memory available"""
+    """case 12 (also): simulate --duration 1e9 (87 TiB of arrays) is refused with the size and the memory free"""
     line = _refused("simulate", "--duration", "1e9")
     assert "--duration" in line and "1e+12 samples" in line and "TiB" in line and "memory available" in line
 
 
 def test_case_12_plot_output_in_a_missing_folder_or_a_folder(tmp_path: Path) -> None:
-    """case 12: plot -o /nonexistent/dir/x.png or -o a folder is refused before the bags are read"""
+    """case 12 (also): plot -o /nonexistent/dir/x.png or -o a folder is refused before the bags are read"""
     line = _refused("plot", str(SAMPLE_BAG), "-o", "/nonexistent/dir/x.png")
     assert "/nonexistent/dir does not exist" in line
     line = _refused("plot", str(SAMPLE_BAG), "-o", str(tmp_path))
@@ -82,7 +83,7 @@ def test_case_12_plot_output_in_a_missing_folder_or_a_folder(tmp_path: Path) -> 
 
 
 def test_case_12_report_into_a_read_only_folder_is_refused_at_start(read_only: Path) -> None:
-    """case 12: report --out a read-only folder is refused at start (no 6 s of runs first), nothing written"""
+    """case 12 (also): report --out a read-only folder is refused at start (no 6 s of runs first)"""
     t0 = time.monotonic()
     line = _refused("report", "--out", str(read_only / "sub"), "--no-ros", "--no-circle", "--quiet",
                     "--duration-scale", "0.05")  # fmt: skip
@@ -91,7 +92,7 @@ def test_case_12_report_into_a_read_only_folder_is_refused_at_start(read_only: P
 
 
 def test_case_12_hostile_values_of_the_other_commands(tmp_path: Path, read_only: Path) -> None:
-    """case 12: dbb, sweep, report, play refuse zero rates, huge runs, NaN, bad outputs: one line, nothing run"""
+    """case 12 (also): dbb, sweep, report, play refuse zero rates, huge runs, NaN, bad outputs: one line each"""
     cases = [
         (("dbb", "--simulate", "--rate-hz", "0"), "--rate-hz"),
         (("dbb", "--simulate", "--frequency-hz", "1", "--save", str(read_only / "runs")), "cannot write in"),
@@ -118,7 +119,9 @@ def test_case_12_hostile_values_of_the_other_commands(tmp_path: Path, read_only:
 
 
 def test_case_13_huge_amplitude_blames_the_input_not_the_controller() -> None:
-    """case 13: simulate --amplitude-mm 1e9 (and a 100 mm sine at 400 Hz) name the axis' limit, not 'diverged'"""
+    """case 13: a message names the real cause: an input beyond the axis' travel or speed (not a 'diverged'
+    controller), a text file named .npz (not pickled data), a garbage metadata.yaml of an intact bag (rebuilt).
+    Counted: nothing, refused as input."""
     line = _refused("simulate", "--amplitude-mm", "1e9")
     assert "--amplitude-mm" in line and "travel" in line and "diverged" not in line
     line = _refused("simulate", "--reference", "sine", "--amplitude-mm", "100", "--frequency-hz", "400")
@@ -128,7 +131,7 @@ def test_case_13_huge_amplitude_blames_the_input_not_the_controller() -> None:
 
 
 def test_case_13_dbb_on_a_text_file_named_npz(tmp_path: Path) -> None:
-    """case 13: dbb on a text file named .npz says it is not an .npz file, not 'pickled data'"""
+    """case 13 (also): dbb on a text file named .npz says it is not an .npz file, not 'pickled data'"""
     fake = tmp_path / "run.npz"
     fake.write_text("not an archive\n")
     line = _refused("dbb", str(fake))

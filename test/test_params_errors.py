@@ -39,7 +39,8 @@ def _shipped_graph(extra: tuple[str, ...] = ()) -> GraphSpec:
 
 
 def test_case_11_misspelt_parameter_in_a_params_file(start_graph, tmp_path: Path) -> None:
-    """case 11: a misspelt params-file name (comand_timeout) stops the plant, exit 2, naming the closest one"""
+    """case 11: a misspelt name (comand_timeout), wrong node key, unknown -p or unreadable params file stops the
+    node at start: exit 2, one error line naming it and the closest known name. Counted: nothing, it never runs."""
     typo = tmp_path / "typo.yaml"
     typo.write_text("/**/plant:\n  ros__parameters:\n    comand_timeout: 0.01\n")
     procs = start_graph(_shipped_graph())  # the shipped files alone: the run ends normally
@@ -50,7 +51,7 @@ def test_case_11_misspelt_parameter_in_a_params_file(start_graph, tmp_path: Path
 
 
 def test_case_11_wrong_node_key_in_a_params_file(start_node, tmp_path: Path) -> None:
-    """case 11: a params file whose node key names no node (plnat) or not this one stops the node, exit 2"""
+    """case 11 (also): a params file whose node key names no node (plnat) or not this one stops the node, exit 2"""
     wrong = tmp_path / "wrong.yaml"
     wrong.write_text("/**/plnat:\n  ros__parameters:\n    duration: 0.5\n")
     other = tmp_path / "other.yaml"
@@ -62,7 +63,7 @@ def test_case_11_wrong_node_key_in_a_params_file(start_node, tmp_path: Path) -> 
 
 
 def test_case_11_unknown_minus_p_parameter_of_a_node(start_node) -> None:
-    """case 11: -p bogus:=1 (global or node-prefixed) stops the plant, exit 2, naming it"""
+    """case 11 (also): -p bogus:=1 (global or node-prefixed) stops the plant, exit 2, naming it"""
     a = start_node("plant", "--ros-args", "-p", "bogus:=1", "-p", "mode:=lockstep")
     b = start_node("plant", "--ros-args", "-p", "plant:comand_timeout:=0.1", "-p", "mode:=lockstep")
     _refused(a, "unknown parameter 'bogus'")
@@ -70,7 +71,7 @@ def test_case_11_unknown_minus_p_parameter_of_a_node(start_node) -> None:
 
 
 def test_case_11_bringup_with_an_unknown_plant_parameter_fails(ros_domain: int) -> None:
-    """case 11: bringup -p plant:bogus=1 fails (non-zero) with the plant's one error line on its stderr"""
+    """case 11 (also): bringup -p plant:bogus=1 fails (non-zero) with the plant's one error line on its stderr"""
     argv = [sys.executable, "-m", "ballscrew_ros", "bringup", "--mode", "lockstep", "--duration", "0.2",
             "-p", "plant:bogus=1"]  # fmt: skip
     run = subprocess.run(argv, capture_output=True, text=True, timeout=120, cwd=ROOT, env=dict(os.environ))
@@ -81,7 +82,7 @@ def test_case_11_bringup_with_an_unknown_plant_parameter_fails(ros_domain: int) 
 
 
 def test_case_11_missing_or_malformed_params_file(start_node, tmp_path: Path) -> None:
-    """case 11: a missing, malformed or folder params file is one error line, exit 2, no RCLError traceback"""
+    """case 11 (also): a missing, malformed or folder params file is one error line, exit 2, no RCLError trace"""
     bad = tmp_path / "bad.yaml"
     bad.write_text("/**/plant:\n  ros__parameters: [1, \n    mode: }\n")
     cases = {
