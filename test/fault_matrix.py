@@ -39,7 +39,7 @@ def table() -> str:
             raise ValueError(f"case {n} has no test whose docstring reads 'case {n}: ... Counted: ...'")
         files = sorted({name.split("::")[0] for name, _ in tests})
         where = ", ".join(f"`{f}`" for f in files) + (f" ({len(tests)})" if len(tests) > 1 else "")
-        lines.append(f"| {n} | {rows[0][3]} | {rows[0][4]} | {where} |")
+        lines.append(f"| {n} | {rows[0][3].rstrip('.')} | {rows[0][4]} | {where} |")
     return "\n".join(lines)
 
 

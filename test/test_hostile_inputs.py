@@ -94,25 +94,41 @@ def test_case_05_bad_states_are_rejected_by_kind_and_never_reach_the_law(start_g
     np.testing.assert_array_equal([m.position[0] for m in got[:steps]], offline.theta)
 
 
-@pytest.mark.ros
-def test_case_06_case_08_bad_references_and_commands_are_counted_in_the_summary(start_node, ros_node) -> None:
-    """case 6 and case 8: a reference point without positions and a torque_command of 3 efforts leave bringup's
-    monitor and the loop running (all 3,001 samples). Counted: malformed, per node in bringup's summary."""
-    from sensor_msgs.msg import JointState
-    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
-
+def _bringup_with(start_node, ros_node, msg_type, topic: str, message) -> str:
+    """The log of a 3 s lockstep bringup run into which ``message`` is injected on ``topic`` mid-run."""
     proc = start_node("bringup", "--mode", "lockstep", "--duration", "3")
     assert wait_until(lambda: "plant: starting" in proc.log(), 60), proc.log()
-    empty = JointTrajectory(joint_names=["screw"], points=[JointTrajectoryPoint(), JointTrajectoryPoint()])
-    empty.header.stamp.sec = 1
-    _publish(ros_node, JointTrajectory, "/reference", [empty])
-    _publish(ros_node, JointState, "/torque_command", [_joint_state(0, effort=[1.0, 2.0, 3.0])])
+    _publish(ros_node, msg_type, topic, [message])
     assert proc.wait(120) == 0, proc.log()
     log = proc.log()
     assert "(3001 samples)" in log, log
+    return log
+
+
+@pytest.mark.ros
+def test_case_06_a_reference_point_without_positions_is_counted_in_the_summary(start_node, ros_node) -> None:
+    """case 6: a reference point without positions leaves bringup's monitor and the loop running (all 3,001
+    samples). Counted: malformed, by the monitor and the controller, in bringup's summary."""
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    empty = JointTrajectory(joint_names=["screw"], points=[JointTrajectoryPoint(), JointTrajectoryPoint()])
+    empty.header.stamp.sec = 1
+    log = _bringup_with(start_node, ros_node, JointTrajectory, "/reference", empty)
     assert _rejected(log, "monitor") == (1, 0, 0)
     assert _rejected(log, "controller") == (1, 0, 0)
+    assert _rejected(log, "plant") == (0, 0, 0)
+
+
+@pytest.mark.ros
+def test_case_08_a_command_of_three_efforts_is_counted_in_the_summary(start_node, ros_node) -> None:
+    """case 8: a torque_command of 3 efforts is ignored and the run goes on (all 3,001 samples). Counted:
+    malformed, by the plant, in bringup's summary."""
+    from sensor_msgs.msg import JointState
+
+    three = _joint_state(0, effort=[1.0, 2.0, 3.0])
+    log = _bringup_with(start_node, ros_node, JointState, "/torque_command", three)
     assert _rejected(log, "plant") == (1, 0, 0)
+    assert _rejected(log, "controller") == (0, 0, 0)
 
 
 @pytest.mark.ros
