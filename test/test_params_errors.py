@@ -93,3 +93,10 @@ def test_case_11_missing_or_malformed_params_file(start_node, tmp_path: Path) ->
     procs = {w: start_node("plant", "--ros-args", "--params-file", str(p)) for w, p in cases.items()}
     for words, proc in procs.items():
         _refused(proc, words)
+
+
+def test_case_11_recorder_with_an_unknown_parameter_leaves_no_bag(start_node, tmp_path: Path) -> None:
+    """case 11 (also): recorder -p bogus:=1 is refused before its bag folder exists"""
+    bag = tmp_path / "bag"
+    _refused(start_node("recorder", "-o", str(bag), "--ros-args", "-p", "bogus:=1"), "'bogus'", "/recorder")
+    assert not bag.exists()

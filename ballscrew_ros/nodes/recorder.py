@@ -34,6 +34,7 @@ from rclpy.utilities import remove_ros_args
 from ballscrew_ros.bag.plan import RecordingPlan, contract_topics, parse_args, reader_depth
 from ballscrew_ros.bag.writer import BagWriter, RecordingStats, describe_error
 from ballscrew_ros.nodes.common import LoopProcess, sim_time_by_default
+from ballscrew_ros.nodes.parameters import check_overrides
 from ballscrew_ros.nodes.spin import StopFlag, make_executor, run_node
 from ballscrew_ros.wire.topics import DIAGNOSTICS, TopicSpec
 
@@ -53,6 +54,7 @@ class RecorderNode(Node):
 
     def __init__(self, stop: StopFlag, args: argparse.Namespace) -> None:
         super().__init__("recorder")
+        check_overrides(self)  # before the bag exists: a misspelt -p leaves no empty bag behind
         sim_time_by_default(self)
         self.sim_time = bool(self.get_parameter("use_sim_time").value)
         self.stop = stop
