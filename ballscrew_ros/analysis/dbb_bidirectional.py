@@ -1,5 +1,6 @@
 """ISO 230-4 figures of a CW + CCW pair (§7): bidirectional deviation G(b), hysteresis H, the servo-mismatch lag
-from the direction-dependent 45° ellipse, and the radius shrink against feed over several runs (Fig 21)."""
+from the direction-dependent 45° ellipse, each axis' backlash and lateral play, and the radius shrink against
+feed over several runs (Fig 21)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ballscrew_ros.analysis.dbb_backlash import bidirectional_lost_motion
 from ballscrew_ros.analysis.dbb_fit import fit_circle
 from ballscrew_ros.analysis.dbb_run import resample_deviation
 from ballscrew_ros.analysis.dbb_types import BidirectionalTest, CircularRun, RadiusShrink, as_path
@@ -49,6 +51,7 @@ def analyse_bidirectional(
         lag=math.asin(s) / omega,
         lag_ellipse=radius * abs(s),
         square_ellipse=radius * abs(0.5 * (k_ccw + k_cw)),
+        lost_motion=bidirectional_lost_motion(cw.angles, cw.deviation, ccw.deviation),
     )
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from ballscrew_ros.analysis.dbb_types import BidirectionalTest, CircularRun, RadiusShrink
+from ballscrew_ros.analysis.dbb_types import AxisPlay, BidirectionalTest, CircularRun, RadiusShrink
 
 
 def format_report(test: BidirectionalTest, title: str = "") -> str:
@@ -52,7 +52,18 @@ def format_report(test: BidirectionalTest, title: str = "") -> str:
         f"servo mismatch from the 45° ellipse: lag y behind x = {test.lag * 1e3:+.4f} ms "
         f"({test.lag_ellipse * um:.3f} µm CW/CCW-dependent, {test.square_ellipse * um:.3f} µm independent)"
     )
+    if test.lost_motion:
+        lines.append(format_lost_motion(test.lost_motion))
     return "\n".join(lines)
+
+
+def format_lost_motion(play: tuple[AxisPlay, ...]) -> str:
+    """One line: each axis' backlash and lateral play (µm; play only from a CW + CCW pair)."""
+    cells = []
+    for p in play:
+        lateral = "" if math.isnan(p.lateral_play) else f", lateral play {p.lateral_play * 1e6:+.3f}"
+        cells.append(f"{p.axis} backlash {p.backlash * 1e6:+.3f}{lateral}")
+    return "lost motion [µm]: " + "; ".join(cells)
 
 
 def format_shrink(shrink: RadiusShrink) -> str:
@@ -77,5 +88,5 @@ def format_single(run: CircularRun) -> str:
         f"R = {run.nominal_radius * 1e3:g} mm, feed = {run.feed * 6e4:.1f} mm/min, {run.direction.upper()} only\n"
         f"G = {run.circular_deviation * um:.3f} µm, mean radius dev. = {run.mean_radius_deviation * um:.3f} µm, "
         f"F max/min = {run.radial_deviation_max * um:+.2f}/{run.radial_deviation_min * um:+.2f} µm\n"
-        f"spikes h[µm]/w: {spikes}"
+        f"spikes h[µm]/w: {spikes}" + (f"\n{format_lost_motion(run.lost_motion)}" if run.lost_motion else "")
     )

@@ -1,5 +1,6 @@
 """ISO 230-4 analysis of one direction of a circular test (§7.1-7.2): radial deviation ΔR(φ) on the 0.2° grid,
-circular deviation G, F_max/F_min, the reversal spikes of stick motion (Figs 17-19) and the axis lag."""
+circular deviation G, F_max/F_min, the reversal spikes of stick motion (Figs 17-19), the axis lag and each axis'
+backlash (:mod:`ballscrew_ros.analysis.dbb_backlash`)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ballscrew_ros import require
+from ballscrew_ros.analysis.dbb_backlash import lost_motion
 from ballscrew_ros.analysis.dbb_fit import fit_circle, fit_ellipse
 from ballscrew_ros.analysis.dbb_types import (
     GRID_POINTS,
@@ -22,6 +24,8 @@ from ballscrew_ros.analysis.dbb_types import (
     as_direction,
     as_path,
     check_positive,
+    reversal_zones,
+    travel_offsets,
 )
 
 
@@ -73,10 +77,6 @@ def resample_deviation(
 
 
 # ------------------------------------------------------------------------------------------ reversal spikes
-def _angle_diff(a: FloatArray, b: float) -> FloatArray:
-    return (a - b + math.pi) % (2.0 * math.pi) - math.pi
-
-
 def find_reversal_spikes(
     angles: ArrayLike,
     deviation: ArrayLike,
@@ -100,12 +100,9 @@ def find_reversal_spikes(
     if not (np.all(np.isfinite(angles)) and np.all(np.isfinite(dev))):
         raise ValueError("angles and deviation must be finite")
     sign = 1.0 if as_direction(direction) == "ccw" else -1.0
-    if not (0.0 <= before_deg < 45.0 and 0.0 < after_deg < 45.0):
-        raise ValueError(f"need 0 <= before_deg < 45 and 0 < after_deg < 45, got {before_deg!r}, {after_deg!r}")
-    before, after = math.radians(before_deg), math.radians(after_deg)
+    zones = reversal_zones(angles, direction, before_deg, after_deg)
     revs = [(axis, a) for axis, pair in REVERSAL_ANGLES.items() for a in pair]
-    offsets = {a: sign * _angle_diff(angles, a) for _, a in revs}  # along the travel, in [−π, π)
-    zones = {a: (d >= -before) & (d <= after) for a, d in offsets.items()}
+    offsets = travel_offsets(angles, direction)
     in_any = np.logical_or.reduce(list(zones.values()))
     harmonics = np.column_stack([np.ones_like(angles)] + [f(k * angles) for k in (1, 2) for f in (np.cos, np.sin)])
     coef, *_ = np.linalg.lstsq(harmonics[~in_any], dev[~in_any], rcond=None)
@@ -216,6 +213,7 @@ def analyse_run(
         ellipse=fit_ellipse(x, y, c),
         axis_lag=lag,
         axis_gain_ratio=gain,
+        lost_motion=lost_motion(angles, dev, direction),
     )
 
 

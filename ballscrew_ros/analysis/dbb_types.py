@@ -87,11 +87,24 @@ class ReversalSpike:
 
 
 @dataclass(frozen=True, slots=True)
+class AxisPlay:
+    """Lost motion of one axis (m; :mod:`ballscrew_ros.analysis.dbb_backlash`): ``backlash`` b (> 0: the table
+    trails its drive, an outward step of ΔR at the axis' own reversals) and ``lateral_play`` p (the axis' own
+    position jumping where the other axis reverses, > 0 against that axis' travel; NaN from one direction alone,
+    where it cannot be told from stick motion)."""
+
+    axis: str
+    backlash: float
+    lateral_play: float
+
+
+@dataclass(frozen=True, slots=True)
 class CircularRun:
     """ISO 230-4 figures of one direction of a circular test.
 
     ``angles`` is the uniform polar grid (rad, CCW from +x, 0.2° apart) and ``deviation`` the radial deviation
     ΔR(φ) about the LSQ centre from the nominal radius (m) on it, averaged over the turns recorded.
+    ``lost_motion`` is the (x, y) backlash of :func:`ballscrew_ros.analysis.dbb_backlash.lost_motion`.
     ``axis_lag`` (s, > 0: y behind x) and ``axis_gain_ratio`` (y amplitude / x amplitude) compare the first
     harmonics of x(t) and y(t) — a time-domain view of the servo mismatch that needs only one direction.
     """
@@ -111,6 +124,7 @@ class CircularRun:
     ellipse: EllipseFit
     axis_lag: float
     axis_gain_ratio: float
+    lost_motion: tuple[AxisPlay, ...] = ()
 
     @property
     def feed(self) -> float:
@@ -133,7 +147,8 @@ class BidirectionalTest:
     """CW + CCW runs of one circle at one feed: G(b), hysteresis H and the servo-mismatch lag.
 
     ``lag`` τ (s) > 0 means the y axis lags the x axis; ``lag_ellipse`` is the direction-dependent part of the
-    45° ellipse (m, peak-to-valley), ``square_ellipse`` the direction-independent part (squareness-like, m).
+    45° ellipse (m, peak-to-valley), ``square_ellipse`` the direction-independent part (squareness-like, m);
+    ``lost_motion`` the (x, y) backlash (mean of the two directions) and lateral play (from the pair).
     """
 
     cw: CircularRun
@@ -144,6 +159,7 @@ class BidirectionalTest:
     lag: float
     lag_ellipse: float
     square_ellipse: float
+    lost_motion: tuple[AxisPlay, ...] = ()
 
 
 @dataclass(frozen=True, slots=True)
@@ -180,6 +196,26 @@ def check_positive(name: str, value: float) -> float:
     if not (math.isfinite(value) and value > 0.0):
         raise ValueError(f"{name} must be finite and > 0, got {value!r}")
     return value
+
+
+def travel_offsets(angles: ArrayLike, direction: Direction) -> dict[float, FloatArray]:
+    """Per reversal angle of :data:`REVERSAL_ANGLES`: each of ``angles``' offset from it along the travel (rad,
+    in [−π, π); > 0 after the reversal in the commanded direction)."""
+    phi = np.asarray(angles, dtype=float)
+    sign = 1.0 if as_direction(direction) == "ccw" else -1.0
+    revs = [a for pair in REVERSAL_ANGLES.values() for a in pair]
+    return {a: sign * ((phi - a + math.pi) % (2.0 * math.pi) - math.pi) for a in revs}
+
+
+def reversal_zones(
+    angles: ArrayLike, direction: Direction, before_deg: float = 10.0, after_deg: float = 35.0
+) -> dict[float, NDArray[np.bool_]]:
+    """Per reversal angle: the mask of ``angles`` from ``before_deg`` before to ``after_deg`` after it along the
+    travel, where a reversal's transients live (stick-motion spikes, the crossing of a deadband)."""
+    if not (0.0 <= before_deg < 45.0 and 0.0 < after_deg < 45.0):
+        raise ValueError(f"need 0 <= before_deg < 45 and 0 < after_deg < 45, got {before_deg!r}, {after_deg!r}")
+    before, after = math.radians(before_deg), math.radians(after_deg)
+    return {a: (d >= -before) & (d <= after) for a, d in travel_offsets(angles, direction).items()}
 
 
 def as_direction(direction: str) -> Direction:

@@ -28,6 +28,7 @@ from ballscrew_ros.loop.trajectory import Sine
 
 if TYPE_CHECKING:
     from ballscrew_ros.control import ControllerConfig
+    from ballscrew_ros.physics.params import BacklashParams
 
 
 AXES = ("x", "y")
@@ -244,13 +245,15 @@ def simulate_circle(
     settle: float | None = None,
     config: ControllerConfig | None = None,
     y_config: ControllerConfig | None = None,
+    y_coupling: BacklashParams | None = None,
     **sim_kwargs: Any,
 ) -> CirclePath:
     """Run the circle on two independent axes (two plants, two ``controller_name`` controllers).
 
     ``duration`` (s) defaults to ``settle`` + one turn; ``settle`` (s, default one turn) is the run-in before
     the analysed turns. ``config`` sets both axes' controller (default: the §6 gains), ``y_config`` the y axis
-    alone (mismatched axes: a servo mismatch). Other keyword arguments go to :func:`ballscrew_ros.loop.sim.run`.
+    alone (mismatched axes: a servo mismatch), ``y_coupling`` the y axis' backlash alone (``coupling`` sets
+    both). Other keyword arguments go to :func:`ballscrew_ros.loop.sim.run`; the path is the tables' travel.
     """
     from ballscrew_ros.loop import sim
 
@@ -266,8 +269,9 @@ def simulate_circle(
     duration += 1.0 / rate_hz
     sim_kwargs.setdefault("start_on_reference", True)
     ax = sim.run(controller_name, x_ref, duration, rate_hz, config=config, **sim_kwargs)
+    y_kwargs = sim_kwargs if y_coupling is None else {**sim_kwargs, "coupling": y_coupling}
     ay = sim.run(
-        controller_name, y_ref, duration, rate_hz, config=config if y_config is None else y_config, **sim_kwargs
+        controller_name, y_ref, duration, rate_hz, config=config if y_config is None else y_config, **y_kwargs
     )
     return CirclePath(
         t=ax.t,
