@@ -38,6 +38,9 @@ from ballscrew_ros.analysis.dbb_types import (
 BEFORE_DEG, AFTER_DEG = 5.0, 20.0
 """Default reversal zone of the backlash fit (° before / after each reversal along the travel)."""
 
+MIN_PLAY_POINTS = 72
+"""Fewest grid points per turn of a lost-motion fit (5° apart)."""
+
 PLAY_WINDOW_DEG = 45.0
 """Half-width (°) about each reversal of the lateral-play fit (the next reversal is 90° away)."""
 
@@ -55,8 +58,8 @@ def play_shapes(angles: ArrayLike, direction: Direction) -> FloatArray:
 def _profile(angles: ArrayLike, deviation: ArrayLike) -> tuple[FloatArray, FloatArray]:
     phi = np.asarray(angles, dtype=float)
     dev = np.asarray(deviation, dtype=float)
-    if phi.shape != dev.shape or phi.ndim != 1 or phi.size < 72:
-        raise ValueError("angles and deviation must be equal-length 1-D arrays of at least 72 values")
+    if phi.shape != dev.shape or phi.ndim != 1 or phi.size < MIN_PLAY_POINTS:
+        raise ValueError(f"angles and deviation must be equal-length 1-D arrays of >= {MIN_PLAY_POINTS} values")
     if not (np.all(np.isfinite(phi)) and np.all(np.isfinite(dev))):
         raise ValueError("angles and deviation must be finite")
     step = 2.0 * math.pi / phi.size

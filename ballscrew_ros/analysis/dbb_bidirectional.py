@@ -51,7 +51,9 @@ def analyse_bidirectional(
         lag=math.asin(s) / omega,
         lag_ellipse=radius * abs(s),
         square_ellipse=radius * abs(0.5 * (k_ccw + k_cw)),
-        lost_motion=bidirectional_lost_motion(cw.angles, cw.deviation, ccw.deviation),
+        lost_motion=bidirectional_lost_motion(cw.angles, cw.deviation, ccw.deviation)
+        if cw.lost_motion and ccw.lost_motion
+        else (),
     )
 
 

@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ballscrew_ros import require
-from ballscrew_ros.analysis.dbb_backlash import lost_motion
+from ballscrew_ros.analysis.dbb_backlash import MIN_PLAY_POINTS, lost_motion
 from ballscrew_ros.analysis.dbb_fit import fit_circle, fit_ellipse
 from ballscrew_ros.analysis.dbb_types import (
     GRID_POINTS,
@@ -213,7 +213,7 @@ def analyse_run(
         ellipse=fit_ellipse(x, y, c),
         axis_lag=lag,
         axis_gain_ratio=gain,
-        lost_motion=lost_motion(angles, dev, direction),
+        lost_motion=lost_motion(angles, dev, direction) if points >= MIN_PLAY_POINTS else (),
     )
 
 
