@@ -4,8 +4,9 @@ Each :class:`Axis` is a node triple — ``plant``, ``controller``, ``reference``
 ``/smc_step_1mm``, …; the relative topic names make them independent axes) with its own clock, and each bag is
 one ``recorder --gate --axes NS ...`` process, so a two-axis circle is one bag with ``/x`` and ``/y``. The
 start gates follow from the spec (:meth:`GraphSpec.gated`), so every stream is recorded from the first sample.
-In lockstep each axis reproduces ``sim.run(controller, reference, duration, start_on_reference=...)`` bit for
-bit: the initial state is :func:`ballscrew_ros.loop.sim.initial_state`, as the offline loop's.
+In lockstep each axis reproduces ``sim.run(controller, reference, duration, start_on_reference=..., coupling=...,
+feedback=...)`` bit for bit: the initial state is :func:`ballscrew_ros.loop.sim.initial_state`, as the offline
+loop's (with ``feedback`` = table, the screw placed so that the table is on the reference).
 """
 
 from __future__ import annotations
@@ -17,8 +18,11 @@ from pathlib import Path
 from typing import Any
 
 from ballscrew_ros.graph.spec import GraphSpec, NodeSpec, check_namespace
+from ballscrew_ros.loop.feedback import FEEDBACKS, coupling_params
 from ballscrew_ros.loop.sim import initial_state, starts_on_reference
 from ballscrew_ros.loop.trajectory import Reference
+from ballscrew_ros.physics.backlash import make_plant, screw_angle_for_table
+from ballscrew_ros.physics.params import BacklashParams
 
 UNLIMITED_TORQUE = 1e6
 """The plant node's largest ``max_torque`` (N·m): no saturation, like ``sim.run``."""
@@ -31,13 +35,16 @@ REFERENCE_KEYS = ("type", "amplitude_mm", "frequency_hz", "phase", "start_time")
 class Axis:
     """One namespaced axis of a graph: ``controller`` tracking ``reference`` for ``duration`` s, recorded into
     the bag folder ``bag`` (axes that share a bag share a recorder). Sines start on the reference (plant state,
-    bristle state and the controller's friction estimate), as ``sim.run(start_on_reference=True)``."""
+    bristle state and the controller's friction estimate), as ``sim.run(start_on_reference=True)``. ``coupling``
+    (backlash > 0) makes the plant the two-mass axis, ``feedback`` what the law is fed back from."""
 
     ns: str
     controller: str
     reference: Reference
     duration: float
     bag: Path
+    coupling: BacklashParams | None = None
+    feedback: str = "motor"
 
     def __post_init__(self) -> None:
         if not self.ns:
@@ -45,6 +52,9 @@ class Axis:
         check_namespace(self.ns)
         if not (math.isfinite(self.duration) and self.duration > 0.0):
             raise ValueError(f"duration must be finite and > 0, got {self.duration!r}")
+        if self.feedback not in FEEDBACKS:
+            raise ValueError(f"feedback must be one of {', '.join(FEEDBACKS)}, got {self.feedback!r}")
+        coupling_params(self.coupling)  # a coupling the plant node can take
 
     def nodes(self, realtime: bool, margin: float = 0.0, group: str = "") -> list[NodeSpec]:
         """Controller, reference and plant of this axis (the plant last: it starts the run)."""
@@ -61,14 +71,20 @@ class Axis:
             # the offline loop has no actuator limit; the plant node's default 100 N·m could clip a transient
             # of a fast 1 kHz loop and break the bit-for-bit equality with it
             "max_torque": UNLIMITED_TORQUE,
+            **coupling_params(self.coupling),
         }
         if starts_on_reference(self.reference):
             s0 = initial_state(self.reference)
-            out.update(theta0=s0.theta, omega0=s0.omega, z0=s0.z)
+            theta0 = s0.theta
+            if self.feedback == "table":  # the table on the reference, as sim.simulate puts it
+                theta0 = screw_angle_for_table(make_plant(coupling=self.coupling), s0.theta, s0.omega)
+            out.update(theta0=theta0, omega0=s0.omega, z0=s0.z)
         return out
 
     def controller_params(self) -> dict[str, Any]:
         out: dict[str, Any] = {"controller": self.controller}
+        if self.feedback != "motor":
+            out["feedback"] = self.feedback
         if starts_on_reference(self.reference):
             out["z_hat0"] = initial_state(self.reference).z_hat
         return out

@@ -17,8 +17,11 @@ from typing import Any
 from ballscrew_ros import __version__
 from ballscrew_ros.control import ControllerConfig, make_controller, switch_controller
 from ballscrew_ros.control.config import overrides_from
+from ballscrew_ros.loop.feedback import table_angle
 from ballscrew_ros.loop.pairing import Pair, SamplePairing
 from ballscrew_ros.loop.plant_loop import level
+from ballscrew_ros.physics.params import MECHANICS
+from ballscrew_ros.wire.topics import TABLE_JOINT
 from ballscrew_ros.wire.validate import KINDS
 
 STATE_NAMES = ("s", "s_c", "u_eq", "u_switch", "torque")
@@ -76,6 +79,14 @@ class ControlLoop:
         self.pairing = SamplePairing(round(values["max_gap"] / self.T), backlog, self.counts, warn)
         self.switch_sample = -1
         self.error, self.switched = error, switched
+        self.feedback = values.get("feedback", "motor")
+        self.joint = TABLE_JOINT if self.feedback == "table" else ""
+        """The ``joint_states`` joint the law is fed back from ('' = the first, the screw)."""
+
+    def measured(self, position: float, velocity: float) -> tuple[float, float]:
+        """The law's (θ, ω) from the fed-back joint's reading: the screw's as it is, the table's (m, m/s) as the
+        equivalent screw angle (:func:`~ballscrew_ros.loop.feedback.table_angle`), as ``sim.simulate``."""
+        return table_angle(position, velocity, MECHANICS.l_p) if self.joint else (position, velocity)
 
     def reconfigure(self, values: dict[str, Any]) -> None:
         """Validate new parameter ``values`` (ValueError: rejected) and schedule the law they describe."""
@@ -124,6 +135,7 @@ class ControlLoop:
             "controller": self.law.name,
             "config": jsonable(self.law.config.as_dict()),
             "z_hat0": self.values["z_hat0"],
+            "feedback": self.feedback,
             "switch_sample": self.switch_sample,
             "realtime": policy,
             "version": __version__,

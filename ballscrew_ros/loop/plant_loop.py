@@ -1,4 +1,5 @@
-"""The plant node's sample loop, pure Python: :class:`BallScrewPlant` (eqs 1-5) stepped in lockstep or on the
+"""The plant node's sample loop, pure Python: :class:`BallScrewPlant` (eqs 1-5), or the two-mass axis with backlash
+of its coupling parameters (:func:`~ballscrew_ros.loop.feedback.coupling_from`), stepped in lockstep or on the
 wall clock, with the bookkeeping its diagnostics report.
 
 Lockstep: state k goes out, the command stamped t_k steps the plant one period ``T`` (the same ``plant.step(u,
@@ -23,9 +24,9 @@ import numpy as np
 
 from ballscrew_ros import __version__
 from ballscrew_ros.loop import realtime
+from ballscrew_ros.loop.feedback import coupling_from, joints, readings
 from ballscrew_ros.loop.hold import CommandHold, Warn
-from ballscrew_ros.physics.axis import BallScrewPlant
-from ballscrew_ros.physics.encoder import quantize
+from ballscrew_ros.physics.backlash import make_plant
 from ballscrew_ros.physics.params import MECHANICS, get_preset
 from ballscrew_ros.wire import validate
 from ballscrew_ros.wire.cdr import JointStateWriter
@@ -66,9 +67,11 @@ def clock_depth(clock_every: int, stream_depth: int) -> int:
 
 def describe(values: dict[str, Any], policy: dict[str, Any]) -> dict[str, Any]:
     """The plant's ``run_description``: its parameters that define the run and the real-time ``policy``."""
+    coupling = coupling_from(values)
     return {"node": "plant", **{k: values[k] for k in ("mode", "rate_hz", "preset", "clock_rate_hz")},
             "realtime": policy, "version": __version__,
-            "initial_state": {k: values[k] for k in ("theta0", "omega0", "z0")}}  # fmt: skip
+            "initial_state": {k: values[k] for k in ("theta0", "omega0", "z0")},
+            "coupling": None if coupling is None else coupling.as_dict()}  # fmt: skip
 
 
 def level(
@@ -126,13 +129,13 @@ class PlantLoop:
         emit: Callable[[bytes], None],
         finish: Callable[[], None],
         warn: Warn,
-        joint: str = "screw",
     ) -> None:
         self.T_ns = period_ns
         self.T = 1.0 / values["rate_hz"]  # the dt of sim.simulate, so lockstep makes the same step() calls
         self.initial = (values["theta0"], values["omega0"], values["z0"])
-        self.plant = BallScrewPlant(friction=get_preset(values["preset"]), mechanics=MECHANICS, state=self.initial)
-        scratch = BallScrewPlant(friction=self.plant.friction, mechanics=MECHANICS)
+        self.coupling = coupling_from(values)
+        self.plant = make_plant(get_preset(values["preset"]), MECHANICS, self.coupling, self.initial)
+        scratch = make_plant(self.plant.friction, MECHANICS, self.coupling)
         for u in (0.0, 12.0):  # load / compile the integrator now, not on the first 1 ms tick
             scratch.step(u, self.T)
         self.lockstep = values["mode"] == "lockstep"
@@ -144,7 +147,8 @@ class PlantLoop:
         tracing = bool(values["timing_log"]) and not self.lockstep
         self.hold = CommandHold(period_ns, self.T, values["max_torque"], values["command_timeout"], values["hold"],
                                 self.counts, warn, trace=tracing)  # fmt: skip
-        self.writer = JointStateWriter([joint], 1, 1, 1)
+        n = len(names := joints(self.plant))
+        self.writer = JointStateWriter(names, n, n, n)
         self.k = 0
         self.applied = 0.0  # torque held over the last interval (effort of the state message)
         self.jitter, self.latency = realtime.Durations(), realtime.Durations()
@@ -169,10 +173,9 @@ class PlantLoop:
 
     # ------------------------------------------------------------------------------------------ states
     def state_bytes(self) -> bytes:
-        """State k (θ encoder-quantized, ω, effort = torque held over the last interval), stamped t_k, as CDR."""
-        theta, omega, _ = self.plant.state
-        theta = quantize(theta, self.resolution)
-        return self.writer.write(self.k * self.T_ns, (theta,), (omega,), (self.applied,))
+        """State k (θ encoder-quantized, ω, effort = torque held over the last interval; on a two-mass axis also
+        the table's x_t, ẋ_t, F_c: :func:`~ballscrew_ros.loop.feedback.readings`), stamped t_k, as CDR."""
+        return self.writer.write(self.k * self.T_ns, *readings(self.plant, self.resolution, self.applied))
 
     def state(self) -> bytes:
         """:meth:`state_bytes`, recorded as published now (the latency of its answer counts from here)."""
@@ -328,7 +331,7 @@ class PlantLoop:
         """State and simulated time back to their initial values at ``now`` (ns), as a restarted plant: state 0
         is emitted (the controller and reference follow the stamp going back); realtime: period 0 starts now."""
         with self.lock:
-            self.plant = BallScrewPlant(friction=self.plant.friction, mechanics=MECHANICS, state=self.initial)
+            self.plant = make_plant(self.plant.friction, MECHANICS, self.coupling, self.initial)
             self.k = self.k_wall = 0
             self.applied = self.hold.held = 0.0
             self.hold.last_valid_recv = -1

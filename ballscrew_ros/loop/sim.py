@@ -18,16 +18,13 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ballscrew_ros.control import Controller, ControllerConfig, make_controller
+from ballscrew_ros.loop.feedback import FEEDBACKS, scale_reading, table_angle
 from ballscrew_ros.loop.trajectory import Reference
 from ballscrew_ros.physics import lugre
 from ballscrew_ros.physics.axis import BallScrewPlant
 from ballscrew_ros.physics.backlash import Plant, TwoMassPlant, make_plant, screw_angle_for_table
 from ballscrew_ros.physics.encoder import quantize
 from ballscrew_ros.physics.params import NOMINAL, TRUE, BacklashParams, FrictionParams, travel
-
-FEEDBACKS = ("motor", "table")
-"""What the law is given: the screw's rotary encoder (semi-closed loop) or the table's linear scale (full-closed
-loop)."""
 
 
 class SimulationDiverged(RuntimeError):
@@ -186,12 +183,15 @@ def simulate(
         if table is not None:
             table[:, k] = x_t, v_t = plant.table
             if table_fb:
-                theta_f, omega_f = x_t / l_p, v_t / l_p
+                theta_f, omega_f = table_angle(x_t, v_t, l_p)
         ref = sample(t)
         e = theta_f - ref.theta
         if not (math.isfinite(theta_f) and math.isfinite(omega_f)) or abs(e) > divergence_limit:
             raise SimulationDiverged(f"{what} diverged at t={t:.6g} s: theta={theta_f!r}, error={e!r} rad")
-        theta_m = quantize(theta_f, encoder_resolution)
+        if table_fb:  # the table's scale, read as the plant node publishes it
+            theta_m = table_angle(scale_reading(x_t, l_p, encoder_resolution), v_t, l_p)[0]
+        else:
+            theta_m = quantize(theta_f, encoder_resolution)
         try:
             u = compute(t, theta_m, omega_f, ref)
             step(u.torque, dt)

@@ -1,8 +1,9 @@
 """``controller`` node: one sliding-mode law of :mod:`ballscrew_ros.control` (SMC 9-11, CSMC 14-15, FSMC 17).
 
-Pairs ``joint_states`` sample k with the ``reference`` setpoint stamped t_k and answers with ``torque_command``
-(stamp t_k) and ``controller_state`` (s, s_c, u_eq, u_switch, torque; frame_id = active law) — the same
-``Controller.compute(t_k, θ_k, ω_k, ref_k)`` call per sample as ``sim.simulate``. A repeated state (a lockstep
+Pairs ``joint_states`` sample k (joint ``screw``; with ``feedback:=table`` joint ``table`` as x/l_p, the
+full-closed loop) with the ``reference`` setpoint stamped t_k and answers with ``torque_command`` (stamp t_k) and
+``controller_state`` (s, s_c, u_eq, u_switch, torque; frame_id = active law) — the same ``Controller.compute(t_k,
+θ_k, ω_k, ref_k)`` call per sample as ``sim.simulate``. A repeated state (a lockstep
 resend) is answered again from the cache, never computed twice.
 
 Parameters map onto :class:`ControllerConfig`; gains left unset (``lam``, ``eta``, ``phi``) take the §6 value of
@@ -38,6 +39,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from ballscrew_ros.control import CONTROLLERS, warm_up
 from ballscrew_ros.loop.control_loop import ControlLoop, controller_level
+from ballscrew_ros.loop.feedback import FEEDBACKS
 from ballscrew_ros.loop.trajectory import ReferenceSample
 from ballscrew_ros.nodes import common as c
 from ballscrew_ros.nodes.lifecycle import LoopNode
@@ -49,6 +51,9 @@ from ballscrew_ros.wire.cdr import JointStateWriter
 PARAMS = (
     Param("controller", "smc", "active law; switch at run time, bumpless", choices=tuple(CONTROLLERS)),
     *config_params(),  # the ControllerConfig fields, from their metadata (as the simulate CLI's options)
+    Param("feedback", "motor", "what the law is fed back from: the screw's encoder (motor, semi-closed loop) or "
+          "the table's scale (table: joint table of joint_states as x/l_p, full-closed)", choices=FEEDBACKS,
+          read_only=True),
     Param("z_hat0", 0.0, "initial friction-estimate state ẑ (rad), e.g. the steady deflection on a moving "
           "reference", lo=-1.0, hi=1.0),
     Param("max_gap", 0.1, "a forward jump of the state stamps by more than this (s) resets the law, like a "
@@ -156,9 +161,10 @@ class ControllerNode(LoopNode):
 
     def _on_state(self, data: bytes) -> None:
         try:
-            k, theta, omega = validate.state(data, self.T_ns)
+            k, position, velocity = validate.state(data, self.T_ns, self.ctl.joint)
         except validate.Rejected as exc:
             return self._rejected("joint_states", exc)
+        theta, omega = self.ctl.measured(position, velocity)
         out = self.ctl.pairing.state(k, theta, omega)
         if out.resend is not None:  # a resend: answer again, do not compute twice
             self._publish(k, *out.resend)

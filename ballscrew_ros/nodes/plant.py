@@ -2,8 +2,9 @@
 loop.plant_loop.PlantLoop`.
 
 Publishes ``joint_states`` (θ, ω, effort = torque held over the interval that ended at the sample; stamp t_k =
-k·T) and, as the owner of simulated time, ``/clock`` t_k at every ``rate_hz / clock_rate_hz``-th sample (0 = none,
-a graph's second axis); subscribes ``torque_command`` (stamp = the sample it answers; both raw CDR); publishes
+k·T; with ``backlash`` > 0 the two-mass axis of §2.1 and a second joint ``table``: x_t, ẋ_t, contact force)
+and, as the owner of simulated time, ``/clock`` t_k at every ``rate_hz / clock_rate_hz``-th sample (0 = none, a
+graph's second axis); subscribes ``torque_command`` (stamp = the sample it answers; both raw CDR); publishes
 ``/diagnostics`` (rate, jitter, latency, missed samples, watchdog count; level from :func:`~ballscrew_ros.loop.
 plant_loop.plant_level`) once a second and at the end. Services (as gazebo_ros's simulator): ``~/reset`` (state
 and simulated time back to the initial values, as a restart), ``~/pause``, ``~/unpause`` (std_srvs/Trigger).
@@ -39,7 +40,9 @@ from ballscrew_ros.nodes import common as c
 from ballscrew_ros.nodes.lifecycle import LoopNode
 from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param, wait_for_nodes, wait_for_subscribers
 from ballscrew_ros.nodes.spin import StopFlag, run_node
-from ballscrew_ros.physics.params import PRESETS
+from ballscrew_ros.physics.params import PRESETS, BacklashParams
+
+_BL = BacklashParams()  # the coupling's defaults (physics/params.py cites their sources)
 
 PARAMS = (
     Param("mode", "realtime", "realtime: wall-clock 1 kHz loop; lockstep: step only when answered",
@@ -52,7 +55,18 @@ PARAMS = (
     Param("command_timeout", 0.005, "realtime watchdog: zero torque if no valid command for this long (s)",
           lo=0.0, hi=10.0, lo_open=True),
     Param("max_torque", 100.0, "saturation of the applied torque (N·m)", lo=0.0, hi=1e6, lo_open=True),
-    Param("encoder_resolution", 0.0, "encoder quantum of θ (rad); 0 = ideal", lo=0.0, hi=1.0, read_only=True),
+    Param("encoder_resolution", 0.0, "encoder quantum of θ (rad; the table's scale: l_p times it); 0 = ideal",
+          lo=0.0, hi=1.0, read_only=True),
+    Param("backlash", 0.0, "deadband between nut and table, total width (m of travel); > 0 makes the axis two "
+          "masses (joint_states: screw and table), 0 = the rigid axis of eq (5)", lo=0.0, hi=1e-3, read_only=True),
+    Param("backlash_asymmetry", _BL.asymmetry, "split of the deadband: b± = backlash·(1 ± a)/2", lo=-1.0, hi=1.0,
+          lo_open=True, hi_open=True, read_only=True),
+    Param("axial_stiffness", _BL.stiffness, "axial stiffness k_a of screw, nut and bearings (N/m)", lo=0.0,
+          hi=1e12, lo_open=True, read_only=True),
+    Param("contact_damping", _BL.damping, "damping c_a across the contact (N·s/m)", lo=0.0, hi=1e9,
+          read_only=True),
+    Param("table_viscous", _BL.table_viscous, "viscous friction c_t of the table's guides (N·s/m)", lo=0.0,
+          hi=1e9, read_only=True),
     Param("duration", 0.0, "stop after this much simulated time (s); 0 = run until stopped", lo=0.0, hi=1e6,
           read_only=True),
     wait_for_subscribers(2, "start only when joint_states has this many subscribers (controller, reference, ...)"),
@@ -96,7 +110,7 @@ class PlantNode(LoopNode):
         if getattr(self, "run", None) is not None and self.run.started:
             raise ValueError("the run has started: ~/reset takes it back to its initial state")
         warn = throttled(self.get_logger().warn)
-        self.run = PlantLoop(self.p.values, self.T_ns, self._emit, self._finish, warn, c.JOINT)
+        self.run = PlantLoop(self.p.values, self.T_ns, self._emit, self._finish, warn)
 
     def configure(self) -> None:
         qos = c.stream_qos(self.p["qos"])

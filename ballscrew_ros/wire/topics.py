@@ -40,6 +40,12 @@ class TopicSpec:
         )
 
 
+SCREW_JOINT = "screw"
+TABLE_JOINT = "table"
+"""The joints of ``joint_states``: the screw (θ rad, ω rad/s, effort = applied torque N·m) always, the table (x_t
+m, ẋ_t m/s, effort = contact force F_c N) on a two-mass axis with backlash only, so a rigid axis' messages are
+today's."""
+
 JOINT_STATES = TopicSpec("joint_states", "sensor_msgs/msg/JointState")
 REFERENCE = TopicSpec("reference", "trajectory_msgs/msg/JointTrajectory", trajectory=True)
 TORQUE_COMMAND = TopicSpec("torque_command", "sensor_msgs/msg/JointState")

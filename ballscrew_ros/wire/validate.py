@@ -3,7 +3,9 @@ length, finiteness and the stamp's sample against the run. A message that fails 
 ``kind`` (one of :data:`KINDS`), which the receiving node counts under that name in its ``/diagnostics`` (and
 bringup's summary) and warns about; it never reaches a law or the physics, and never raises anything else.
 
-- ``joint_states`` (controller, reference, bringup's monitor): one position and one velocity at least, finite;
+- ``joint_states`` (controller, reference, bringup's monitor): one position and one velocity at least, finite, of
+  the first joint or of the joint named (the controller's full-closed loop reads ``table``, and a state without
+  it is ``malformed``);
 - ``reference`` (controller, monitor): every point with a position, velocity and acceleration, finite;
 - ``torque_command`` (plant): exactly one effort, answering a sample already published (0 ≤ k ≤ the newest): a
   stamp ahead of the plant is ``out_of_window`` (in realtime it would otherwise be applied as if on time). A
@@ -44,16 +46,22 @@ def _finite(values: tuple[float, ...], what: str) -> None:
         raise Rejected("non_finite_input", f"non-finite {what}")
 
 
-def state(data: bytes | memoryview, period_ns: int) -> tuple[int, float, float]:
-    """``(k, θ, ω)`` of a ``joint_states`` message (the first joint), or :class:`Rejected`."""
+def state(data: bytes | memoryview, period_ns: int, joint: str = "") -> tuple[int, float, float]:
+    """``(k, position, velocity)`` of a ``joint_states`` message: of the first joint, or of the one named
+    ``joint``; :class:`Rejected` if it is not there (or has no position and velocity)."""
     try:
-        stamp, _, position, velocity, _ = read_joint_state(data)
+        stamp, names, position, velocity, _ = read_joint_state(data)
     except CdrError as exc:
         raise Rejected("malformed", str(exc)) from None
-    if not (position and velocity):
-        raise Rejected("malformed", "no position or velocity")
-    _finite(position[:1] + velocity[:1], "position or velocity")
-    return sample(stamp, period_ns), position[0], velocity[0]
+    i = 0
+    if joint:
+        if joint not in names:
+            raise Rejected("malformed", f"no joint {joint!r} (joints: {', '.join(names) or 'none'})")
+        i = names.index(joint)
+    if not (len(position) > i and len(velocity) > i):
+        raise Rejected("malformed", f"no position or velocity{f' of joint {joint!r}' if joint else ''}")
+    _finite((position[i], velocity[i]), "position or velocity")
+    return sample(stamp, period_ns), position[i], velocity[i]
 
 
 def reference(data: bytes | memoryview, period_ns: int) -> list[tuple[int, float, float, float]]:
