@@ -124,3 +124,26 @@ def test_lockstep_with_backlash_equals_the_offline_loop(start_graph, ros_node) -
 
     assert wait_until(lambda: malformed() >= 2, 30), malformed()
     assert len(got[("nojoint", "torque_command")]) == 0
+
+
+@pytest.mark.ros
+def test_a_recorded_two_mass_run_loads_the_table_travel(ros_domain, tmp_path) -> None:
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    from ballscrew_ros.bag.load import load
+    from ballscrew_ros.graph.run import run_graph
+
+    axis = Axis("bl", "smc", SINE, 0.1, tmp_path / "bl", COUPLING, "table")
+    (bag,) = run_graph([axis], tmp_path / "logs")
+    run, ref = load(bag), offline(axis)
+    assert run.x_source == "table" and run.description["coupling"] == COUPLING.as_dict()
+    np.testing.assert_array_equal(run.x[:100], ref.x)  # the table's travel, not l_p·θ
+    np.testing.assert_array_equal(run.theta[:100], ref.theta)
+    np.testing.assert_array_equal(run.v_table[:100], ref.v_table)
+    assert not np.array_equal(run.x, run.l_p * run.theta)
+    with open(next(bag.glob("*.mcap")), "rb") as f:  # the bag as any MCAP reader sees it
+        msgs = [m for *_, m in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages()
+                if hasattr(m, "name") and len(m.position) == 2]  # fmt: skip
+    assert msgs and all(list(m.name) == ["screw", "table"] for m in msgs)
+    assert [m.position[1] for m in msgs][:100] == list(ref.x)

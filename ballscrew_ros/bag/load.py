@@ -22,7 +22,14 @@ from rosbags.rosbag2 import ReaderError
 from ballscrew_ros.bag.errors import BagError
 from ballscrew_ros.bag.writer import RUN_DESCRIPTION_KEY
 from ballscrew_ros.physics.params import MECHANICS, travel
-from ballscrew_ros.wire.topics import CONTROLLER_STATE, JOINT_STATES, REFERENCE, RUN_DESCRIPTION, TORQUE_COMMAND
+from ballscrew_ros.wire.topics import (
+    CONTROLLER_STATE,
+    JOINT_STATES,
+    REFERENCE,
+    RUN_DESCRIPTION,
+    TABLE_JOINT,
+    TORQUE_COMMAND,
+)
 
 CONTROLLER_STATE_FIELDS = ("s", "s_c", "u_eq", "u_switch", "torque")
 """Names in ``controller_state.position`` (README contract), loaded as arrays of the same names."""
@@ -35,7 +42,9 @@ class Run:
     ``stamps_ns`` (int64 header stamps), ``t`` (s), ``theta`` (rad), ``omega`` (rad/s), ``effort`` (applied
     torque, N·m); the reference ``theta_r``, ``omega_r``, ``alpha_r`` (rad, rad/s, rad/s²); the commanded torque
     ``u`` (N·m, ``torque_command``); the controller's ``s``, ``s_c``, ``u_eq``, ``u_switch``, ``torque``;
-    ``description`` (the run description dict).
+    ``description`` (the run description dict). A two-mass axis' ``joint_states`` has a joint ``table`` too:
+    ``x_table`` (m), ``v_table`` (m/s), ``contact_force`` (N), empty arrays otherwise; :attr:`x` is then the
+    table's travel (:attr:`x_source` says which).
     """
 
     path: Path
@@ -53,6 +62,9 @@ class Run:
     controller_state: dict[str, np.ndarray]
     message_counts: dict[str, int] = field(default_factory=dict)
     recorder_stats: dict[str, Any] | None = None
+    x_table: np.ndarray = field(default_factory=lambda: np.empty(0))
+    v_table: np.ndarray = field(default_factory=lambda: np.empty(0))
+    contact_force: np.ndarray = field(default_factory=lambda: np.empty(0))
 
     @property
     def l_p(self) -> float:
@@ -60,7 +72,16 @@ class Run:
         value = self.description.get("l_p", self.description.get("mechanics", {}).get("l_p"))
         return float(value) if value is not None else MECHANICS.l_p
 
-    x = travel("theta")
+    @property
+    def x_source(self) -> str:
+        """``table`` if the bag has the table's travel (a two-mass axis), else ``screw`` (x = l_p·θ)."""
+        return TABLE_JOINT if self.x_table.size else "screw"
+
+    @property
+    def x(self) -> np.ndarray:
+        """Table travel (m): the ``table`` joint's, else l_p·θ (the rigid axis, eq (5))."""
+        return self.x_table if self.x_table.size else self.l_p * self.theta
+
     x_r = travel("theta_r")
     error_m = travel("error")
 
@@ -202,6 +223,7 @@ def load(path: str | Path, namespace: str | None = None) -> Run:
     """
     folder = bag_dir(path)
     js: dict[int, tuple[float, float, float]] = {}
+    table: dict[int, tuple[float, float, float]] = {}
     ref: dict[int, tuple[float, float, float]] = {}
     cmd: dict[int, float] = {}
     ctl: dict[int, dict[str, float]] = {}
@@ -226,6 +248,11 @@ def load(path: str | Path, namespace: str | None = None) -> Run:
                 msg: Any = reader.deserialize(raw, conn.msgtype)
                 if kind == "js":
                     js[_stamp(msg.header)] = (_first(msg.position), _first(msg.velocity), _first(msg.effort))
+                    if TABLE_JOINT in msg.name:
+                        i = list(msg.name).index(TABLE_JOINT)
+                        table[_stamp(msg.header)] = tuple(
+                            _at(v, i) for v in (msg.position, msg.velocity, msg.effort)
+                        )
                 elif kind == "ref":  # one point per sample: stamp + time_from_start
                     t0 = _stamp(msg.header)
                     for point in msg.points:
@@ -262,6 +289,7 @@ def load(path: str | Path, namespace: str | None = None) -> Run:
         for name in CONTROLLER_STATE_FIELDS
     }
     stats = extra.get("ballscrew_ros.recorder_stats")
+    table_arr = _aligned(stamps, table, 3) if table else np.empty((0, 3))
     return Run(
         path=folder,
         namespace=namespace,
@@ -278,6 +306,9 @@ def load(path: str | Path, namespace: str | None = None) -> Run:
         controller_state=ctl_arr,
         message_counts=counts,
         recorder_stats=json.loads(stats) if stats else None,
+        x_table=table_arr[:, 0],
+        v_table=table_arr[:, 1],
+        contact_force=table_arr[:, 2],
     )
 
 
@@ -286,7 +317,11 @@ def _duration_ns(d: Any) -> int:
 
 
 def _first(values: Any) -> float:
-    return float(values[0]) if len(values) else math.nan
+    return _at(values, 0)
+
+
+def _at(values: Any, i: int) -> float:
+    return float(values[i]) if len(values) > i else math.nan
 
 
 def _aligned(stamps: np.ndarray, values: dict[int, tuple[float, ...]], width: int) -> np.ndarray:
