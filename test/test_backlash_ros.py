@@ -147,3 +147,11 @@ def test_a_recorded_two_mass_run_loads_the_table_travel(ros_domain, tmp_path) ->
                 if hasattr(m, "name") and len(m.position) == 2]  # fmt: skip
     assert msgs and all(list(m.name) == ["screw", "table"] for m in msgs)
     assert [m.position[1] for m in msgs][:100] == list(ref.x)
+
+
+def test_a_rigid_axis_fed_back_from_the_table_is_fed_back_from_the_screw() -> None:
+    """Offline, the rigid axis' table is its screw (x = l_p·θ): feedback=table runs as motor, bit for bit."""
+    step = Step(amplitude_mm=1.0)
+    table, motor = (sim.run("smc", step, 0.05, feedback=f, encoder_resolution=1e-4) for f in ("table", "motor"))
+    np.testing.assert_array_equal(table.theta, motor.theta)
+    np.testing.assert_array_equal(table.theta_measured, motor.theta_measured)

@@ -173,6 +173,7 @@ def simulate(
     l_p = plant.mechanics.l_p
     out = np.empty((12, n))
     table = np.empty((2, n)) if two_mass else None
+    scale = two_mass and table_fb  # a rigid axis' table is its screw: fed back as the motor
     f_hat = cfg.friction_estimate_for(controller.name)
     what = f"{controller.name} (reading={cfg.reading}, f_hat={f_hat}, rate={rate_hz:g} Hz)"
     compute, step, sample = controller.compute, plant.step, reference.sample
@@ -188,7 +189,7 @@ def simulate(
         e = theta_f - ref.theta
         if not (math.isfinite(theta_f) and math.isfinite(omega_f)) or abs(e) > divergence_limit:
             raise SimulationDiverged(f"{what} diverged at t={t:.6g} s: theta={theta_f!r}, error={e!r} rad")
-        if table_fb:  # the table's scale, read as the plant node publishes it
+        if scale:  # the table's scale, read as the plant node publishes it (loop/feedback.py)
             theta_m = table_angle(scale_reading(x_t, l_p, encoder_resolution), v_t, l_p)[0]
         else:
             theta_m = quantize(theta_f, encoder_resolution)
