@@ -167,6 +167,12 @@ class Diagnostics:
         msg.header.stamp = stamp_from_ns(stamp_ns)
         self.pub.publish(msg)
 
+    def flush(self, timeout: float = 1.0) -> None:
+        """Wait until every reader acknowledged the statuses sent (a node's last one, before its process ends)."""
+        from rclpy.duration import Duration
+
+        self.pub.wait_for_all_acked(Duration(seconds=timeout))
+
 
 # --------------------------------------------------------------------------------------- spin and main
 

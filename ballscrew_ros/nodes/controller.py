@@ -196,6 +196,7 @@ class ControllerNode(LoopNode):
 
     def finish(self) -> None:
         self._publish_status()
+        self.diagnostics.flush()  # the last status reaches bringup's summary before the process ends
         self.get_logger().info(self.ctl.summary(self.loop.gc_summary()))
 
 
