@@ -14,6 +14,7 @@ Modules: :mod:`.records` (the runs), :mod:`.assembly` (:class:`Report`), :mod:`.
 """
 
 from ballscrew_ros.reporting.assembly import ClaimRow, Report
+from ballscrew_ros.reporting.backlash_content import BacklashSection, backlash_block
 from ballscrew_ros.reporting.cells import fmt, format_figures
 from ballscrew_ros.reporting.circle_summary import CircleSection, circle_section
 from ballscrew_ros.reporting.content import METRIC_COLUMNS, build_document, check_summary
@@ -42,10 +43,12 @@ __all__ = [
     "METRIC_COLUMNS",
     "SCENARIO_TITLES",
     "UM",
+    "BacklashSection",
     "CircleSection",
     "ClaimRow",
     "Report",
     "RunRecord",
+    "backlash_block",
     "build_document",
     "check_summary",
     "circle_section",

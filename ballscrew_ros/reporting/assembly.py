@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ballscrew_ros.analysis import claims
+from ballscrew_ros.reporting.backlash_content import BacklashSection
 from ballscrew_ros.reporting.circle_summary import CircleSection
 from ballscrew_ros.reporting.records import FiguresTable, RunRecord, figures_table
 
@@ -33,6 +34,7 @@ class Report:
     networked_label: str
     settings: dict[str, Any] = field(default_factory=dict)
     circle: CircleSection | None = None
+    backlash: BacklashSection | None = None
     timings: dict[str, float] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
     png_cache: dict[str, bytes] = field(default_factory=dict)

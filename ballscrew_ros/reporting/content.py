@@ -11,6 +11,7 @@ from collections.abc import Sequence
 from ballscrew_ros.analysis import claims, metrics
 from ballscrew_ros.loop.trajectory import SCENARIOS
 from ballscrew_ros.reporting.assembly import Report
+from ballscrew_ros.reporting.backlash_content import backlash_block
 from ballscrew_ros.reporting.cells import fmt, format_figures
 from ballscrew_ros.reporting.circle_content import circle_block
 from ballscrew_ros.reporting.document import Document, Heading, Image, Note, Paragraph, Section, Table
@@ -185,9 +186,12 @@ def subtitle(report: Report) -> str:
 
 
 def build_document(report: Report) -> Document:
-    """The report's sections: §6 claims, the contrast, Figs 11–14, metrics, the §7 circle (if run), parameters."""
+    """The report's sections: §6 claims, the contrast, Figs 11–14, metrics, the §7 circle and backlash (if run),
+    parameters."""
     sections = [claims_section(report), contrast_section(report), figures_section(report), metrics_section(report)]
     if report.circle is not None:
         sections.append(circle_block(report.circle))
+    if report.backlash is not None:
+        sections.append(backlash_block(report.backlash))
     sections.append(parameters_section(report.settings, report.timings))
     return Document(TITLE, subtitle(report), sections)

@@ -44,6 +44,8 @@ class Results:
         self.net: list[rp.RunRecord] = []
         self.circles: dict[str, list[Any] | str] = {}
         self.circle_checks: list[dict[str, Any]] = []
+        self.backlash: list[Any] = []
+        self.backlash_circle: dict[str, Any] = {}
 
     def add(self, kind: str, result: Any) -> None:
         if kind == "near":
@@ -51,6 +53,11 @@ class Results:
         elif kind == "circle":
             self.circles[result[0]] = result[1]
             self.circle_checks += result[2]
+        elif kind == "backlash":
+            if isinstance(result, dict):
+                self.backlash_circle = result
+            else:
+                self.backlash += result
         elif kind == "ros":
             self.net += result
         else:
@@ -96,6 +103,10 @@ def build_report(settings: Settings, res: Results, polar_png: Sequence[bytes] | 
         report.circle = rp.circle_section(
             ordered, 1000.0, settings.circle_source(), checks=found, polar_png=polar_png
         )
+    if res.backlash:
+        order = {c: i for i, c in enumerate(CONTROLLERS)}
+        runs = sorted(res.backlash, key=lambda r: order.get(r.controller, 9))  # law order, then as run
+        report.backlash = rp.BacklashSection(runs, res.backlash_circle)
     return report
 
 

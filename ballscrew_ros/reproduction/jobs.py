@@ -17,7 +17,7 @@ CIRCLE_SETTLE_TURNS = 0.5
 """Run-in before the analysed turn: the circles start on the reference, so half a turn settles them."""
 
 WORK_KINDS = {"near": "near-continuous runs", "offline": "offline 1 kHz runs", "ros": "ROS graphs (§6)",
-              "circle": "§7 circles"}  # fmt: skip
+              "circle": "§7 circles", "backlash": "backlash runs"}  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -72,6 +72,8 @@ class Job:
         if self.kind == "ros":  # every scenario of the controller as its own axis, all at once
             durations = [d * self.duration for d in SCENARIO_DURATIONS.values()]
             return (max(durations) * 1000.0 if self.realtime else sum(durations) * 700.0) + 1500.0
+        if self.kind == "backlash":  # measured: a law's 12 runs ≈ 3.3 s, the two pairs of circles ≈ 9 s
+            return 9000.0 if self.scenario == "circle" else 3300.0
         if self.kind == "circle":
             turns = [(1.0 + CIRCLE_SETTLE_TURNS) / f for f in self.frequencies_hz]
             if not self.out_dir:
@@ -103,6 +105,9 @@ def jobs_for(settings: Settings) -> list[Job]:
             circle_bags = "" if settings.no_ros else bags
             jobs.append(Job("circle", c, rate_hz=1000.0, frequencies_hz=settings.circle_hz, out_dir=circle_bags,
                             realtime=settings.realtime))  # fmt: skip
+    jobs += [Job("backlash", c) for c in CONTROLLERS]
+    if settings.circle:
+        jobs.append(Job("backlash", "smc", "circle"))
     ros = sorted((j for j in jobs if j.graph), key=lambda j: -j.cost)
     cpu = sorted((j for j in jobs if not j.graph), key=lambda j: -j.cost)
     out = []

@@ -175,6 +175,10 @@ def run_job(job: Job) -> Any:
         return ros(job)
     if job.kind == "circle":
         return circle(job)
+    if job.kind == "backlash":  # one law's runs, or (scenario "circle") the §7 circle with backlash
+        from ballscrew_ros.studies import backlash
+
+        return backlash.circle_runs() if job.scenario == "circle" else backlash.law_runs(job.controller)
     raise ValueError(f"unknown job kind {job.kind!r}")
 
 
