@@ -35,7 +35,7 @@ def test_the_section_tables_every_case_and_the_circle(section: bc.BacklashSectio
     assert tables[1].header[0] == "case" and "x backlash (µm)" in tables[1].header
     assert [r[0] for r in tables[1].rows] == ["semi-closed", "full-closed"]
     text = " ".join(b.text for b in sec.blocks if isinstance(b, Paragraph))
-    assert "5 µm" in text and "x backlash 4.84 µm semi-closed" in text and "G(b) 13.4 → 42.3 µm" in text
+    assert "5 µm" in text and "x backlash 4.84 µm semi-closed" in text and "G(b) goes 13.4 → 42.3 µm" in text
 
 
 def test_findings_follow_the_figures(section: bc.BacklashSection) -> None:

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ballscrew_ros.loop.trajectory import SCENARIOS
 from ballscrew_ros.reporting.document import Paragraph, Section, Table
 from ballscrew_ros.studies import backlash as bl
 
@@ -31,35 +32,42 @@ def _figure(runs: Sequence[bl.CaseRun], law: str, scenario: str, case: str, key:
 
 
 def findings(sec: BacklashSection) -> list[str]:
-    """What the laws can and cannot compensate, in sentences built from the figures."""
+    """What the laws can and cannot compensate, in sentences built from the figures (means over the sines: the
+    step's error is its initial jump)."""
     runs, b_um = sec.runs, bl.BACKLASH * 1e6
     laws = list(dict.fromkeys(r.controller for r in runs))
+    sines = [s for s, ref in SCENARIOS.items() if ref.kind == "sine"]
+
+    def mean(law: str | None, case: str, key: str = "rms_error_um") -> float:
+        got = [r for r in runs if r.case == case and r.scenario in sines and law in (None, r.controller)]
+        return float(np.mean([r.screw_rms_um if key == "screw" else r.figures[key] for r in got]))
+
     tail = {c: {law: _figure(runs, law, SMALL_SINE, c, "steady_state_abs_error_um") for law in laws}
             for c in bl.CASES}  # fmt: skip
-    screw = {c: np.mean([r.screw_rms_um for r in runs if r.case == c]) for c in ("rigid", "semi-closed")}
     semi = ", ".join(f"{law.upper()} {tail['rigid'][law]:.2f} → {tail['semi-closed'][law]:.2f}" for law in laws)
     out = [
         f"Semi-closed (encoder on the screw) no law sees the {b_um:g} µm gap: the screw tracks as on the rigid "
-        f"axis (mean RMS screw error {screw['rigid']:.2f} µm rigid, {screw['semi-closed']:.2f} µm with backlash) "
-        f"while the table carries the lost motion; on the {SMALL_SINE} sine its tail mean |e| goes {semi} µm, "
-        f"against b/2 = {b_um / 2:g} µm: what the law cannot measure it cannot compensate."
+        f"axis (mean RMS screw error on the sines {mean(None, 'rigid', 'screw'):.2f} µm rigid, "
+        f"{mean(None, 'semi-closed', 'screw'):.2f} µm with backlash) while the table carries the lost motion; on "
+        f"the {SMALL_SINE} sine its tail mean |e| goes {semi} µm, against b/2 = {b_um / 2:g} µm: what the law "
+        "cannot measure it cannot compensate."
     ]
-    rms = {c: {law: np.mean([r.figures["rms_error_um"] for r in runs if (r.controller, r.case) == (law, c)])
-               for law in laws} for c in bl.CASES}  # fmt: skip
-    ratio = {law: rms["full-closed"][law] / rms["rigid"][law] for law in laws}
-    best = min(laws, key=lambda law: rms["full-closed"][law])
+    ratio = {law: mean(law, "full-closed") / mean(law, "rigid") for law in laws}
+    worse = [law.upper() for law in laws if ratio[law] > 1.0]
+    best = min(laws, key=lambda law: mean(law, "full-closed"))
+    verdict = ("the gap inside the loop costs every law accuracy" if len(worse) == len(laws) else
+               f"worse than rigid for {', '.join(worse) or 'none'}")  # fmt: skip
     out.append(
-        "Full-closed (a scale on the table) puts the gap inside the loop: the mean RMS table error over the four "
-        "scenarios is " + ", ".join(f"{law.upper()} {ratio[law]:.2g}×" for law in laws) + " the rigid axis', "
-        f"the best full-closed being {best.upper()} ({rms['full-closed'][best]:.2f} µm): at "
-        f"{bl.RATE_HZ / 1e3:g} kHz the laws' switching hunts across the deadband instead of closing it."
+        f"Full-closed (a scale on the table) the loop sees the gap, and at {bl.RATE_HZ / 1e3:g} kHz the mean RMS "
+        "table error on the sines is " + ", ".join(f"{law.upper()} {ratio[law]:.2f}×" for law in laws) + " the "
+        f"rigid axis' ({verdict}; best full-closed {best.upper()}, {mean(best, 'full-closed'):.2f} µm)."
     )
     if sec.circle:
         semi_c, full_c = sec.circle["semi-closed"], sec.circle["full-closed"]
         out.append(
             f"On the circle the ball bar reads x backlash {semi_c['x backlash']:.2f} µm semi-closed (injected "
             f"{b_um:g} µm, y rigid: {semi_c['y backlash']:.2f} µm) and {full_c['x backlash']:.2f} µm full-closed: "
-            f"the scale removes the step, at the price of G(b) {semi_c['G(b)']:.1f} → {full_c['G(b)']:.1f} µm."
+            f"the scale removes the step; G(b) goes {semi_c['G(b)']:.1f} → {full_c['G(b)']:.1f} µm."
         )
     return out
 

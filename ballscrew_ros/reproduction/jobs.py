@@ -73,7 +73,7 @@ class Job:
             durations = [d * self.duration for d in SCENARIO_DURATIONS.values()]
             return (max(durations) * 1000.0 if self.realtime else sum(durations) * 700.0) + 1500.0
         if self.kind == "backlash":  # measured: a law's 12 runs ≈ 3.3 s, the two pairs of circles ≈ 9 s
-            return 9000.0 if self.scenario == "circle" else 3300.0
+            return 9000.0 if self.scenario == "circle" else 3300.0 * self.duration
         if self.kind == "circle":
             turns = [(1.0 + CIRCLE_SETTLE_TURNS) / f for f in self.frequencies_hz]
             if not self.out_dir:
@@ -105,7 +105,7 @@ def jobs_for(settings: Settings) -> list[Job]:
             circle_bags = "" if settings.no_ros else bags
             jobs.append(Job("circle", c, rate_hz=1000.0, frequencies_hz=settings.circle_hz, out_dir=circle_bags,
                             realtime=settings.realtime))  # fmt: skip
-    jobs += [Job("backlash", c) for c in CONTROLLERS]
+    jobs += [Job("backlash", c, duration=settings.duration_scale) for c in CONTROLLERS]
     if settings.circle:
         jobs.append(Job("backlash", "smc", "circle"))
     ros = sorted((j for j in jobs if j.graph), key=lambda j: -j.cost)

@@ -178,7 +178,9 @@ def run_job(job: Job) -> Any:
     if job.kind == "backlash":  # one law's runs, or (scenario "circle") the §7 circle with backlash
         from ballscrew_ros.studies import backlash
 
-        return backlash.circle_runs() if job.scenario == "circle" else backlash.law_runs(job.controller)
+        if job.scenario == "circle":
+            return backlash.circle_runs()
+        return backlash.law_runs(job.controller, duration_scale=job.duration)
     raise ValueError(f"unknown job kind {job.kind!r}")
 
 
