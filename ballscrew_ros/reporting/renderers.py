@@ -18,9 +18,13 @@ VERDICTS = ("confirmed", "partly", "refuted")
 
 # ----------------------------------------------------------------------------------------------- Markdown
 def markdown_table(table: Table) -> list[str]:
-    """The lines of a pipe table (``|`` in cells escaped), then a blank line."""
-    out = ["| " + " | ".join(table.header) + " |", "|" + "---|" * len(table.header)]
-    out += ["| " + " | ".join(c.replace("|", "\\|") for c in r) + " |" for r in table.rows]
+    """The lines of a pipe table (``|`` in header and cells escaped), then a blank line."""
+
+    def row(cells: list[str] | tuple[str, ...]) -> str:
+        return "| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |"  # a | in a cell is text
+
+    out = [row(table.header), "|" + "---|" * len(table.header)]
+    out += [row(r) for r in table.rows]
     return [*out, ""]
 
 
