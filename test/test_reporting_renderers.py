@@ -10,7 +10,7 @@ from ballscrew_ros.reporting.document import Document, Heading, Image, Note, Par
 from ballscrew_ros.reporting.renderers import html_table, markdown_table, to_html, to_markdown
 
 TABLE = Table(
-    ["claim", "verdict", "x, y", "tail mean |e|"],
+    ["claim", "verdict", "x, y", "mean | e | (µm)"],
     [
         ["a < b & c", "confirmed", 1.23456, {"k": 1}],
         ["pipe | cell", "refuted", math.nan, None],
