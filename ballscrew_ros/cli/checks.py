@@ -12,13 +12,9 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-Error = Callable[[str], object]  # where a combined check reports: parser.error
+from ballscrew_ros.physics.params import TOP_SPEED, TRAVEL
 
-TRAVEL = 0.1
-"""Travel of the table either side of its start (m), |x_r| ≤ 100 mm: assumed (the chapter gives no stroke), and
-within the offline loop's divergence bound (100 rad = 159 mm), so a larger input is refused, not "diverged"."""
-TOP_SPEED = 1.0
-"""Top table speed (m/s): 6000 rpm, a servo motor's usual rating, on Table 1's 10 mm lead (also assumed)."""
+Error = Callable[[str], object]  # where a combined check reports: parser.error
 
 
 def number(text: str) -> float:

@@ -78,6 +78,12 @@ class FrictionParams:
 MECHANICS = MechanicalParams()
 """Table 1 of the chapter."""
 
+TRAVEL = 0.1
+"""Stroke of the table either side of its start (m), |x| ≤ 100 mm: assumed (the chapter gives no stroke), and
+within the offline loop's divergence bound (100 rad = 159 mm), so a larger input is refused, not "diverged"."""
+TOP_SPEED = 1.0
+"""Top table speed (m/s): 6000 rpm, a servo motor's usual rating, on Table 1's 10 mm lead (also assumed)."""
+
 TRUE = FrictionParams(sigma0=1e5, sigma1=math.sqrt(1e5), sigma2=0.4, Fc=6.24, Fs=9.36, vs=0.001)
 """Table 2, first column: the plant's actual friction."""
 
