@@ -106,7 +106,7 @@ ECHO = textwrap.dedent(
     rclpy.init()
     node = rclpy.create_node("echo_" + sys.argv[2])
     durability = DurabilityPolicy.TRANSIENT_LOCAL if sys.argv[2] == "latched" else DurabilityPolicy.VOLATILE
-    qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=durability)
+    qos = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE, durability=durability)  # the whole run
     stamps = []
     node.create_subscription(JointState, sys.argv[1], lambda m: stamps.append(m.header.stamp.nanosec +
                              m.header.stamp.sec * 10**9), qos)

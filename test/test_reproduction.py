@@ -35,9 +35,10 @@ def test_jobs_alternate_graphs_with_offline_runs_longest_first(tmp_path: Path) -
     assert [j.graph for j in jobs[:6]] == [True, False] * 3
     graphs = [j.cost for j in jobs if j.graph]
     assert graphs == sorted(graphs, reverse=True)
-    assert {j.kind for j in jobs} == {"near", "ros", "circle"}
+    assert {j.kind for j in jobs} == {"near", "ros", "circle", "backlash"}
     offline = jobs_for(Settings(out=tmp_path, no_ros=True, circle=False))
-    assert {j.kind for j in offline} == {"near", "offline"} and not any(j.graph for j in offline)
+    assert {j.kind for j in offline} == {"near", "offline", "backlash"} and not any(j.graph for j in offline)
+    assert not any(j.kind == "backlash" and j.scenario == "circle" for j in offline)  # --no-circle: no ball bar
 
 
 def test_circle_frequencies_default_and_bad_values(capsys: pytest.CaptureFixture[str]) -> None:

@@ -29,7 +29,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
-from ballscrew_ros.nodes.common import period_ns, stream_qos
+from ballscrew_ros.nodes.common import STREAM_DEPTH, period_ns, stream_qos
 from ballscrew_ros.nodes.parameters import QOS_CHOICES, RATE_HZ, Param, Params
 from ballscrew_ros.nodes.spin import StopFlag, run_node
 from ballscrew_ros.physics.params import MECHANICS
@@ -74,7 +74,8 @@ class LiveNode(Node):
         except RuntimeError as exc:  # port in use, unknown host
             raise ValueError(f"cannot serve on {self.p['host']}:{self.p['port']} ({exc})") from None
         self.chan = {topic: self._channel(topic, kind) for topic, kind in lc.channels(self.axes).items()}
-        stream = stream_qos(self.p["qos"], 100)
+        # reliable: as deep as the writers' history, so a view that falls behind catches up losing nothing
+        stream = stream_qos(self.p["qos"], STREAM_DEPTH if self.p["qos"] == "reliable" else 100)
         latched = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)  # fmt: skip
         self.subs = []

@@ -53,7 +53,7 @@ class Settings:
 
 @dataclass(frozen=True)
 class Job:
-    """One unit of work for a worker: ``kind`` near | offline | ros | circle."""
+    """One unit of work for a worker: ``kind`` near | offline | ros | circle | backlash."""
 
     kind: str
     controller: str
