@@ -186,8 +186,8 @@ the start by this much."""
 class Gate:
     """A start gate on ``publisher``: ``count`` matched subscribers, every node of the comma-separated ``names``
     (fully qualified, ``/ns/name``) among them, and every other subscriber already discovered on the topic
-    matched as well (for at most :data:`JOIN_GRACE` s), so a recorder started before the run records it from
-    k = 0 while one from outside never opens the gate."""
+    matched as well (for at most :data:`JOIN_GRACE` s), so a recorder started well before the run (discovered by
+    then) records it from k = 0, while one from outside never opens the gate."""
 
     def __init__(self, node: Node, publisher: Any, count: int, names: str = "") -> None:
         self.node, self.publisher, self.count = node, publisher, count
