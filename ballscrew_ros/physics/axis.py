@@ -25,6 +25,20 @@ class PlantState(NamedTuple):
     z: float
 
 
+def step_inputs(u: float, dt: float) -> tuple[float, float]:
+    """A plant step's torque u (N·m) and hold dt (s) as floats; ValueError unless u is finite and dt finite > 0."""
+    try:
+        u = float(u)
+        dt = float(dt)
+    except (TypeError, ValueError):
+        raise ValueError(f"torque and dt must be real numbers, got u={u!r}, dt={dt!r}") from None
+    if not math.isfinite(u):
+        raise ValueError(f"torque command must be finite, got {u!r}")
+    if not (math.isfinite(dt) and dt > 0.0):
+        raise ValueError(f"dt must be finite and > 0, got {dt!r}")
+    return u, dt
+
+
 class BallScrewPlant:
     """Ball-screw stage with LuGre friction, stepped under zero-order-hold torque.
 
@@ -80,15 +94,7 @@ class BallScrewPlant:
 
     def step(self, u: float, dt: float = 1e-3) -> PlantState:
         """Advance by ``dt`` seconds under constant torque ``u`` (N·m), eqs (1)-(5); returns the new state."""
-        try:
-            u = float(u)
-            dt = float(dt)
-        except (TypeError, ValueError):
-            raise ValueError(f"torque and dt must be real numbers, got u={u!r}, dt={dt!r}") from None
-        if not math.isfinite(u):
-            raise ValueError(f"torque command must be finite, got {u!r}")
-        if not (math.isfinite(dt) and dt > 0.0):
-            raise ValueError(f"dt must be finite and > 0, got {dt!r}")
+        u, dt = step_inputs(u, dt)
         theta, omega, z = self.state
         h_jump = integrator.jump_step(u - self._u_prev, self.tol, self._p, integrator.H_JUMP_FACTOR)
         theta, omega, z, h, s, ok = integrator.advance(

@@ -23,7 +23,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ballscrew_ros.physics import integrator, twomass
-from ballscrew_ros.physics.axis import BallScrewPlant, PlantState
+from ballscrew_ros.physics.axis import BallScrewPlant, PlantState, step_inputs
 from ballscrew_ros.physics.params import MECHANICS, TRUE, BacklashParams, FrictionParams, MechanicalParams
 from ballscrew_ros.physics.twomass_stage import _contact
 
@@ -154,15 +154,7 @@ class TwoMassPlant:
 
     def step(self, u: float, dt: float = 1e-3) -> PlantState:
         """Advance by ``dt`` seconds under constant torque ``u`` (N·m); returns the screw's new state."""
-        try:
-            u = float(u)
-            dt = float(dt)
-        except (TypeError, ValueError):
-            raise ValueError(f"torque and dt must be real numbers, got u={u!r}, dt={dt!r}") from None
-        if not math.isfinite(u):
-            raise ValueError(f"torque command must be finite, got {u!r}")
-        if not (math.isfinite(dt) and dt > 0.0):
-            raise ValueError(f"dt must be finite and > 0, got {dt!r}")
+        u, dt = step_inputs(u, dt)
         h_jump = integrator.jump_step(u - self._u_prev, self.tol, self._p, integrator.H_JUMP_FACTOR)
         theta, h, s, c, ok = twomass.advance(
             self._theta,

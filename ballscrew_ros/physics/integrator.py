@@ -16,9 +16,10 @@ Method, in short:
   after a jump is sized from that time constant (0.3·τ, longer when the transient's travel Δu·τ/σ₁ is far
   below the tolerance) instead of the last step size.
 
-Everything runs in one compiled call per hold interval (:func:`advance`); :func:`replay` runs a whole torque
-sequence in compiled code. The kernels are compiled with :data:`ballscrew_ros.physics.jit.njit` (cached on disk
-where a cache location is writable, :data:`CACHE`).
+The step control that the two-mass axis shares (a hold interval's steps, the event landing, the error verdict,
+rejections) is :mod:`ballscrew_ros.physics.stepping`. Everything runs in one compiled call per hold interval
+(:func:`advance`); :func:`replay` runs a whole torque sequence in compiled code. The kernels are compiled with
+:data:`ballscrew_ros.physics.jit.njit` (cached on disk where a cache location is writable, :data:`CACHE`).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ import math
 
 import numpy as np
 
+from ballscrew_ros.physics import stepping
 from ballscrew_ros.physics.jit import CACHE as CACHE  # re-exported: whether the kernels are cached
 from ballscrew_ros.physics.jit import njit
 
@@ -227,24 +229,16 @@ def advance(theta, v, z, u, dt, p, tol, vw, h, s, h_jump, stats):
     Fb = np.empty((3, 2))
     zth = np.empty(3)
     v_eps = 1e-4 * tol * vw
-    h_min = 1e-15
     t = 0.0
-    h = min(h, h_jump) if h_jump > 0.0 else h
-    h = min(max(h, 1e-12), dt)
-    h_keep = h
+    h = h_keep = stepping.first_step(h, h_jump, dt)
     for _ in range(200000):
         if t >= dt:
             return theta, v, z, h_keep, s, True
-        last = False
-        hs = h
-        if t + hs >= dt * (1.0 - 1e-12):
-            hs = dt - t
-            last = True
+        hs, last = stepping.clip_step(t, h, dt)
         s = _mode(v, z, u, s, p, v_eps)
         if not _radau_step(v, z, u, s, hs, p, A, Z, M, b, Fb, tol, vw, stats):
             h = 0.25 * hs
-            stats[1] += 1
-            if h < h_min:
+            if stepping.underflow(h, stats):
                 return theta, v, z, h_keep, s, False
             continue
         v_end = v + Z[2, 0]
@@ -261,8 +255,7 @@ def advance(theta, v, z, u, dt, p, tol, vw, h, s, h_jump, stats):
                     v_end = v + Z[2, 0]
                 else:
                     h = 0.5 * hs
-                    stats[1] += 1
-                    if h < h_min:
+                    if stepping.underflow(h, stats):
                         return theta, v, z, h_keep, s, False
                     continue
             else:
@@ -272,47 +265,30 @@ def advance(theta, v, z, u, dt, p, tol, vw, h, s, h_jump, stats):
                 side = 0
                 found = False
                 for _k in range(60):
-                    hr = a_h + (b_h - a_h) * fa / (fa - fb)
-                    if not (a_h < hr < b_h):
-                        hr = 0.5 * (a_h + b_h)
+                    hr = stepping.secant(a_h, fa, b_h, fb)
                     if not _radau_step(v, z, u, s, hr, p, A, Zt, M, b, Fb, tol, vw, stats):
                         break
                     fr = s * (v + Zt[2, 0])
-                    if abs(fr) <= v_eps or (b_h - a_h) < 1e-13 * hs:
+                    if stepping.landed(fr, v_eps, a_h, b_h, hs):
                         found = True
                         hs = hr
                         for i in range(3):
                             Z[i, 0] = Zt[i, 0]
                             Z[i, 1] = Zt[i, 1]
                         break
-                    if fr > 0.0:
-                        a_h, fa = hr, fr
-                        if side == 1:
-                            fb *= 0.5
-                        side = 1
-                    else:
-                        b_h, fb = hr, fr
-                        if side == -1:
-                            fa *= 0.5
-                        side = -1
+                    a_h, fa, b_h, fb, side = stepping.illinois(a_h, fa, b_h, fb, side, hr, fr)
                 if not found:
                     h = 0.5 * hs
-                    stats[1] += 1
-                    if h < h_min:
+                    if stepping.underflow(h, stats):
                         return theta, v, z, h_keep, s, False
                     continue
                 event = True
                 last = False
         err = _full_error(v, z, u, s, hs, p, A, Z, E, mu, tol, vw, zth)
-        if not math.isfinite(err):
-            h = 0.25 * hs
-            stats[1] += 1
-            continue
-        fac = 8.0 if err == 0.0 else min(8.0, max(0.2, 0.9 * err**-0.25))
-        if err > 1.0:
-            stats[1] += 1
-            h = hs * min(fac, 0.7)
-            if h < h_min:
+        fac, h_retry, ok = stepping.step_control(err, hs, stats)
+        if not ok:
+            h = h_retry
+            if h < stepping.H_MIN and math.isfinite(err):  # (a non-finite error only shrinks the step)
                 return theta, v, z, h_keep, s, False
             continue
         # accept
@@ -327,13 +303,7 @@ def advance(theta, v, z, u, dt, p, tol, vw, h, s, h_jump, stats):
             h = max(h, hs)  # the landing was an event, not a step-size verdict
             continue
         v += Z[2, 0]
-        if last:
-            # a step clipped to the interval end says little about the natural step size
-            h_keep = h if hs < h else hs * fac
-            t = dt
-        else:
-            t += hs
-            h = hs * fac
+        t, h, h_keep = stepping.next_time(t, hs, h, h_keep, fac, last, dt)
     return theta, v, z, h_keep, s, False
 
 

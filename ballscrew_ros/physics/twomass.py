@@ -2,8 +2,9 @@
 
 The same method as :mod:`ballscrew_ros.physics.integrator` (3-stage Radau IIA, order 5, step-size control,
 events), whose pieces it reuses: the LuGre right-hand side and Jacobian of eqs (1)-(3) (with J → J_rot and the
-contact force moved into the torque), the Radau coefficients, the linear solver, the friction mode sign and the
-first step after a torque jump. What is new is the coupling, with y = (v, z, δ, w):
+contact force moved into the torque), the Radau coefficients, the linear solver, the friction mode sign, the first
+step after a torque jump, and the step control of :mod:`ballscrew_ros.physics.stepping` (a hold interval's steps,
+the event landing, the error verdict, rejections). What is new is the coupling, with y = (v, z, δ, w):
 
 * screw: J_rot·v̇ + F(v, z) = u − l_p·F_c;  table: m·ẇ = F_c − c_t·w;  δ̇ = l_p·v − w (δ = l_p·θ − x_t);
 * F_c = 0 in the gap (contact mode c = 0), k_a·(δ − b₊) + c_a·δ̇ ahead (c = +1), k_a·(δ + b₋) + c_a·δ̇
@@ -27,6 +28,7 @@ import math
 
 import numpy as np
 
+from ballscrew_ros.physics import stepping
 from ballscrew_ros.physics.integrator import H_JUMP_FACTOR, _mode, _rhs, jump_step
 from ballscrew_ros.physics.jit import njit
 from ballscrew_ros.physics.twomass_stage import _contact, _error, _radau_step
@@ -96,39 +98,31 @@ def advance(theta, y, u, dt, p, q, tol, vw, h, s, c, h_jump, stats, log):
     sc = np.array([tol * vw, tol, tol * q[0], tol * vw * q[0]])
     v_eps = _EPS * sc[0]
     d_eps = _EPS * sc[2]
-    h_min = 1e-15
     t = 0.0
-    h = min(h, h_jump) if h_jump > 0.0 else h
-    h = min(max(h, 1e-12), dt)
-    h_keep = h
+    h = h_keep = stepping.first_step(h, h_jump, dt)
     for _ in range(200000):
         if t >= dt:
             return theta, h_keep, s, c, True
-        last = False
-        hs = h
-        if t + hs >= dt * (1.0 - 1e-12):
-            hs = dt - t
-            last = True
+        hs, last = stepping.clip_step(t, h, dt)
         c = _contact_mode(y, u, s, c, p, q, d_eps)
         fc, _, _ = _contact(y[2], q[0] * y[0] - y[3], c, q)
         s = _mode(y[0], y[1], u - q[0] * fc, s, p, v_eps)
         if not _radau_step(y, u, s, c, hs, p, q, Z, M, b, F, W3, T, sc, stats):
             h = 0.25 * hs
-            stats[1] += 1
-            if h < h_min:
+            if stepping.underflow(h, stats):
                 return theta, h_keep, s, c, False
             continue
         moving = s * y[0] > v_eps
         if not moving and s * (y[0] + Z[2, 0]) < -v_eps:
             # started at rest but moved against the chosen mode: the other mode applies
-            if _radau_step(y, u, -s, c, hs, p, q, Z, M, b, F, W3, T, sc, stats) and s * (y[0] + Z[2, 0]) <= v_eps:
-                s = -s
-            else:
+            if not (
+                _radau_step(y, u, -s, c, hs, p, q, Z, M, b, F, W3, T, sc, stats) and s * (y[0] + Z[2, 0]) <= v_eps
+            ):
                 h = 0.5 * hs
-                stats[1] += 1
-                if h < h_min:
+                if stepping.underflow(h, stats):
                     return theta, h_keep, s, c, False
                 continue
+            s = -s
         event = False
         g_end = _g(y[0] + Z[2, 0], y[2] + Z[2, 2], s, c, moving, q, sc)
         if g_end < -_EPS:
@@ -138,47 +132,30 @@ def advance(theta, y, u, dt, p, q, tol, vw, h, s, c, h_jump, stats, log):
             side = 0
             found = False
             for _k in range(60):
-                hr = a_h + (b_h - a_h) * fa / (fa - fb)
-                if not (a_h < hr < b_h):
-                    hr = 0.5 * (a_h + b_h)
+                hr = stepping.secant(a_h, fa, b_h, fb)
                 if not _radau_step(y, u, s, c, hr, p, q, Zt, M, b, F, W3, T, sc, stats):
                     break
                 fr = _g(y[0] + Zt[2, 0], y[2] + Zt[2, 2], s, c, moving, q, sc)
-                if abs(fr) <= _EPS or (b_h - a_h) < 1e-13 * hs:
+                if stepping.landed(fr, _EPS, a_h, b_h, hs):
                     found = True
                     hs = hr
                     for i in range(3):
                         for r in range(4):
                             Z[i, r] = Zt[i, r]
                     break
-                if fr > 0.0:
-                    a_h, fa = hr, fr
-                    if side == 1:
-                        fb *= 0.5
-                    side = 1
-                else:
-                    b_h, fb = hr, fr
-                    if side == -1:
-                        fa *= 0.5
-                    side = -1
+                a_h, fa, b_h, fb, side = stepping.illinois(a_h, fa, b_h, fb, side, hr, fr)
             if not found:
                 h = 0.5 * hs
-                stats[1] += 1
-                if h < h_min:
+                if stepping.underflow(h, stats):
                     return theta, h_keep, s, c, False
                 continue
             event = True
             last = False
         err = _error(y, u, s, c, hs, p, q, Z, sc, tol, e4, zth)
-        if not math.isfinite(err):
-            h = 0.25 * hs
-            stats[1] += 1
-            continue
-        fac = 8.0 if err == 0.0 else min(8.0, max(0.2, 0.9 * err**-0.25))
-        if err > 1.0:
-            stats[1] += 1
-            h = hs * min(fac, 0.7)
-            if h < h_min:
+        fac, h_retry, ok = stepping.step_control(err, hs, stats)
+        if not ok:
+            h = h_retry
+            if h < stepping.H_MIN and math.isfinite(err):  # (a non-finite error only shrinks the step)
                 return theta, h_keep, s, c, False
             continue
         # accept (zth holds the θ increments of the stages, from _error)
@@ -206,12 +183,7 @@ def advance(theta, y, u, dt, p, q, tol, vw, h, s, c, h_jump, stats, log):
             continue
         for r in range(4):
             y[r] += Z[2, r]
-        if last:
-            h_keep = h if hs < h else hs * fac
-            t = dt
-        else:
-            t += hs
-            h = hs * fac
+        t, h, h_keep = stepping.next_time(t, hs, h, h_keep, fac, last, dt)
     return theta, h_keep, s, c, False
 
 
