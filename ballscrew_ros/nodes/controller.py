@@ -115,9 +115,7 @@ class ControllerNode(LoopNode):
 
     def deactivate(self) -> None:
         """Stop answering: no joint_states subscription."""
-        for entity, destroy in ((self._gate, self.destroy_timer), (self.sub_state, self.destroy_subscription)):
-            if entity is not None:
-                destroy(entity)
+        self.drop(self._gate, self.sub_state)
         self.sub_state = self._gate = None
 
     def _subscribe_when_ready(self) -> None:

@@ -161,6 +161,14 @@ class LoopNode(LifecycleNode):
             getattr(self, f"destroy_{kind}")(entity)
         self._made = []
 
+    def drop(self, *entities: Any) -> None:
+        """Destroy each timer or subscription given (None: nothing), as deactivate drops what activate made."""
+        from rclpy.timer import Timer
+
+        for entity in entities:
+            if entity is not None:
+                (self.destroy_timer if isinstance(entity, Timer) else self.destroy_subscription)(entity)
+
     def close(self) -> None:
         """Called by :func:`~ballscrew_ros.nodes.spin.run_node` at exit: :meth:`finish` if configured."""
         if self.configured:

@@ -107,9 +107,7 @@ class ReferenceNode(LoopNode):
 
     def deactivate(self) -> None:
         """Stop streaming: no joint_states subscription (the stream restarts from the next state seen)."""
-        for entity, destroy in ((self._gate, self.destroy_timer), (self.sub_state, self.destroy_subscription)):
-            if entity is not None:
-                destroy(entity)
+        self.drop(self._gate, self.sub_state)
         self.sub_state = self._gate = None
         self.last_state = None
 

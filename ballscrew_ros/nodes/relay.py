@@ -108,9 +108,7 @@ class RelayNode(LoopNode):
         self._gate = self.create_timer(0.01, self._connect, clock=self._steady)
 
     def deactivate(self) -> None:
-        for entity, destroy in ((self._gate, self.destroy_timer), (self._sub_state, self.destroy_subscription)):
-            if entity is not None:
-                destroy(entity)
+        self.drop(self._gate, self._sub_state)
         self._gate = self._sub_state = None
 
     def _connect(self) -> None:
