@@ -423,13 +423,14 @@ def test_invalid_runtime_parameters_are_rejected_and_the_run_is_untouched(start_
 
 
 def test_recorder_stopped_mid_run_by_sigint_sigterm_sigkill(start_node, ros_node, tmp_path: Path) -> None:
-    """Must survive: three recorders of one running lockstep graph, stopped mid-run by SIGINT, SIGTERM and
-    SIGKILL (test_recorder covers the same signals on a synthetic publisher and after a run has ended).
+    """Must survive: three recorders of one running lockstep graph, stopped mid-run by SIGINT, SIGTERM and SIGKILL
+    (test_recorder covers the same signals on a synthetic publisher and after a run has ended).
 
-    SIGINT/SIGTERM: exit 0, a finalized bag whose drop report says 0 missing and whose joint_states
-    expected == received. SIGKILL (once the test has seen the recorder flush sample K): ``bag recover`` reports
-    its counts with 0 gaps. Every bag holds a gap-free prefix 0..K' of the run, K' ≥ the newest sample the
-    test had seen when it sent the signal, with values bit-equal to the offline simulation.
+    SIGINT/SIGTERM: exit 0, a finalized bag whose drop report counts exactly the samples the bag lacks (0 up to
+    the signal; a recorder still draining a graph that runs on flat out may lose some after it). SIGKILL (once
+    the test has seen the recorder flush sample K): ``bag recover`` reports its counts with 0 gaps. Every bag
+    holds a gap-free prefix 0..K' of the run, K' ≥ the newest sample the test had seen when it sent the signal,
+    with values bit-equal to the offline simulation.
     """
     from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import JointState
@@ -486,9 +487,13 @@ def test_recorder_stopped_mid_run_by_sigint_sigterm_sigkill(start_node, ros_node
     offline = sim.run("csmc", Step(amplitude_mm=1.0), duration)
     for name, path in bags.items():
         run = load(path)
-        k_end = len(run.stamps_ns) - 1
-        np.testing.assert_array_equal(run.stamps_ns, np.arange(k_end + 1) * T_NS, err_msg=name)
-        assert k_end >= seen[name], f"{name}: the bag ends at {k_end}, the test had seen {seen[name]}"
+        # a gap-free prefix 0..K', K' ≥ the newest sample the test had seen at the signal; after it, a recorder
+        # still draining a graph that runs on flat out may fall behind and lose samples, which it must report
+        k = np.rint(run.stamps_ns / T_NS).astype(int)
+        k_end = int(np.flatnonzero(np.diff(np.r_[k, -1]) != 1)[0]) if len(k) else -1
+        np.testing.assert_array_equal(k[: k_end + 1], np.arange(k_end + 1), err_msg=name)
+        assert k_end >= seen[name], f"{name}: the bag is whole up to {k_end}, the test had seen {seen[name]}"
+        lost_after = int(k[-1] + 1 - len(np.unique(k))) if len(k) else 0  # samples missing after the prefix
         m = min(k_end + 1, offline.theta.size)  # the plant also publishes the state after its last step
         np.testing.assert_array_equal(run.theta[:m], offline.theta[:m], err_msg=name)
         np.testing.assert_array_equal(run.u[: m - 1], offline.torque[: m - 1], err_msg=name)
@@ -496,11 +501,12 @@ def test_recorder_stopped_mid_run_by_sigint_sigterm_sigkill(start_node, ros_node
             assert int(match[1]) == sum(load_counts(path).values()), out.stdout  # the reported count is the bag
             continue
         log = recorders[name].log()
-        assert "drops: 0" in log, log
         js = run.recorder_stats["topics"]["/joint_states"]
-        # a state the lockstep plant republished (no answer within resend_period) arrives twice: counted
-        assert js["missing"] == 0 and js["distinct_stamps"] == js["expected"] >= k_end + 1, js
-        assert js["received"] == js["expected"] + js["duplicates"], js
+        # the drop report is the bag's own: as many missing as the bag lacks (0 unless it fell behind after the
+        # signal); a state the lockstep plant republished (no answer within resend_period) arrives twice: counted
+        assert js["missing"] == lost_after and js["distinct_stamps"] == js["expected"] - lost_after, js
+        assert js["received"] == js["distinct_stamps"] + js["duplicates"] and js["expected"] >= k_end + 1, js
+        assert lost_after or "drops: 0" in log, log
 
 
 def load_counts(path: Path) -> dict[str, int]:

@@ -214,14 +214,11 @@ class RecordingPlan:
         return True
 
     def drain(self, spin_once: Callable[[], None], quiet: float, limit: float) -> None:
-        """``spin_once`` until ``quiet`` s pass without a message taken (at most ``limit`` s), or until as many
-        messages were taken as the readers' queues hold: then all that was in flight at the stop request is in,
-        and a recorder of a graph that runs on does not follow it (falling behind, it would record gaps)."""
+        """``spin_once`` until ``quiet`` s pass without a message taken (at most ``limit`` s)."""
         received = self.received
         last, t_end = received[0], time.monotonic() + limit
-        backlog = last + sum(reader_depth(r.spec) for r in self.readers.values())
         t_quiet = time.monotonic() + quiet
-        while time.monotonic() < min(t_end, t_quiet) and received[0] < backlog:
+        while time.monotonic() < min(t_end, t_quiet):
             spin_once()
             if received[0] != last:
                 last, t_quiet = received[0], time.monotonic() + quiet

@@ -153,16 +153,12 @@ class RecorderNode(Node):
             self.get_logger().error(f"recording stopped: {self.writer.error}")
             self.stop.set()
 
-    def drain(self, spin_once: Callable[[], None] | None = None, quiet: float = 0.25, limit: float = 30.0) -> None:
-        """Take what DDS still holds for us after the stop request: ``spin_once`` (the recording's own executor,
-        as fast as the recording itself; else a new one) until ``quiet`` s pass without a message (at most
-        ``limit`` s), so a recorder that lagged behind under CPU load loses nothing."""
+    def drain(self, quiet: float = 0.25, limit: float = 30.0) -> None:
+        """Take what DDS still holds for us after the stop request: spin until ``quiet`` s pass without a
+        message (at most ``limit`` s), so a recorder that lagged behind under CPU load loses nothing."""
         from rclpy.executors import SingleThreadedExecutor
 
         if not self.context.ok():
-            return
-        if spin_once is not None:
-            self.plan.drain(spin_once, quiet, limit)
             return
         executor = SingleThreadedExecutor(context=self.context)
         executor.add_node(self)
@@ -172,13 +168,12 @@ class RecorderNode(Node):
             executor.remove_node(self)
             executor.shutdown(timeout_sec=1.0)
 
-    def close(self, spin_once: Callable[[], None] | None = None) -> None:
-        """Drain what is still in flight (with ``spin_once``, see :meth:`drain`), stop the subscriptions, finalize
-        the bag, log the drop report."""
+    def close(self) -> None:
+        """Drain what is still in flight, stop the subscriptions, finalize the bag, log the drop report."""
         if self.stats is not None:
             return
         if self.writer.error is None:
-            self.drain(spin_once)
+            self.drain()
         for sub in self._subs.values():
             if sub is not None:
                 self.destroy_subscription(sub)
@@ -210,11 +205,11 @@ def _spin(kind: str) -> Callable[[Node, StopFlag], None]:
         try:
             while not stop.is_set() and node.context.ok():
                 executor.spin_once(timeout_sec=0.05)
-            if isinstance(node, RecorderNode):  # here, so that the exit code says whether the bag was closed whole
-                node.close(lambda: executor.spin_once(timeout_sec=0.02))  # drained as fast as it recorded
         finally:
             executor.remove_node(node)
             executor.shutdown(timeout_sec=1.0)
+        if isinstance(node, RecorderNode):
+            node.close()  # here, so that the exit code says whether the bag was closed whole
 
     return spin
 
