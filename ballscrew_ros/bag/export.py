@@ -16,10 +16,17 @@ from numpy.typing import ArrayLike
 
 from ballscrew_ros.bag.load import CONTROLLER_STATE_FIELDS
 from ballscrew_ros.bag.writer import BagWriter, RecordingStats, typestore
-from ballscrew_ros.wire.topics import CONTROLLER_STATE, JOINT_STATES, REFERENCE, RUN_DESCRIPTION, TORQUE_COMMAND
+from ballscrew_ros.wire.topics import (
+    CONTROLLER_STATE,
+    JOINT_STATES,
+    REFERENCE,
+    RUN_DESCRIPTION,
+    SCREW_JOINT,
+    TORQUE_COMMAND,
+)
 from ballscrew_ros.wire.topics import resolve as resolve_topic
 
-JOINT = "screw"
+JOINT = SCREW_JOINT  # the contract's screw joint
 
 
 def write_run(

@@ -24,6 +24,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from ballscrew_ros.loop import realtime
 from ballscrew_ros.nodes.parameters import QOS_CHOICES
+from ballscrew_ros.wire.topics import SCREW_JOINT
 
 __all__ = [
     "CLOCK_RATE_HZ", "CONTROLLER_STATE_NAMES", "DIAGNOSTICS_TOPIC", "JOINT", "LATCHED_QOS", "STREAM_DEPTH",
@@ -31,8 +32,9 @@ __all__ = [
     "sim_time_by_default", "stamp_from_ns", "stream_qos",
 ]  # fmt: skip
 
-JOINT = "screw"
-"""The one joint of the axis in joint_states, reference and torque_command."""
+JOINT = SCREW_JOINT
+"""The joint of reference and torque_command, the first of joint_states (the contract's, :mod:`~ballscrew_ros.wire.
+topics`)."""
 
 CONTROLLER_STATE_NAMES = ("s", "s_c", "u_eq", "u_switch", "torque")
 """Order of the values in ``controller_state.position``."""
