@@ -394,8 +394,8 @@ def test_invalid_runtime_parameters_are_rejected_and_the_run_is_untouched(start_
     from sensor_msgs.msg import JointState
 
     # long enough to be still running when the test (at normal priority) has set the values, even with the
-    # SCHED_FIFO lockstep at > 3,000 steps/s
-    duration, n = 4.0, 4000
+    # SCHED_FIFO lockstep at > 3,000 steps/s and parameter services slowed by the rest of the suite
+    duration, n = 10.0, 10000
     states = Collector(ros_node, JointState, "joint_states")
     graph = _step_graph({"controller": "smc"}, {"mode": "lockstep", "duration": duration})
     _, plant_spec = _start_but_the_plant(start_node, graph)

@@ -44,8 +44,9 @@ def _publish(node, msg_type, topic: str, messages: list) -> None:
     from ballscrew_ros.nodes.common import stream_qos
 
     pub = node.create_publisher(msg_type, topic, stream_qos())
-    assert wait_until(lambda: pub.get_subscription_count() >= 1, 20), topic
-    time.sleep(0.3)  # every subscriber of the topic matched
+    # every subscriber this process has discovered on the topic matched (the controller and bringup's monitor)
+    assert wait_until(lambda: pub.get_subscription_count() >= max(1, node.count_subscribers(topic)), 20), topic
+    time.sleep(0.3)  # and the subscribers have matched this publisher in turn
     for msg in messages:  # one at a time: the controller reads joint_states with a queue of 1
         pub.publish(msg)
         time.sleep(0.05)
@@ -95,19 +96,21 @@ def test_case_05_bad_states_are_rejected_by_kind_and_never_reach_the_law(start_g
 
 
 def _bringup_with(start_node, ros_node, msg_type, topic: str, message) -> str:
-    """The log of a 3 s lockstep bringup run into which ``message`` is injected on ``topic`` mid-run."""
-    proc = start_node("bringup", "--mode", "lockstep", "--duration", "3")
+    """The log of a 10 s lockstep bringup run (≈ 3 s of wall time) into which ``message`` is injected on ``topic``
+    mid-run: the run's summary is not out yet when it has been sent."""
+    proc = start_node("bringup", "--mode", "lockstep", "--duration", "10")
     assert wait_until(lambda: "plant: starting" in proc.log(), 60), proc.log()
     _publish(ros_node, msg_type, topic, [message])
+    assert "tracking error" not in proc.log(), "the run ended before the message was sent"
     assert proc.wait(120) == 0, proc.log()
     log = proc.log()
-    assert "(3001 samples)" in log, log
+    assert "(10001 samples)" in log, log
     return log
 
 
 @pytest.mark.ros
 def test_case_06_a_reference_point_without_positions_is_counted_in_the_summary(start_node, ros_node) -> None:
-    """case 6: a reference point without positions leaves bringup's monitor and the loop running (all 3,001
+    """case 6: a reference point without positions leaves bringup's monitor and the loop running (all 10,001
     samples). Counted: malformed, by the monitor and the controller, in bringup's summary."""
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -121,7 +124,7 @@ def test_case_06_a_reference_point_without_positions_is_counted_in_the_summary(s
 
 @pytest.mark.ros
 def test_case_08_a_command_of_three_efforts_is_counted_in_the_summary(start_node, ros_node) -> None:
-    """case 8: a torque_command of 3 efforts is ignored and the run goes on (all 3,001 samples). Counted:
+    """case 8: a torque_command of 3 efforts is ignored and the run goes on (all 10,001 samples). Counted:
     malformed, by the plant, in bringup's summary."""
     from sensor_msgs.msg import JointState
 

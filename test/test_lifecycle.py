@@ -100,23 +100,25 @@ def test_the_run_starts_at_activate_pauses_at_deactivate_and_equals_the_offline_
 
 ECHO = textwrap.dedent(
     """
-    import sys, time, rclpy
+    import sys, rclpy
+    from rclpy.executors import ExternalShutdownException
     from rclpy.qos import QoSProfile, DurabilityPolicy, ReliabilityPolicy
     from sensor_msgs.msg import JointState
     rclpy.init()
     node = rclpy.create_node("echo_" + sys.argv[2])
     durability = DurabilityPolicy.TRANSIENT_LOCAL if sys.argv[2] == "latched" else DurabilityPolicy.VOLATILE
     qos = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE, durability=durability)  # the whole run
-    stamps = []
-    node.create_subscription(JointState, sys.argv[1], lambda m: stamps.append(m.header.stamp.nanosec +
-                             m.header.stamp.sec * 10**9), qos)
+    stamps, matched = [], 0
+    sub = node.create_subscription(JointState, sys.argv[1], lambda m: stamps.append(m.header.stamp.nanosec +
+                                   m.header.stamp.sec * 10**9), qos)
     print("subscribed", flush=True)
     try:
         while rclpy.ok():
             rclpy.spin_once(node, timeout_sec=0.05)
-    except KeyboardInterrupt:
+            matched = max(matched, sub.get_publisher_count())
+    except (KeyboardInterrupt, ExternalShutdownException):  # SIGINT, raised here or as rclpy's shutdown
         pass
-    print("received", len(set(stamps)), "first", min(stamps) if stamps else -1, flush=True)
+    print("received", len(set(stamps)), "first", min(stamps) if stamps else -1, "matched", matched, flush=True)
     """
 )
 
@@ -138,6 +140,8 @@ def test_subscribers_from_outside_the_graph_leave_the_run_unchanged(start_node, 
         echoes[kind] = (subprocess.Popen([sys.executable, "-c", ECHO, f"/{ns}/joint_states", kind], stdout=log,
                                          stderr=subprocess.STDOUT), log)  # fmt: skip
     assert wait_until(lambda: all("subscribed" in (tmp_path / f"echo_{k}.log").read_text() for k in echoes), 60)
+    # started well before the run: both are on the network (discovered) before the graph's processes start
+    assert wait_until(lambda: ros_node.count_subscribers(f"/{ns}/joint_states") >= len(echoes), 30)
     states = Collector(ros_node, JointState, f"/{ns}/joint_states")
     procs = start_graph(_graph(ns, duration, ("joint_states",)))
     assert procs[f"{ns}.plant"].wait(120) == 0, procs[f"{ns}.plant"].log()
