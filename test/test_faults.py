@@ -487,26 +487,50 @@ def test_recorder_stopped_mid_run_by_sigint_sigterm_sigkill(start_node, ros_node
     offline = sim.run("csmc", Step(amplitude_mm=1.0), duration)
     for name, path in bags.items():
         run = load(path)
-        # a gap-free prefix 0..K', K' ≥ the newest sample the test had seen at the signal; after it, a recorder
-        # still draining a graph that runs on flat out may fall behind and lose samples, which it must report
-        k = np.rint(run.stamps_ns / T_NS).astype(int)
-        k_end = int(np.flatnonzero(np.diff(np.r_[k, -1]) != 1)[0]) if len(k) else -1
-        np.testing.assert_array_equal(k[: k_end + 1], np.arange(k_end + 1), err_msg=name)
-        assert k_end >= seen[name], f"{name}: the bag is whole up to {k_end}, the test had seen {seen[name]}"
-        lost_after = int(k[-1] + 1 - len(np.unique(k))) if len(k) else 0  # samples missing after the prefix
-        m = min(k_end + 1, offline.theta.size)  # the plant also publishes the state after its last step
-        np.testing.assert_array_equal(run.theta[:m], offline.theta[:m], err_msg=name)
-        np.testing.assert_array_equal(run.u[: m - 1], offline.torque[: m - 1], err_msg=name)
+        streams = _bag_stamps(bags[name] / f"{name}.mcap")
+        whole = offline.theta.size  # the states' gap-free prefix bounds the torques' (run.u is on their stamps)
+        for topic, values, truth, lag in (
+            ("/joint_states", run.theta, offline.theta, 0),
+            # the answer to the newest state the test had seen may still have been on its way at the signal
+            ("/torque_command", run.u, offline.torque, 1),
+        ):
+            # a gap-free prefix 0..K', K' ≥ the newest sample the test had seen at the signal; after it, a
+            # recorder still draining a graph that runs on flat out may fall behind and lose samples, which it
+            # must report
+            k = np.unique(streams[topic])  # a state the lockstep plant republished arrives twice
+            k_end = int(np.flatnonzero(np.r_[k, -1] != np.arange(len(k) + 1))[0]) - 1
+            assert k_end >= seen[name] - lag, f"{name} {topic}: whole to {k_end}, the test had seen {seen[name]}"
+            m = whole = min(k_end + 1, truth.size, whole)  # the plant publishes a state after its last step too
+            np.testing.assert_array_equal(values[:m], truth[:m], err_msg=f"{name} {topic}")
+            if name == "SIGKILL":
+                continue
+            # the drop report is the bag's own: as many missing as the bag lacks (0 unless it fell behind after
+            # the signal), duplicates counted
+            lost_after = int(k[-1] + 1 - len(k)) if len(k) else 0  # missing after the prefix
+            st = run.recorder_stats["topics"][topic]
+            assert st["missing"] == lost_after and st["distinct_stamps"] == len(k), (name, topic, st)
+            assert st["received"] == len(streams[topic]) and st["expected"] == k[-1] + 1, (name, topic, st)
         if name == "SIGKILL":
             assert int(match[1]) == sum(load_counts(path).values()), out.stdout  # the reported count is the bag
             continue
-        log = recorders[name].log()
-        js = run.recorder_stats["topics"]["/joint_states"]
-        # the drop report is the bag's own: as many missing as the bag lacks (0 unless it fell behind after the
-        # signal); a state the lockstep plant republished (no answer within resend_period) arrives twice: counted
-        assert js["missing"] == lost_after and js["distinct_stamps"] == js["expected"] - lost_after, js
-        assert js["received"] == js["distinct_stamps"] + js["duplicates"] and js["expected"] >= k_end + 1, js
-        assert lost_after or "drops: 0" in log, log
+        missing = sum(st["missing"] or 0 for st in run.recorder_stats["topics"].values())  # None: a latched topic
+        assert missing or "drops: 0" in recorders[name].log(), recorders[name].log()
+
+
+def _bag_stamps(mcap: Path) -> dict[str, np.ndarray]:
+    """The sample numbers k of each topic's messages in the complete chunks of ``mcap``, in file order."""
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+
+    from ballscrew_ros.bag.recover import read_complete
+
+    _, channels, messages, _, _ = read_complete(mcap)
+    out: dict[str, list[int]] = {"/joint_states": [], "/torque_command": []}
+    for message in messages:
+        topic = channels[message.channel_id].topic
+        if topic in out:
+            out[topic].append(_stamp_k(deserialize_message(message.data, JointState)))
+    return {topic: np.array(k, dtype=int) for topic, k in out.items()}
 
 
 def load_counts(path: Path) -> dict[str, int]:

@@ -40,17 +40,23 @@ def _status(diagnostics: Collector, name: str) -> dict[str, float]:
     return {}
 
 
-def _publish(node, msg_type, topic: str, messages: list) -> None:
+def _inject(node, msg_type, topic: str, messages: list, reached, tries: int = 5) -> int:
+    """Publish ``messages`` on ``topic`` until ``reached()`` (the target node reports them); the number of times
+    sent. A volatile reader drops what comes from a writer it has not matched yet, and a node busy with a lockstep
+    run may match the test's new writer late, so a send that no node took in is repeated (at most ``tries``)."""
     from ballscrew_ros.nodes.common import stream_qos
 
     pub = node.create_publisher(msg_type, topic, stream_qos())
     # every subscriber this process has discovered on the topic matched (the controller and bringup's monitor)
     assert wait_until(lambda: pub.get_subscription_count() >= max(1, node.count_subscribers(topic)), 20), topic
-    time.sleep(0.3)  # and the subscribers have matched this publisher in turn
-    for msg in messages:  # one at a time: the controller reads joint_states with a queue of 1
-        pub.publish(msg)
-        time.sleep(0.05)
-    time.sleep(0.5)
+    time.sleep(0.3)  # and, most of the time, the subscribers have matched this publisher in turn
+    for sent in range(1, tries + 1):
+        for msg in messages:  # one at a time: the controller reads joint_states with a queue of 1
+            pub.publish(msg)
+            time.sleep(0.05)
+        if wait_until(reached, 2.0):  # the nodes report their counts once a second
+            return sent
+    raise AssertionError(f"{tries} sends on {topic} never reached the node")
 
 
 def _rejected(log: str, who: str) -> tuple[int, int, int]:
@@ -67,7 +73,7 @@ def test_case_05_bad_states_are_rejected_by_kind_and_never_reach_the_law(start_g
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
 
-    ns, duration = "c5", 6.0
+    ns, duration = "c5", 20.0
     states = Collector(ros_node, JointState, f"/{ns}/joint_states")
     diagnostics = Collector(ros_node, DiagnosticArray, "/diagnostics")
     nodes = (
@@ -80,58 +86,69 @@ def test_case_05_bad_states_are_rejected_by_kind_and_never_reach_the_law(start_g
     assert states.wait_for(200, 60), procs[f"{ns}.plant"].log()
     far = 10**6  # stamps no sample of the run has
     bad = [_joint_state(far), _joint_state(far, [math.nan], [0.0]), _joint_state(0, [0.0], [0.0], stamp=-5 * MS)]
-    _publish(ros_node, JointState, f"/{ns}/joint_states", bad)
+
+    def counts() -> tuple[int, ...]:
+        status = _status(diagnostics, f"/{ns}/controller")
+        return tuple(int(status.get(kind, 0)) for kind in ("malformed", "non_finite_input", "out_of_window"))
+
+    sent = _inject(ros_node, JointState, f"/{ns}/joint_states", bad, lambda: min(counts()) >= 1)
     assert procs[f"{ns}.plant"].poll() is None, "the run ended before the bad states came"
     assert procs[f"{ns}.plant"].wait(120) == 0, procs[f"{ns}.plant"].log()
     for label in (f"{ns}.controller", f"{ns}.reference"):
         assert procs[label].poll() is None, procs[label].log()
-    assert wait_until(lambda: _status(diagnostics, f"/{ns}/controller").get("samples", 0) >= 6000, 10)
-    counts = _status(diagnostics, f"/{ns}/controller")
-    assert (counts["malformed"], counts["non_finite_input"], counts["out_of_window"]) == (1, 1, 1), counts
     steps = round(duration * 1000)
+    assert wait_until(lambda: _status(diagnostics, f"/{ns}/controller").get("samples", 0) >= steps, 10)
+    assert all(1 <= n <= sent for n in counts()), (counts(), sent)  # each kind counted, once per copy at most
     got = unique_by_stamp([m for m in states.messages if 0 <= stamp_ns(m) <= steps * MS])
     assert [stamp_ns(m) for m in got] == [k * MS for k in range(steps + 1)]
     offline = sim.run("smc", Step(amplitude_mm=1.0), duration)
     np.testing.assert_array_equal([m.position[0] for m in got[:steps]], offline.theta)
 
 
-def _bringup_with(start_node, ros_node, msg_type, topic: str, message) -> str:
-    """The log of a 10 s lockstep bringup run (≈ 3 s of wall time) into which ``message`` is injected on ``topic``
-    mid-run: the run's summary is not out yet when it has been sent."""
-    proc = start_node("bringup", "--mode", "lockstep", "--duration", "10")
+def _bringup_with(start_node, ros_node, msg_type, topic: str, message, who: str) -> tuple[str, int]:
+    """(log, copies sent) of a 30 s lockstep bringup run (≈ 9 s of wall time) into which ``message`` is injected
+    on ``topic`` mid-run, until node ``who`` counts it as malformed: the summary is not out yet by then."""
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    diagnostics = Collector(ros_node, DiagnosticArray, "/diagnostics")
+    proc = start_node("bringup", "--mode", "lockstep", "--duration", "30")
     assert wait_until(lambda: "plant: starting" in proc.log(), 60), proc.log()
-    _publish(ros_node, msg_type, topic, [message])
+    sent = _inject(
+        ros_node, msg_type, topic, [message], lambda: _status(diagnostics, who).get("malformed", 0) >= 1
+    )
     assert "tracking error" not in proc.log(), "the run ended before the message was sent"
     assert proc.wait(120) == 0, proc.log()
     log = proc.log()
-    assert "(10001 samples)" in log, log
-    return log
+    assert "(30001 samples)" in log, log
+    return log, sent
 
 
 @pytest.mark.ros
 def test_case_06_a_reference_point_without_positions_is_counted_in_the_summary(start_node, ros_node) -> None:
-    """case 6: a reference point without positions leaves bringup's monitor and the loop running (all 10,001
+    """case 6: a reference point without positions leaves bringup's monitor and the loop running (all 30,001
     samples). Counted: malformed, by the monitor and the controller, in bringup's summary."""
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
     empty = JointTrajectory(joint_names=["screw"], points=[JointTrajectoryPoint(), JointTrajectoryPoint()])
     empty.header.stamp.sec = 1
-    log = _bringup_with(start_node, ros_node, JointTrajectory, "/reference", empty)
-    assert _rejected(log, "monitor") == (1, 0, 0)
-    assert _rejected(log, "controller") == (1, 0, 0)
-    assert _rejected(log, "plant") == (0, 0, 0)
+    log, sent = _bringup_with(start_node, ros_node, JointTrajectory, "/reference", empty, "/controller")
+    for who in ("monitor", "controller"):
+        malformed, *others = _rejected(log, who)
+        assert 1 <= malformed <= sent and others == [0, 0], (who, sent, log)
+    assert _rejected(log, "plant") == (0, 0, 0), log
 
 
 @pytest.mark.ros
 def test_case_08_a_command_of_three_efforts_is_counted_in_the_summary(start_node, ros_node) -> None:
-    """case 8: a torque_command of 3 efforts is ignored and the run goes on (all 10,001 samples). Counted:
+    """case 8: a torque_command of 3 efforts is ignored and the run goes on (all 30,001 samples). Counted:
     malformed, by the plant, in bringup's summary."""
     from sensor_msgs.msg import JointState
 
     three = _joint_state(0, effort=[1.0, 2.0, 3.0])
-    log = _bringup_with(start_node, ros_node, JointState, "/torque_command", three)
-    assert _rejected(log, "plant") == (1, 0, 0)
-    assert _rejected(log, "controller") == (0, 0, 0)
+    log, sent = _bringup_with(start_node, ros_node, JointState, "/torque_command", three, "/plant")
+    malformed, *others = _rejected(log, "plant")
+    assert 1 <= malformed <= sent and others == [0, 0], (sent, log)
+    assert _rejected(log, "controller") == (0, 0, 0), log
 
 
 @pytest.mark.ros
@@ -148,8 +165,13 @@ def test_case_07_a_command_for_a_sample_not_yet_published_is_never_applied(start
     plant = start_node("plant", *ros_args(mode=mode, wait_for_subscribers=0, command_timeout=1.0, duration=0.0))
     assert states.wait_for(1, 30), plant.log()
     future = [_joint_state(10**9, effort=[50.0]) for _ in range(10)]
-    _publish(ros_node, JointState, "/torque_command", future)
-    assert wait_until(lambda: _status(diagnostics, "/plant").get("out_of_window") == 10, 10), plant.log()
+
+    def counted() -> int:
+        return int(_status(diagnostics, "/plant").get("out_of_window", 0))
+
+    sent = _inject(ros_node, JointState, "/torque_command", future, lambda: counted() >= len(future))
+    time.sleep(1.5)  # the next status
+    assert len(future) <= counted() <= sent * len(future), (counted(), sent, plant.log())
     assert all(m.position[0] == 0.0 for m in states.messages), "the axis moved"
     assert plant.poll() is None
 

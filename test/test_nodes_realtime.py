@@ -222,7 +222,8 @@ def test_realtime_step_is_the_offline_simulation_with_the_measured_timing(start_
             t.append(key * 1e-9)
             e.append((m.position[0] - ref_by_stamp[key]) * l_p)
     t, e = np.array(t), np.array(e)
-    assert len(t) == n + 1, (len(t), stats)  # the gates: every state and every setpoint was received
+    # the gates: every state and every setpoint was received
+    assert len(t) == n + 1, (len(t), t[:1], t[-1:], len(states), len(refs), len(ref_by_stamp), stats)
     settled = np.max(np.abs(e[t >= SETTLED_AFTER]))
 
     timing = TimingLog.load(log)

@@ -117,13 +117,13 @@ def run(args: argparse.Namespace) -> int:
             finished = sup.procs["plant"].poll() == 0  # the plant ended its run by itself
             if sup.procs["plant"].poll() not in (None, 0):
                 died.append("plant")
-            time.sleep(0.2)  # let the final diagnostics arrive
+            monitor.settle()  # the plant's final diagnostics
             first = sup.labels("recorder")  # a recorder drains while the others can still resend
             codes = {**sup.stop(first, 60.0), **sup.stop([n for n in reversed(sup.procs) if n not in first], 10.0)}
             exits = {n: codes[n] for n in sup.procs}
             died += [f"{n} (killed)" for n in sup.killed]
             died += [n for n, code in exits.items() if code != 0 and n not in died]
-        print(summary(args, monitor, exits, wall))
+        print(summary(args, monitor.settle(), exits, wall))  # with the final statuses of the stopped nodes
         if died:
             print(f"  FAILED: {', '.join(dict.fromkeys(died))}", file=sys.stderr)
             return 1

@@ -39,12 +39,20 @@ _PROFILE_VARIABLES = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILE
 
 
 def claim_domain() -> tuple[int, IO[str]]:
-    """A ROS_DOMAIN_ID in 1..200 no other run or test holds (flock per id); keep the file open while in use."""
+    """A ROS_DOMAIN_ID in 1..200 no other run or test holds (flock per id), the least recently claimed first: the
+    participants of a run that was killed linger in discovery for their lease (20 s), so a domain is not reused
+    while another is fresh. Keep the file open while in use."""
     LOCK_DIR.mkdir(exist_ok=True)
     ids = list(range(1, 201))
-    random.shuffle(ids)
-    for domain in ids:
-        f = open(LOCK_DIR / f"{domain}.lock", "w")  # noqa: SIM115 - held for the run
+    random.shuffle(ids)  # concurrent callers start apart
+
+    def claimed(domain: int) -> float:
+        with contextlib.suppress(OSError):
+            return (LOCK_DIR / f"{domain}.lock").stat().st_mtime
+        return 0.0
+
+    for domain in sorted(ids, key=claimed):
+        f = open(LOCK_DIR / f"{domain}.lock", "w")  # noqa: SIM115 - held for the run; opening marks it claimed
         try:
             fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import threading
+import time
 from typing import Any
 
 from ballscrew_ros.graph.spec import MONITOR
@@ -43,6 +44,7 @@ class Monitor:
         self.controller_stats: dict[str, str] = {}
         self.plant_stats: dict[str, str] = {}
         self.plant_history: list[dict[str, str]] = []  # every plant diagnostics (about one a second)
+        self.last_diag = 0.0  # time.monotonic() of the newest /diagnostics message
         self.lock = threading.Lock()
         q = stream_qos(qos, depth=1000)
         if track:
@@ -95,7 +97,16 @@ class Monitor:
                 for old in [s for s in pending if s < k - 1000]:
                     del pending[old]
 
+    def settle(self, quiet: float = 0.25, timeout: float = 3.0) -> Monitor:
+        """Wait (at most ``timeout`` s) until no ``/diagnostics`` message has come for ``quiet`` s: the final
+        statuses of nodes that have just stopped are taken in before the summary reads them."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() - self.last_diag < quiet and time.monotonic() < deadline:
+            time.sleep(0.02)
+        return self
+
     def _on_diag(self, msg: Any) -> None:
+        self.last_diag = time.monotonic()
         for status in msg.status:
             if status.hardware_id != self.hardware_id:
                 continue
