@@ -7,8 +7,10 @@ does not declare (:mod:`ballscrew_ros.nodes.parameters`).
 
 from __future__ import annotations
 
+import os
 import re
 import signal
+import sys
 import threading
 from collections.abc import Callable
 
@@ -89,7 +91,6 @@ def run_node(
     ``args`` are the command-line arguments after the program name (as ``python -m ballscrew_ros <cmd>`` passes
     them); with None, ``sys.argv`` is used as ``ros2 run`` passes it.
     """
-    import sys
 
     argv = list(sys.argv if args is None else ["ballscrew_ros", *args])
     try:
@@ -104,26 +105,45 @@ def run_node(
     stop = StopFlag()
     signals = (signal.SIGINT, signal.SIGTERM)
     previous = {s: signal.signal(s, lambda signum, _frame: stop.set(signum)) for s in signals}
-    node = None
+    node, code = None, 1
     try:
         node = factory(stop)
         check_overrides(node)  # nodes without declared Params too (the recorder)
         check_node_keys(files, node.get_fully_qualified_name(), node_names())
         spin(node, stop)
-        return int(getattr(node, "exit_code", 0))
+        code = int(getattr(node, "exit_code", 0))
+        return code
     except (ValueError, rclpy.exceptions.ParameterException) as exc:  # bad start-up parameters: a clear message
         print(f"error: {exc}", file=sys.stderr)
-        return 2
+        code = 2
+        return code
     finally:
+        watchdog = None
         if node is not None:
             close = getattr(node, "close", None)
             if close is not None:
-                close()
+                close()  # the node's own work ends here (final statuses, summary, a bag closed)
+            watchdog = threading.Timer(TEARDOWN_TIMEOUT, _teardown_hung, (code,))
+            watchdog.daemon = True
+            watchdog.start()
             node.destroy_node()
         for s, handler in previous.items():
             signal.signal(s, handler)
         if rclpy.ok():
             rclpy.shutdown()
+        if watchdog is not None:
+            watchdog.cancel()
+
+
+TEARDOWN_TIMEOUT = 5.0
+"""s the middleware's teardown (destroy_node, rclpy.shutdown) may take once a node has closed; Fast DDS has been
+seen to hang there now and then, which made a supervisor kill a node whose work was done."""
+
+
+def _teardown_hung(code: int) -> None:
+    print(f"warning: the middleware's teardown took over {TEARDOWN_TIMEOUT:g} s; exiting", file=sys.stderr)
+    sys.stderr.flush()
+    os._exit(code)
 
 
 def node_names() -> tuple[str, ...]:
