@@ -99,7 +99,9 @@ def test_bringup_records_its_own_run_from_the_first_sample(start_node, tmp_path:
 @pytest.mark.ros
 def test_a_recorder_beside_bringup_leaves_its_summary_unchanged(start_node, tmp_path: Path) -> None:
     """An extra subscriber (a recorder started by hand) never opens a start gate in place of bringup's monitor:
-    the gates name the graph's own subscribers, so the summary sees every sample from k = 0."""
+    the gates name the graph's own subscribers, so the summary sees every sample from k = 0. The recorder beside
+    records the run to its end, and its drop report counts what its bag lacks (a volatile reader misses what
+    comes before it has matched the writer on its own side, which a busy host can delay past k = 0)."""
     from conftest import wait_until
 
     from ballscrew_ros.bag import load
@@ -112,4 +114,7 @@ def test_a_recorder_beside_bringup_leaves_its_summary_unchanged(start_node, tmp_
     assert "(1001 samples)" in log and "max |e| 1000.000 µm" in log, log
     assert beside.stop() == 0, beside.log()
     run = load(tmp_path / "beside")
-    assert np.nanmax(np.abs(run.error_m)) * 1e6 == pytest.approx(1000.0)
+    k = np.unique(np.rint(run.stamps_ns / 1e6).astype(int))
+    assert k[-1] == 1000, k[-1:]  # the state after the last step
+    states = run.recorder_stats["topics"]["/joint_states"]
+    assert states["missing"] == 1001 - k.size and states["expected"] == 1001, states

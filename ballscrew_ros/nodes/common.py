@@ -188,8 +188,10 @@ the start by this much."""
 class Gate:
     """A start gate on ``publisher``: ``count`` matched subscribers, every node of the comma-separated ``names``
     (fully qualified, ``/ns/name``) among them, and every other subscriber already discovered on the topic
-    matched as well (for at most :data:`JOIN_GRACE` s), so a recorder started well before the run (discovered by
-    then) records it from k = 0, while one from outside never opens the gate."""
+    matched as well (for at most :data:`JOIN_GRACE` s): a recorder started well before the run (discovered by
+    then) is matched on the writer's side before the first sample, while one from outside never opens the gate.
+    (A volatile reader still misses what comes before it has matched the writer on its own side; a busy host can
+    delay that, and such a recorder's drop report counts it. The graph's own recorders gate the run themselves.)"""
 
     def __init__(self, node: Node, publisher: Any, count: int, names: str = "") -> None:
         self.node, self.publisher, self.count = node, publisher, count
