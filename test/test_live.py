@@ -116,9 +116,13 @@ def tracking(client: Client, topic: str) -> dict[int, dict[str, float]]:
 
 
 def assert_equals_the_bag(client: Client, run: Any, ns: str, at_least: int) -> None:
-    """Every state and tracking message received equals the bag's sample of the same stamp."""
+    """Every state and tracking message received equals the bag's sample of the same stamp (a lockstep run does
+    not wait for its recorder: a sample the recorder lost on a busy host is in its drop report, not compared)."""
     row = {int(s): i for i, s in enumerate(run.stamps_ns)}
     got, track = states(client, f"{ns}/joint_states"), tracking(client, f"{ns}/live/tracking")
+    lost = run.recorder_stats["topics"][f"{ns}/joint_states"]["missing"] if run.recorder_stats else 0
+    assert len([s for s in got if s not in row]) <= lost, (len(got), lost)
+    got, track = {s: v for s, v in got.items() if s in row}, {s: m for s, m in track.items() if s in row}
     assert len(got) >= at_least and len(track) >= at_least, (len(got), len(track))
     assert all(got[s] == run.theta[row[s]] for s in got)
     for s, m in track.items():
