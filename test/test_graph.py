@@ -108,13 +108,14 @@ def test_a_recorder_beside_bringup_leaves_its_summary_unchanged(start_node, tmp_
 
     beside = start_node("recorder", "-o", str(tmp_path / "beside"), "--thread-priority", "0")
     assert wait_until(lambda: "recording" in beside.log(), 60), beside.log()
-    proc = start_node("bringup", "--duration", "1")  # realtime, as a user runs it
+    # realtime, as a user runs it; 3 s, so the recorder beside has matched well before the end even on a busy host
+    proc = start_node("bringup", "--duration", "3")
     assert proc.wait(120) == 0, proc.log()
     log = proc.log()
-    assert "(1001 samples)" in log and "max |e| 1000.000 µm" in log, log
+    assert "(3001 samples)" in log and "max |e| 1000.000 µm" in log, log
     assert beside.stop() == 0, beside.log()
     run = load(tmp_path / "beside")
     k = np.unique(np.rint(run.stamps_ns / 1e6).astype(int))
-    assert k[-1] == 1000, k[-1:]  # the state after the last step
+    assert k[-1] == 3000, k[-1:]  # the state after the last step
     states = run.recorder_stats["topics"]["/joint_states"]
-    assert states["missing"] == 1001 - k.size and states["expected"] == 1001, states
+    assert states["missing"] == 3001 - k.size and states["expected"] == 3001, states
