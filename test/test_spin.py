@@ -1,5 +1,6 @@
 """``run_node`` (:mod:`ballscrew_ros.nodes.spin`): a node whose middleware teardown hangs after its own close
-still ends, with its exit code and one warning line, instead of waiting for its supervisor's SIGKILL."""
+still ends, with its exit code and one warning line, instead of waiting for its supervisor's SIGKILL; a node
+whose supervisor was killed ends even if its stop hangs."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import subprocess
 import sys
 import textwrap
 import time
+from pathlib import Path
 
 import pytest
 
@@ -45,3 +47,60 @@ def test_a_teardown_that_hangs_ends_the_process_with_its_code(ros_domain: int) -
     assert done.stdout.strip() == "closed"
     assert "teardown took over" in done.stderr
     assert TEARDOWN_TIMEOUT <= took < 30.0  # not the 60 s hang
+
+
+STOP_HANGS = textwrap.dedent(
+    """
+    import time
+    from rclpy.node import Node
+    from ballscrew_ros.nodes import spin
+
+    class StopHangs(Node):
+        def __init__(self, stop):
+            super().__init__("stop_hangs")
+
+        def close(self):
+            print("closing", flush=True)
+            time.sleep(120)  # a stop that never ends
+
+    raise SystemExit(spin.run_node(StopHangs, []))
+    """
+)
+
+SUPERVISOR = textwrap.dedent(
+    """
+    import functools, os, subprocess, sys, time
+    from ballscrew_ros.graph.process import die_with_parent
+    child = subprocess.Popen([sys.executable, "-c", sys.argv[1]], preexec_fn=functools.partial(die_with_parent,
+                             os.getpid()))
+    print(child.pid, flush=True)
+    time.sleep(300)
+    """
+)
+
+
+@pytest.mark.ros
+def test_a_node_whose_supervisor_is_killed_exits_even_if_its_stop_hangs(ros_domain: int) -> None:
+    import os
+    import signal
+
+    from ballscrew_ros.nodes.spin import ORPHAN_TIMEOUT
+
+    sup = subprocess.Popen([sys.executable, "-c", SUPERVISOR, STOP_HANGS], stdout=subprocess.PIPE, text=True)
+    child = int(sup.stdout.readline())
+    time.sleep(3.0)  # the child's node is up
+    t0 = time.monotonic()
+    os.kill(sup.pid, signal.SIGKILL)
+    sup.wait(10)
+
+    def alive() -> bool:
+        try:
+            state = Path(f"/proc/{child}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            return False
+        return state != "Z"
+
+    while alive() and time.monotonic() - t0 < 60:
+        time.sleep(0.1)
+    assert not alive(), "the node outlived its supervisor"
+    assert ORPHAN_TIMEOUT <= time.monotonic() - t0 < 40.0  # it waited for its stop, then not for the 120 s hang

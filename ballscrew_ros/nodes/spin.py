@@ -104,7 +104,16 @@ def run_node(
         return 2
     stop = StopFlag()
     signals = (signal.SIGINT, signal.SIGTERM)
-    previous = {s: signal.signal(s, lambda signum, _frame: stop.set(signum)) for s in signals}
+    parent = os.getppid()
+
+    def on_signal(signum: int, _frame: object) -> None:
+        stop.set(signum)
+        if os.getppid() != parent:  # the supervisor died (SIGTERM of PR_SET_PDEATHSIG): never outlive it long
+            orphan = threading.Timer(ORPHAN_TIMEOUT, _teardown_hung, (128 + signum, "the supervisor is gone"))
+            orphan.daemon = True
+            orphan.start()
+
+    previous = {s: signal.signal(s, on_signal) for s in signals}
     node, code = None, 1
     try:
         node = factory(stop)
@@ -135,13 +144,16 @@ def run_node(
             watchdog.cancel()
 
 
+ORPHAN_TIMEOUT = 10.0
+"""s a node whose supervisor has died takes to stop before it exits regardless (a hang anywhere in its stop)."""
+
 TEARDOWN_TIMEOUT = 5.0
 """s the middleware's teardown (destroy_node, rclpy.shutdown) may take once a node has closed; Fast DDS has been
 seen to hang there now and then, which made a supervisor kill a node whose work was done."""
 
 
-def _teardown_hung(code: int) -> None:
-    print(f"warning: the middleware's teardown took over {TEARDOWN_TIMEOUT:g} s; exiting", file=sys.stderr)
+def _teardown_hung(code: int, why: str = f"the middleware's teardown took over {TEARDOWN_TIMEOUT:g} s") -> None:
+    print(f"warning: {why}; exiting", file=sys.stderr)
     sys.stderr.flush()
     os._exit(code)
 
