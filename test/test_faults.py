@@ -432,11 +432,9 @@ def test_recorder_stopped_mid_run_by_sigint_sigterm_sigkill(start_node, ros_node
     holds a gap-free prefix 0..K' of the run, K' ≥ the newest sample the test had seen when it sent the signal,
     with values bit-equal to the offline simulation.
     """
-    from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import JointState
 
     from ballscrew_ros.bag import load
-    from ballscrew_ros.bag.recover import read_complete
 
     # long enough that the run is still going when the last signal is sent, even with lockstep at > 3,000 steps/s,
     # and short enough to end within the stopped recorders' 30 s drain
@@ -461,12 +459,8 @@ def test_recorder_stopped_mid_run_by_sigint_sigterm_sigkill(start_node, ros_node
     def flushed_k() -> int:
         """Newest joint_states sample in the complete (flushed) chunks of the SIGKILL recorder's file."""
         mcap = bags["SIGKILL"] / "SIGKILL.mcap"
-        if not mcap.exists():
-            return -1
-        _, channels, messages, _, _ = read_complete(mcap)
-        ids = {i for i, c in channels.items() if c.topic == "/joint_states"}
-        last = [m for m in messages if m.channel_id in ids][-1:]
-        return _stamp_k(deserialize_message(last[0].data, JointState)) if last else -1
+        k = _bag_stamps(mcap)["/joint_states"] if mcap.exists() else []
+        return int(k[-1]) if len(k) else -1
 
     k_mark = _last_k(states)
     assert wait_until(lambda: flushed_k() >= k_mark, 20, interval=0.1), "the recorder never flushed sample K"

@@ -91,7 +91,6 @@ def run_node(
     ``args`` are the command-line arguments after the program name (as ``python -m ballscrew_ros <cmd>`` passes
     them); with None, ``sys.argv`` is used as ``ros2 run`` passes it.
     """
-
     argv = list(sys.argv if args is None else ["ballscrew_ros", *args])
     try:
         files = {path: read_params_file(path) for path in params_files(argv)}
@@ -109,9 +108,7 @@ def run_node(
     def on_signal(signum: int, _frame: object) -> None:
         stop.set(signum)
         if os.getppid() != parent:  # the supervisor died (SIGTERM of PR_SET_PDEATHSIG): never outlive it long
-            orphan = threading.Timer(ORPHAN_TIMEOUT, _teardown_hung, (128 + signum, "the supervisor is gone"))
-            orphan.daemon = True
-            orphan.start()
+            _exit_after(ORPHAN_TIMEOUT, 128 + signum, "the supervisor is gone")
 
     previous = {s: signal.signal(s, on_signal) for s in signals}
     node, code = None, 1
@@ -132,9 +129,9 @@ def run_node(
             close = getattr(node, "close", None)
             if close is not None:
                 close()  # the node's own work ends here (final statuses, summary, a bag closed)
-            watchdog = threading.Timer(TEARDOWN_TIMEOUT, _teardown_hung, (code,))
-            watchdog.daemon = True
-            watchdog.start()
+            watchdog = _exit_after(
+                TEARDOWN_TIMEOUT, code, f"the middleware's teardown took over {TEARDOWN_TIMEOUT:g} s"
+            )
             node.destroy_node()
         for s, handler in previous.items():
             signal.signal(s, handler)
@@ -152,10 +149,18 @@ TEARDOWN_TIMEOUT = 5.0
 seen to hang there now and then, which made a supervisor kill a node whose work was done."""
 
 
-def _teardown_hung(code: int, why: str = f"the middleware's teardown took over {TEARDOWN_TIMEOUT:g} s") -> None:
-    print(f"warning: {why}; exiting", file=sys.stderr)
-    sys.stderr.flush()
-    os._exit(code)
+def _exit_after(seconds: float, code: int, why: str) -> threading.Timer:
+    """A started daemon timer that ends the process with ``code`` and one warning line (``why``) after ``seconds``
+    unless cancelled."""
+
+    def exit_now() -> None:
+        print(f"warning: {why}; exiting", file=sys.stderr, flush=True)
+        os._exit(code)
+
+    timer = threading.Timer(seconds, exit_now)
+    timer.daemon = True
+    timer.start()
+    return timer
 
 
 def node_names() -> tuple[str, ...]:
