@@ -117,19 +117,27 @@ def tracking(client: Client, topic: str) -> dict[int, dict[str, float]]:
 
 def assert_equals_the_bag(client: Client, run: Any, ns: str, at_least: int) -> None:
     """Every state and tracking message received equals the bag's sample of the same stamp (a lockstep run does
-    not wait for its recorder: a sample the recorder lost on a busy host is in its drop report, not compared)."""
+    not wait for its recorder: a state or reference the recorder lost on a busy host is in its drop report, not
+    compared)."""
     row = {int(s): i for i, s in enumerate(run.stamps_ns)}
     got, track = states(client, f"{ns}/joint_states"), tracking(client, f"{ns}/live/tracking")
-    lost = run.recorder_stats["topics"][f"{ns}/joint_states"]["missing"] if run.recorder_stats else 0
-    assert len([s for s in got if s not in row]) <= lost, (len(got), lost)
+
+    def lost(topic: str) -> int:
+        return (run.recorder_stats["topics"][f"{ns}/{topic}"]["missing"] or 0) if run.recorder_stats else 0
+
+    assert len([s for s in got if s not in row]) <= lost("joint_states"), (len(got), lost("joint_states"))
     got, track = {s: v for s, v in got.items() if s in row}, {s: m for s, m in track.items() if s in row}
     assert len(got) >= at_least and len(track) >= at_least, (len(got), len(track))
     assert all(got[s] == run.theta[row[s]] for s in got)
+    no_ref = [s for s in track if not np.isfinite(run.theta_r[row[s]])]  # the recorder lost that reference
+    assert len(no_ref) <= lost("reference"), (no_ref, lost("reference"))
     for s, m in track.items():
         i = row[s]
         assert m["t"] == s * 1e-9
-        assert m["error_um"] == run.error_m[i] * 1e6  # e = θ − θ_r, l_p of Table 1 (the run's)
-        assert m["x_mm"] == run.x[i] * 1e3 and m["x_ref_mm"] == run.x_r[i] * 1e3
+        assert m["x_mm"] == run.x[i] * 1e3
+        if s not in no_ref:
+            assert m["error_um"] == run.error_m[i] * 1e6  # e = θ − θ_r, l_p of Table 1 (the run's)
+            assert m["x_ref_mm"] == run.x_r[i] * 1e3
 
 
 @pytest.mark.ros
