@@ -119,7 +119,10 @@ def _bringup_with(start_node, ros_node, msg_type, topic: str, message, who: str)
     assert "tracking error" not in proc.log(), "the run ended before the message was sent"
     assert proc.wait(120) == 0, proc.log()
     log = proc.log()
-    assert "(30001 samples)" in log, log
+    assert re.search(r"plant +30000 samples", log) and "missed 0  late 0" in log, log  # the whole run, each k
+    # the monitor's own count: a sample it did not pair (it fell behind on a busy host) is said, not hidden
+    seen = re.search(r"\((\d+) samples(?:, (\d+) not seen)?\)", log)
+    assert seen and int(seen[1]) + int(seen[2] or 0) == 30001, log
     return log, sent
 
 

@@ -123,7 +123,7 @@ def run(args: argparse.Namespace) -> int:
             exits = {n: codes[n] for n in sup.procs}
             died += [f"{n} (killed)" for n in sup.killed]
             died += [n for n, code in exits.items() if code != 0 and n not in died]
-        print(summary(args, monitor.settle(), exits, wall))  # with the final statuses of the stopped nodes
+        print(summary(args, monitor.settle(samples=True), exits, wall))  # the stopped nodes' final statuses
         if died:
             print(f"  FAILED: {', '.join(dict.fromkeys(died))}", file=sys.stderr)
             return 1

@@ -11,6 +11,7 @@ from typing import Any
 from ballscrew_ros.graph.spec import MONITOR
 from ballscrew_ros.physics.params import MECHANICS
 from ballscrew_ros.wire import validate
+from ballscrew_ros.wire.tracking import TrackingPairs
 from ballscrew_ros.wire.validate import KINDS
 
 
@@ -35,8 +36,7 @@ class Monitor:
         rclpy.init(context=self.context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
         self.node = rclpy.create_node(MONITOR, context=self.context, namespace=namespace)
         self.hardware_id = self.node.get_namespace()  # the monitored axis: '/', '/x'
-        self.refs: dict[int, float] = {}  # setpoints waiting for their state, by sample k
-        self.states: dict[int, float] = {}  # states waiting for their setpoint
+        self.pairs = TrackingPairs()  # state k and setpoint k, whichever comes first
         self.errors: list[tuple[int, float]] = []  # (k, θ − θ_r) per sample (rad)
         self.samples = 0
         self.rejected = dict.fromkeys(KINDS, 0)  # messages of joint_states / reference that failed validation
@@ -44,7 +44,7 @@ class Monitor:
         self.controller_stats: dict[str, str] = {}
         self.plant_stats: dict[str, str] = {}
         self.plant_history: list[dict[str, str]] = []  # every plant diagnostics (about one a second)
-        self.last_diag = 0.0  # time.monotonic() of the newest /diagnostics message
+        self.last_diag = self.last_sample = 0.0  # time.monotonic() of the newest /diagnostics, state or setpoint
         self.lock = threading.Lock()
         q = stream_qos(qos, depth=1000)
         if track:
@@ -80,28 +80,22 @@ class Monitor:
         self._match(k, theta=theta)
 
     def _match(self, k: int, theta: float | None = None, theta_r: float | None = None) -> None:
-        """Pair state and setpoint of one sample, whichever arrives first; unmatched halves expire after 1 s."""
-        if theta is not None:
-            theta_r = self.refs.pop(k, None)
-            if theta_r is None:
-                self.states[k] = theta
-        else:
-            theta = self.states.pop(k, None)
-            if theta is None:
-                self.refs[k] = theta_r
-        if theta is not None and theta_r is not None:
+        self.last_sample = time.monotonic()
+        pair = self.pairs.state(k, theta) if theta is not None else self.pairs.reference(k, theta_r)
+        if pair is not None:
             with self.lock:
-                self.errors.append((k, theta - theta_r))
-        for pending in (self.refs, self.states):
-            if len(pending) > 2000:
-                for old in [s for s in pending if s < k - 1000]:
-                    del pending[old]
+                self.errors.append((k, pair[0] - pair[1]))
 
-    def settle(self, quiet: float = 0.25, timeout: float = 3.0) -> Monitor:
-        """Wait (at most ``timeout`` s) until no ``/diagnostics`` message has come for ``quiet`` s: the final
-        statuses of nodes that have just stopped are taken in before the summary reads them."""
+    def settle(self, samples: bool = False, quiet: float = 0.25, timeout: float = 3.0) -> Monitor:
+        """Wait (at most ``timeout`` s) until no ``/diagnostics`` message (and with ``samples`` no state or
+        setpoint either) has come for ``quiet`` s: the final statuses of nodes that have just stopped, and the
+        backlog of a monitor that fell behind, are taken in before the summary reads them."""
         deadline = time.monotonic() + timeout
-        while time.monotonic() - self.last_diag < quiet and time.monotonic() < deadline:
+
+        def last() -> float:
+            return max(self.last_diag, self.last_sample) if samples else self.last_diag
+
+        while time.monotonic() - last() < quiet and time.monotonic() < deadline:
             time.sleep(0.02)
         return self
 
@@ -129,7 +123,8 @@ def summary(args: argparse.Namespace, monitor: Monitor, exits: dict[str, int | N
     """The one-screen report of a run."""
     l_p = MECHANICS.l_p
     with monitor.lock:
-        errors = [e for _, e in sorted(monitor.errors)]
+        matched = sorted(monitor.errors)
+    errors = [e for _, e in matched]
     stats = monitor.plant_stats
 
     def stat(key: str, fmt: str = "{:.0f}") -> str:
@@ -150,9 +145,9 @@ def summary(args: argparse.Namespace, monitor: Monitor, exits: dict[str, int | N
     if errors:
         final = errors[-1] * l_p * 1e6
         worst = max(abs(e) for e in errors) * l_p * 1e6
-        lines.append(
-            f"  tracking error   final {final:+.3f} µm   max |e| {worst:.3f} µm   ({len(errors)} samples)"
-        )
+        unseen = max(0, matched[-1][0] - matched[0][0] + 1 - len(matched))  # samples k the monitor did not pair
+        seen = f"{len(errors)} samples" + (f", {unseen} not seen" if unseen else "")
+        lines.append(f"  tracking error   final {final:+.3f} µm   max |e| {worst:.3f} µm   ({seen})")
     else:
         lines.append("  tracking error   n/a (no matched samples seen)")
     lines += [

@@ -32,6 +32,7 @@ from ballscrew_ros.wire.topics import (
     TopicSpec,
     resolve,
 )
+from ballscrew_ros.wire.tracking import TrackingPairs
 
 FORWARDED: tuple[TopicSpec, ...] = (JOINT_STATES, REFERENCE, TORQUE_COMMAND, CONTROLLER_STATE, RUN_DESCRIPTION)
 """The contract topics of each axis served as they are (``/diagnostics`` once, for every axis)."""
@@ -39,7 +40,7 @@ TRACKING, LATENCY, XY = "live/tracking", "live/latency", "/live/xy"
 TRACKING_FIELDS = ("t", "error_um", "x_mm", "x_ref_mm")
 LATENCY_FIELDS = ("latency_us_p50", "latency_us_p99", "latency_us_max")
 XY_FIELDS = ("t", "x_mm", "y_mm", "x_ref_mm", "y_ref_mm")
-_PENDING = 1000  # states (or XY halves) kept waiting for their partner, at most
+_PENDING = 1000  # XY halves kept waiting for their partner, at most
 
 
 def json_schema(title: str, fields: Sequence[str]) -> dict:
@@ -117,8 +118,7 @@ class Tracker:
         if period_ns <= 0 or decimation < 1:
             raise ValueError(f"period_ns must be > 0 and decimation >= 1, got {period_ns}, {decimation}")
         self.period_ns, self.decimation = period_ns, decimation
-        self._refs: dict[int, float] = {}  # k → θ_r not yet paired
-        self._states: dict[int, float] = {}  # k → θ whose θ_r has not come yet
+        self._pairs = TrackingPairs()
         self.latest_ns = 0  # newest state stamp seen
 
     def _k(self, stamp_ns: int) -> int:
@@ -132,12 +132,9 @@ class Tracker:
             k = self._k(stamp + dt)
             if k % self.decimation or not positions:
                 continue
-            theta = self._states.pop(k, None)
-            if theta is None:
-                self._refs[k] = positions[0]
-            else:
-                out.append(Sample(k * self.period_ns, theta, positions[0]))
-        _bound(self._refs)
+            pair = self._pairs.reference(k, positions[0])
+            if pair is not None:
+                out.append(Sample(k * self.period_ns, *pair))
         return out
 
     def on_state(self, data: bytes | memoryview) -> Sample | None:
@@ -147,18 +144,8 @@ class Tracker:
         k = self._k(stamp)
         if k % self.decimation or not position:
             return None
-        theta_r = self._refs.pop(k, None)
-        if theta_r is None:
-            self._states[k] = position[0]
-            _bound(self._states)
-            return None
-        return Sample(stamp, position[0], theta_r)
-
-
-def _bound(pending: dict[int, float]) -> None:
-    """Forget the oldest-inserted entries beyond :data:`_PENDING` (samples whose partner never came)."""
-    while len(pending) > _PENDING:
-        del pending[next(iter(pending))]
+        pair = self._pairs.state(k, position[0])
+        return None if pair is None else Sample(stamp, *pair)
 
 
 class XYPairer:
