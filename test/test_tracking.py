@@ -15,8 +15,7 @@ def test_either_half_first_pairs_once() -> None:
 
 
 def test_a_stream_far_behind_the_other_loses_no_pair() -> None:
-    """A starved reader takes 5000 states before the 5000 setpoints of the same samples: all 5000 pair (a 1000-deep
-    window, as the monitor once had, lost 4000 of them)."""
+    """A starved reader takes 5000 states before the 5000 setpoints of the same samples: all 5000 pair."""
     pairs = TrackingPairs()
     assert all(pairs.state(k, float(k)) is None for k in range(5000))
     got = [pairs.reference(k, 0.5 * k) for k in range(5000)]
