@@ -30,9 +30,14 @@ from ballscrew_ros.graph.domain import claim_domain
 from ballscrew_ros.graph.process import spawn
 from ballscrew_ros.graph.spec import GraphSpec
 from ballscrew_ros.loop import realtime
+from ballscrew_ros.wire.dds import use_profile
 
 ROOT = Path(__file__).resolve().parents[1]
 PYTHON = sys.executable
+
+# the package's Fast DDS profile with its fast heartbeat, for this process (its rclpy nodes are made before the
+# graphs they watch, and a late joiner matches them only at their next announcement) and every child
+use_profile(os.environ, heartbeat=True)
 
 
 @pytest.fixture

@@ -22,6 +22,7 @@ from typing import Any
 
 from ballscrew_ros.graph.spec import GraphSpec, NodeSpec
 from ballscrew_ros.loop import realtime
+from ballscrew_ros.wire.dds import use_profile
 
 PARAM_HELP = "a ROS parameter of one node, e.g. controller:sampling_aware=true (repeatable)"
 IDLE_POLL_HELP = ("keep every CPU from halting (a SCHED_IDLE busy loop per CPU, as idle=poll): on a VM it takes "
@@ -102,6 +103,9 @@ def run(args: argparse.Namespace) -> int:
         stop.set()
 
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    # the DDS profile of this process (its monitor) and of the nodes: a lockstep run's writers heartbeat fast, so
+    # its last samples are acknowledged at once; a realtime run keeps the default (wire.dds.HEARTBEAT_PERIOD)
+    use_profile(os.environ, heartbeat=args.mode == "lockstep")
     monitor = Monitor(args.qos)
     # the monitor reads joint_states and reference at 1 kHz: on the nodes' policy, or it lags behind them
     applied = realtime.apply(replace(args.policy, lock_memory=False))

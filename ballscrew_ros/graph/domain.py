@@ -3,7 +3,7 @@
 Every graph (or, with one group per bag, every part of it) gets a ROS_DOMAIN_ID of its own — an flock per id under
 :data:`LOCK_DIR`, shared by the tests and concurrent runs on one machine, so no process discovers another run's
 participants — with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and (unless the caller set a Fast DDS profile file)
-a profile with a :data:`HEARTBEAT_PERIOD` of 0.1 s for every writer.
+the package's Fast DDS profile with its fast writer heartbeat (:mod:`ballscrew_ros.wire.dds`).
 """
 
 from __future__ import annotations
@@ -17,25 +17,10 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import IO
 
+from ballscrew_ros.wire.dds import use_profile
+
 ROOT = Path(__file__).resolve().parents[2]
 LOCK_DIR = Path(tempfile.gettempdir()) / "ballscrew_ros_domains"
-
-HEARTBEAT_PERIOD = 0.1
-"""Fast DDS writer heartbeat period (s) of a recorded graph's processes (the library's default is 3 s). A
-reliable reader acknowledges only in answer to a heartbeat, so the plant's wait for the acknowledgement of its
-last state took up to one period (its 2 s timeout ran out at every graph's end), and a lost sample is resent only
-after one."""
-
-_FASTDDS_PROFILE = f"""<?xml version="1.0" encoding="UTF-8" ?>
-<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
-  <data_writer profile_name="ballscrew_ros_graph_writer" is_default_profile="true">
-    <times>
-      <heartbeatPeriod><sec>0</sec><nanosec>{round(HEARTBEAT_PERIOD * 1e9)}</nanosec></heartbeatPeriod>
-    </times>
-  </data_writer>
-</profiles>
-"""
-_PROFILE_VARIABLES = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
 
 
 def claim_domain() -> tuple[int, IO[str]]:
@@ -62,19 +47,17 @@ def claim_domain() -> tuple[int, IO[str]]:
     raise RuntimeError("no free ROS_DOMAIN_ID in 1..200")
 
 
-def graph_environment(logs: Path) -> dict[str, str]:
+def graph_environment() -> dict[str, str]:
     """The environment of a recorded graph's processes: this one's, discovery on this host only, the package
-    importable from :data:`ROOT`, and the heartbeat profile (written into ``logs``) unless one is set."""
+    importable from :data:`ROOT`, and the package's Fast DDS profile with the fast writer heartbeat unless one is
+    set."""
     env = {
         **os.environ,
         "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
         "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
     }
     env.pop("ROS_LOCALHOST_ONLY", None)
-    if not any(env.get(v) for v in _PROFILE_VARIABLES):
-        profile = logs / "fastdds_profile.xml"
-        profile.write_text(_FASTDDS_PROFILE, encoding="utf8")
-        env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(profile)
+    use_profile(env, heartbeat=True)
     return env
 
 

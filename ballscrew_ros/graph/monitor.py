@@ -4,6 +4,7 @@ and the plant's diagnostics, and the one-screen summary of a run."""
 from __future__ import annotations
 
 import argparse
+import os
 import threading
 import time
 from typing import Any
@@ -30,8 +31,10 @@ class Monitor:
 
         from ballscrew_ros.nodes.common import DIAGNOSTICS_TOPIC, stream_qos
         from ballscrew_ros.nodes.spin import make_executor
+        from ballscrew_ros.wire.dds import use_profile
 
         self.T_ns = period_ns
+        use_profile(os.environ)  # unless the caller chose one: the nodes started after it match it at once
         self.context = rclpy.Context()
         rclpy.init(context=self.context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
         self.node = rclpy.create_node(MONITOR, context=self.context, namespace=namespace)

@@ -16,7 +16,7 @@ PLANT_MARGIN = 0.5
 """Default simulated seconds each plant runs beyond its axis's ``duration`` (readers cut the bags at
 ``duration``), for plants whose recorder may lag. The plant's close() waits until its last state and /clock are
 acknowledged by every reliable reader (every writer heartbeats at
-:data:`~ballscrew_ros.graph.domain.HEARTBEAT_PERIOD`, so that wait ends in milliseconds) and :func:`run_graph`
+:data:`~ballscrew_ros.wire.dds.HEARTBEAT_PERIOD`, so that wait ends in milliseconds) and :func:`run_graph`
 stops the recorders first, while every other writer is still alive to resend: the report runs with
 ``margin=0``."""
 
@@ -61,7 +61,7 @@ def run_graph(
     if timeout is None:
         timeout = 120.0 + (max(a.duration for a in axes) + margin) * (5.0 if realtime else 40.0)
     nodes = spec.processes()
-    with domains((n.group for n in nodes), graph_environment(logs)) as envs, Supervisor(logs, fork, ROOT) as sup:
+    with domains((n.group for n in nodes), graph_environment()) as envs, Supervisor(logs, fork, ROOT) as sup:
         for n in nodes:
             nice = LOCKSTEP_NICE if fork and not realtime and n.executable != "recorder" else 0
             sup.start(n, envs[n.group], nice)

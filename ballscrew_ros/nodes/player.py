@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import signal
 import subprocess
 import sys
@@ -81,7 +82,10 @@ def play(args: argparse.Namespace) -> int:
     from rosbags.highlevel import AnyReader, AnyReaderError
     from rosbags.rosbag2 import ReaderError
 
+    from ballscrew_ros.wire.dds import use_profile
+
     folder = bag_dir(args.bag)
+    use_profile(os.environ)  # before the process's first participant
     rclpy.init()
     node = Node("bag_player")
     live = None

@@ -20,6 +20,7 @@ from rclpy.clock import ClockType
 from rclpy.node import Node
 
 from ballscrew_ros.nodes.parameters import check_node_keys, check_overrides, params_files, read_params_file
+from ballscrew_ros.wire.dds import use_profile
 
 
 def make_executor(context: rclpy.context.Context | None = None) -> rclpy.executors.Executor:
@@ -94,6 +95,7 @@ def run_node(
     argv = list(sys.argv if args is None else ["ballscrew_ros", *args])
     try:
         files = {path: read_params_file(path) for path in params_files(argv)}
+        use_profile(os.environ)  # before the process's first participant (a late joiner is matched at once)
         rclpy.init(args=argv, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
