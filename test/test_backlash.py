@@ -21,6 +21,8 @@ from ballscrew_ros.physics.backlash import TwoMassPlant, make_plant, pack_coupli
 from ballscrew_ros.physics.ground_truth import replay_two_mass
 from ballscrew_ros.physics.params import MECHANICS, TRUE, BacklashParams
 
+pytestmark = pytest.mark.numeric
+
 DATA = Path(__file__).parent / "data"
 GOLDEN = DATA / "plant_default_golden.npz"
 NM = 1e-9

@@ -25,6 +25,8 @@ from ballscrew_ros.physics.params import BacklashParams
 from ballscrew_ros.wire import validate
 from ballscrew_ros.wire.cdr import JointStateWriter
 
+pytestmark = pytest.mark.numeric
+
 DURATION = 0.3  # s: reversals at 0.05, 0.15 and 0.25 s
 SINE = Sine(amplitude_mm=0.1, frequency_hz=5.0)
 COUPLING = BacklashParams(backlash=5e-6, asymmetry=0.2)

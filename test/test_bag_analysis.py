@@ -19,6 +19,8 @@ from ballscrew_ros.bag.export import write_run
 from ballscrew_ros.bag.writer import BagWriter
 from ballscrew_ros.physics.params import MECHANICS
 
+pytestmark = pytest.mark.numeric
+
 ROOT = Path(__file__).resolve().parents[1]
 A_UM = 7.0  # error amplitude (µm of travel)
 N = 2000  # 2 s at 1 kHz: two whole periods of a 1 Hz sine

@@ -20,6 +20,8 @@ from ballscrew_ros.bag import BagError, load, recover
 from ballscrew_ros.bag.export import write_run
 from ballscrew_ros.bag.writer import RECORDER_STATS_KEY, BagWriter, StampCounter, cdr_stamp_ns, typestore
 
+pytestmark = pytest.mark.numeric
+
 ROOT = Path(__file__).resolve().parents[1]
 N = 1200
 T_NS = 1_000_000

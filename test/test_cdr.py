@@ -10,6 +10,8 @@ import pytest
 
 from ballscrew_ros.wire import cdr
 
+pytestmark = pytest.mark.numeric
+
 serialization = pytest.importorskip("rclpy.serialization")
 
 

@@ -19,6 +19,8 @@ from ballscrew_ros.studies.circle import (
     simulate_circle,
 )
 
+pytestmark = pytest.mark.numeric
+
 
 @pytest.mark.parametrize("direction", ["cw", "ccw"])
 def test_circle_references_trace_the_circle_in_the_commanded_direction(direction):

@@ -8,6 +8,8 @@ from ballscrew_ros.analysis import circle_claims as cc
 from ballscrew_ros.analysis.iso230_4 import radius_shrink
 from ballscrew_ros.studies.circle import bidirectional, simulate_circle
 
+pytestmark = pytest.mark.numeric
+
 
 def test_grade_and_feed_label() -> None:
     assert [cc.grade(f) for f in ([True, True], [True, False], [False], [])] == [

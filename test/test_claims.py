@@ -5,6 +5,8 @@ import pytest
 from ballscrew_ros.analysis.claims import evaluate
 from ballscrew_ros.studies.scenarios import run_scenarios
 
+pytestmark = pytest.mark.numeric
+
 
 @pytest.fixture(scope="module")
 def table_1khz():

@@ -10,6 +10,8 @@ import pytest
 
 from ballscrew_ros.cli import compare, simulate
 
+pytestmark = pytest.mark.numeric
+
 ROOT = Path(__file__).resolve().parents[1]
 
 

@@ -13,6 +13,8 @@ from ballscrew_ros.loop.trajectory import ReferenceSample, Sine
 from ballscrew_ros.physics import NOMINAL
 from ballscrew_ros.physics.lugre import friction, z_dot
 
+pytestmark = pytest.mark.numeric
+
 DT = 1e-3
 
 

@@ -9,6 +9,8 @@ from ballscrew_ros.control.friction import bound_torque
 from ballscrew_ros.loop.trajectory import ReferenceSample
 from ballscrew_ros.physics import BOUND
 
+pytestmark = pytest.mark.numeric
+
 REF = ReferenceSample(0.3, 2.0, -1.5)
 
 

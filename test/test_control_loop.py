@@ -12,6 +12,8 @@ from ballscrew_ros.loop.control_loop import COUNTS, ControlLoop, config_from_par
 from ballscrew_ros.loop.pairing import Pair
 from ballscrew_ros.loop.trajectory import ReferenceSample
 
+pytestmark = pytest.mark.numeric
+
 VALUES = {"controller": "smc", "rate_hz": 1000.0, "z_hat0": 0.0, "max_gap": 0.1}
 REF = ReferenceSample(1e-3, 0.0, 0.0)
 

@@ -19,6 +19,8 @@ from ballscrew_ros.analysis.dbb_format import format_report
 from ballscrew_ros.physics.params import BacklashParams
 from ballscrew_ros.studies.circle import analyse_circle, bidirectional, simulate_circle
 
+pytestmark = pytest.mark.numeric
+
 UM = 1e-6
 GUIDES = 5000.0
 

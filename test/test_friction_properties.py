@@ -12,6 +12,8 @@ from ballscrew_ros.physics import integrator, lugre
 from ballscrew_ros.physics.axis import BallScrewPlant
 from ballscrew_ros.physics.params import TRUE
 
+pytestmark = pytest.mark.numeric
+
 P = TRUE
 Z_PRESLIDE = P.Fs / P.sigma0  # presliding range at rest (rad)
 

@@ -8,7 +8,7 @@ from skfuzzy import control as ctrl
 from ballscrew_ros.control.config import DEFAULT_INPUT_MF, DEFAULT_OUTPUT_MF
 from ballscrew_ros.control.fuzzy import INPUT_LABELS, OUTPUT_LABELS, RULES, FuzzyInference
 
-pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
+pytestmark = [pytest.mark.filterwarnings("ignore::DeprecationWarning"), pytest.mark.numeric]
 
 SKEWED_INPUT = ((-1.0, -1.0, 0.3), (-0.6, 0.1, 0.7), (-0.2, 1.0, 1.0))
 SKEWED_OUTPUT = ((-1.0, -0.9, -0.3), (-0.8, -0.4, 0.1), (-0.3, 0.05, 0.2), (-0.1, 0.6, 0.9), (0.4, 1.0, 1.0))

@@ -6,9 +6,12 @@ import collections
 import math
 
 import numpy as np
+import pytest
 
 from ballscrew_ros.loop.hold import CommandHold, TimingLog, hold_steps, replay, sanitize
 from ballscrew_ros.physics.axis import BallScrewPlant
+
+pytestmark = pytest.mark.numeric
 
 MS = 1_000_000
 

@@ -20,6 +20,8 @@ from ballscrew_ros.loop.impairment import (
 )
 from ballscrew_ros.loop.trajectory import SCENARIOS, Step
 
+pytestmark = pytest.mark.numeric
+
 T_NS = 1_000_000
 
 

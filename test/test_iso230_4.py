@@ -11,6 +11,8 @@ from ballscrew_ros.analysis.dbb_format import format_report, format_shrink
 from ballscrew_ros.analysis.dbb_run import analyse_run, find_reversal_spikes, resample_deviation
 from ballscrew_ros.analysis.dbb_types import GRID_POINTS
 
+pytestmark = pytest.mark.numeric
+
 R = 0.010  # 10 mm
 F = 0.5  # Hz
 W = 2.0 * math.pi * F

@@ -7,6 +7,8 @@ import pytest
 
 from ballscrew_ros.analysis import metrics
 
+pytestmark = pytest.mark.numeric
+
 
 def test_basic_figures():
     t = np.linspace(0.0, 1.0, 1001)

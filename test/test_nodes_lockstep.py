@@ -22,7 +22,7 @@ from ballscrew_ros.loop.trajectory import Reference, Sine, Step
 from ballscrew_ros.physics import lugre
 from ballscrew_ros.physics.params import NOMINAL, TRUE
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.numeric]
 
 DURATION = 0.4  # s of simulated time per axis (400 samples)
 STEP = Step(amplitude_mm=1.0)

@@ -6,6 +6,8 @@ import pytest
 
 from ballscrew_ros.physics import BOUND, MECHANICS, NOMINAL, TRUE, FrictionParams, get_preset
 
+pytestmark = pytest.mark.numeric
+
 
 def test_effective_inertia_table_1():
     assert MECHANICS.J == pytest.approx(2.12e-4 + 62.4 * 1.5923e-3**2)

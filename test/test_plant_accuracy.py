@@ -18,6 +18,8 @@ from ballscrew_ros.physics.axis import BallScrewPlant, PlantState
 from ballscrew_ros.physics.ground_truth import replay
 from ballscrew_ros.physics.params import MECHANICS, TRUE
 
+pytestmark = pytest.mark.numeric
+
 DATA = Path(__file__).parent / "data"
 FIXTURES = sorted(DATA.glob("replay_*.npz"))
 NM = 1e-9

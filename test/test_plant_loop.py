@@ -13,6 +13,8 @@ from ballscrew_ros.physics.axis import BallScrewPlant
 from ballscrew_ros.physics.params import MECHANICS, get_preset
 from ballscrew_ros.wire.cdr import encode_joint_state, read_joint_state
 
+pytestmark = pytest.mark.numeric
+
 MS = 1_000_000
 VALUES = {"mode": "lockstep", "rate_hz": 1000.0, "preset": "true", "theta0": 0.0, "omega0": 0.0, "z0": 0.0,
           "command_timeout": 0.005, "max_torque": 20.0, "encoder_resolution": 0.0, "duration": 0.0,

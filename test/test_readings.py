@@ -12,6 +12,8 @@ from ballscrew_ros.loop.sim import run
 from ballscrew_ros.loop.trajectory import SCENARIOS
 from ballscrew_ros.physics import BOUND
 
+pytestmark = pytest.mark.numeric
+
 
 def figures(name: str, scenario: str, duration: float, offset: float, **overrides) -> dict:
     cfg = ControllerConfig.for_controller(name, **overrides)

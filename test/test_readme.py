@@ -4,6 +4,10 @@ silently)."""
 import re
 from pathlib import Path
 
+import pytest
+
+pytestmark = pytest.mark.numeric
+
 README = Path(__file__).resolve().parents[1] / "README.md"
 
 

@@ -8,6 +8,8 @@ import pytest
 from ballscrew_ros.loop.trajectory import REFERENCES, SCENARIOS, Sine, Step, make_reference
 from ballscrew_ros.physics import MECHANICS
 
+pytestmark = pytest.mark.numeric
+
 
 def test_step_is_one_mm_of_travel_in_screw_angle():
     ref = Step(amplitude_mm=1.0, start_time=0.5)

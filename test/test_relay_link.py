@@ -5,10 +5,13 @@ from __future__ import annotations
 
 import time
 
+import pytest
 from conftest import wait_until
 
 from ballscrew_ros.loop.impairment import Impairment, Link
 from ballscrew_ros.loop.relay_link import DelayLineRelay, LockstepRelay, impairment_from_params
+
+pytestmark = pytest.mark.numeric
 
 MS = 1_000_000
 PARAMS = {"delay_ms": 2.0, "jitter_ms": 0.5, "loss": 0.1, "seed": 3, "command_timeout": 0.0, "paths": "both"}

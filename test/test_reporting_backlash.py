@@ -15,6 +15,8 @@ from ballscrew_ros.reporting import content
 from ballscrew_ros.reporting.document import Paragraph, Table
 from ballscrew_ros.studies import backlash as bl
 
+pytestmark = pytest.mark.numeric
+
 CIRCLE = {"semi-closed": {"G(b)": 13.4, "x backlash": 4.84, "x lateral play": 0.26, "y backlash": 0.24,
                           "y lateral play": -0.08},
           "full-closed": {"G(b)": 42.3, "x backlash": -0.27, "x lateral play": 0.35, "y backlash": 0.1,

@@ -15,6 +15,8 @@ from ballscrew_ros.reporting import content
 from ballscrew_ros.reporting.document import Heading, Image, Table
 from ballscrew_ros.reporting.renderers import to_markdown
 
+pytestmark = pytest.mark.numeric
+
 
 @pytest.fixture(scope="module")
 def report() -> rp.Report:

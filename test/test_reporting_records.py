@@ -14,6 +14,8 @@ from ballscrew_ros.loop import sim
 from ballscrew_ros.loop.trajectory import SCENARIOS
 from ballscrew_ros.reporting import records
 
+pytestmark = pytest.mark.numeric
+
 SAMPLE = Path(__file__).resolve().parents[1] / "bags" / "samples" / "step_1mm_csmc"
 
 

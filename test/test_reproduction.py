@@ -15,6 +15,8 @@ from ballscrew_ros.loop.trajectory import SCENARIOS
 from ballscrew_ros.reproduction import checks, driver
 from ballscrew_ros.reproduction.jobs import CIRCLE_FREQUENCIES_HZ, CONTROLLERS, Settings, jobs_for
 
+pytestmark = pytest.mark.numeric
+
 
 def test_figures_are_ready_once_every_controllers_run_is_in() -> None:
     """The report renders a Figs 11–14 plot while other runs go on, once all three controllers' runs are in."""

@@ -10,6 +10,8 @@ from ballscrew_ros.loop.trajectory import SCENARIOS
 from ballscrew_ros.physics.axis import BallScrewPlant
 from ballscrew_ros.physics.encoder import resolution
 
+pytestmark = pytest.mark.numeric
+
 
 def test_result_is_the_same_as_stepping_by_hand():
     ref = SCENARIOS["sine_5mm"]

@@ -1,9 +1,11 @@
 """``run_node`` (:mod:`ballscrew_ros.nodes.spin`): a node whose middleware teardown hangs after its own close
 still ends, with its exit code and one warning line, instead of waiting for its supervisor's SIGKILL; a node
-whose supervisor was killed ends even if its stop hangs."""
+whose supervisor was killed ends even if its stop hangs. Both timeouts are shortened through their environment
+settings (the production defaults are 5 s and 10 s); a bad setting is refused at start."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import textwrap
@@ -11,6 +13,11 @@ import time
 from pathlib import Path
 
 import pytest
+
+from ballscrew_ros.nodes.spin import ORPHAN_TIMEOUT, TEARDOWN_TIMEOUT
+
+SHORT = {TEARDOWN_TIMEOUT[0]: "1.0", ORPHAN_TIMEOUT[0]: "1.5"}
+"""The two timeouts of the tests (s)."""
 
 HANGS = textwrap.dedent(
     """
@@ -38,15 +45,26 @@ HANGS = textwrap.dedent(
 
 @pytest.mark.ros
 def test_a_teardown_that_hangs_ends_the_process_with_its_code(ros_domain: int) -> None:
-    from ballscrew_ros.nodes.spin import TEARDOWN_TIMEOUT
-
+    env = {**os.environ, **SHORT}
     t0 = time.monotonic()
-    done = subprocess.run([sys.executable, "-c", HANGS], capture_output=True, text=True, timeout=60, check=False)
+    done = subprocess.run([sys.executable, "-c", HANGS], capture_output=True, text=True, timeout=60, check=False,
+                          env=env)  # fmt: skip
     took = time.monotonic() - t0
     assert done.returncode == 3, done.stderr
     assert done.stdout.strip() == "closed"
-    assert "teardown took over" in done.stderr
-    assert TEARDOWN_TIMEOUT <= took < 30.0  # not the 60 s hang
+    assert "teardown took over 1 s" in done.stderr
+    assert 1.0 <= took < 30.0  # not the 60 s hang
+
+
+@pytest.mark.parametrize("value", ["0", "-1", "nan", "soon"])
+def test_a_bad_timeout_setting_is_refused_at_start(value: str, ros_domain: int) -> None:
+    env = {**os.environ, TEARDOWN_TIMEOUT[0]: value}
+    done = subprocess.run([sys.executable, "-c", HANGS], capture_output=True, text=True, timeout=60, check=False,
+                          env=env)  # fmt: skip
+    assert done.returncode == 2 and done.stdout == "", (done.stdout, done.stderr)
+    assert (
+        done.stderr.strip() == f"error: BALLSCREW_TEARDOWN_TIMEOUT must be a number of seconds > 0, got {value!r}"
+    )
 
 
 STOP_HANGS = textwrap.dedent(
@@ -58,6 +76,7 @@ STOP_HANGS = textwrap.dedent(
     class StopHangs(Node):
         def __init__(self, stop):
             super().__init__("stop_hangs")
+            print("up", flush=True)
 
         def close(self):
             print("closing", flush=True)
@@ -81,14 +100,12 @@ SUPERVISOR = textwrap.dedent(
 
 @pytest.mark.ros
 def test_a_node_whose_supervisor_is_killed_exits_even_if_its_stop_hangs(ros_domain: int) -> None:
-    import os
     import signal
 
-    from ballscrew_ros.nodes.spin import ORPHAN_TIMEOUT
-
-    sup = subprocess.Popen([sys.executable, "-c", SUPERVISOR, STOP_HANGS], stdout=subprocess.PIPE, text=True)
+    sup = subprocess.Popen([sys.executable, "-c", SUPERVISOR, STOP_HANGS], stdout=subprocess.PIPE, text=True,
+                           env={**os.environ, **SHORT})  # fmt: skip
     child = int(sup.stdout.readline())
-    time.sleep(3.0)  # the child's node is up
+    assert sup.stdout.readline().strip() == "up"  # the child's node is up
     t0 = time.monotonic()
     os.kill(sup.pid, signal.SIGKILL)
     sup.wait(10)
@@ -103,4 +120,4 @@ def test_a_node_whose_supervisor_is_killed_exits_even_if_its_stop_hangs(ros_doma
     while alive() and time.monotonic() - t0 < 60:
         time.sleep(0.1)
     assert not alive(), "the node outlived its supervisor"
-    assert ORPHAN_TIMEOUT <= time.monotonic() - t0 < 40.0  # it waited for its stop, then not for the 120 s hang
+    assert 1.5 <= time.monotonic() - t0 < 40.0  # it waited for its stop, then not for the 120 s hang

@@ -17,6 +17,8 @@ from ballscrew_ros.loop.trajectory import SCENARIOS
 from ballscrew_ros.physics.params import TRUE
 from ballscrew_ros.studies.grid import RunSpec, Sweep, grid, mismatch_draws, run_one, summarize
 
+pytestmark = pytest.mark.numeric
+
 ROOT = Path(__file__).resolve().parents[1]
 SHORT = {"duration": 0.3, "scenario": "sine_5mm"}
 

@@ -12,6 +12,8 @@ import pytest
 import ballscrew_ros
 from ballscrew_ros import MINIMUM_VERSIONS, _release, require
 
+pytestmark = pytest.mark.numeric
+
 ROOT = Path(__file__).resolve().parents[1]
 
 

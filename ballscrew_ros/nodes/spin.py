@@ -7,6 +7,7 @@ does not declare (:mod:`ballscrew_ros.nodes.parameters`).
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import signal
@@ -95,6 +96,7 @@ def run_node(
     argv = list(sys.argv if args is None else ["ballscrew_ros", *args])
     try:
         files = {path: read_params_file(path) for path in params_files(argv)}
+        orphan, teardown = timeout(ORPHAN_TIMEOUT), timeout(TEARDOWN_TIMEOUT)
         use_profile(os.environ)  # before the process's first participant (a late joiner is matched at once)
         rclpy.init(args=argv, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     except ValueError as exc:
@@ -110,7 +112,7 @@ def run_node(
     def on_signal(signum: int, _frame: object) -> None:
         stop.set(signum)
         if os.getppid() != parent:  # the supervisor died (SIGTERM of PR_SET_PDEATHSIG): never outlive it long
-            _exit_after(ORPHAN_TIMEOUT, 128 + signum, "the supervisor is gone")
+            _exit_after(orphan, 128 + signum, "the supervisor is gone")
 
     previous = {s: signal.signal(s, on_signal) for s in signals}
     node, code = None, 1
@@ -131,9 +133,7 @@ def run_node(
             close = getattr(node, "close", None)
             if close is not None:
                 close()  # the node's own work ends here (final statuses, summary, a bag closed)
-            watchdog = _exit_after(
-                TEARDOWN_TIMEOUT, code, f"the middleware's teardown took over {TEARDOWN_TIMEOUT:g} s"
-            )
+            watchdog = _exit_after(teardown, code, f"the middleware's teardown took over {teardown:g} s")
             node.destroy_node()
         for s, handler in previous.items():
             signal.signal(s, handler)
@@ -143,12 +143,30 @@ def run_node(
             watchdog.cancel()
 
 
-ORPHAN_TIMEOUT = 10.0
-"""s a node whose supervisor has died takes to stop before it exits regardless (a hang anywhere in its stop)."""
+ORPHAN_TIMEOUT = ("BALLSCREW_ORPHAN_TIMEOUT", 10.0)
+"""s a node whose supervisor has died takes to stop before it exits regardless (a hang anywhere in its stop):
+the environment variable, else the default."""
 
-TEARDOWN_TIMEOUT = 5.0
-"""s the middleware's teardown (destroy_node, rclpy.shutdown) may take once a node has closed; Fast DDS has been
-seen to hang there now and then, which made a supervisor kill a node whose work was done."""
+TEARDOWN_TIMEOUT = ("BALLSCREW_TEARDOWN_TIMEOUT", 5.0)
+"""s the middleware's teardown (destroy_node, rclpy.shutdown) may take once a node has closed (the environment
+variable, else the default); Fast DDS has been seen to hang there now and then, which made a supervisor kill a
+node whose work was done."""
+
+
+def timeout(setting: tuple[str, float]) -> float:
+    """The seconds of a ``(variable, default)`` timeout setting: the environment's value if set (ValueError
+    unless a number > 0), else the default."""
+    name, default = setting
+    text = os.environ.get(name)
+    if text is None:
+        return default
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be a number of seconds > 0, got {text!r}")
+    return value
 
 
 def _exit_after(seconds: float, code: int, why: str) -> threading.Timer:
