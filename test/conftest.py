@@ -1,8 +1,10 @@
 """Shared fixtures of the ROS tests: an isolated DDS domain per test, node processes, an in-test rclpy node.
 
 * ``ros_domain`` — a ROS_DOMAIN_ID no other test on this machine holds (a lock file per id under the temp dir,
-  so concurrent pytest sessions do not talk to each other), with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST set in
-  ``os.environ`` for the test and its child processes.
+  so concurrent pytest sessions and workers never talk to each other), with
+  ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST set in ``os.environ`` for the test and its child processes;
+  :func:`domain_environment` is its body, for the module-scoped fixture of a run that many tests check (as
+  :func:`spun_node` is ``ros_node``'s).
 * ``start_node`` — ``start_node("plant", "-p", "mode:=lockstep", ...)`` starts ``python -m ballscrew_ros <cmd>``
   as a real process in that domain (output to a log file); every process still running at teardown gets
   SIGINT, then SIGKILL. :class:`NodeProcess` has ``wait``, ``stop`` (SIGINT → exit code) and ``log``.
@@ -13,6 +15,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -40,19 +43,28 @@ PYTHON = sys.executable
 use_profile(os.environ, heartbeat=True)
 
 
-@pytest.fixture
-def ros_domain(monkeypatch: pytest.MonkeyPatch) -> Iterator[int]:
+@contextlib.contextmanager
+def domain_environment() -> Iterator[int]:
+    """A claimed ROS_DOMAIN_ID set in ``os.environ`` (with discovery on this host and normal scheduling) for the
+    block, the environment restored after it: the body of :func:`ros_domain` and of a shared run's fixture."""
     # the suite's graphs (many lockstep ones, several at once on 2 cores) run at normal priority; the real-time
     # policy is tested with explicit priorities (test_realtime.py), see realtime.default_priority
-    monkeypatch.setenv(realtime.PRIORITY_ENV, "0")
-    domain, lock = claim_domain()
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    monkeypatch.delenv("ROS_LOCALHOST_ONLY", raising=False)
-    try:
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv(realtime.PRIORITY_ENV, "0")
+        domain, lock = claim_domain()
+        mp.setenv("ROS_DOMAIN_ID", str(domain))
+        mp.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        mp.delenv("ROS_LOCALHOST_ONLY", raising=False)
+        try:
+            yield domain
+        finally:
+            lock.close()
+
+
+@pytest.fixture
+def ros_domain() -> Iterator[int]:
+    with domain_environment() as domain:
         yield domain
-    finally:
-        lock.close()
 
 
 class NodeProcess:
@@ -143,14 +155,14 @@ def ros_args(**params: Any) -> list[str]:
     return spec.ros_args(params)
 
 
-@pytest.fixture
-def ros_node(ros_domain: int) -> Iterator[Any]:
-    """An rclpy node of the test process (own context) in the test's domain, spun on a background thread."""
+@contextlib.contextmanager
+def spun_node(domain: int) -> Iterator[Any]:
+    """An rclpy node of the test process (own context) in ``domain``, spun on a background thread."""
     rclpy = pytest.importorskip("rclpy")
     from ballscrew_ros.nodes.spin import make_executor
 
     context = rclpy.Context()
-    rclpy.init(context=context, domain_id=ros_domain)
+    rclpy.init(context=context, domain_id=domain)
     node = rclpy.create_node(f"test_{os.getpid()}", context=context)
     executor = make_executor(context)
     executor.add_node(node)
@@ -170,6 +182,13 @@ def ros_node(ros_domain: int) -> Iterator[Any]:
         executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
         context.shutdown()
+
+
+@pytest.fixture
+def ros_node(ros_domain: int) -> Iterator[Any]:
+    """An rclpy node of the test process (own context) in the test's domain, spun on a background thread."""
+    with spun_node(ros_domain) as node:
+        yield node
 
 
 class Collector:

@@ -12,7 +12,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import Collector, numeric_values, stamp_ns, unique_by_stamp, wait_until
+from conftest import (
+    PYTHON,
+    Collector,
+    NodeProcess,
+    domain_environment,
+    numeric_values,
+    spun_node,
+    stamp_ns,
+    unique_by_stamp,
+    wait_until,
+)
 
 from ballscrew_ros.graph.spec import GraphSpec, NodeSpec
 from ballscrew_ros.loop import sim
@@ -105,53 +115,68 @@ def test_case_05_bad_states_are_rejected_by_kind_and_never_reach_the_law(start_g
     np.testing.assert_array_equal([m.position[0] for m in got[:steps]], offline.theta)
 
 
-def _bringup_with(start_node, ros_node, msg_type, topic: str, message, who: str) -> tuple[str, int]:
-    """(log, copies sent) of a 30 s lockstep bringup run (≈ 9 s of wall time) into which ``message`` is injected
-    on ``topic`` mid-run, until node ``who`` counts it as malformed: the summary is not out yet by then."""
+@pytest.fixture(scope="module")
+def malformed_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, dict[str, int]]:
+    """(log, copies sent per counting node) of one 30 s lockstep bringup run (≈ 7 s of wall time) into which the
+    messages of cases 6 and 8 are injected mid-run, each until the node that must count it does: the summary is
+    not out yet by then."""
     from diagnostic_msgs.msg import DiagnosticArray
-
-    diagnostics = Collector(ros_node, DiagnosticArray, "/diagnostics")
-    proc = start_node("bringup", "--mode", "lockstep", "--duration", "30")
-    assert wait_until(lambda: "plant: starting" in proc.log(), 60), proc.log()
-    sent = _inject(
-        ros_node, msg_type, topic, [message], lambda: _status(diagnostics, who).get("malformed", 0) >= 1
-    )
-    assert "tracking error" not in proc.log(), "the run ended before the message was sent"
-    assert proc.wait(120) == 0, proc.log()
-    log = proc.log()
-    assert re.search(r"plant +30000 samples", log) and "missed 0  late 0" in log, log  # the whole run, each k
-    # the monitor's own count: a sample it did not pair (it fell behind on a busy host) is said, not hidden
-    seen = re.search(r"\((\d+) samples(?:, (\d+) not seen)?\)", log)
-    assert seen and int(seen[1]) + int(seen[2] or 0) == 30001, log
-    return log, sent
-
-
-@pytest.mark.ros
-def test_case_06_a_reference_point_without_positions_is_counted_in_the_summary(start_node, ros_node) -> None:
-    """case 6: a reference point without positions leaves bringup's monitor and the loop running (all 30,001
-    samples). Counted: malformed, by the monitor and the controller, in bringup's summary."""
+    from sensor_msgs.msg import JointState
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
     empty = JointTrajectory(joint_names=["screw"], points=[JointTrajectoryPoint(), JointTrajectoryPoint()])
     empty.header.stamp.sec = 1
-    log, sent = _bringup_with(start_node, ros_node, JointTrajectory, "/reference", empty, "/controller")
-    for who in ("monitor", "controller"):
-        malformed, *others = _rejected(log, who)
-        assert 1 <= malformed <= sent and others == [0, 0], (who, sent, log)
-    assert _rejected(log, "plant") == (0, 0, 0), log
+    cases = (
+        ("/controller", JointTrajectory, "/reference", empty),  # case 6: a reference point without positions
+        ("/plant", JointState, "/torque_command", _joint_state(0, effort=[1.0, 2.0, 3.0])),  # case 8: 3 efforts
+    )
+    log_path = tmp_path_factory.mktemp("malformed") / "bringup.log"
+    with domain_environment() as domain, spun_node(domain) as node:
+        diagnostics = Collector(node, DiagnosticArray, "/diagnostics")
+        proc = NodeProcess([PYTHON, "-m", "ballscrew_ros", "bringup", "--mode", "lockstep", "--duration", "30"],
+                           log_path, env=dict(os.environ))  # fmt: skip
+        try:
+            assert wait_until(lambda: "plant: starting" in proc.log(), 60), proc.log()
+            sent = {
+                who: _inject(
+                    node, kind, topic, [msg], lambda w=who: _status(diagnostics, w).get("malformed", 0) >= 1
+                )
+                for who, kind, topic, msg in cases
+            }
+            assert "tracking error" not in proc.log(), "the run ended before the messages were sent"
+            assert proc.wait(120) == 0, proc.log()
+        finally:
+            proc.stop()
+    return proc.log(), sent
 
 
 @pytest.mark.ros
-def test_case_08_a_command_of_three_efforts_is_counted_in_the_summary(start_node, ros_node) -> None:
+def test_case_06_a_reference_point_without_positions_is_counted_in_the_summary(malformed_run) -> None:
+    """case 6: a reference point without positions leaves bringup's monitor and the loop running (all 30,001
+    samples). Counted: malformed, by the monitor and the controller, in bringup's summary."""
+    log, sent = malformed_run
+    for who in ("monitor", "controller"):
+        malformed, *others = _rejected(log, who)
+        assert 1 <= malformed <= sent["/controller"] and others == [0, 0], (who, sent, log)
+
+
+@pytest.mark.ros
+def test_case_08_a_command_of_three_efforts_is_counted_in_the_summary(malformed_run) -> None:
     """case 8: a torque_command of 3 efforts is ignored and the run goes on (all 30,001 samples). Counted:
     malformed, by the plant, in bringup's summary."""
-    from sensor_msgs.msg import JointState
-
-    three = _joint_state(0, effort=[1.0, 2.0, 3.0])
-    log, sent = _bringup_with(start_node, ros_node, JointState, "/torque_command", three, "/plant")
+    log, sent = malformed_run
     malformed, *others = _rejected(log, "plant")
-    assert 1 <= malformed <= sent and others == [0, 0], (sent, log)
-    assert _rejected(log, "controller") == (0, 0, 0), log
+    assert 1 <= malformed <= sent["/plant"] and others == [0, 0], (sent, log)
+
+
+@pytest.mark.ros
+def test_cases_06_and_08_leave_the_whole_run_each_sample_seen_or_said(malformed_run) -> None:
+    """Cases 6 and 8 (also): the run they were injected into went on to its end, each k (30,000 steps, none
+    missed or late), and bringup's monitor counts every sample: paired, or said not seen (it fell behind)."""
+    log, _ = malformed_run
+    assert re.search(r"plant +30000 samples", log) and "missed 0  late 0" in log, log
+    seen = re.search(r"\((\d+) samples(?:, (\d+) not seen)?\)", log)
+    assert seen and int(seen[1]) + int(seen[2] or 0) == 30001, log
 
 
 @pytest.mark.ros
