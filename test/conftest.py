@@ -16,6 +16,7 @@
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 import signal
 import subprocess
@@ -27,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from forkserver import ForkServer
 
 from ballscrew_ros.graph import spec
 from ballscrew_ros.graph.domain import claim_domain
@@ -67,6 +69,18 @@ def ros_domain() -> Iterator[int]:
         yield domain
 
 
+FORK = os.environ.get("BALLSCREW_TEST_FORK", "1") != "0"
+"""Whether :class:`NodeProcess` forks the package's executables from this worker's fork server (a warm process:
+no interpreter start, imports or kernel loads per node) or starts each as a new interpreter
+(``BALLSCREW_TEST_FORK=0``)."""
+
+
+@functools.cache
+def fork_server() -> ForkServer:
+    """This pytest process's fork server, started on first use; it ends with the process."""
+    return ForkServer()
+
+
 class NodeProcess:
     """One executable of the package running as a child process (stdout+stderr in ``log_path``)."""
 
@@ -75,7 +89,9 @@ class NodeProcess:
         self.log_path = log_path
         self._log = open(log_path, "wb")  # noqa: SIM115 - closed in stop()
         self._interrupted = False
-        if argv[:3] == [PYTHON, "-m", "ballscrew_ros"]:  # a package executable: as the graph supervisor starts it
+        if argv[:3] == [PYTHON, "-m", "ballscrew_ros"] and FORK:  # a package executable: forked warm
+            self.proc = fork_server().start(argv[3:], dict(env if env is not None else os.environ), log_path)
+        elif argv[:3] == [PYTHON, "-m", "ballscrew_ros"]:  # a new interpreter, as bringup starts its nodes
             self.proc = spawn(argv[3:], self._log, env if env is not None else os.environ, cwd=ROOT)
         else:
             self.proc = subprocess.Popen(
