@@ -106,7 +106,9 @@ def test_lockstep_with_backlash_equals_the_offline_loop(start_graph, ros_node) -
         fed = pos[:, 1] / ref.l_p if axis.feedback == "table" else pos[:, 0]
         np.testing.assert_array_equal(fed, ref.theta_measured, err_msg=axis.ns)
 
-    assert wait_until(lambda: any(d.get("node") == "plant" for d in descriptions), 10), descriptions
+    # each node's latched description comes when this test's reader has matched that node's writer: wait for both
+    described = lambda: {d.get("node") for d in descriptions} >= {"plant", "controller"}  # noqa: E731
+    assert wait_until(described, 10), descriptions
     plant_desc = next(d for d in descriptions if d.get("node") == "plant")
     assert plant_desc["coupling"] == COUPLING.as_dict()
     assert next(d for d in descriptions if d.get("node") == "controller")["feedback"] == "table"
