@@ -35,9 +35,14 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def serve() -> None:
     """The server's loop: read requests, fork children, report their exits; ends when stdin closes."""
+    import importlib
+
+    from ballscrew_ros.__main__ import COMMANDS
     from ballscrew_ros.graph.process import fork_safe, preload
 
-    preload()
+    preload()  # the loop nodes' modules, kernels and message type supports
+    for name in ("manager", "relay", "bringup"):  # the other executables the tests start (live: not its threads)
+        importlib.import_module(COMMANDS[name][0])
     assert fork_safe(), "the fork server must run one thread and no rclpy context"
     out = os.fdopen(os.dup(1), "w", buffering=1)
     children: set[int] = set()

@@ -142,7 +142,7 @@ def test_case_01_recover_refuses_a_live_bag(start_node, ros_node, tmp_path: Path
     assert sorted(p.name for p in bag.iterdir()) == ["bag.mcap", "recording.lock"]
     assert not any(p.name.startswith(".bag") for p in tmp_path.iterdir())  # no half-built copy left
     publisher.join()
-    time.sleep(0.5)
+    graph.wait_delivered()
     rec.signal(signal.SIGINT)
     assert rec.wait(20) == 0, rec.log()
     assert sorted(p.name for p in bag.iterdir()) == ["bag.mcap", "metadata.yaml"]  # the lock is gone
@@ -163,7 +163,7 @@ def test_case_02_recorder_counts_missing_samples_from_k0(start_node, ros_node, t
     graph = FakeGraph(ros_node)
     graph.wait_for_recorder()
     _publish(graph, n, skip={"controller_state": set(range(late))})
-    time.sleep(0.3)
+    graph.wait_delivered()
     rec.signal(signal.SIGINT)
     assert rec.wait(20) == 0, rec.log()
     assert _stamps(bag / "bag.mcap", "/controller_state")[0] == late * T_NS  # what the bag holds (mcap reader)

@@ -441,14 +441,15 @@ def test_recorder_stopped_mid_run_by_sigint_sigterm_sigkill(start_node, ros_node
     duration = 8.0
     bags = {name: tmp_path / name for name in ("SIGINT", "SIGTERM", "SIGKILL")}
     states = Collector(ros_node, JointState, "joint_states")
-    recorder_specs = [NodeSpec("recorder", args=("-o", str(path), "--chunk-seconds", "0.2"), name=name)
-                      for name, path in bags.items()]  # fmt: skip
+    # gated recorders: the plant starts once each one's readers are matched on its own side (a volatile reader
+    # that matches late misses the first samples)
+    recorder_specs = [NodeSpec("recorder", args=("-o", str(path), "--chunk-seconds", "0.2", "--gate"), gate=True,
+                               name=name) for name, path in bags.items()]  # fmt: skip
     graph = _step_graph({"controller": "csmc"}, {"mode": "lockstep", "duration": duration}, *recorder_specs)
     procs, plant_spec = _start_but_the_plant(start_node, graph)
     recorders = {name: procs[name] for name in bags}
     assert wait_until(lambda: ros_node.count_subscribers("torque_command") >= 3, 30)
     assert wait_until(lambda: ros_node.count_subscribers("controller_state") >= 3, 30)
-    time.sleep(0.5)  # let the recorders' reliable readers finish matching the controller's writers
     plant = start_node(*plant_spec.command())
     assert states.wait_for(300, 30), plant.log()
     seen = {"SIGINT": _last_k(states)}

@@ -59,7 +59,6 @@ def _inject(node, msg_type, topic: str, messages: list, reached, tries: int = 5)
     pub = node.create_publisher(msg_type, topic, stream_qos())
     # every subscriber this process has discovered on the topic matched (the controller and bringup's monitor)
     assert wait_until(lambda: pub.get_subscription_count() >= max(1, node.count_subscribers(topic)), 20), topic
-    time.sleep(0.3)  # and, most of the time, the subscribers have matched this publisher in turn
     for sent in range(1, tries + 1):
         for msg in messages:  # one at a time: the controller reads joint_states with a queue of 1
             pub.publish(msg)
@@ -198,7 +197,9 @@ def test_case_07_a_command_for_a_sample_not_yet_published_is_never_applied(start
         return int(_status(diagnostics, "/plant").get("out_of_window", 0))
 
     sent = _inject(ros_node, JointState, "/torque_command", future, lambda: counted() >= len(future))
-    time.sleep(1.5)  # the next status
+    statuses = len(diagnostics.messages)
+    assert wait_until(lambda: len(diagnostics.messages) > statuses and _status(diagnostics, "/plant"), 5)
+    # the next status: a later copy sent by then is in its count
     assert len(future) <= counted() <= sent * len(future), (counted(), sent, plant.log())
     assert all(m.position[0] == 0.0 for m in states.messages), "the axis moved"
     assert plant.poll() is None
@@ -244,7 +245,7 @@ def test_case_10_a_run_cut_short_by_a_signal_exits_non_zero(start_node) -> None:
     cut short. Counted: exit code 128 + 2, not 0."""
     proc = start_node("bringup", "--duration", "60", "--thread-priority", "0")
     assert wait_until(lambda: "plant: starting" in proc.log(), 60), proc.log()
-    time.sleep(1.0)
+    time.sleep(0.2)  # mid-run
     proc.signal(signal.SIGINT)
     assert proc.wait(60) == 128 + signal.SIGINT, proc.log()
     assert "STOPPED by signal 2 before the end of the run" in proc.log()

@@ -10,7 +10,6 @@ import re
 import socket
 import struct
 import threading
-import time
 import xml.etree.ElementTree as ET
 from collections import defaultdict
 from pathlib import Path
@@ -189,9 +188,10 @@ def test_clients_connecting_mid_run_or_dropping_leave_the_loop_unchanged(
     assert plant.wait(180) == 0, plant.log()
     procs["recorder_bag"].signal()
     assert procs["recorder_bag"].wait(30) == 0
-    time.sleep(0.5)
-    late.close()
     n = round(duration * 1000) + 1
+    # the run's last state reaches the late client (best effort: on a busy host it may not, and is not required)
+    wait_until(lambda: (n - 1) * 1_000_000 in states(late, "/x/joint_states"), 5)
+    late.close()
     assert f"done after {n - 1} samples" in plant.log(), plant.log()  # steps k = 0 … n − 2, state n − 1 last
     assert re.search(r"missed 0, late 0, watchdog 0", plant.log()), plant.log()
     run = load(tmp_path / "bag", namespace="/x")

@@ -9,7 +9,6 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
-import time
 import uuid
 from collections.abc import Iterator
 from pathlib import Path
@@ -102,7 +101,7 @@ def test_loop_closes_across_namespaces(discovery: str, hosts: TwoHosts, ros_doma
             peers[side]["ROS_STATIC_PEERS"] = ADDR[other]
     bag = tmp_path / "bag"
     ctrl_nodes = (  # in the ``ctrl`` namespace; the plant in ``plant``
-        NodeSpec("recorder", args=("-o", str(bag))),
+        NodeSpec("recorder", args=("-o", str(bag), "--gate"), gate=True),  # the plant waits for its readers
         NodeSpec("controller", {"controller": "smc", "use_sim_time": True}),
         NodeSpec("reference", {"type": "step", "amplitude_mm": 1.0, "use_sim_time": True}),
     )
@@ -112,10 +111,9 @@ def test_loop_closes_across_namespaces(discovery: str, hosts: TwoHosts, ros_doma
     try:
         for node in ctrl_side:
             procs.append(hosts.start("ctrl", tmp_path / f"{node.label}.log", *node.command(), env=peers["ctrl"]))
-        # the controller side discovers itself first, so the recorder's subscriptions are matched before the plant
-        # starts the loop
+        # the controller side is up first; the plant starts the loop once the recorder's readers have matched
+        # every stream on their own side (its gate)
         assert wait_until(lambda: "controller: smc" in procs[1].log(), 60), procs[1].log()
-        time.sleep(3.0)
         plant = hosts.start("plant", tmp_path / "plant.log", *plant_spec.command(), env=peers["plant"])
         procs.insert(0, plant)
         code = plant.wait(90)

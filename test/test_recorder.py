@@ -57,6 +57,13 @@ class FakeGraph:
         self.desc = node.create_publisher(String, "run_description", latched)
         self.desc.publish(String(data=json.dumps(DESCRIPTION)))
 
+    def wait_delivered(self, timeout: float = 20.0) -> None:
+        """Until every message published so far is acknowledged by every reader (in the recorder's queues)."""
+        from rclpy.duration import Duration
+
+        for name, pub in (*self.pubs.items(), ("run_description", self.desc)):
+            assert pub.wait_for_all_acked(Duration(seconds=timeout)), f"{name}: not acknowledged"
+
     def wait_for_recorder(self, timeout: float = 20.0) -> None:
         # on sim time the recorder's time source reads /clock too: its recording reader is the second
         want = {name: 2 if name == "/clock" else 1 for name in self.pubs}
@@ -137,7 +144,7 @@ def test_recorded_stream_equals_what_was_published(start_node, ros_node, tmp_pat
     graph = FakeGraph(ros_node)
     graph.wait_for_recorder()
     graph.publish(N)
-    time.sleep(0.3)
+    graph.wait_delivered()
     rec.signal(stop_signal)
     assert rec.wait(20) == 0, rec.log()
     log = rec.log()
@@ -187,7 +194,7 @@ def test_real_lockstep_graph_is_recorded_whole(start_node, ros_node, tmp_path: P
     duration, n = 0.3, 300
     bag = tmp_path / "graph"
     graph = GraphSpec((
-        NodeSpec("recorder", args=("-o", str(bag))),
+        NodeSpec("recorder", args=("-o", str(bag), "--gate"), gate=True),  # the plant waits for its readers
         NodeSpec("controller", {"controller": "csmc", "use_sim_time": True}),
         NodeSpec("reference", {"type": "step", "amplitude_mm": 1.0, "use_sim_time": True}),
         NodeSpec("plant", {"mode": "lockstep", "duration": duration}),
@@ -197,7 +204,6 @@ def test_real_lockstep_graph_is_recorded_whole(start_node, ros_node, tmp_path: P
     subscribed = ("joint_states", "reference", "torque_command", "controller_state", "run_description")
     assert wait_until(lambda: all(ros_node.count_subscribers(t) >= 1 for t in subscribed)
                       and ros_node.count_publishers("controller_state") >= 1, 30)  # fmt: skip
-    time.sleep(0.5)  # let the recorder's reliable readers finish matching the controller's writers
     plant = start_node(*plant_spec.command())
     assert wait_until(lambda: ros_node.count_publishers("/clock") >= 1, 20)
     assert ros_node.count_publishers("/clock") == 1  # the plant only: one clock per graph
