@@ -103,15 +103,22 @@ def test_case_05_bad_states_are_rejected_by_kind_and_never_reach_the_law(start_g
     sent = _inject(ros_node, JointState, f"/{ns}/joint_states", bad, lambda: min(counts()) >= 1)
     assert procs[f"{ns}.plant"].poll() is None, "the run ended before the bad states came"
     assert procs[f"{ns}.plant"].wait(120) == 0, procs[f"{ns}.plant"].log()
+    assert f"done after {round(duration * 1000)} samples" in procs[f"{ns}.plant"].log()
     for label in (f"{ns}.controller", f"{ns}.reference"):
         assert procs[label].poll() is None, procs[label].log()
     steps = round(duration * 1000)
     assert wait_until(lambda: _status(diagnostics, f"/{ns}/controller").get("samples", 0) >= steps, 10)
     assert all(1 <= n <= sent for n in counts()), (counts(), sent)  # each kind counted, once per copy at most
+    # every state this test saw equals the offline loop's at its stamp, the first and the last included. The
+    # test's reader paces nothing: beside a flat-out lockstep loop (≈ 5 kHz) on a loaded host it may fall more
+    # than the writer's 1000-sample history behind and miss a stretch (doc/measurements.md, "A starved observer
+    # in lockstep"), so it must hold most samples, not all; the plant and controller counted every one (above).
     got = unique_by_stamp([m for m in states.messages if 0 <= stamp_ns(m) <= steps * MS])
-    assert [stamp_ns(m) for m in got] == [k * MS for k in range(steps + 1)]
+    k = np.array([stamp_ns(m) for m in got]) // MS
+    assert k[0] == 0 and k[-1] == steps and len(k) >= steps // 2, (k[:3], k[-3:], len(k))
     offline = sim.run("smc", Step(amplitude_mm=1.0), duration)
-    np.testing.assert_array_equal([m.position[0] for m in got[:steps]], offline.theta)
+    theta = np.array([m.position[0] for m in got])
+    np.testing.assert_array_equal(theta[k < steps], offline.theta[k[k < steps]])
 
 
 @pytest.fixture(scope="module")
