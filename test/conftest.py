@@ -16,11 +16,13 @@
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import functools
 import os
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -43,6 +45,64 @@ PYTHON = sys.executable
 # the package's Fast DDS profile with its fast heartbeat, for this process (its rclpy nodes are made before the
 # graphs they watch, and a late joiner matches them only at their next announcement) and every child
 use_profile(os.environ, heartbeat=True)
+
+
+_SLOTS = Path(tempfile.gettempdir()) / "ballscrew_ros_test_slots"
+
+
+_held = 0  # slots this process holds (a nested request is granted by the outer one)
+
+
+@contextlib.contextmanager
+def cpu_slot(alone: bool = False) -> Iterator[None]:
+    """Run the block beside the other pytest workers (a shared slot), or ``alone`` (an exclusive one, waited for
+    until every shared slot is free, none given out meanwhile: a turnstile lock ahead of the slot lock). A test
+    marked ``wallclock`` (a realtime loop whose timing it checks) runs alone, as on an otherwise idle box; every
+    other test, and the set-up of every module or session fixture (a report, a graph run, an install), beside
+    the others. Within one process a nested request is part of the outer one (never a deadlock)."""
+    global _held
+    if _held:
+        _held += 1
+        try:
+            yield
+        finally:
+            _held -= 1
+        return
+    _SLOTS.mkdir(exist_ok=True)
+    with open(_SLOTS / "turnstile", "w") as turnstile, open(_SLOTS / "slot", "w") as slot:
+        fcntl.flock(turnstile, fcntl.LOCK_EX)
+        try:
+            fcntl.flock(slot, fcntl.LOCK_EX if alone else fcntl.LOCK_SH)
+        finally:
+            if not alone:
+                fcntl.flock(turnstile, fcntl.LOCK_UN)
+        _held = 1
+        try:
+            yield
+        finally:
+            _held = 0
+            fcntl.flock(slot, fcntl.LOCK_UN)
+            fcntl.flock(turnstile, fcntl.LOCK_UN)
+
+
+@pytest.fixture(autouse=True)
+def _slot(request: pytest.FixtureRequest) -> Iterator[None]:
+    with cpu_slot(alone=request.node.get_closest_marker("wallclock") is not None):
+        yield
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """The wallclock tests first, while no long module fixture (the report) holds a shared slot they would wait
+    for with every other worker held at the turnstile behind them."""
+    items.sort(key=lambda item: item.get_closest_marker("wallclock") is None)
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_fixture_setup(fixturedef: pytest.FixtureDef[Any], request: pytest.FixtureRequest) -> Any:
+    if fixturedef.scope == "function":
+        return (yield)
+    with cpu_slot():  # a module or session fixture's work: beside other tests, never beside a wallclock one
+        return (yield)
 
 
 @contextlib.contextmanager
@@ -226,6 +286,11 @@ class Collector:
     def __len__(self) -> int:
         return len(self.messages)
 
+    def wait_for_stamp(self, stamp: int, timeout: float) -> bool:
+        """True once a message stamped ``stamp`` ns or later arrived (polls; False after ``timeout`` s): a run's
+        last sample, which may still be on its way to this process's callback when its publisher has exited."""
+        return wait_until(lambda: any(stamp_ns(m) >= stamp for m in reversed(self.messages)), timeout)
+
     def wait_for(self, count: int, timeout: float) -> bool:
         """True once ``count`` messages arrived (polls; returns False after ``timeout`` s)."""
         deadline = time.monotonic() + timeout
@@ -248,6 +313,21 @@ def unique_by_stamp(messages: list[Any]) -> list[Any]:
         else:
             first[key] = m
     return [first[k] for k in sorted(first)]
+
+
+def observed(messages: list[Any], steps: int, period_ns: int = 1_000_000) -> tuple[Any, list[Any]]:
+    """``(k, messages)``: the sample numbers and first copies of the stamped ``messages`` of samples 0..steps,
+    which must hold the first and the last sample and at least half of the others. A test's own reader paces
+    nothing: beside a flat-out lockstep loop (≈ 5 kHz) on a loaded host it may fall more than the writer's
+    1000-sample history behind and miss a stretch (doc/measurements.md, "A starved observer in lockstep"); what
+    it did see must then equal the offline loop at the same k (the graph's own readers, which pace the loop,
+    count every sample)."""
+    import numpy as np
+
+    got = unique_by_stamp([m for m in messages if 0 <= stamp_ns(m) <= steps * period_ns])
+    k = np.array([stamp_ns(m) // period_ns for m in got], dtype=int)
+    assert len(k) and k[0] == 0 and k[-1] == steps and len(k) >= steps // 2, (k[:3], k[-3:], len(k))
+    return k, got
 
 
 def numeric_values(status: Any) -> dict[str, float]:

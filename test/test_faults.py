@@ -18,7 +18,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from conftest import PYTHON, ROOT, Collector, NodeProcess, numeric_values, ros_args, unique_by_stamp, wait_until
+from conftest import (
+    PYTHON,
+    ROOT,
+    Collector,
+    NodeProcess,
+    numeric_values,
+    observed,
+    ros_args,
+    unique_by_stamp,
+    wait_until,
+)
 
 from ballscrew_ros.control import ControllerConfig, make_controller
 from ballscrew_ros.graph.domain import claim_domain
@@ -130,6 +140,7 @@ def step_band(delay: float) -> float:
 COMMAND_TIMEOUT = 0.02  # s: 20 samples
 
 
+@pytest.mark.wallclock
 def test_killed_controller_watchdog_restart_and_the_bag_keeps_the_whole_episode(
     start_node, ros_node, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -413,10 +424,12 @@ def test_invalid_runtime_parameters_are_rejected_and_the_run_is_untouched(start_
     assert _get_params(ros_node, "controller", "controller", "lam", "eta", "phi") == ["smc", None, None, None]
     assert kept == [100.0, 0.005, "lockstep"]
     assert k_asked < n - 50, f"the run was at sample {k_asked} of {n} when the values were set: not mid-run"
-    got = unique_by_stamp(states.messages)
+    assert states.wait_for_stamp(n * T_NS, 10), len(states)  # the run's last state reached this test
+    k, got = observed(states.messages, n)  # every state this test saw, at least half of them
     offline = sim.run("smc", Step(amplitude_mm=1.0), duration)
-    np.testing.assert_array_equal([m.position[0] for m in got[:n]], offline.theta)
-    np.testing.assert_array_equal([m.effort[0] for m in got[1 : n + 1]], offline.torque)
+    inside, applied = k < n, k > 0  # the effort of state k is the torque of step k - 1
+    np.testing.assert_array_equal(np.array([m.position[0] for m in got])[inside], offline.theta[k[inside]])
+    np.testing.assert_array_equal(np.array([m.effort[0] for m in got])[applied], offline.torque[k[applied] - 1])
 
 
 # ------------------------------------------------------------------------------------ recorder signals

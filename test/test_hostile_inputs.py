@@ -18,9 +18,8 @@ from conftest import (
     NodeProcess,
     domain_environment,
     numeric_values,
+    observed,
     spun_node,
-    stamp_ns,
-    unique_by_stamp,
     wait_until,
 )
 
@@ -109,13 +108,7 @@ def test_case_05_bad_states_are_rejected_by_kind_and_never_reach_the_law(start_g
     steps = round(duration * 1000)
     assert wait_until(lambda: _status(diagnostics, f"/{ns}/controller").get("samples", 0) >= steps, 10)
     assert all(1 <= n <= sent for n in counts()), (counts(), sent)  # each kind counted, once per copy at most
-    # every state this test saw equals the offline loop's at its stamp, the first and the last included. The
-    # test's reader paces nothing: beside a flat-out lockstep loop (≈ 5 kHz) on a loaded host it may fall more
-    # than the writer's 1000-sample history behind and miss a stretch (doc/measurements.md, "A starved observer
-    # in lockstep"), so it must hold most samples, not all; the plant and controller counted every one (above).
-    got = unique_by_stamp([m for m in states.messages if 0 <= stamp_ns(m) <= steps * MS])
-    k = np.array([stamp_ns(m) for m in got]) // MS
-    assert k[0] == 0 and k[-1] == steps and len(k) >= steps // 2, (k[:3], k[-3:], len(k))
+    k, got = observed(states.messages, steps)  # every state this test saw, at least half of them
     offline = sim.run("smc", Step(amplitude_mm=1.0), duration)
     theta = np.array([m.position[0] for m in got])
     np.testing.assert_array_equal(theta[k < steps], offline.theta[k[k < steps]])

@@ -9,7 +9,7 @@ import time
 
 import numpy as np
 import pytest
-from conftest import Collector, stamp_ns, unique_by_stamp, wait_until
+from conftest import Collector, observed, wait_until
 
 from ballscrew_ros.graph.spec import MANAGED, GraphSpec, NodeSpec
 from ballscrew_ros.loop import sim
@@ -27,13 +27,15 @@ def _graph(ns: str, duration: float, listeners: tuple[str, ...] = ()) -> GraphSp
     return GraphSpec(nodes, listeners=tuple((ns, t) for t in listeners))
 
 
-def _offline_equal(states: list, duration: float) -> None:
+def _offline_equal(states: Collector, duration: float) -> None:
+    """Every state ``states`` got (the run's last one included: waited for) equals the offline loop's at its k."""
     steps = round(duration * 1000)
-    got = unique_by_stamp(states)
-    assert [stamp_ns(m) for m in got] == [k * MS for k in range(steps + 1)]
+    assert states.wait_for_stamp(steps * MS, 10), len(states)
+    k, got = observed(states.messages, steps)
     offline = sim.run("smc", Step(amplitude_mm=1.0), duration)
-    np.testing.assert_array_equal([m.position[0] for m in got[:steps]], offline.theta)
-    np.testing.assert_array_equal([m.velocity[0] for m in got[:steps]], offline.omega)
+    inside = k < steps
+    np.testing.assert_array_equal(np.array([m.position[0] for m in got])[inside], offline.theta[k[inside]])
+    np.testing.assert_array_equal(np.array([m.velocity[0] for m in got])[inside], offline.omega[k[inside]])
 
 
 class Lifecycle:
@@ -95,7 +97,7 @@ def test_the_run_starts_at_activate_pauses_at_deactivate_and_equals_the_offline_
     assert not life.transition("plant", "cleanup"), "a started run was cleaned up"  # refused: ~/reset does that
     assert life.transition("plant", "activate")
     assert procs["plant"].wait(120) == 0, procs["plant"].log()
-    _offline_equal(states.messages, duration)
+    _offline_equal(states, duration)
 
 
 ECHO = textwrap.dedent(
@@ -146,7 +148,7 @@ def test_subscribers_from_outside_the_graph_leave_the_run_unchanged(start_node, 
     procs = start_graph(_graph(ns, duration, ("joint_states",)))
     assert procs[f"{ns}.plant"].wait(120) == 0, procs[f"{ns}.plant"].log()
     assert states.wait_for(round(duration * 1000) + 1, 10)
-    _offline_equal(states.messages, duration)
+    _offline_equal(states, duration)
     for proc, log in echoes.values():
         proc.send_signal(2)
         proc.wait(20)

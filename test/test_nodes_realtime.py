@@ -23,7 +23,7 @@ from ballscrew_ros.loop.hold import TimingLog
 from ballscrew_ros.loop.trajectory import Step
 from ballscrew_ros.physics.params import MECHANICS
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.wallclock]
 STEP_REF = NodeSpec("reference", {"type": "step", "amplitude_mm": 1.0})
 STATES = ("", "joint_states")  # the test's own joint_states subscription, a listener of the graph
 

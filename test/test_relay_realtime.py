@@ -132,6 +132,7 @@ def _run(start_graph, start_node, ros_node, ns: str, duration: float, relay: dic
 
 
 @pytest.mark.ros
+@pytest.mark.wallclock
 def test_relay_delay_adds_to_the_plant_latency_and_the_loop_settles(start_graph, start_node, ros_node) -> None:
     """2 ms on both paths: the plant's state → command latency rises by ≈ 4 ms over the same graph without the
     relay (measured here, one run after the other), nothing is lost or reordered, and the step settles."""
@@ -175,6 +176,7 @@ def test_relay_delay_adds_to_the_plant_latency_and_the_loop_settles(start_graph,
 
 
 @pytest.mark.ros
+@pytest.mark.wallclock
 def test_relay_command_loss_shows_in_the_plant_counts(start_graph, start_node, ros_node) -> None:
     """20 % loss on the command path (seeded): the relay's lost count is the offline draws' count for the messages
     it forwarded (within the binomial band of 0.2 × forwarded), and the plant misses exactly those answers (and
