@@ -93,8 +93,16 @@ def _slot(request: pytest.FixtureRequest) -> Iterator[None]:
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     """The wallclock tests first, while no long module fixture (the report) holds a shared slot they would wait
-    for with every other worker held at the turnstile behind them."""
+    for with every other worker held at the turnstile behind them; the tests of a module or session fixture (a
+    shared run) in one xdist group, so one worker makes it once (``--dist loadgroup``)."""
     items.sort(key=lambda item: item.get_closest_marker("wallclock") is None)
+    for item in items:
+        defs = getattr(item, "_fixtureinfo", None)
+        shared = defs is not None and any(
+            d[-1].scope != "function" for n, d in defs.name2fixturedefs.items() if d and n in item.fixturenames
+        )
+        if shared:
+            item.add_marker(pytest.mark.xdist_group(item.module.__name__))
 
 
 @pytest.hookimpl(wrapper=True)

@@ -91,10 +91,14 @@ def _set_params(node, target: str, **values):
     assert client.wait_for_service(timeout_sec=30), f"{target}/set_parameters not available"
     results = {}
     for name, value in values.items():
-        future = client.call_async(
-            SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
-        )
-        assert wait_until(future.done, 10), "set_parameters timed out"
+        request = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
+        # a new client's first request or its response can be lost while the server has not matched the client's
+        # topics on its own side (wait_for_service sees only this side): the same (idempotent) request once more
+        for _ in range(3):
+            future = client.call_async(request)
+            if wait_until(future.done, 5):
+                break
+        assert future.done(), "set_parameters timed out"
         (results[name],) = future.result().results
     return results
 
@@ -439,19 +443,19 @@ def test_recorder_stopped_mid_run_by_sigint_sigterm_sigkill(start_node, ros_node
     """Must survive: three recorders of one running lockstep graph, stopped mid-run by SIGINT, SIGTERM and SIGKILL
     (test_recorder covers the same signals on a synthetic publisher and after a run has ended).
 
+    Each signal comes once the test has seen the recorder flush sample K, the newest the test had seen.
     SIGINT/SIGTERM: exit 0, a finalized bag whose drop report counts exactly the samples the bag lacks (0 up to
-    the signal; a recorder still draining a graph that runs on flat out may lose some after it). SIGKILL (once
-    the test has seen the recorder flush sample K): ``bag recover`` reports its counts with 0 gaps. Every bag
-    holds a gap-free prefix 0..K' of the run, K' ≥ the newest sample the test had seen when it sent the signal,
+    the signal; a recorder still draining a graph that runs on flat out may lose some after it). SIGKILL:
+    ``bag recover`` reports its counts with 0 gaps. Every bag holds a gap-free prefix 0..K' of the run, K' ≥ K,
     with values bit-equal to the offline simulation.
     """
     from sensor_msgs.msg import JointState
 
     from ballscrew_ros.bag import load
 
-    # long enough that the run is still going when the last signal is sent, even with lockstep at > 3,000 steps/s,
-    # and short enough to end within the stopped recorders' 30 s drain
-    duration = 8.0
+    # long enough that the run is still going when the last signal is sent (each after a flush), even with
+    # lockstep at > 5,000 steps/s, and short enough to end within the stopped recorders' 30 s drain
+    duration = 16.0
     bags = {name: tmp_path / name for name in ("SIGINT", "SIGTERM", "SIGKILL")}
     states = Collector(ros_node, JointState, "joint_states")
     # gated recorders: the plant starts once each one's readers are matched on its own side (a volatile reader
@@ -465,21 +469,21 @@ def test_recorder_stopped_mid_run_by_sigint_sigterm_sigkill(start_node, ros_node
     assert wait_until(lambda: ros_node.count_subscribers("controller_state") >= 3, 30)
     plant = start_node(*plant_spec.command())
     assert states.wait_for(300, 30), plant.log()
-    seen = {"SIGINT": _last_k(states)}
-    recorders["SIGINT"].signal(signal.SIGINT)
-    seen["SIGTERM"] = _last_k(states)
-    recorders["SIGTERM"].signal(signal.SIGTERM)
 
-    def flushed_k() -> int:
-        """Newest joint_states sample in the complete (flushed) chunks of the SIGKILL recorder's file."""
-        mcap = bags["SIGKILL"] / "SIGKILL.mcap"
+    def flushed_k(name: str) -> int:
+        """Newest joint_states sample in the complete (flushed) chunks of recorder ``name``'s file."""
+        mcap = bags[name] / f"{name}.mcap"
         k = _bag_stamps(mcap)["/joint_states"] if mcap.exists() else []
         return int(k[-1]) if len(k) else -1
 
-    k_mark = _last_k(states)
-    assert wait_until(lambda: flushed_k() >= k_mark, 20, interval=0.1), "the recorder never flushed sample K"
-    seen["SIGKILL"] = k_mark
-    recorders["SIGKILL"].signal(signal.SIGKILL)
+    # each signal once the recorder has written sample K (the newest the test had seen): what it holds at the
+    # signal is at least that (the test's own reader is no bound on a recorder's lag on a loaded host)
+    seen = {}
+    for name, signum in (("SIGINT", signal.SIGINT), ("SIGTERM", signal.SIGTERM), ("SIGKILL", signal.SIGKILL)):
+        k_mark = _last_k(states)
+        assert wait_until(lambda n=name, k=k_mark: flushed_k(n) >= k, 20, interval=0.1), f"{name}: never wrote K"
+        seen[name] = k_mark
+        recorders[name].signal(signum)
     k_signals = _last_k(states)  # all three signals are out by this sample
     assert recorders["SIGINT"].wait(40) == 0, recorders["SIGINT"].log()
     assert recorders["SIGTERM"].wait(40) == 0, recorders["SIGTERM"].log()
