@@ -45,6 +45,11 @@ PYTHON = sys.executable
 # the package's Fast DDS profile with its fast heartbeat, for this process (its rclpy nodes are made before the
 # graphs they watch, and a late joiner matches them only at their next announcement) and every child
 use_profile(os.environ, heartbeat=True)
+# UDP over loopback only, no shared memory: the suite kills nodes on purpose, and a participant killed while it
+# opens a Fast DDS shared-memory port leaves the segment half made, on which every later participant of the host
+# spins for ever in its creation (boost::interprocess spin_wait in SharedMemGlobal::open_port_internal, seen here;
+# eProsima/Fast-DDS#1144, #3490): a hung node that no signal ends. Lockstep runs as fast over UDP here.
+os.environ.setdefault("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
 
 
 _SLOTS = Path(tempfile.gettempdir()) / "ballscrew_ros_test_slots"
