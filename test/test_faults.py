@@ -144,7 +144,6 @@ def step_band(delay: float) -> float:
 COMMAND_TIMEOUT = 0.02  # s: 20 samples
 
 
-@pytest.mark.wallclock
 def test_killed_controller_watchdog_restart_and_the_bag_keeps_the_whole_episode(
     start_node, ros_node, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -408,9 +407,9 @@ def test_invalid_runtime_parameters_are_rejected_and_the_run_is_untouched(start_
     """
     from sensor_msgs.msg import JointState
 
-    # long enough to be still running when the test (at normal priority) has set the values, even with the
-    # SCHED_FIFO lockstep at > 3,000 steps/s and parameter services slowed by the rest of the suite
-    duration, n = 10.0, 10000
+    # long enough to be still running when the test (at normal priority) has set the values, even with lockstep
+    # at > 5,000 steps/s, parameter services slowed by the rest of the suite and a lost request sent again (5 s)
+    duration, n = 30.0, 30000
     states = Collector(ros_node, JointState, "joint_states")
     graph = _step_graph({"controller": "smc"}, {"mode": "lockstep", "duration": duration})
     _, plant_spec = _start_but_the_plant(start_node, graph)

@@ -23,7 +23,7 @@ from ballscrew_ros.loop.hold import TimingLog
 from ballscrew_ros.loop.trajectory import Step
 from ballscrew_ros.physics.params import MECHANICS
 
-pytestmark = [pytest.mark.ros, pytest.mark.wallclock]
+pytestmark = pytest.mark.ros
 STEP_REF = NodeSpec("reference", {"type": "step", "amplitude_mm": 1.0})
 STATES = ("", "joint_states")  # the test's own joint_states subscription, a listener of the graph
 
@@ -168,6 +168,7 @@ def replay(timing: TimingLog, computed: set[int]) -> tuple[np.ndarray, np.ndarra
     return states[:, 0], states[:, 1]
 
 
+@pytest.mark.wallclock
 def test_realtime_step_is_the_offline_simulation_with_the_measured_timing(start_graph, ros_node, tmp_path) -> None:
     """The realtime loop (transport delay inside the sample) is the offline simulator with this run's timing.
 

@@ -135,7 +135,6 @@ def test_pause_reset_unpause_in_lockstep_then_equal_the_offline_loop(start_graph
 
 
 @pytest.mark.ros
-@pytest.mark.wallclock
 def test_realtime_pause_unpause_and_reset_mid_run(start_graph, ros_node) -> None:
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
