@@ -62,9 +62,9 @@ _held = 0  # slots this process holds (a nested request is granted by the outer 
 def cpu_slot(alone: bool = False) -> Iterator[None]:
     """Run the block beside the other pytest workers (a shared slot), or ``alone`` (an exclusive one, waited for
     until every shared slot is free, none given out meanwhile: a turnstile lock ahead of the slot lock). A test
-    marked ``wallclock`` (a realtime loop whose timing it checks) runs alone, as on an otherwise idle box; every
-    other test, and the set-up of every module or session fixture (a report, a graph run, an install), beside
-    the others. Within one process a nested request is part of the outer one (never a deadlock)."""
+    marked ``wallclock`` (it checks a realtime loop's timing figures, or must act while a flat-out lockstep loop
+    runs) runs alone, as on an otherwise idle box; every other test, and the set-up of every module or session
+    fixture (a report, a graph run, an install), beside the others. Within one process a nested request is part of the outer one (never a deadlock)."""
     global _held
     if _held:
         _held += 1

@@ -399,6 +399,7 @@ def test_invalid_start_up_parameters_refuse_to_start_with_the_reason(start_node,
     assert not failures, "\n\n".join(failures)
 
 
+@pytest.mark.wallclock  # the test acts mid-run of a flat-out lockstep loop: the run must outlast its calls
 def test_invalid_runtime_parameters_are_rejected_and_the_run_is_untouched(start_node, ros_node) -> None:
     """Must survive: invalid values set over the parameter service mid-run (lockstep) on controller and plant.
 
@@ -438,6 +439,7 @@ def test_invalid_runtime_parameters_are_rejected_and_the_run_is_untouched(start_
 # ------------------------------------------------------------------------------------ recorder signals
 
 
+@pytest.mark.wallclock  # the test signals mid-run of a flat-out lockstep loop, after each recorder's flush
 def test_recorder_stopped_mid_run_by_sigint_sigterm_sigkill(start_node, ros_node, tmp_path: Path) -> None:
     """Must survive: three recorders of one running lockstep graph, stopped mid-run by SIGINT, SIGTERM and SIGKILL
     (test_recorder covers the same signals on a synthetic publisher and after a run has ended).
