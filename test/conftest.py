@@ -64,7 +64,8 @@ def cpu_slot(alone: bool = False) -> Iterator[None]:
     until every shared slot is free, none given out meanwhile: a turnstile lock ahead of the slot lock). A test
     marked ``wallclock`` (it checks a realtime loop's timing figures, or must act while a flat-out lockstep loop
     runs) runs alone, as on an otherwise idle box; every other test, and the set-up of every module or session
-    fixture (a report, a graph run, an install), beside the others. Within one process a nested request is part of the outer one (never a deadlock)."""
+    fixture (a report, a graph run, an install), beside the others. Within one process a nested request is part
+    of the outer one (never a deadlock)."""
     global _held
     if _held:
         _held += 1
