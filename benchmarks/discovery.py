@@ -55,8 +55,11 @@ PEER = textwrap.dedent(
 )
 
 EMPTY_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
-<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"/>
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <participant profile_name="unused"><rtps/></participant>
+</profiles>
 """
+"""A profile that sets nothing for any participant or writer: Fast DDS's defaults."""
 
 
 def environment(arm: str, domain: int, empty: Path) -> dict[str, str]:
@@ -71,11 +74,13 @@ def late_joiner(env: dict[str, str], head_start: float) -> float:
     """Seconds from the publisher's node to its first match with the older subscriber."""
     sub = subprocess.Popen([sys.executable, "-c", PEER, "sub"], stdout=subprocess.PIPE, text=True, env=env)
     try:
-        assert sub.stdout is not None and sub.stdout.readline().strip() == "up"
+        assert sub.stdout is not None
+        while sub.stdout.readline().strip() != "up":  # (Fast DDS logs to stdout too)
+            pass
         time.sleep(head_start)
         out = subprocess.run([sys.executable, "-c", PEER, "pub"], capture_output=True, text=True, env=env,
                              timeout=60, check=True)  # fmt: skip
-        return float(out.stdout.strip())
+        return float(out.stdout.strip().splitlines()[-1])
     finally:
         sub.kill()
         sub.wait()

@@ -18,9 +18,9 @@ from pathlib import Path
 ANNOUNCEMENT_PERIOD = 0.25
 """Fast DDS participant announcement period (s; the library's default is 3 s). With discovery on this host only
 (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) a participant made after another one is matched with it only once the
-older one announces itself again: 1-3 s at the default, ≈ 0.05 s with this period (``benchmarks/discovery.py``).
-Every start gate of a graph waits for that match, so a graph whose monitor or test node is older than its nodes
-started 2.5 s late."""
+older one announces itself again: a median 1.4 s at the default, 0.35 s with this period
+(``benchmarks/discovery.py``). Every start gate of a graph waits for that match, so a graph whose monitor or test
+node is older than its nodes started 2.5 s late."""
 
 HEARTBEAT_PERIOD = 0.1
 """Fast DDS writer heartbeat period (s) of a recorded or lockstep graph's processes (the library's default is
