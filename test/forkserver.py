@@ -94,39 +94,13 @@ def _fork(request: dict[str, Any], out: Any) -> int:
 
 
 def _child(request: dict[str, Any], server: int) -> NoReturn:
-    from ballscrew_ros.graph.process import die_with_parent
+    from ballscrew_ros.graph.process import run_forked
 
-    code = 1
     try:
-        os.setsid()
-        die_with_parent(server)
         log = os.open(request["log"], os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
-        null = os.open(os.devnull, os.O_RDONLY)
-        os.dup2(null, 0)
-        os.dup2(log, 1)
-        os.dup2(log, 2)
-        os.close(log)
-        os.close(null)
-        signal.signal(signal.SIGINT, signal.default_int_handler)  # as a fresh interpreter has them
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
-        os.environ.clear()
-        os.environ.update(request["env"])
-        os.chdir(ROOT)
-        from ballscrew_ros.__main__ import main
-
-        code = main(list(request["argv"]))
-    except SystemExit as exc:
-        code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
-    except BaseException:
-        import traceback
-
-        traceback.print_exc()
-    finally:
-        try:
-            sys.stdout.flush()
-            sys.stderr.flush()
-        finally:
-            os._exit(code)
+    except OSError:
+        os._exit(1)
+    run_forked(request["argv"], log, request["env"], server)
 
 
 # --------------------------------------------------------------------------------------------- the client

@@ -101,7 +101,7 @@ class Forked:
         try:
             pid = os.fork()
             if pid == 0:  # pragma: no cover - the child (its coverage is the node's own)
-                self._child(log.fileno(), env)
+                run_forked(self.args, log.fileno(), env, self.parent, self.nice)
         finally:
             gc.unfreeze()
         self.pid = pid
@@ -155,6 +155,40 @@ class Forked:
 
     def kill(self) -> None:
         self.send_signal(signal.SIGKILL)
+
+
+def run_forked(
+    command: Sequence[str], log_fd: int, env: Mapping[str, str], parent: int, nice: int = 0
+) -> NoReturn:
+    """In a child just forked from a warm process: ``python -m ballscrew_ros *command``'s ``main`` in a session of
+    its own, bound to die with ``parent`` at niceness ``nice``, stdout and stderr to ``log_fd``, environment
+    ``env``, working directory :data:`ROOT`; the process then exits with its code."""
+    code = 1
+    try:
+        os.setsid()
+        die_with_parent(parent, nice)
+        null = os.open(os.devnull, os.O_RDONLY)
+        os.dup2(null, 0)
+        os.dup2(log_fd, 1)
+        os.dup2(log_fd, 2)
+        signal.signal(signal.SIGINT, signal.default_int_handler)  # as a fresh interpreter has them
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        os.environ.clear()
+        os.environ.update(env)
+        os.chdir(ROOT)
+        from ballscrew_ros.__main__ import main
+
+        code = main(list(command))
+    except SystemExit as exc:
+        code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+    except BaseException:
+        traceback.print_exc()
+    finally:
+        try:
+            sys.stdout.flush()
+            sys.stderr.flush()
+        finally:
+            os._exit(code)
 
 
 PR_SET_PDEATHSIG = 1
