@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import contextlib
 import functools
-import gc
 import json
 import os
 import select
@@ -25,7 +24,7 @@ import subprocess
 import sys
 import threading
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -79,28 +78,14 @@ def _kill(pid: int) -> None:
 
 
 def _fork(request: dict[str, Any], out: Any) -> int:
+    from ballscrew_ros.graph.process import fork_node
+
     out.flush()
-    sys.stdout.flush()
-    sys.stderr.flush()
-    server = os.getpid()
-    gc.freeze()  # the child's collector leaves the server's objects alone (no copied pages, no long pause)
+    log = os.open(request["log"], os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
     try:
-        pid = os.fork()
-        if pid == 0:  # pragma: no cover - the child (its coverage is the node's own)
-            _child(request, server)
+        return fork_node(request["argv"], log, request["env"])
     finally:
-        gc.unfreeze()
-    return pid
-
-
-def _child(request: dict[str, Any], server: int) -> NoReturn:
-    from ballscrew_ros.graph.process import run_forked
-
-    try:
-        log = os.open(request["log"], os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
-    except OSError:
-        os._exit(1)
-    run_forked(request["argv"], log, request["env"], server)
+        os.close(log)
 
 
 # --------------------------------------------------------------------------------------------- the client

@@ -91,48 +91,8 @@ class Forked:
 
     def __init__(self, command: Sequence[str], log: IO[bytes], env: Mapping[str, str], nice: int = 0) -> None:
         self.args = list(command)
-        self.nice, self.parent = nice, os.getpid()
         self.returncode: int | None = None
-        sys.stdout.flush()
-        sys.stderr.flush()
-        # the child's garbage collector leaves this process's objects alone (frozen): a full collection over
-        # them would stall the node (and copy the pages it touches)
-        gc.freeze()
-        try:
-            pid = os.fork()
-            if pid == 0:  # pragma: no cover - the child (its coverage is the node's own)
-                run_forked(self.args, log.fileno(), env, self.parent, self.nice)
-        finally:
-            gc.unfreeze()
-        self.pid = pid
-
-    def _child(self, log_fd: int, env: Mapping[str, str]) -> NoReturn:
-        code = 1
-        try:
-            os.setsid()
-            die_with_parent(self.parent, self.nice)
-            null = os.open(os.devnull, os.O_RDONLY)
-            os.dup2(null, 0)
-            os.dup2(log_fd, 1)
-            os.dup2(log_fd, 2)
-            signal.signal(signal.SIGINT, signal.default_int_handler)  # as a fresh interpreter has them
-            signal.signal(signal.SIGTERM, signal.SIG_DFL)
-            os.environ.clear()
-            os.environ.update(env)
-            os.chdir(ROOT)
-            from ballscrew_ros.__main__ import main
-
-            code = main(self.args)
-        except SystemExit as exc:
-            code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
-        except BaseException:
-            traceback.print_exc()
-        finally:
-            try:
-                sys.stdout.flush()
-                sys.stderr.flush()
-            finally:
-                os._exit(code)
+        self.pid = fork_node(self.args, log.fileno(), env, nice)
 
     def poll(self) -> int | None:
         if self.returncode is None:
@@ -157,12 +117,28 @@ class Forked:
         self.send_signal(signal.SIGKILL)
 
 
-def run_forked(
-    command: Sequence[str], log_fd: int, env: Mapping[str, str], parent: int, nice: int = 0
-) -> NoReturn:
-    """In a child just forked from a warm process: ``python -m ballscrew_ros *command``'s ``main`` in a session of
-    its own, bound to die with ``parent`` at niceness ``nice``, stdout and stderr to ``log_fd``, environment
-    ``env``, working directory :data:`ROOT`; the process then exits with its code."""
+def fork_node(command: Sequence[str], log_fd: int, env: Mapping[str, str], nice: int = 0) -> int:
+    """Fork ``python -m ballscrew_ros *command`` from this (warm) process, its ``main`` in a child of its own
+    (:func:`_run_forked`); the child's pid. :class:`Forked` and the tests' fork server start nodes with it."""
+    parent = os.getpid()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    # the child's garbage collector leaves this process's objects alone (frozen): a full collection over them
+    # would stall the node (and copy the pages it touches)
+    gc.freeze()
+    try:
+        pid = os.fork()
+        if pid == 0:  # pragma: no cover - the child (its coverage is the node's own)
+            _run_forked(command, log_fd, env, parent, nice)
+    finally:
+        gc.unfreeze()
+    return pid
+
+
+def _run_forked(command: Sequence[str], log_fd: int, env: Mapping[str, str], parent: int, nice: int) -> NoReturn:
+    """In the child: ``main(command)`` in a session of its own, bound to die with ``parent`` at niceness
+    ``nice``, stdout and stderr to ``log_fd``, environment ``env``, working directory :data:`ROOT`; the process
+    then exits with its code."""
     code = 1
     try:
         os.setsid()
