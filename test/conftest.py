@@ -305,6 +305,19 @@ class Collector:
         last sample, which may still be on its way to this process's callback when its publisher has exited."""
         return wait_until(lambda: any(stamp_ns(m) >= stamp for m in reversed(self.messages)), timeout)
 
+    def quiet(self, quiet: float = 0.2, timeout: float = 10.0) -> int | None:
+        """The count of messages once none arrived for ``quiet`` s (counted from this call or the newest message),
+        None if they kept coming for ``timeout`` s: a paused stream proves its pause (a lockstep graph steps
+        about 2,000 times in 0.2 s) without a fixed sleep."""
+        since, deadline = time.monotonic(), time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            with self._lock:
+                n, newest = len(self.times), max(self.times[-1] if self.times else since, since)
+            if time.monotonic() - newest >= quiet:
+                return n
+            time.sleep(0.01)
+        return None
+
     def wait_for(self, count: int, timeout: float) -> bool:
         """True once ``count`` messages arrived (polls; returns False after ``timeout`` s)."""
         deadline = time.monotonic() + timeout

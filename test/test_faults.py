@@ -194,8 +194,7 @@ def test_killed_controller_watchdog_restart_and_the_bag_keeps_the_whole_episode(
     assert wait_until(lambda: _last_k(states) >= k_new + round(RUN / T), 20), plant.log()
     plant.signal(signal.SIGINT)
     assert plant.wait(20) == 0, plant.log()
-    time.sleep(0.3)
-    recorder.signal(signal.SIGINT)
+    recorder.signal(signal.SIGINT)  # it drains what is in flight before it closes the bag
     assert recorder.wait(20) == 0, recorder.log()
 
     run = load(bag)
@@ -576,7 +575,8 @@ def test_plant_restarted_while_the_controller_runs_gets_a_fresh_controller(start
     assert states.wait_for(k_kill, 30), first.log()
     first.signal(signal.SIGKILL)
     assert first.wait(10) == -signal.SIGKILL
-    time.sleep(0.3)  # the last answers to the killed plant arrive
+    # the answer to the killed plant's last state has arrived (nothing else is on its way)
+    assert wait_until(lambda: _last_k(commands) >= _last_k(states), 10)
     n_states, n_commands = len(states), len(commands)
     k_first = max(_stamp_k(m) for m in commands.messages)
     (second_spec,) = with_params((first_spec,), ["plant"], duration=duration)  # the same gates

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import sys
 import textwrap
-import time
+import threading
 
 import numpy as np
 import pytest
@@ -84,16 +84,15 @@ def test_the_run_starts_at_activate_pauses_at_deactivate_and_equals_the_offline_
         assert life.transition(exe, "configure"), procs[exe].log()
     assert life.transition("controller", "cleanup") and life.state("controller") == "unconfigured"
     assert life.transition("controller", "configure") and life.state("controller") == "inactive"
-    time.sleep(1.0)
-    assert len(states) == 0, "a configured, inactive graph streamed"
+    # the plant's publisher exists and is matched: a state it sent would arrive within milliseconds
+    assert wait_until(lambda: states.sub.get_publisher_count() >= 1, 30)
+    assert states.quiet() == 0, "a configured, inactive graph streamed"
     for exe in ("controller", "reference", "plant"):
         assert life.transition(exe, "activate"), procs[exe].log()
     assert states.wait_for(300, 30), procs["plant"].log()
     assert life.transition("plant", "deactivate") and life.state("plant") == "inactive"
-    time.sleep(0.3)
-    n = len(states)
-    time.sleep(0.7)
-    assert len(states) == n and n < duration * 1000, "states while deactivated"
+    n = states.quiet()  # what was in flight arrived, then nothing
+    assert n is not None and n < duration * 1000, "states while deactivated"
     assert not life.transition("plant", "cleanup"), "a started run was cleaned up"  # refused: ~/reset does that
     assert life.transition("plant", "activate")
     assert procs["plant"].wait(120) == 0, procs["plant"].log()
@@ -190,3 +189,74 @@ def test_the_launch_file_gets_the_namespaced_graph_and_its_manager() -> None:
     assert args["x.plant"]["remappings"] == [("/clock", "/x/clock")]
     files, params = args["x.plant"]["parameters"]
     assert files == "plant.yaml" and params["autostart"] is False
+
+
+class Forgetful:
+    """A lifecycle endpoint (``~/change_state``, ``~/get_state``) of the test's node that loses its first
+    ``configure``: ``answer`` lost after doing it (``"answer"``) or the request lost before (``"request"``)."""
+
+    def __init__(self, node, name: str, loses: str) -> None:
+        from lifecycle_msgs.msg import State, Transition
+        from lifecycle_msgs.srv import ChangeState, GetState
+        from rclpy.callback_groups import ReentrantCallbackGroup
+
+        self.state, self.loses, self.requests = State.PRIMARY_STATE_UNCONFIGURED, loses, []
+        self.release = threading.Event()  # set at the end: the withheld answer then goes out, too late
+        goals = {Transition.TRANSITION_CONFIGURE: State.PRIMARY_STATE_INACTIVE,
+                 Transition.TRANSITION_ACTIVATE: State.PRIMARY_STATE_ACTIVE}  # fmt: skip
+        starts = {Transition.TRANSITION_CONFIGURE: State.PRIMARY_STATE_UNCONFIGURED,
+                  Transition.TRANSITION_ACTIVATE: State.PRIMARY_STATE_INACTIVE}  # fmt: skip
+
+        def change(request, response):
+            t = request.transition.id
+            self.requests.append(t)
+            lose = len(self.requests) == 1
+            if lose and loses == "request":
+                self.release.wait()
+            response.success = self.state == starts[t]
+            if response.success:
+                self.state = goals[t]
+            if lose:
+                self.release.wait()
+            return response
+
+        def get(_request, response):
+            response.current_state.id = self.state
+            return response
+
+        group = ReentrantCallbackGroup()  # served by a multi-threaded executor while a withheld answer waits
+        self.services = [node.create_service(kind, f"{name}/{srv}", callback, callback_group=group)
+                         for kind, srv, callback in ((ChangeState, "change_state", change),
+                                                     (GetState, "get_state", get))]  # fmt: skip
+
+
+@pytest.mark.ros
+def test_the_manager_settles_a_lost_answer_by_the_nodes_state(start_node, ros_domain) -> None:
+    """A configure whose answer is lost after the node did it is not sent again (the node's state says done); one
+    whose request is lost before the node moved is sent again; both graphs then activate."""
+    import rclpy
+    from lifecycle_msgs.msg import Transition
+    from rclpy.executors import MultiThreadedExecutor
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=ros_domain)
+    node = rclpy.create_node("forgetful", context=context)
+    executor = MultiThreadedExecutor(num_threads=4, context=context)
+    executor.add_node(node)
+    lost = {"answer": Forgetful(node, "/lost/a", "answer"), "request": Forgetful(node, "/lost/b", "request")}
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    try:
+        proc = start_node("manager", "--ros-args", "-p", "node_names:=/lost/a,/lost/b", "-p", "timeout:=30.0")
+        assert wait_until(lambda: "2 node(s) active" in proc.log() or proc.poll() is not None, 60)
+        assert "2 node(s) active" in proc.log(), proc.log()
+    finally:
+        for f in lost.values():
+            f.release.set()
+        executor.shutdown(timeout_sec=1.0)
+        spinner.join(5)
+        node.destroy_node()
+        context.shutdown()
+    configure, activate = Transition.TRANSITION_CONFIGURE, Transition.TRANSITION_ACTIVATE
+    assert lost["answer"].requests == [configure, activate]
+    assert lost["request"].requests == [configure, configure, activate]

@@ -80,12 +80,10 @@ def _call(node, ns: str, name: str):
     return future.result()
 
 
-def _quiet(states: Collector, seconds: float = 0.5) -> int:
-    """After what was in flight (0.2 s), no new state for ``seconds``: the count of states."""
-    time.sleep(0.2)
-    n = len(states)
-    time.sleep(seconds)
-    assert len(states) == n, f"{len(states) - n} states while paused"
+def _quiet(states: Collector, seconds: float = 0.2) -> int:
+    """The count of states once what was in flight has arrived and none came for ``seconds`` (paused)."""
+    n = states.quiet(seconds)
+    assert n is not None, "states kept coming while paused"
     return n
 
 
@@ -115,7 +113,7 @@ def test_pause_reset_unpause_in_lockstep_then_equal_the_offline_loop(start_graph
     n = _quiet(states)
     assert n < duration * 1000, "the run ended before the pause"
     _call(ros_node, "/svc", "reset")
-    time.sleep(0.2)
+    _quiet(states)  # what the reset sent has arrived
     for c in (states, commands):
         c.messages.clear()
     _call(ros_node, "/svc", "unpause")
@@ -166,12 +164,12 @@ def test_realtime_pause_unpause_and_reset_mid_run(start_graph, ros_node) -> None
     assert wait_until(lambda: plant_stats().get("samples", 0) >= 300, 5)  # a status of the running loop
     before = plant_stats()
     _call(ros_node, "/rt", "pause")
-    n = _quiet(states, 1.0)
+    n = _quiet(states, 1.0)  # paused for over a second: the span the wall-time check below must leave out
     _call(ros_node, "/rt", "unpause")
     assert states.wait_for(n + 300, 10), plant.log()
     stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in unique_by_stamp(states.messages)]
     assert stamps == [k * MS for k in range(len(stamps))], "a hole in the stamps"
-    # every wall-clock period of the run is a tick or a skipped one, whatever the load; the 1.2 s paused (1200
+    # every wall-clock period of the run is a tick or a skipped one, whatever the load; the ≥ 1 s paused (1000
     # periods) are neither, and not in the run's wall time
     assert wait_until(lambda: plant_stats()["samples"] > n + 500, 10)  # a status of 0.5 s after the resume
     after = plant_stats()

@@ -208,8 +208,7 @@ def test_real_lockstep_graph_is_recorded_whole(start_node, ros_node, tmp_path: P
     assert wait_until(lambda: ros_node.count_publishers("/clock") >= 1, 20)
     assert ros_node.count_publishers("/clock") == 1  # the plant only: one clock per graph
     assert plant.wait(60) == 0, plant.log()
-    time.sleep(0.3)
-    rec.signal()
+    rec.signal()  # it drains what is in flight before it closes the bag
     assert rec.wait(20) == 0, rec.log()
     assert "drops: 0" in rec.log(), rec.log()
     run = load(bag)
