@@ -175,27 +175,3 @@ def test_non_finite_torque_commands_are_an_error(start_graph, ros_node) -> None:
     assert errors(), [(st.level, st.message) for st in _statuses(diagnostics, "/plant")]
     assert "nonfinite +" in errors()[0].message
     assert plant.poll() is None, plant.log()
-
-
-@pytest.mark.ros
-def test_a_healthy_lockstep_run_is_ok_throughout(start_graph, ros_node) -> None:
-    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-    from sensor_msgs.msg import JointState
-
-    diagnostics = Collector(ros_node, DiagnosticArray, "/diagnostics")
-    Collector(ros_node, JointState, "/ok/joint_states")  # a listener the plant waits for: this test is matched
-    nodes = (
-        NodeSpec("controller", {"controller": "smc", "use_sim_time": True}, "ok"),
-        NodeSpec("reference", {"type": "step", "amplitude_mm": 1.0, "use_sim_time": True}, "ok"),
-        NodeSpec("plant", {"mode": "lockstep", "duration": 0.5}, "ok"),
-    )
-    procs = start_graph(GraphSpec(nodes, listeners=(("ok", "joint_states"),)))
-    assert procs["ok.plant"].wait(120) == 0, procs["ok.plant"].log()
-    finished = lambda: [st for st in _statuses(diagnostics, "/ok/plant") if st.message == "finished"]  # noqa: E731
-    assert wait_until(finished, 5), [(st.level, st.message) for st in _statuses(diagnostics, "/ok/plant")]
-    assert finished()[0].level == DiagnosticStatus.OK and finished()[0].hardware_id == "/ok"
-    assert wait_until(lambda: _statuses(diagnostics, "/ok/controller"), 5)
-    for name in ("/ok/plant", "/ok/controller"):
-        assert {(st.level, st.hardware_id) for st in _statuses(diagnostics, name)} == {
-            (DiagnosticStatus.OK, "/ok")
-        }

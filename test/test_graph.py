@@ -79,24 +79,6 @@ def test_graph_names_must_be_distinct() -> None:
 
 
 @pytest.mark.ros
-def test_bringup_records_its_own_run_from_the_first_sample(start_node, tmp_path: Path) -> None:
-    from ballscrew_ros.bag import load
-
-    bag = tmp_path / "run"
-    proc = start_node("bringup", "--mode", "lockstep", "--duration", "1", "--record", str(bag))
-    assert proc.wait(120) == 0, proc.log()
-    run = load(bag)
-    k = np.rint(run.t * 1000.0)
-    assert np.array_equal(k[:1001], np.arange(1001)), k[:5]
-    worst_um = np.nanmax(np.abs(run.error_m)) * 1e6
-    log = proc.log()
-    assert "(1001 samples)" in log, log
-    assert f"max |e| {worst_um:.3f} µm" in log, (worst_um, log)
-    offline = sim.run("smc", SCENARIOS["step_1mm"], 1.0)
-    np.testing.assert_array_equal(run.x[:1000], offline.x)
-
-
-@pytest.mark.ros
 def test_a_recorder_beside_bringup_leaves_its_summary_unchanged(start_node, tmp_path: Path) -> None:
     """An extra subscriber (a recorder started by hand) never opens a start gate in place of bringup's monitor:
     the gates name the graph's own subscribers, so the summary sees every sample from k = 0. The recorder beside

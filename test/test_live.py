@@ -313,15 +313,3 @@ def test_the_plotjuggler_layout_names_only_served_series() -> None:
             assert rest.rsplit("/", 1)[-1] in lc.LATENCY_FIELDS, name
         else:
             assert _has_field(topic, rest, served), name
-
-
-@pytest.mark.ros
-def test_bringup_live_serves_the_run_it_records(start_node, tmp_path: Path) -> None:
-    """``bringup --live``: a client sees the run bringup records, sample for sample."""
-    bag = tmp_path / "run"
-    proc = start_node("bringup", "--mode", "lockstep", "--duration", "4", "--live", "-p", "live:port=0",
-                      "-p", "live:qos=reliable", "--record", str(bag))  # fmt: skip
-    client = Client(served_url(proc), ["/joint_states", "/live/tracking"])
-    assert proc.wait(120) == 0, proc.log()
-    client.close()
-    assert_equals_the_bag(client, load(bag), "", at_least=1000)

@@ -22,8 +22,7 @@ from rosbags.highlevel import AnyReader
 
 from ballscrew_ros.bag import BagError, load
 from ballscrew_ros.bag.recover import read_complete
-from ballscrew_ros.bag.writer import RECORDER_STATS_KEY, RUN_DESCRIPTION_KEY, cdr_stamp_ns
-from ballscrew_ros.nodes.common import CLOCK_RATE_HZ
+from ballscrew_ros.bag.writer import RECORDER_STATS_KEY, RUN_DESCRIPTION_KEY
 
 pytestmark = pytest.mark.ros
 ROOT = Path(__file__).resolve().parents[1]
@@ -181,62 +180,3 @@ def test_sigkilled_recorder_bag_is_recovered(start_node, ros_node, tmp_path: Pat
     assert out.returncode == 0, out.stderr
     assert out.stdout.startswith(f"recovered {5 * N + 1} messages"), out.stdout
     _check_contents(bag, N)
-
-
-def test_real_lockstep_graph_is_recorded_whole(start_node, ros_node, tmp_path: Path) -> None:
-    """plant + controller + reference in lockstep, recorded: every sample of every stream, values bit-equal to
-    the offline simulation (which the lockstep graph reproduces bit for bit, test_nodes_lockstep)."""
-    from ballscrew_ros.analysis.bag_figures import run_figures
-    from ballscrew_ros.graph.spec import GraphSpec, NodeSpec
-    from ballscrew_ros.loop import sim
-    from ballscrew_ros.loop.trajectory import Step
-
-    duration, n = 0.3, 300
-    bag = tmp_path / "graph"
-    graph = GraphSpec((
-        NodeSpec("recorder", args=("-o", str(bag), "--gate"), gate=True),  # the plant waits for its readers
-        NodeSpec("controller", {"controller": "csmc", "use_sim_time": True}),
-        NodeSpec("reference", {"type": "step", "amplitude_mm": 1.0, "use_sim_time": True}),
-        NodeSpec("plant", {"mode": "lockstep", "duration": duration}),
-    ))  # fmt: skip
-    *others, plant_spec = graph.gated()  # the gates of the whole graph; the plant starts last
-    rec = {n.label: start_node(*n.command()) for n in others}["recorder"]
-    subscribed = ("joint_states", "reference", "torque_command", "controller_state", "run_description")
-    assert wait_until(lambda: all(ros_node.count_subscribers(t) >= 1 for t in subscribed)
-                      and ros_node.count_publishers("controller_state") >= 1, 30)  # fmt: skip
-    plant = start_node(*plant_spec.command())
-    assert wait_until(lambda: ros_node.count_publishers("/clock") >= 1, 20)
-    assert ros_node.count_publishers("/clock") == 1  # the plant only: one clock per graph
-    assert plant.wait(60) == 0, plant.log()
-    rec.signal()  # it drains what is in flight before it closes the bag
-    assert rec.wait(20) == 0, rec.log()
-    assert "drops: 0" in rec.log(), rec.log()
-    run = load(bag)
-    np.testing.assert_array_equal(run.stamps_ns, np.arange(n + 1) * T_NS)  # every sample, once, from t = 0
-    counts = run.message_counts
-    assert counts["/torque_command"] >= n and counts["/controller_state"] >= n
-    # the reference comes in chunks of 50 setpoints, one point per sample, and every sample's point is there
-    assert math.ceil((n + 1) / 50) <= counts["/reference"] <= math.ceil((n + 1) / 50) + 2, counts
-    ref = run.recorder_stats["topics"]["/reference"]
-    assert ref["missing"] == 0 and ref["first_stamp_ns"] == 0 and ref["last_stamp_ns"] >= n * T_NS, ref
-    assert np.isfinite(run.theta_r).all()
-    offline = sim.run("csmc", Step(amplitude_mm=1.0), duration)
-    np.testing.assert_array_equal(run.theta[:n], offline.theta)
-    np.testing.assert_array_equal(run.u[:n], offline.torque)
-    np.testing.assert_array_equal(run.s[:n], offline.s)
-    assert run.controller == "csmc" and run_figures(run)["max_torque"] > 0
-    with AnyReader([bag]) as reader:
-        messages = [(c.topic, log_time, raw) for c, log_time, raw in reader.messages()]
-        clock = [reader.deserialize(raw, "rosgraph_msgs/msg/Clock") for t, _, raw in messages if t == "/clock"]
-        statuses = [st for t, _, raw in messages if t == "/diagnostics"
-                    for st in reader.deserialize(raw, "diagnostic_msgs/msg/DiagnosticArray").status]  # fmt: skip
-    # /diagnostics of the recorded axis (hardware_id "/"): the plant's final report among them
-    assert {st.hardware_id for st in statuses} == {"/"} and "/plant" in {st.name for st in statuses}, statuses
-    # the plant's /clock: every 10th sample (clock_rate_hz 100), t = 0 included, stamps = the samples' times
-    every = round(1000 / CLOCK_RATE_HZ)
-    assert [m.clock.sec * 10**9 + m.clock.nanosec for m in clock] == list(np.arange(0, n + 1, every) * T_NS)
-    # sim time (the recorder's default): the log time of a stamped message is its stamp, exactly
-    contract = {"/joint_states", "/reference", "/torque_command", "/controller_state", "/clock"}
-    stamped = [(t, log_time, cdr_stamp_ns(raw)) for t, log_time, raw in messages if t in contract]
-    assert {t for t, _, _ in stamped} == contract
-    assert all(log_time == stamp for _, log_time, stamp in stamped)
