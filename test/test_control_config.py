@@ -62,7 +62,7 @@ def test_as_dict_round_trips():
 def test_auto_friction_estimate_is_feedforward_except_for_smc_below_2khz():
     cfg = ControllerConfig()
     assert cfg.friction_estimate == "auto" and cfg.dt == 1e-3
-    assert {law: make_controller(law).friction.mode for law in CONTROLLERS} == {
+    assert {law: make_controller(law).friction_mode for law in CONTROLLERS} == {
         "smc": "none",
         "csmc": "feedforward",
         "fsmc": "feedforward",
@@ -71,7 +71,7 @@ def test_auto_friction_estimate_is_feedforward_except_for_smc_below_2khz():
         assert {cfg.replace(dt=dt).friction_estimate_for(law) for law in CONTROLLERS} == {"feedforward"}
     assert cfg.replace(dt=1 / 1999.0).friction_estimate_for("smc") == "none"
     for est in ("none", "feedforward", "observer"):  # an explicit choice applies to every law
-        assert {make_controller(law, cfg.replace(friction_estimate=est)).friction.mode for law in CONTROLLERS} == {
+        assert {make_controller(law, cfg.replace(friction_estimate=est)).friction_mode for law in CONTROLLERS} == {
             est
         }
     with pytest.raises(ValueError, match="unknown controller"):
@@ -95,7 +95,7 @@ def test_switch_from_smc_hands_over_the_running_friction_copy():
     smc = make_controller("smc")
     for k in range(20):
         assert smc.compute(k * 1e-3, 0.3, 2.0, ref).u_eq == pytest.approx(0.0, abs=1e-12)  # e = 0, α_r = 0, no f̂
-    assert smc.friction.z == pytest.approx(6.24 / 2e5, rel=1e-9)  # sgn(v)·ĝ(v)
+    assert smc.z_hat == pytest.approx(6.24 / 2e5, rel=1e-9)  # sgn(v)·ĝ(v)
     fsmc = switch_controller(smc, "fsmc")
-    assert fsmc.friction.mode == "feedforward" and fsmc.friction.z == smc.friction.z
+    assert fsmc.friction_mode == "feedforward" and fsmc.z_hat == smc.z_hat
     assert fsmc.compute(0.02, 0.3, 2.0, ref).u_eq == pytest.approx(6.24 + 1.2 * 2.0, rel=1e-9)  # steady F̂(v)

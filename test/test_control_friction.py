@@ -7,7 +7,7 @@ import pytest
 from scipy.integrate import solve_ivp, trapezoid
 
 from ballscrew_ros.control import ControllerConfig, make_controller
-from ballscrew_ros.control.friction import FrictionEstimate, hold_average
+from ballscrew_ros.control.friction import hold_average
 from ballscrew_ros.loop.sim import run
 from ballscrew_ros.loop.trajectory import ReferenceSample, Sine
 from ballscrew_ros.physics import NOMINAL
@@ -46,11 +46,10 @@ def test_hold_average_equals_a_fine_numerical_average(z0, v):
     h = hold_average(z0, v, DT, NOMINAL)
     assert h.z_next == pytest.approx(z_next, rel=1e-9, abs=1e-16)
     assert h.torque == pytest.approx(mean_f, rel=1e-6, abs=1e-9)
-    est = FrictionEstimate("feedforward", NOMINAL, DT)
-    est.z = z0
-    assert est.torque(v) == h.torque
-    est.advance(v)
-    assert est.z == h.z_next
+    law = make_controller("smc", ControllerConfig.for_controller("smc", friction_estimate="feedforward"))
+    law.reset(z0)
+    out = law.compute(0.0, 0.0, v, ReferenceSample(0.0, v, 0.0))  # e = ė = ξ = θ̈_r = 0: û is F̂ alone
+    assert out.u_eq == h.torque and law.z_hat == h.z_next
 
 
 def test_hold_average_at_rest_and_bounds_the_reversal_impulse():
@@ -71,7 +70,7 @@ def test_feedforward_holds_the_average_in_the_law():
     assert a.u_eq - b.u_eq == pytest.approx(numerical_hold(0.0, 2.0)[1], rel=1e-6)
     for _ in range(20):  # ẑ relaxes to its steady deflection sgn(v)·ĝ(v) under a constant v_r
         ff.compute(0.0, 0.3, 0.0, ref)
-    assert ff.friction.z == pytest.approx(G0, rel=1e-9)
+    assert ff.z_hat == pytest.approx(G0, rel=1e-9)
     assert ff.compute(0.0, 0.3, 0.0, ref).u_eq - none.compute(0.0, 0.3, 0.0, ref).u_eq == pytest.approx(
         6.24 + 1.2 * 2.0, rel=1e-9
     )

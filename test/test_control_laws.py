@@ -5,7 +5,7 @@ import math
 import pytest
 
 from ballscrew_ros.control import ControllerConfig, limit_torque, make_controller, switch_controller
-from ballscrew_ros.control.friction import bound_torque
+from ballscrew_ros.control.friction import bound_torque, hold_average
 from ballscrew_ros.loop.trajectory import ReferenceSample
 from ballscrew_ros.physics import BOUND
 
@@ -80,13 +80,12 @@ def test_skipped_samples_integrate_over_the_gap(name):
         law.compute(0.0, 1e-5, 0.1, ref)
     a = plain.compute(T, 2e-5, 0.1, ref)
     assert gap.compute(T, 2e-5, 0.1, ref, 1) == a and gap.state == plain.state
-    z = gap.friction.z
+    z = gap.z_hat
     gap.compute(4 * T, 3e-5, 0.1, ref, steps=3)
     assert gap.xi == pytest.approx(plain.xi + 0.5 * 3 * T * (2e-5 + 3e-5), rel=1e-12)
-    one = make_controller(name, ControllerConfig.for_controller(name))
-    one.friction.z = z
+    nominal = ControllerConfig.for_controller(name).nominal_params
     for _ in range(3):  # frozen v over 3 holds = one hold of 3T (the exact solution of eq (1))
-        one.friction.advance(0.2)
-    assert gap.friction.z == pytest.approx(one.friction.z, rel=1e-12)
+        z = hold_average(z, 0.2, T, nominal).z_next
+    assert gap.z_hat == pytest.approx(z, rel=1e-12)
     with pytest.raises(ValueError, match="steps"):
         gap.compute(5 * T, 0.0, 0.0, ref, steps=0)

@@ -16,54 +16,22 @@ matches ∫₀ᵗ e to second order and a run that starts on the reference has �
 from __future__ import annotations
 
 import math
-from abc import ABC, abstractmethod
-from typing import ClassVar, NamedTuple
+from abc import ABC
+from typing import ClassVar
 
+import numpy as np
+
+from ballscrew_ros.control import kernel
 from ballscrew_ros.control.config import ControllerConfig
-from ballscrew_ros.control.friction import FrictionEstimate, bound_torque
+from ballscrew_ros.control.samples import ControllerState, ControlOutput, ReferenceSample, limit_torque, sat
 
-
-class ReferenceSample(NamedTuple):
-    """Setpoint at one instant: angle θ_r (rad), speed θ̇_r (rad/s), acceleration θ̈_r (rad/s²)."""
-
-    theta: float
-    omega: float
-    alpha: float
-
-
-class ControlOutput(NamedTuple):
-    """Torque to apply (N·m, after saturation), s and s_c (rad/s), û and the robust part as torques (N·m)."""
-
-    torque: float
-    s: float
-    s_c: float
-    u_eq: float
-    u_switch: float
-
-
-class ControllerState(NamedTuple):
-    """What a bumpless switch carries over: ξ (rad·s), e_{k−1} (rad; NaN before the first sample), ẑ (rad)."""
-
-    xi: float
-    e_prev: float
-    z_hat: float
-
-
-def limit_torque(u: float, max_torque: float = math.inf) -> float:
-    """The torque guard of the control path: ValueError if ``u`` is not finite, else clip to ±max_torque."""
-    u = float(u)
-    if not math.isfinite(u):
-        raise ValueError(f"torque must be finite, got {u!r}")
-    return min(max(u, -max_torque), max_torque)
-
-
-def sat(x: float) -> float:
-    """Saturation function of eq (11): x clipped to [−1, 1]."""
-    return min(max(x, -1.0), 1.0)
+__all__ = ["ControlOutput", "Controller", "ControllerState", "ReferenceSample", "limit_torque", "sat"]
 
 
 class Controller(ABC):
-    """A sliding-mode law of the chapter. Subclasses implement :meth:`robust` (the v_c / K_f part)."""
+    """A sliding-mode law of the chapter over its compiled kernel (:func:`~ballscrew_ros.control.kernel.
+    law_step`): its constants in :attr:`P` (:func:`~ballscrew_ros.control.kernel.pack`), ξ, e_{k−1} and ẑ in
+    :attr:`X`. Subclasses name the law and its sampling constant c."""
 
     name: ClassVar[str]
     default_sampling_c: ClassVar[float] = 1.0
@@ -72,43 +40,52 @@ class Controller(ABC):
         if not isinstance(config, ControllerConfig):
             raise ValueError(f"config must be a ControllerConfig, got {type(config).__name__}")
         self.config = config
-        self.friction = FrictionEstimate(config.friction_estimate_for(self.name), config.nominal_params, config.dt)
-        self._bound = config.bound_params
-        self._lam = config.lam
-        self._J = config.law_inertia
-        self._bound_on_ref = config.bound_velocity == "reference"
-        self._c = config.sampling_c if config.sampling_c is not None else self.default_sampling_c
+        self.friction_mode = config.friction_estimate_for(self.name)
+        self.P = kernel.pack(self.name, config, self.default_sampling_c)
+        self.X = np.zeros(kernel.N_X)
+        self._out = np.zeros(5)
         self.reset()
 
     # --- state -------------------------------------------------------------------------------------------
     def reset(self, z_hat: float = 0.0) -> None:
         """Back to ξ = 0, no previous sample, ẑ = ``z_hat`` (e.g. the steady deflection when starting moving)."""
-        self.xi = 0.0
-        self.e_prev = math.nan
-        self.friction.z = float(z_hat)
+        self.X[:] = (0.0, math.nan, float(z_hat))
+
+    @property
+    def xi(self) -> float:
+        """ξ = ∫e (rad·s), trapezoidal over the samples so far."""
+        return float(self.X[kernel.XI])
+
+    @property
+    def e_prev(self) -> float:
+        """e_{k−1} (rad); NaN before the first sample."""
+        return float(self.X[kernel.E_PREV])
+
+    @property
+    def z_hat(self) -> float:
+        """ẑ of the friction estimate's copy of eq (1) (rad)."""
+        return float(self.X[kernel.Z_HAT])
 
     @property
     def state(self) -> ControllerState:
-        return ControllerState(self.xi, self.e_prev, self.friction.z)
+        return ControllerState(*map(float, self.X))
 
     def load_state(self, state: ControllerState) -> None:
         """Take over ξ, e_{k−1} and ẑ (a bumpless switch)."""
-        self.xi, self.e_prev, self.friction.z = float(state.xi), float(state.e_prev), float(state.z_hat)
+        self.X[:] = tuple(map(float, state))
 
     # --- the law -----------------------------------------------------------------------------------------
     def gain(self, v: float) -> float:
         """K = F̃(v) + η as a torque (N·m), eq (11); v is θ̇_r or ω (``bound_velocity``)."""
-        return bound_torque(v, self._bound) + self.config.eta_torque
+        return kernel.gain(self.P, float(v))
 
     def layer(self, K: float) -> float:
         """Boundary layer φ, widened to max(φ, c·T·K/J_law) when ``sampling_aware``."""
-        if self.config.sampling_aware:
-            return max(self.config.phi, self._c * self.config.dt * K / self._J)
-        return self.config.phi
+        return kernel.layer(self.P, float(K))
 
-    @abstractmethod
     def robust(self, s: float, s_c: float, v: float) -> float:
         """The robust part as a torque (N·m): −K·sat(s/φ) (11), −K·sat((s+s_c)/φ) (15) or K_f(s, s_c) (17)."""
+        return kernel.robust(self.P, float(s), float(s_c), float(v))
 
     def compute(self, t: float, theta: float, omega: float, ref: ReferenceSample, steps: int = 1) -> ControlOutput:
         """One sample: torque for [t, t+T) from measured θ (rad), ω (rad/s) and the reference sample.
@@ -118,28 +95,9 @@ class Controller(ABC):
         """
         if not (isinstance(steps, int) and steps >= 1):
             raise ValueError(f"{self.name}: steps must be an integer >= 1, got {steps!r}")
-        for label, value in (
-            ("t", t),
-            ("theta", theta),
-            ("omega", omega),
-            *zip(("theta_r", "omega_r", "alpha_r"), ref, strict=True),
-        ):
-            if not math.isfinite(value):
-                raise ValueError(f"{self.name}: {label} must be finite, got {value!r}")
-        lam = self._lam
-        e = theta - ref.theta
-        ed = omega - ref.omega
-        if not math.isnan(self.e_prev):
-            self.xi += 0.5 * self.config.dt * steps * (self.e_prev + e)
-        self.e_prev = e
-        xi = self.xi
-        s = ed + 2.0 * lam * e + lam * lam * xi
-        s_c = ed - lam * lam * xi
-        v_f = self.friction.velocity(omega, ref.omega)
-        u_eq = self.friction.torque(v_f) + self._J * (
-            ref.alpha - 3.0 * lam * lam * e - 3.0 * lam * ed - lam * lam * lam * xi
-        )
-        u_sw = self.robust(s, s_c, ref.omega if self._bound_on_ref else omega)
-        torque = limit_torque(u_eq + u_sw, self.config.max_torque)
-        self.friction.advance(v_f, steps)
-        return ControlOutput(torque, s, s_c, u_eq, u_sw)
+        out = self._out
+        status = kernel.law_step(self.P, self.X, float(t), float(theta), float(omega), float(ref[0]),
+                                 float(ref[1]), float(ref[2]), steps, out)  # fmt: skip
+        if status != kernel.OK:
+            raise ValueError(kernel.failure(self.name, status, out[0], (t, theta, omega, *ref)))
+        return ControlOutput(float(out[0]), float(out[1]), float(out[2]), float(out[3]), float(out[4]))

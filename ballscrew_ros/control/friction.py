@@ -15,20 +15,20 @@ whole sample although ẑ settles within a fraction of it; the hold average boun
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
+from ballscrew_ros.control import kernel
 from ballscrew_ros.physics.params import FrictionParams
 
 
 def g(v: float, p: FrictionParams) -> float:
     """Eq (3) for a scalar: g(v) = (F_C + (F_S − F_C)·exp(−(v/v_s)²)) / σ₀ (rad)."""
-    return (p.Fc + (p.Fs - p.Fc) * math.exp(-((v / p.vs) ** 2))) / p.sigma0
+    return kernel.g(float(v), kernel.friction_block(p), 0)
 
 
 def bound_torque(v: float, p: FrictionParams) -> float:
     """F̃(v) = F̃_c + (F̃_s − F̃_c)·exp(−(v/ṽ_s)²) + σ̃₂|v| (N·m): the bound on the friction mismatch."""
-    return p.Fc + (p.Fs - p.Fc) * math.exp(-((v / p.vs) ** 2)) + p.sigma2 * abs(v)
+    return kernel.bound_torque(float(v), kernel.friction_block(p), 0)
 
 
 class Hold(NamedTuple):
@@ -45,44 +45,4 @@ def hold_average(z: float, v: float, dt: float, p: FrictionParams) -> Hold:
     With x = a·dt, a = |v|/ĝ(v): ẑ(dt) = z_∞ + (z − z_∞)e^{−x}, mean(ẑ) = z_∞ + (z − z_∞)(1 − e^{−x})/x and the
     mean of dẑ/dt is (ẑ(dt) − z)/dt, so mean(F̂) = σ̂₀·mean(ẑ) + σ̂₁·(ẑ(dt) − z)/dt + σ̂₂·v. v = 0: ẑ is frozen.
     """
-    if v == 0.0:
-        return Hold(z, z, p.sigma0 * z)
-    gv = g(v, p)
-    z_ss = math.copysign(gv, v)
-    x = abs(v) * dt / gv
-    decay = -math.expm1(-x)  # 1 − e^{−x}, exact for small x
-    z_next = z_ss + (z - z_ss) * (1.0 - decay)
-    z_mean = z_ss + (z - z_ss) * (decay / x if x > 1e-300 else 1.0)
-    return Hold(z_next, z_mean, p.sigma0 * z_mean + p.sigma1 * (z_next - z) / dt + p.sigma2 * v)
-
-
-class FrictionEstimate:
-    """LuGre copy with nominal parameters; ``mode`` is ``none``, ``feedforward`` or ``observer``.
-
-    ``none`` applies no torque but keeps the copy running on θ̇_r, so a bumpless switch to a law with the
-    feedforward (``auto`` mixes them at 1 kHz: SMC none, CSMC/FSMC feedforward) hands over the ẑ built up.
-    """
-
-    def __init__(self, mode: str, params: FrictionParams, dt: float) -> None:
-        if mode not in ("none", "feedforward", "observer"):
-            raise ValueError(f"unknown friction estimate mode {mode!r}")
-        if not (math.isfinite(dt) and dt > 0.0):
-            raise ValueError(f"dt must be finite and > 0, got {dt!r}")
-        self.mode = mode
-        self.params = params
-        self.dt = dt
-        self.z = 0.0
-
-    def velocity(self, omega: float, omega_ref: float) -> float:
-        """The velocity that drives the copy: the measured ω (observer), else θ̇_r."""
-        return omega if self.mode == "observer" else omega_ref
-
-    def torque(self, v: float) -> float:
-        """F̂ to hold over the next sample: eq (2) with hats averaged over the hold (N·m); 0 for ``none``."""
-        if self.mode == "none":
-            return 0.0
-        return hold_average(self.z, v, self.dt, self.params).torque
-
-    def advance(self, v: float, steps: int = 1) -> None:
-        """ẑ to the end of the hold: the exact solution of eq (1) over steps·dt with v frozen (in every mode)."""
-        self.z = hold_average(self.z, v, self.dt * steps, self.params).z_next
+    return Hold(*kernel.hold_average(float(z), float(v), float(dt), kernel.friction_block(p), 0))

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from ballscrew_ros.control.base import Controller, ReferenceSample
+from ballscrew_ros.control.base import Controller
 from ballscrew_ros.control.config import ControllerConfig
 from ballscrew_ros.control.csmc import CSMC
 from ballscrew_ros.control.fsmc import FSMC
+from ballscrew_ros.control.samples import ReferenceSample
 from ballscrew_ros.control.smc import SMC
 
 CONTROLLERS: dict[str, type[Controller]] = {cls.name: cls for cls in (SMC, CSMC, FSMC)}

@@ -354,7 +354,7 @@ class ImpairedController:
             self.last = self.inner.compute(t, theta, omega, ref, steps)
             self.link.send_command(k, self.last.torque)
         elif self.last is None:
-            from ballscrew_ros.control.base import ControlOutput
+            from ballscrew_ros.control.samples import ControlOutput
 
             self.last = ControlOutput(0.0, 0.0, 0.0, 0.0, 0.0)
         return self.last

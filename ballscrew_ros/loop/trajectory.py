@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass, field, fields
 from typing import Any, ClassVar
 
-from ballscrew_ros.control.base import ReferenceSample
+from ballscrew_ros.control.samples import ReferenceSample
 from ballscrew_ros.physics.params import MECHANICS
 
 

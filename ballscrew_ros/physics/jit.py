@@ -13,6 +13,7 @@ import tempfile
 
 try:
     import numba
+    import numba.extending
 except ImportError as exc:  # pragma: no cover - exercised only on broken installs
     raise ImportError(
         "ballscrew_ros.physics.integrator needs numba (pip install 'numba==0.68.1', ~210 MB with llvmlite); "
@@ -49,3 +50,28 @@ CACHE = _cache_usable()
 
 njit = numba.njit(cache=CACHE, fastmath=False, nogil=True)
 """Decorator of the plant's kernels: nopython, no fastmath (bit-reproducible), releases the GIL, cached."""
+
+
+def _pow_symbol() -> str:
+    """glibc's ``powf64`` (an alias of ``pow`` that LLVM does not know as a library call), else ``pow``."""
+    from llvmlite import binding
+
+    return "powf64" if binding.address_of_symbol("powf64") else "pow"
+
+
+POW_SYMBOL = _pow_symbol()
+
+
+@numba.extending.intrinsic
+def libm_pow(typingctx, x, y):
+    """libm's pow(x, y) called as is: what CPython's ``x ** y`` returns for floats. LLVM turns ``x ** 2`` into
+    x·x, which differs from libm's pow in the last bit for about 0.1 % of x; a law compiled from Python code
+    that squares with ``**`` keeps its results bit for bit by calling this instead."""
+    from llvmlite import ir
+    from numba.core import cgutils, types
+
+    def codegen(context, builder, signature, args):
+        fnty = ir.FunctionType(ir.DoubleType(), [ir.DoubleType(), ir.DoubleType()])
+        return builder.call(cgutils.get_or_insert_function(builder.module, fnty, POW_SYMBOL), args)
+
+    return types.float64(types.float64, types.float64), codegen
