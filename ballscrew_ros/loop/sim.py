@@ -127,6 +127,7 @@ def simulate(
     encoder_resolution: float | None = None,
     divergence_limit: float = 100.0,
     initial_offset: float = 0.0,
+    compiled: bool = True,
 ) -> SimResult:
     """Run ``controller`` against ``plant`` (default: Table 2 true friction at rest, the two-mass axis of
     ``coupling`` when it is given) for ``duration`` s, fed back from the ``motor`` or the ``table``.
@@ -138,6 +139,8 @@ def simulate(
     ``divergence_limit`` (rad) bounds |θ − θ_r| before the run is declared diverged. ``initial_offset`` (rad) is
     added to the plant's initial θ (e.g. 1e-12 rad to measure how chaotic a chattering loop is). Started on the
     reference, the fed-back member is put on it (with ``table``, the screw leads by the gap's edge).
+    ``compiled`` runs the loop as one compiled call when the law is a kernel law (the default; the same arrays as
+    the Python loop, which ``compiled=False`` and any other :class:`Controller` subclass run).
     """
     if not (math.isfinite(rate_hz) and rate_hz > 0.0):
         raise ValueError(f"rate_hz must be finite and > 0, got {rate_hz!r}")
@@ -173,32 +176,14 @@ def simulate(
     l_p = plant.mechanics.l_p
     out = np.empty((12, n))
     table = np.empty((2, n)) if two_mass else None
-    scale = two_mass and table_fb  # a rigid axis' table is its screw: fed back as the motor
     f_hat = cfg.friction_estimate_for(controller.name)
     what = f"{controller.name} (reading={cfg.reading}, f_hat={f_hat}, rate={rate_hz:g} Hz)"
-    compute, step, sample = controller.compute, plant.step, reference.sample
-    for k in range(n):
-        t = t0 + k * dt
-        theta, omega, z = plant.state
-        theta_f, omega_f = theta, omega
-        if table is not None:
-            table[:, k] = x_t, v_t = plant.table
-            if table_fb:
-                theta_f, omega_f = table_angle(x_t, v_t, l_p)
-        ref = sample(t)
-        e = theta_f - ref.theta
-        if not (math.isfinite(theta_f) and math.isfinite(omega_f)) or abs(e) > divergence_limit:
-            raise SimulationDiverged(f"{what} diverged at t={t:.6g} s: theta={theta_f!r}, error={e!r} rad")
-        if scale:  # the table's scale, read as the plant node publishes it (loop/feedback.py)
-            theta_m = table_angle(scale_reading(x_t, l_p, encoder_resolution), v_t, l_p)[0]
-        else:
-            theta_m = quantize(theta_f, encoder_resolution)
-        try:
-            u = compute(t, theta_m, omega_f, ref)
-            step(u.torque, dt)
-        except (ValueError, RuntimeError) as exc:
-            raise SimulationDiverged(f"{what} failed at t={t:.6g} s: {exc}") from exc
-        out[:, k] = (t, theta, omega, ref.theta, ref.omega, u.torque, u.s, u.s_c, u.u_eq, u.u_switch, z, theta_m)
+    if compiled and type(controller).compute is Controller.compute:  # a kernel law: the whole loop compiled
+        _closed_loop(controller, plant, reference, t0, dt, table_fb, encoder_resolution, divergence_limit, what,
+                     out, table)  # fmt: skip
+    else:
+        _python_loop(controller, plant, reference, t0, dt, table_fb, encoder_resolution, divergence_limit, what,
+                     out, table)  # fmt: skip
     return SimResult(
         t=out[0],
         theta=out[1],
@@ -223,6 +208,69 @@ def simulate(
         feedback=feedback,
         coupling=None if not two_mass else plant.coupling.as_dict(),
     )
+
+
+def _python_loop(controller: Controller, plant: Plant, reference: Reference, t0: float, dt: float, table_fb: bool,
+                 encoder_resolution: float | None, divergence_limit: float, what: str, out: np.ndarray,
+                 table: np.ndarray | None) -> None:  # fmt: skip
+    """:func:`simulate`'s loop one sample at a time through the Python faces (any :class:`Controller`)."""
+    n, l_p = out.shape[1], plant.mechanics.l_p
+    scale = table is not None and table_fb  # a rigid axis' table is its screw: fed back as the motor
+    compute, step, sample = controller.compute, plant.step, reference.sample
+    for k in range(n):
+        t = t0 + k * dt
+        theta, omega, z = plant.state
+        theta_f, omega_f = theta, omega
+        if table is not None:
+            table[:, k] = x_t, v_t = plant.table
+            if table_fb:
+                theta_f, omega_f = table_angle(x_t, v_t, l_p)
+        ref = sample(t)
+        e = theta_f - ref.theta
+        if not (math.isfinite(theta_f) and math.isfinite(omega_f)) or abs(e) > divergence_limit:
+            raise SimulationDiverged(f"{what} diverged at t={t:.6g} s: theta={theta_f!r}, error={e!r} rad")
+        if scale:  # the table's scale, read as the plant node publishes it (loop/feedback.py)
+            theta_m = table_angle(scale_reading(x_t, l_p, encoder_resolution), v_t, l_p)[0]
+        else:
+            theta_m = quantize(theta_f, encoder_resolution)
+        try:
+            u = compute(t, theta_m, omega_f, ref)
+            step(u.torque, dt)
+        except (ValueError, RuntimeError) as exc:
+            raise SimulationDiverged(f"{what} failed at t={t:.6g} s: {exc}") from exc
+        out[:, k] = (t, theta, omega, ref.theta, ref.omega, u.torque, u.s, u.s_c, u.u_eq, u.u_switch, z, theta_m)
+
+
+def _closed_loop(controller: Controller, plant: Plant, reference: Reference, t0: float, dt: float, table_fb: bool,
+                 encoder_resolution: float | None, divergence_limit: float, what: str, out: np.ndarray,
+                 table: np.ndarray | None) -> None:  # fmt: skip
+    """:func:`simulate`'s loop as one compiled call (:func:`ballscrew_ros.loop.compiled.closed_loop`), with the
+    same arrays and the same errors as :func:`_python_loop`."""
+    from ballscrew_ros.control import kernel
+    from ballscrew_ros.loop import compiled
+
+    n, two_mass = out.shape[1], table is not None
+    R = reference.samples(t0 + np.arange(n, dtype=np.float64) * dt)
+    S, fail = plant.save(), np.zeros(6)
+    p, qc = plant.coefficients
+    compiled.closed_loop(controller.P, controller.X, R, t0, dt, two_mass, table_fb,
+                         0.0 if encoder_resolution is None else encoder_resolution, divergence_limit,
+                         plant.mechanics.l_p, p, qc, plant.tol, S, plant.stats, _NO_LOG, out,
+                         table if two_mass else _NO_TABLE, fail)  # fmt: skip
+    plant.load(S)
+    k, how, a, b = int(fail[0]), int(fail[1]), float(fail[2]), float(fail[3])
+    t = t0 + k * dt
+    if how == compiled.DIVERGED:
+        raise SimulationDiverged(f"{what} diverged at t={t:.6g} s: theta={a!r}, error={b!r} rad")
+    if how == compiled.LAW_FAILED:
+        cause = kernel.failure(controller.name, int(a), b, (t, float(fail[4]), float(fail[5]), *R[:, k].tolist()))
+        raise SimulationDiverged(f"{what} failed at t={t:.6g} s: {cause}")
+    if how == compiled.PLANT_FAILED:
+        cause = f"plant integrator failed at t={b} s (u={a} N·m): step size underflow"
+        raise SimulationDiverged(f"{what} failed at t={t:.6g} s: {cause}")
+
+
+_NO_LOG, _NO_TABLE = np.empty((0, 3)), np.empty((2, 0))
 
 
 def run(name: str, reference: Reference, duration: float, rate_hz: float = 1000.0,

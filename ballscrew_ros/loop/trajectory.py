@@ -11,6 +11,8 @@ import math
 from dataclasses import dataclass, field, fields
 from typing import Any, ClassVar
 
+import numpy as np
+
 from ballscrew_ros.control.samples import ReferenceSample
 from ballscrew_ros.physics.params import MECHANICS
 
@@ -37,6 +39,11 @@ class Reference:
         x, xd, xdd = self.travel(t)
         return ReferenceSample(x / self.l_p, xd / self.l_p, xdd / self.l_p)
 
+    def samples(self, t: np.ndarray) -> np.ndarray:
+        """(θ_r, θ̇_r, θ̈_r) at every time of ``t`` (3 × n), each equal to :meth:`sample` there bit for bit (what
+        a compiled loop takes up front)."""
+        return np.array([self.sample(ti) for ti in t.tolist()], dtype=np.float64).reshape(-1, 3).T.copy()
+
     def describe(self) -> dict[str, Any]:
         """Plain-dict description (for run metadata and reports)."""
         out: dict[str, Any] = {"type": self.kind}
@@ -61,6 +68,12 @@ class Step(Reference):
 
     def travel(self, t: float) -> tuple[float, float, float]:
         return (self.amplitude_mm * 1e-3 if t >= self.start_time else 0.0), 0.0, 0.0
+
+    def samples(self, t: np.ndarray) -> np.ndarray:
+        """:meth:`Reference.samples`, element-wise."""
+        out = np.zeros((3, t.size))
+        out[0] = np.where(t >= self.start_time, self.amplitude_mm * 1e-3, 0.0)
+        return out / self.l_p
 
 
 @dataclass(frozen=True, slots=True)
@@ -91,6 +104,19 @@ class Sine(Reference):
             return a * math.sin(self.phase), 0.0, 0.0
         arg = w * (t - self.start_time) + self.phase
         return a * math.sin(arg), a * w * math.cos(arg), -a * w * w * math.sin(arg)
+
+    def samples(self, t: np.ndarray) -> np.ndarray:
+        """:meth:`Reference.samples` with :meth:`travel`'s arithmetic element-wise (libm's sin and cos, as
+        there; numpy's own may differ in the last bit)."""
+        a = self.amplitude_mm * 1e-3
+        w = 2.0 * math.pi * self.frequency_hz
+        arg = w * (t - self.start_time) + self.phase
+        sin = np.fromiter(map(math.sin, arg.tolist()), np.float64, t.size)
+        cos = np.fromiter(map(math.cos, arg.tolist()), np.float64, t.size)
+        out = np.stack([a * sin, a * w * cos, -a * w * w * sin])
+        before = t < self.start_time
+        out[:, before] = np.array([[a * math.sin(self.phase)], [0.0], [0.0]])
+        return out / self.l_p
 
 
 REFERENCES: dict[str, type[Reference]] = {Step.kind: Step, Sine.kind: Sine}

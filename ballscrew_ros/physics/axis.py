@@ -92,6 +92,20 @@ class BallScrewPlant:
         """Eq (2) at the current state (N·m)."""
         return float(lugre.friction(self.state.omega, self.state.z, self.friction))
 
+    @property
+    def coefficients(self) -> tuple[np.ndarray, np.ndarray]:
+        """The compiled step's constants: the integrator's (friction and mechanics) and the coupling's."""
+        return self._p, np.zeros(0)
+
+    def save(self) -> np.ndarray:
+        """The stepping state as a compiled loop takes it (:data:`~ballscrew_ros.physics.integrator.S_FIELDS`)."""
+        return np.array([*self.state, 0.0, 0.0, self._h, self._s, 0.0, self._u_prev, self.t])
+
+    def load(self, S: np.ndarray) -> None:
+        """Take back the stepping state :meth:`save` gave, as a compiled loop left it."""
+        self.state = PlantState(float(S[0]), float(S[1]), float(S[2]))
+        self._h, self._s, self._u_prev, self.t = float(S[5]), float(S[6]), float(S[8]), float(S[9])
+
     def step(self, u: float, dt: float = 1e-3) -> PlantState:
         """Advance by ``dt`` seconds under constant torque ``u`` (N·m), eqs (1)-(5); returns the new state."""
         u, dt = step_inputs(u, dt)

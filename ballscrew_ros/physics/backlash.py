@@ -152,6 +152,20 @@ class TwoMassPlant:
 
         return float(lugre.friction(self._y[0], self._y[1], self.friction))
 
+    @property
+    def coefficients(self) -> tuple[np.ndarray, np.ndarray]:
+        """The compiled step's constants: the integrator's (friction and mechanics) and the coupling's."""
+        return self._p, self._q
+
+    def save(self) -> np.ndarray:
+        """The stepping state as a compiled loop takes it (:data:`~ballscrew_ros.physics.integrator.S_FIELDS`)."""
+        return np.array([self._theta, *self._y, self._h, self._s, self._c, self._u_prev, self.t])
+
+    def load(self, S: np.ndarray) -> None:
+        """Take back the stepping state :meth:`save` gave, as a compiled loop left it."""
+        self._theta, self._y[:] = float(S[0]), S[1:5]
+        self._h, self._s, self._c, self._u_prev, self.t = (float(x) for x in S[5:10])
+
     def step(self, u: float, dt: float = 1e-3) -> PlantState:
         """Advance by ``dt`` seconds under constant torque ``u`` (N·m); returns the screw's new state."""
         u, dt = step_inputs(u, dt)

@@ -48,6 +48,9 @@ _MU = 3.0 + 3.0 ** (2.0 / 3.0) - 3.0 ** (1.0 / 3.0)
 # stats indices
 ACCEPTED, REJECTED, EVENTS, NEWTON_ITERATIONS, NEWTON_FAILURES = range(5)
 N_STATS = 5
+S_FIELDS = ("theta", "omega", "z", "delta", "w", "h", "s", "c", "u_prev", "t")
+"""A plant's stepping state in one vector (``save``/``load``): θ, then the integrator's y = (ω, z[, δ, ẋ_t]), its
+last step size h, mode s and contact c, the previous torque and the plant's time."""
 
 DEFAULT_TOL = 1e-11
 """Absolute local error tolerance on θ (rad): worst 0.015 nm of travel on the replay fixtures (3e-10 fails)."""
