@@ -3,6 +3,7 @@ transitions over real services, the manager, and subscribers from outside the gr
 
 from __future__ import annotations
 
+import contextlib
 import sys
 import textwrap
 import threading
@@ -192,16 +193,18 @@ def test_the_launch_file_gets_the_namespaced_graph_and_its_manager() -> None:
 
 
 class Forgetful:
-    """A lifecycle endpoint (``~/change_state``, ``~/get_state``) of the test's node that loses its first
-    ``configure``: ``answer`` lost after doing it (``"answer"``) or the request lost before (``"request"``)."""
+    """A lifecycle endpoint (``~/change_state``, ``~/get_state``) of the test's node whose first ``configure``
+    goes wrong: ``"answer"`` lost after doing it, ``"slow"`` started only 3 s after it came (the node busy; its
+    state says unconfigured meanwhile), ``"request"`` never taken. A second configure once configured is refused,
+    as rclpy's lifecycle node would (it raises)."""
 
-    def __init__(self, node, name: str, loses: str) -> None:
+    def __init__(self, node, name: str, fault: str) -> None:
         from lifecycle_msgs.msg import State, Transition
         from lifecycle_msgs.srv import ChangeState, GetState
         from rclpy.callback_groups import ReentrantCallbackGroup
 
-        self.state, self.loses, self.requests = State.PRIMARY_STATE_UNCONFIGURED, loses, []
-        self.release = threading.Event()  # set at the end: the withheld answer then goes out, too late
+        self.state, self.requests = State.PRIMARY_STATE_UNCONFIGURED, []
+        self.release = threading.Event()  # set at the end: a withheld answer then goes out, too late
         goals = {Transition.TRANSITION_CONFIGURE: State.PRIMARY_STATE_INACTIVE,
                  Transition.TRANSITION_ACTIVATE: State.PRIMARY_STATE_ACTIVE}  # fmt: skip
         starts = {Transition.TRANSITION_CONFIGURE: State.PRIMARY_STATE_UNCONFIGURED,
@@ -210,13 +213,16 @@ class Forgetful:
         def change(request, response):
             t = request.transition.id
             self.requests.append(t)
-            lose = len(self.requests) == 1
-            if lose and loses == "request":
+            first = len(self.requests) == 1
+            if first and fault == "request":
                 self.release.wait()
+                return response
+            if first and fault == "slow":
+                self.release.wait(3.0)
             response.success = self.state == starts[t]
             if response.success:
                 self.state = goals[t]
-            if lose:
+            if first and fault == "answer":
                 self.release.wait()
             return response
 
@@ -230,33 +236,48 @@ class Forgetful:
                                                      (GetState, "get_state", get))]  # fmt: skip
 
 
-@pytest.mark.ros
-def test_the_manager_settles_a_lost_answer_by_the_nodes_state(start_node, ros_domain) -> None:
-    """A configure whose answer is lost after the node did it is not sent again (the node's state says done); one
-    whose request is lost before the node moved is sent again; both graphs then activate."""
+@contextlib.contextmanager
+def forgetful(domain: int, faults: dict[str, str]):
+    """:class:`Forgetful` endpoints by name, served in ``domain`` by a node of their own (a multi-threaded
+    executor: a withheld answer blocks one thread)."""
     import rclpy
-    from lifecycle_msgs.msg import Transition
     from rclpy.executors import MultiThreadedExecutor
 
     context = rclpy.Context()
-    rclpy.init(context=context, domain_id=ros_domain)
+    rclpy.init(context=context, domain_id=domain)
     node = rclpy.create_node("forgetful", context=context)
     executor = MultiThreadedExecutor(num_threads=4, context=context)
     executor.add_node(node)
-    lost = {"answer": Forgetful(node, "/lost/a", "answer"), "request": Forgetful(node, "/lost/b", "request")}
+    endpoints = {name: Forgetful(node, name, fault) for name, fault in faults.items()}
     spinner = threading.Thread(target=executor.spin, daemon=True)
     spinner.start()
     try:
-        proc = start_node("manager", "--ros-args", "-p", "node_names:=/lost/a,/lost/b", "-p", "timeout:=30.0")
-        assert wait_until(lambda: "2 node(s) active" in proc.log() or proc.poll() is not None, 60)
-        assert "2 node(s) active" in proc.log(), proc.log()
+        yield endpoints
     finally:
-        for f in lost.values():
+        for f in endpoints.values():
             f.release.set()
         executor.shutdown(timeout_sec=1.0)
         spinner.join(5)
         node.destroy_node()
         context.shutdown()
+
+
+@pytest.mark.ros
+def test_the_manager_settles_a_lost_answer_by_the_nodes_state_never_twice(start_node, ros_domain) -> None:
+    """A configure whose answer is lost after the node did it is done (its state says so); one the node starts
+    late, its state still unconfigured past the manager's first look, is awaited, not sent again (a second copy
+    would end an rclpy node); both graphs then activate. A configure never taken ends the manager at its
+    timeout, naming the node."""
+    from lifecycle_msgs.msg import Transition
+
     configure, activate = Transition.TRANSITION_CONFIGURE, Transition.TRANSITION_ACTIVATE
-    assert lost["answer"].requests == [configure, activate]
-    assert lost["request"].requests == [configure, configure, activate]
+    with forgetful(ros_domain, {"/lost/a": "answer", "/lost/b": "slow", "/lost/c": "request"}) as lost:
+        proc = start_node("manager", "--ros-args", "-p", "node_names:=/lost/a,/lost/b", "-p", "timeout:=30.0")
+        assert wait_until(lambda: "2 node(s) active" in proc.log() or proc.poll() is not None, 60)
+        assert "2 node(s) active" in proc.log(), proc.log()
+        assert lost["/lost/a"].requests == [configure, activate]
+        assert lost["/lost/b"].requests == [configure, activate]
+        stuck = start_node("manager", "--ros-args", "-p", "node_names:=/lost/c", "-p", "timeout:=3.0")
+        assert stuck.wait(30) == 1, stuck.log()
+        assert "configure of /lost/c: no answer in time" in stuck.log(), stuck.log()
+        assert lost["/lost/c"].requests == [configure]

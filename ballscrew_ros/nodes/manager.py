@@ -7,9 +7,10 @@ activates them one by one, and spins until stopped. A transition that fails, or 
 appear within ``timeout``, is logged with the node's name and ends the process with exit code 1 (a supervisor then
 stops the graph). ``ros2 lifecycle get /plant`` shows each node's state at any time.
 
-A service answer can be lost (a reply written before the client's reply reader is matched is dropped), so a
-transition whose answer has not come within ``ANSWER_WAIT`` is settled by asking the node's ``~/get_state``: in
-the goal state it is done, still in the start state the request is sent again, anywhere else it failed.
+A service answer can be lost (a reply written before the client's reply reader is matched is dropped), so while
+a transition's answer has not come, the node's ``~/get_state`` is asked every ``ANSWER_WAIT``: in the goal state
+it is done, in the start state or on its way the answer is awaited further (up to ``timeout``), anywhere else it
+failed. A request is never sent twice (module :meth:`ManagerNode._transition`).
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ PARAMS = (
           lo=0.0, hi=3600.0, lo_open=True, read_only=True),
 )  # fmt: skip
 
-ANSWER_WAIT = 2.0  # s: an answer not back by then is taken as lost and the node's state asked
+ANSWER_WAIT = 2.0  # s: while an answer is not back, the node's state is asked this often
 #: transition → (start state, goal state, the states it passes through meanwhile)
 STEPS = {
     Transition.TRANSITION_CONFIGURE: (State.PRIMARY_STATE_UNCONFIGURED, State.PRIMARY_STATE_INACTIVE,
@@ -81,31 +82,32 @@ class ManagerNode(Node):
         client.remove_pending_request(future)
         return None
 
-    def _transition(self, node: str, transition: int, deadline: float) -> bool:
-        """Take ``node`` through ``transition`` (sent again while its answer is lost and the node has not moved);
-        whether it reached the goal state before ``deadline``."""
+    def _transition(self, node: str, transition: int, deadline: float) -> str | None:
+        """Take ``node`` through ``transition``: None once its answer says so, or — the answer lost — its
+        ``~/get_state`` shows the goal state; else why not. Sent once: a copy reaching a node that has moved on is
+        an invalid transition, which rclpy's lifecycle node raises on (ending the node)."""
         start, goal, passing = STEPS[transition]
-        request = ChangeState.Request(transition=Transition(id=transition))
-        sent = 0
-        while not self.stop.is_set() and time.monotonic() < deadline:
-            answer = self._answer(self.change[node], request, min(ANSWER_WAIT, deadline - time.monotonic()))
-            sent += 1
-            if answer is not None and (answer.success or sent == 1):
-                return answer.success
-            if answer is not None:  # a resent request refused: an earlier copy, slow to start, may have done it
-                got = self._answer(self.get[node], GetState.Request(), ANSWER_WAIT)
-                return got is not None and got.current_state.id == goal
-            while not self.stop.is_set() and time.monotonic() < deadline:
+        done = threading.Event()
+        client = self.change[node]
+        future = client.call_async(ChangeState.Request(transition=Transition(id=transition)))
+        future.add_done_callback(lambda _f: done.set())
+        try:
+            while not self.stop.is_set():
+                left = deadline - time.monotonic()
+                if left <= 0.0:
+                    return "no answer in time"
+                if done.wait(min(ANSWER_WAIT, left)):
+                    return None if future.result().success else "refused (its log says why)"
                 got = self._answer(self.get[node], GetState.Request(), ANSWER_WAIT)
                 state = None if got is None else got.current_state.id
                 if state == goal:
-                    return True
-                if state == start:
-                    break  # the request or its answer was lost before the node moved: send it again
-                if state not in (passing, None):
-                    return False  # it moved elsewhere (errorprocessing, finalized): the transition failed
-                time.sleep(0.05)  # still in the transition, or the node busy with it: ask again
-        return False
+                    return None  # done; its answer was lost
+                if state not in (start, passing, None):
+                    return f"failed: it went to {got.current_state.label} (its log says why)"
+            return "stopped"
+        finally:
+            if not future.done():
+                client.remove_pending_request(future)
 
     def _bring_up(self) -> None:
         timeout = self.p["timeout"]
@@ -125,8 +127,8 @@ class ManagerNode(Node):
             if self.stop.is_set():
                 return None
             for n in batch:
-                if not results.get(n):
-                    return self._fail(f"{label} of {n} failed (its log says why)")
+                if results[n] is not None:
+                    return self._fail(f"{label} of {n}: {results[n]}")
         self.get_logger().info(f"manager: {len(self.nodes)} node(s) active: {', '.join(self.nodes)}")
         return None
 

@@ -54,9 +54,9 @@ njit = numba.njit(cache=CACHE, fastmath=False, nogil=True)
 
 def _pow_symbol() -> str:
     """glibc's ``powf64`` (an alias of ``pow`` that LLVM does not know as a library call), else ``pow``."""
-    from llvmlite import binding
+    import ctypes
 
-    return "powf64" if binding.address_of_symbol("powf64") else "pow"
+    return "powf64" if hasattr(ctypes.CDLL(None), "powf64") else "pow"  # the symbols this process resolves
 
 
 POW_SYMBOL = _pow_symbol()
@@ -67,8 +67,9 @@ def libm_pow(typingctx, x, y):
     """libm's pow(x, y) called as is: what CPython's ``x ** y`` returns for floats. LLVM turns ``x ** 2`` into
     x·x, which differs from libm's pow in the last bit for about 0.1 % of x; a law compiled from Python code
     that squares with ``**`` keeps its results bit for bit by calling this instead."""
-    from llvmlite import ir
     from numba.core import cgutils, types
+
+    ir = cgutils.ir  # llvmlite's, as numba uses it
 
     def codegen(context, builder, signature, args):
         fnty = ir.FunctionType(ir.DoubleType(), [ir.DoubleType(), ir.DoubleType()])
