@@ -96,3 +96,16 @@ def test_a_bag_that_lost_commands_is_incomplete(tmp_path: Path) -> None:
     write_run(tmp_path / "lost", res.t, res.theta, res.reference, u)
     with pytest.raises(BagError, match="commands 40 of 50 samples recorded, k = 10–19 missing"):
         checks.require_commands(tmp_path / "lost", [load(tmp_path / "lost")], 50)
+
+
+def test_a_graph_job_waits_while_another_graph_runs_and_an_offline_job_can_go() -> None:
+    from ballscrew_ros.reproduction.jobs import Settings, jobs_for
+
+    queue = jobs_for(Settings())
+    graph = next(j for j in queue if j.graph)
+    first_offline = next(i for i, j in enumerate(queue) if not j.graph)
+    assert queue[0].graph  # the longest graph starts first
+    assert driver.next_job(queue, []) == 0 and driver.next_job(queue, [queue[first_offline]]) == 0
+    assert driver.next_job(queue, [graph]) == first_offline  # not a second graph beside the first
+    graphs_only = [j for j in queue if j.graph]
+    assert driver.next_job(graphs_only, [graph]) == 0  # nothing offline left: the next graph goes

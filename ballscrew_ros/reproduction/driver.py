@@ -10,7 +10,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from ballscrew_ros import reporting as rp
-from ballscrew_ros.reproduction.jobs import CONTROLLERS, WORK_KINDS, Settings, jobs_for
+from ballscrew_ros.reproduction.jobs import CONTROLLERS, WORK_KINDS, Job, Settings, jobs_for
 from ballscrew_ros.reproduction.work import render_polars, run_job
 
 
@@ -110,6 +110,15 @@ def build_report(settings: Settings, res: Results, polar_png: Sequence[bytes] | 
     return report
 
 
+def next_job(queue: Sequence[Job], running: Sequence[Job]) -> int:
+    """The index in ``queue`` of the job to start next: the first, unless a ROS graph runs already and an offline
+    job waits (two lockstep graphs side by side on two cores each wait on the other's round trips; a graph
+    beside a CPU-bound run does not)."""
+    if any(j.graph for j in running):
+        return next((i for i, j in enumerate(queue) if not j.graph), 0)
+    return 0
+
+
 def run(settings: Settings) -> rp.Report:
     """Every job of ``settings`` over ``settings.jobs`` forked workers, at most one task per worker in flight,
     so that a figure whose runs are all in is rendered next while the remaining runs go on (and the polar plots
@@ -142,7 +151,7 @@ def run(settings: Settings) -> rp.Report:
                     elif figures:
                         running[pool.submit(rp.render_task, figures[0])] = ("figure", figures[0][0])
                     elif queue:
-                        job = queue.pop(0)
+                        job = queue.pop(next_job(queue, [j for kind, j in running.values() if kind == "job"]))
                         running[pool.submit(run_job, job)] = ("job", job)
                     else:
                         break
