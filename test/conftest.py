@@ -326,6 +326,19 @@ class Collector:
         return len(self.messages) >= count
 
 
+def description_qos() -> Any:
+    """The QoS of a ``run_description`` reader: transient local, as the nodes' latched writers, with room for every
+    node's message (a depth-1 reader keeps only the last that arrived before its callback ran)."""
+    import copy
+
+    from ballscrew_ros.bag.plan import DESCRIPTION_DEPTH
+    from ballscrew_ros.nodes.common import LATCHED_QOS
+
+    qos = copy.copy(LATCHED_QOS)
+    qos.depth = DESCRIPTION_DEPTH
+    return qos
+
+
 def stamp_ns(msg: Any) -> int:
     return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import Collector, unique_by_stamp, wait_until
+from conftest import Collector, description_qos, unique_by_stamp, wait_until
 
 from ballscrew_ros.graph.axes import Axis
 from ballscrew_ros.graph.spec import GraphSpec
@@ -63,13 +63,11 @@ def test_lockstep_with_backlash_equals_the_offline_loop(start_graph, ros_node) -
     from sensor_msgs.msg import JointState
     from std_msgs.msg import String
 
-    from ballscrew_ros.nodes.common import LATCHED_QOS
-
     got = {(a.ns, t): Collector(ros_node, JointState, f"/{a.ns}/{t}") for a in AXES for t in TOPICS}
     status = Collector(ros_node, DiagnosticArray, "/diagnostics")
     descriptions: list[dict] = []
     keep = lambda m: descriptions.append(json.loads(m.data))  # noqa: E731
-    ros_node.create_subscription(String, "/full/run_description", keep, LATCHED_QOS)
+    ros_node.create_subscription(String, "/full/run_description", keep, description_qos())
     nodes = sorted((n for a in AXES for n in a.nodes(realtime=False)), key=lambda n: n.executable == "plant")
     procs = start_graph(GraphSpec(tuple(nodes), listeners=tuple((a.ns, t) for a in AXES for t in TOPICS)))
     for a in (SEMI, FULL, RIGID):

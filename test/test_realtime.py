@@ -11,7 +11,7 @@ import sys
 import textwrap
 
 import pytest
-from conftest import PYTHON, ROOT, Collector, NodeProcess, ros_args, wait_until
+from conftest import PYTHON, ROOT, Collector, NodeProcess, description_qos, ros_args, wait_until
 
 from ballscrew_ros.loop import realtime
 
@@ -109,10 +109,9 @@ def _policies_when_up(proc: NodeProcess, pattern: str, timeout: float = 60.0) ->
 def test_every_thread_of_a_loop_node_runs_sched_fifo(start_node, ros_node, executable, params) -> None:
     from std_msgs.msg import String
 
-    from ballscrew_ros.nodes.common import LATCHED_QOS
-
     descriptions: list[str] = []
-    ros_node.create_subscription(String, "run_description", lambda m: descriptions.append(m.data), LATCHED_QOS)
+    keep = descriptions.append
+    ros_node.create_subscription(String, "run_description", lambda m: keep(m.data), description_qos())
     proc = start_node(executable, *ros_args(thread_priority=37, **params))
     policies = _policies_when_up(proc, f"{executable}: SCHED_FIFO priority 37 on \\d+ threads")
     assert len(policies) > 5  # the Python thread and the DDS threads
