@@ -197,6 +197,77 @@ def ping(duration: float, qos_name: str, priority: int = 50, typed: bool = False
     }
 
 
+def flat_out(steps: int, qos_name: str = "reliable") -> dict[str, Any]:
+    """The lockstep floor (an echo process must be running): ``steps`` round trips as fast as they go, the next
+    ping sent from the callback of the previous pong (one round trip per step, as a lockstep plant waits for its
+    torque). Normal scheduling. Round trips per second and the wall time."""
+    import rclpy
+    from sensor_msgs.msg import JointState
+
+    from ballscrew_ros.nodes.common import stream_qos
+    from ballscrew_ros.nodes.spin import make_executor
+
+    context = rclpy.Context()
+    rclpy.init(context=context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    node = rclpy.create_node("floor_flat_out", context=context)
+    executor = make_executor(context)
+    done = threading.Event()
+    writer = cdr.JointStateWriter(["screw"], n_position=1)
+    try:
+        qos = stream_qos(qos_name)
+        pub = node.create_publisher(JointState, "floor_ping", qos)
+
+        def on_pong(data: bytes) -> None:
+            k = cdr.stamp_ns(data) // 1_000_000 + 1
+            if k >= steps:
+                done.set()
+                return
+            pub.publish(writer.write(k * 1_000_000, position=(float(k),)))
+
+        node.create_subscription(JointState, "floor_pong", on_pong, qos, raw=True)
+        executor.add_node(node)
+        deadline = time.monotonic() + 30
+        while node.count_subscribers("floor_ping") < 1 or node.count_publishers("floor_pong") < 1:
+            if time.monotonic() > deadline:
+                raise RuntimeError("echo process did not appear")
+            executor.spin_once(timeout_sec=0.05)
+        for _ in range(10):
+            executor.spin_once(timeout_sec=0.05)
+        t0 = time.perf_counter()
+        pub.publish(writer.write(0, position=(0.0,)))
+        while not done.is_set() and time.perf_counter() - t0 < 600:
+            executor.spin_once(timeout_sec=0.1)
+        wall = time.perf_counter() - t0
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        context.try_shutdown()
+    return {"steps": steps, "wall": wall, "round_trips_per_s": steps / wall if done.is_set() else float("nan")}
+
+
+def with_echo(qos_name: str, priority: int, typed: bool, run: Any) -> tuple[Any, dict[str, Any]]:
+    """``run()`` with an echo process up (its scheduling returned beside what ``run`` returns)."""
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
+    cmd = [sys.executable, os.path.abspath(__file__), "--echo", "--qos", qos_name, "--priority", str(priority)]
+    cmd += ["--typed"] if typed else []
+    child = subprocess.Popen(cmd, env=os.environ.copy(), stdout=subprocess.PIPE, text=True)
+    try:
+        r = run()
+    finally:
+        child.terminate()
+        try:
+            out, _ = child.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            child.kill()
+            out, _ = child.communicate()
+    applied: dict[str, Any] = {}
+    for line in out.splitlines():
+        with contextlib.suppress(ValueError):
+            applied = json.loads(line)
+    return r, applied
+
+
 def measure(
     duration: float, qos_name: str = "reliable", priority: int = 50, typed: bool = False
 ) -> dict[str, Any]:
@@ -205,24 +276,7 @@ def measure(
 
     ``missed``: periods whose answer came after the next deadline or never; ``lost_fraction`` = missed /
     periods; ``never``: never answered; ``late_*``: wake-up lateness (µs), ``rtt_*``: round trip (µs)."""
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
-    cmd = [sys.executable, os.path.abspath(__file__), "--echo", "--qos", qos_name, "--priority", str(priority)]
-    cmd += ["--typed"] if typed else []
-    child = subprocess.Popen(cmd, env=os.environ.copy(), stdout=subprocess.PIPE, text=True)
-    try:
-        r = ping(duration, qos_name, priority, typed)
-    finally:
-        child.terminate()
-        try:
-            out, _ = child.communicate(timeout=10)
-        except subprocess.TimeoutExpired:
-            child.kill()
-            out, _ = child.communicate()
-    r["echo_applied"] = {}
-    for line in out.splitlines():
-        with contextlib.suppress(ValueError):
-            r["echo_applied"] = json.loads(line)
+    r, r["echo_applied"] = with_echo(qos_name, priority, typed, lambda: ping(duration, qos_name, priority, typed))
     return r
 
 
@@ -257,11 +311,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--typed", action="store_true", help="typed messages (rclpy conversions) instead of the nodes' raw CDR"
     )
+    ap.add_argument("--flat-out", type=int, metavar="STEPS", help="the lockstep floor instead: STEPS round trips "
+                    "as fast as they go, normal scheduling")  # fmt: skip
     ap.add_argument("--echo", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     realtime.Policy(priority=args.priority)  # validates the range
     if args.echo:
         return echo(args.qos, args.priority, args.typed)
+    if args.flat_out:
+        before = os.getloadavg()[0]
+        r, _ = with_echo(args.qos, 0, False, lambda: flat_out(args.flat_out, args.qos))
+        print(f"flat-out rclpy ping-pong, raw CDR, qos {args.qos}: {r['steps']} round trips in {r['wall']:.2f} s, "
+              f"{r['round_trips_per_s']:.0f}/s (load {before:.2f} before)")  # fmt: skip
+        return 0
     before = os.getloadavg()[0]
     r = measure(args.duration, args.qos, args.priority, args.typed)
     print(

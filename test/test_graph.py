@@ -3,6 +3,7 @@ records its own run from the first sample."""
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -30,16 +31,16 @@ def test_a_recorded_axis_waits_for_its_recorder_and_the_recorder_gate(tmp_path: 
     assert got["recorder_bag"] == {}
 
 
-def test_bringup_gates_count_the_monitor_and_a_recorder_of_its_own(tmp_path: Path) -> None:
+def test_bringup_gates_count_the_graph_and_a_recorder_of_its_own_not_the_monitor(tmp_path: Path) -> None:
     plain = gates(bringup.overrides(bringup.graph(bringup.parse_args([])), []))
-    assert plain["plant"] == {"wait_for_subscribers": 3}  # controller, reference, monitor
+    assert plain["plant"] == {"wait_for_subscribers": 2}  # controller, reference (the monitor reads no stream)
     assert plain["controller"] == {"wait_for_subscribers": 1, "wait_for_diag_subscribers": 0}
-    assert plain["reference"] == {"wait_for_subscribers": 2}  # controller, monitor
+    assert plain["reference"] == {"wait_for_subscribers": 1}  # the controller
     recorded = bringup.graph(bringup.parse_args(["--record", str(tmp_path / "bag")]))
     got = gates(bringup.overrides(recorded, []))
-    assert got["plant"] == {"wait_for_subscribers": 5}
+    assert got["plant"] == {"wait_for_subscribers": 4}
     assert got["controller"] == {"wait_for_subscribers": 2, "wait_for_diag_subscribers": 1}
-    assert got["reference"] == {"wait_for_subscribers": 3}
+    assert got["reference"] == {"wait_for_subscribers": 2}
     # a user's -p comes last
     over = bringup.overrides(recorded, ["plant:wait_for_subscribers=0"])
     assert over[0].params["wait_for_subscribers"] == "0"
@@ -94,7 +95,9 @@ def test_a_recorder_beside_bringup_leaves_its_summary_unchanged(start_node, tmp_
     proc = start_node("bringup", "--duration", "3")
     assert proc.wait(120) == 0, proc.log()
     log = proc.log()
-    assert "(3001 samples)" in log and "max |e| 1000.000 µm" in log, log
+    # every sample answered by the controller, or said not seen (a controller behind the wall clock skips)
+    seen = re.search(r"\((\d+) samples(?:, (\d+) not seen)?\)", log)
+    assert seen and int(seen[1]) + int(seen[2] or 0) == 3001 and "max |e| 1000.000 µm" in log, log
     assert beside.stop() == 0, beside.log()
     run = load(tmp_path / "beside")
     k = np.unique(np.rint(run.stamps_ns / 1e6).astype(int))

@@ -56,7 +56,7 @@ def _inject(node, msg_type, topic: str, messages: list, reached, tries: int = 5)
     from ballscrew_ros.nodes.common import stream_qos
 
     pub = node.create_publisher(msg_type, topic, stream_qos())
-    # every subscriber this process has discovered on the topic matched (the controller and bringup's monitor)
+    # every subscriber this process has discovered on the topic matched
     assert wait_until(lambda: pub.get_subscription_count() >= max(1, node.count_subscribers(topic)), 20), topic
     for sent in range(1, tries + 1):
         for msg in messages:  # one at a time: the controller reads joint_states with a queue of 1
@@ -151,10 +151,11 @@ def malformed_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, dict[s
 
 @pytest.mark.ros
 def test_case_06_a_reference_point_without_positions_is_counted_in_the_summary(malformed_run) -> None:
-    """case 6: a reference point without positions leaves bringup's monitor and the loop running (all 30,001
-    samples). Counted: malformed, by the monitor and the controller, in bringup's summary."""
+    """case 6: a reference point without positions leaves the loop running (all 30,001 samples). Counted:
+    malformed, by the controller, in bringup's summary (its monitor follows no stream: no "monitor" counts)."""
     log, sent = malformed_run
-    for who in ("monitor", "controller"):
+    assert not re.search(r"monitor \d+ / \d+ / \d+", log), log
+    for who in ("controller",):
         malformed, *others = _rejected(log, who)
         assert 1 <= malformed <= sent["/controller"] and others == [0, 0], (who, sent, log)
 
@@ -171,7 +172,7 @@ def test_case_08_a_command_of_three_efforts_is_counted_in_the_summary(malformed_
 @pytest.mark.ros
 def test_cases_06_and_08_leave_the_whole_run_each_sample_seen_or_said(malformed_run) -> None:
     """Cases 6 and 8 (also): the run they were injected into went on to its end, each k (30,000 steps, none
-    missed or late), and bringup's monitor counts every sample: paired, or said not seen (it fell behind)."""
+    missed or late), and the summary counts every sample: answered by the controller, or said not seen."""
     log, _ = malformed_run
     assert re.search(r"plant +30000 samples", log) and "missed 0  late 0" in log, log
     seen = re.search(r"\((\d+) samples(?:, (\d+) not seen)?\)", log)

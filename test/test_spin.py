@@ -121,3 +121,71 @@ def test_a_node_whose_supervisor_is_killed_exits_even_if_its_stop_hangs(ros_doma
         time.sleep(0.1)
     assert not alive(), "the node outlived its supervisor"
     assert 1.5 <= time.monotonic() - t0 < 40.0  # it waited for its stop, then not for the 120 s hang
+
+
+STUCK_IN_C = textwrap.dedent(
+    """
+    import ctypes, signal
+    from rclpy.node import Node
+    from ballscrew_ros.nodes import spin
+
+    class StuckInC(Node):
+        def __init__(self, stop):
+            super().__init__("stuck_in_c")
+            print("up", flush=True)
+
+    def stuck(node, stop):
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+        ctypes.CDLL(None).sleep(120)  # in C, the GIL released: no Python signal handler ever runs here
+
+    raise SystemExit(spin.run_node(StuckInC, [], spin=stuck))
+    """
+)
+
+
+@pytest.mark.ros
+def test_a_node_stuck_in_c_code_exits_when_its_supervisor_is_killed(ros_domain: int) -> None:
+    """The SIGTERM of PR_SET_PDEATHSIG runs no Python handler while the main thread is stuck in C code (a hang
+    in the middleware): the node's parent watch ends it anyway, ``orphan`` s after the supervisor is gone."""
+    import signal
+
+    sup = subprocess.Popen([sys.executable, "-c", SUPERVISOR, STUCK_IN_C], stdout=subprocess.PIPE, text=True,
+                           stderr=subprocess.PIPE, env={**os.environ, **SHORT})  # fmt: skip
+    child = int(sup.stdout.readline())
+    assert sup.stdout.readline().strip() == "up"
+    t0 = time.monotonic()
+    os.kill(sup.pid, signal.SIGKILL)
+    sup.wait(10)
+    while _alive(child) and time.monotonic() - t0 < 60:
+        time.sleep(0.1)
+    assert not _alive(child), "the node outlived its supervisor"
+    assert 1.5 <= time.monotonic() - t0 < 20.0  # the orphan timeout (1.5 s here), not the 120 s hang
+
+
+def test_a_node_started_by_hand_is_not_supervised() -> None:
+    """No PR_SET_PDEATHSIG (``ros2 run``, ``nohup``): the parent watch is not armed, so a node that outlives its
+    shell keeps running."""
+    from ballscrew_ros.nodes.spin import supervised
+
+    code = "from ballscrew_ros.nodes.spin import supervised; print(supervised())"
+    plain = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    child = textwrap.dedent(
+        """
+        import functools, os, subprocess, sys
+        from ballscrew_ros.graph.process import die_with_parent
+        code = "from ballscrew_ros.nodes.spin import supervised; print(supervised())"
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                             preexec_fn=functools.partial(die_with_parent, os.getpid()))
+        print(out.stdout.strip())
+        """
+    )
+    under = subprocess.run([sys.executable, "-c", child], capture_output=True, text=True, check=True)
+    assert (plain.stdout.strip(), under.stdout.strip(), supervised()) == ("False", "True", False)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"

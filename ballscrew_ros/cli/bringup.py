@@ -1,10 +1,12 @@
 """``bringup``: plant, controller and reference as separate processes (like the launch file), plus a summary.
 
-``python -m ballscrew_ros bringup --controller fsmc --duration 5 [--record DIR] [--live]`` starts the
-graph of :func:`graph` (start gates derived from it), watches the run from an in-process monitor (joint_states
-vs reference by stamp, and the plant's diagnostics), forwards Ctrl-C / SIGTERM to the children, stops them when
-the plant has simulated ``--duration`` seconds (a recorder first, so it drains), and prints a one-screen summary.
-Exit code 0 only if every node ran and stopped cleanly; 128 + the signal if one cut the run short.
+``python -m ballscrew_ros bringup --controller fsmc --duration 5 [--record DIR] [--live]`` starts the graph of
+:func:`graph` (start gates derived from it) and watches the run from an in-process monitor of the nodes'
+``/diagnostics``: the tracking error is the controller's (:class:`~ballscrew_ros.loop.control_loop.TrackingError`),
+so no 1 kHz stream leaves the graph for it and this process runs at normal priority. It forwards Ctrl-C / SIGTERM
+to the children, stops them when the plant has simulated ``--duration`` seconds (a recorder first, so it drains),
+and prints a one-screen summary. Exit code 0 only if every node ran and stopped cleanly; 128 + the signal if one
+cut the run short.
 """
 
 from __future__ import annotations
@@ -42,7 +44,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--record", type=Path, metavar="DIR", help="record the run from its first sample to this bag")
     ap.add_argument("--live", action="store_true", help="serve the run on a Foxglove WebSocket (doc/live.md)")
     ap.add_argument("-p", "--param", action="append", default=[], metavar="NODE:NAME=VALUE", help=PARAM_HELP)
-    realtime.add_arguments(ap, "every node and this monitor; default 50 in realtime, 0 in lockstep")
+    realtime.add_arguments(ap, "every node; default 50 in realtime, 0 in lockstep")
     ap.add_argument("--idle-poll", action="store_true", help=IDLE_POLL_HELP)
     args = ap.parse_args(argv)
     args.policy = realtime.policy_from_arguments(
@@ -56,7 +58,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 
 def graph(args: argparse.Namespace) -> GraphSpec:
-    """The processes of the run; this process's monitor listens on joint_states and reference."""
+    """The processes of the run (this process's monitor reads only ``/diagnostics``; no start gate waits on it)."""
     common = {"qos": args.qos, **args.policy.parameters()}
     sine = {"frequency_hz": args.frequency_hz} if args.reference == "sine" else {}
     ref = {"type": args.reference, "amplitude_mm": args.amplitude_mm, **sine}
@@ -70,7 +72,7 @@ def graph(args: argparse.Namespace) -> GraphSpec:
     if args.record is not None:
         priority = ("--thread-priority", str(args.thread_priority))
         nodes.append(NodeSpec("recorder", args=("-o", str(args.record), "--gate", *priority), gate=True))
-    return GraphSpec(tuple(nodes), monitored=("",))
+    return GraphSpec(tuple(nodes))
 
 
 def overrides(spec: GraphSpec, items: list[str]) -> tuple[NodeSpec, ...]:
@@ -106,11 +108,9 @@ def run(args: argparse.Namespace) -> int:
     # the DDS profile of this process (its monitor) and of the nodes: a lockstep run's writers heartbeat fast, so
     # its last samples are acknowledged at once; a realtime run keeps the default (wire.dds.HEARTBEAT_PERIOD)
     use_profile(os.environ, heartbeat=args.mode == "lockstep")
-    monitor = Monitor(args.qos)
-    # the monitor reads joint_states and reference at 1 kHz: on the nodes' policy, or it lags behind them
-    applied = realtime.apply(replace(args.policy, lock_memory=False))
-    if applied.warning:
-        print(f"warning: {applied.warning}", file=sys.stderr)
+    # the summary's figures come from the nodes' /diagnostics (the controller keeps the tracking error), so this
+    # process follows no 1 kHz stream and stays at normal priority, off the loop's real-time CPUs
+    monitor = Monitor(args.qos, track=False)
     t0 = time.monotonic()
     try:
         with Supervisor() as sup:

@@ -33,7 +33,7 @@ class Monitor:
         from ballscrew_ros.nodes.spin import make_executor
         from ballscrew_ros.wire.dds import use_profile
 
-        self.T_ns = period_ns
+        self.T_ns, self.tracking = period_ns, track
         use_profile(os.environ)  # unless the caller chose one: the nodes started after it match it at once
         self.context = rclpy.Context()
         rclpy.init(context=self.context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
@@ -122,6 +122,25 @@ class Monitor:
         self.context.shutdown()
 
 
+def tracking_line(final_um: float, worst_um: float, samples: int, unseen: int) -> str:
+    """The summary's tracking line: final e and max |e| (µm of travel) over ``samples`` (``unseen`` not)."""
+    seen = f"{samples} samples" + (f", {unseen} not seen" if unseen else "")
+    return f"  tracking error   final {final_um:+.3f} µm   max |e| {worst_um:.3f} µm   ({seen})"
+
+
+def controller_tracking(stats: dict[str, str]) -> str:
+    """The tracking line from the controller's final status (:class:`~ballscrew_ros.loop.control_loop.
+    TrackingError`): samples k it did not answer between its first and last are "not seen"."""
+    try:
+        count, first, last = (int(stats[k]) for k in ("tracked", "tracked_first", "tracked_last"))
+        final, worst = float(stats["error_final_um"]), float(stats["error_max_um"])
+    except (KeyError, ValueError):
+        return "  tracking error   n/a (no controller status)"
+    if count == 0:
+        return "  tracking error   n/a (no matched samples seen)"
+    return tracking_line(final, worst, count, max(0, last - first + 1 - count))
+
+
 def summary(args: argparse.Namespace, monitor: Monitor, exits: dict[str, int | None], wall: float) -> str:
     """The one-screen report of a run."""
     l_p = MECHANICS.l_p
@@ -136,7 +155,9 @@ def summary(args: argparse.Namespace, monitor: Monitor, exits: dict[str, int | N
         except (KeyError, ValueError):
             return "n/a"
 
-    sources = (("plant", stats), ("controller", monitor.controller_stats), ("monitor", monitor.rejected))
+    sources = [("plant", stats), ("controller", monitor.controller_stats)]
+    if monitor.tracking:  # an observer of the streams validates what it reads, too
+        sources.append(("monitor", monitor.rejected))
 
     def rejected(counts: dict[str, Any]) -> str:
         return " / ".join(str(int(float(counts.get(kind, 0)))) for kind in KINDS)
@@ -145,14 +166,13 @@ def summary(args: argparse.Namespace, monitor: Monitor, exits: dict[str, int | N
         f"ballscrew_ros bringup: {args.controller} on {args.reference} {args.amplitude_mm:g} mm, {args.mode}, "
         f"{args.duration:g} s simulated in {wall:.1f} s wall, qos {args.qos}",
     ]
-    if errors:
+    if errors:  # a tracking observer's own pairs (benchmarks/loop.py --observer tracking)
         final = errors[-1] * l_p * 1e6
         worst = max(abs(e) for e in errors) * l_p * 1e6
         unseen = max(0, matched[-1][0] - matched[0][0] + 1 - len(matched))  # samples k the monitor did not pair
-        seen = f"{len(errors)} samples" + (f", {unseen} not seen" if unseen else "")
-        lines.append(f"  tracking error   final {final:+.3f} µm   max |e| {worst:.3f} µm   ({seen})")
-    else:
-        lines.append("  tracking error   n/a (no matched samples seen)")
+        lines.append(tracking_line(final, worst, len(errors), unseen))
+    else:  # the controller's: the error of every sample it answered
+        lines.append(controller_tracking(monitor.controller_stats))
     lines += [
         f"  plant            {stat('samples')} samples, achieved rate {stat('rate_hz', '{:.1f}')} Hz",
         f"  lost / late      missed {stat('missed')}  late {stat('late')}  watchdog {stat('timeouts')}  "

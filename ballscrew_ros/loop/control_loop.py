@@ -55,6 +55,29 @@ def jsonable(value: Any) -> Any:
     return value
 
 
+class TrackingError:
+    """e = θ − θ_r (rad) of the samples the law answered, from what it was given (the fed-back member): the
+    figures of bringup's summary, kept where the data already is (no 1 kHz observer needed)."""
+
+    def __init__(self) -> None:
+        self.first, self.last, self.count = -1, -1, 0
+        self.final, self.worst = math.nan, 0.0
+
+    def add(self, k: int, e: float) -> None:
+        if not math.isfinite(e):
+            return
+        if self.count == 0:
+            self.first = k
+        self.last, self.count, self.final = k, self.count + 1, e
+        self.worst = max(self.worst, abs(e))
+
+    def values(self, l_p: float) -> dict[str, Any]:
+        """The diagnostics values: samples tracked, first and last k, final e and max |e| (µm of travel)."""
+        um = l_p * 1e6 if self.count else math.nan
+        return {"tracked": self.count, "tracked_first": self.first, "tracked_last": self.last,
+                "error_final_um": self.final * um, "error_max_um": self.worst * um}  # fmt: skip
+
+
 class ControlLoop:
     """The law of one controller run from the node's parameter ``values`` (kept by reference: the live values).
 
@@ -76,6 +99,7 @@ class ControlLoop:
         self.T = 1.0 / values["rate_hz"]
         self.pending_law: tuple[str, ControllerConfig] | None = None  # applied at the next computed sample
         self.counts = dict.fromkeys(COUNTS, 0)
+        self.tracking = TrackingError()
         self.pairing = SamplePairing(round(values["max_gap"] / self.T), backlog, self.counts, warn)
         self.switch_sample = -1
         self.error, self.switched = error, switched
@@ -98,8 +122,10 @@ class ControlLoop:
         self.pairing.max_gap = round(values["max_gap"] / self.T)
 
     def reset(self) -> None:
-        """A time jump (the plant restarted, or a gap > ``max_gap``): the law starts afresh (ξ = 0, ẑ = z_hat0)."""
+        """A time jump (the plant restarted, or a gap > ``max_gap``): the law starts afresh (ξ = 0, ẑ = z_hat0),
+        and so does the tracking error (a new run)."""
         self.law.reset(self.values["z_hat0"])
+        self.tracking = TrackingError()
 
     def answer(self, pair: Pair) -> tuple[float, list[float]]:
         """The torque and the :data:`STATE_NAMES` values for ``pair`` (remembered for a resend)."""
@@ -122,6 +148,7 @@ class ControlLoop:
             values = [math.nan] * len(STATE_NAMES)
         self.pairing.answered(k, (torque, values))
         self.counts["samples"] += 1
+        self.tracking.add(k, pair.theta - pair.ref.theta)
         return torque, values
 
     def gains(self) -> str:
@@ -144,7 +171,8 @@ class ControlLoop:
     def status(self, process: dict[str, Any]) -> dict[str, Any]:
         """The diagnostics values: counters, last sample answered, switch sample, then ``process``."""
         last = self.pairing.last_k
-        return {**self.counts, "last_sample": last, "switch_sample": self.switch_sample, **process}
+        return {**self.counts, "last_sample": last, "switch_sample": self.switch_sample,
+                **self.tracking.values(MECHANICS.l_p), **process}  # fmt: skip
 
     def summary(self, tail: str) -> str:
         n = self.counts

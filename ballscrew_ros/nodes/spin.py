@@ -13,6 +13,7 @@ import re
 import signal
 import sys
 import threading
+import time
 from collections.abc import Callable
 
 import rclpy
@@ -111,9 +112,9 @@ def run_node(
 
     def on_signal(signum: int, _frame: object) -> None:
         stop.set(signum)
-        if os.getppid() != parent:  # the supervisor died (SIGTERM of PR_SET_PDEATHSIG): never outlive it long
-            _exit_after(orphan, 128 + signum, "the supervisor is gone")
 
+    if supervised():
+        _watch_parent(parent, orphan)
     previous = {s: signal.signal(s, on_signal) for s in signals}
     node, code = None, 1
     try:
@@ -167,6 +168,37 @@ def timeout(setting: tuple[str, float]) -> float:
     if not (math.isfinite(value) and value > 0):
         raise ValueError(f"{name} must be a number of seconds > 0, got {text!r}")
     return value
+
+
+PR_GET_PDEATHSIG = 2
+
+
+def supervised() -> bool:
+    """Whether a supervisor started this process to die with it (:func:`~ballscrew_ros.graph.process.
+    die_with_parent` set ``PR_SET_PDEATHSIG``): a node started by hand (``ros2 run``, ``nohup``) is never
+    ended for outliving its parent."""
+    import ctypes
+
+    sig = ctypes.c_int(0)
+    return ctypes.CDLL(None).prctl(PR_GET_PDEATHSIG, ctypes.byref(sig)) == 0 and sig.value != 0
+
+
+def _watch_parent(parent: int, orphan: float) -> threading.Thread:
+    """A daemon thread that ends the process ``orphan`` s after its supervisor ``parent`` is gone (its parent
+    changed), whatever the node's stop is doing. A thread, not the signal handler: a main thread stuck in C code
+    never runs a Python signal handler, so the SIGTERM of PR_SET_PDEATHSIG alone may leave an orphan."""
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.25)
+        time.sleep(orphan)
+        print(f"warning: the supervisor is gone and the node did not stop within {orphan:g} s; exiting",
+              file=sys.stderr, flush=True)  # fmt: skip
+        os._exit(128 + signal.SIGTERM)
+
+    thread = threading.Thread(target=watch, name="orphan watch", daemon=True)
+    thread.start()
+    return thread
 
 
 def _exit_after(seconds: float, code: int, why: str) -> threading.Timer:
