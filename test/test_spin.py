@@ -145,8 +145,9 @@ STUCK_IN_C = textwrap.dedent(
 
 @pytest.mark.ros
 def test_a_node_stuck_in_c_code_exits_when_its_supervisor_is_killed(ros_domain: int) -> None:
-    """The SIGTERM of PR_SET_PDEATHSIG runs no Python handler while the main thread is stuck in C code (a hang
-    in the middleware): the node's parent watch ends it anyway, ``orphan`` s after the supervisor is gone."""
+    """A node whose main thread is blocked in C code with SIGINT/SIGTERM masked (a hang in the middleware) still
+    ends ``orphan`` s after its supervisor is gone. (CPython ran the handler here anyway, so this passes without
+    the parent watch too: the watch is the backstop for a main thread that runs no handler at all.)"""
     import signal
 
     sup = subprocess.Popen([sys.executable, "-c", SUPERVISOR, STUCK_IN_C], stdout=subprocess.PIPE, text=True,
