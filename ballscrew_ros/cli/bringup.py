@@ -16,7 +16,6 @@ import math
 import os
 import signal
 import sys
-import threading
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -95,14 +94,13 @@ def run(args: argparse.Namespace) -> int:
     """Start the processes, supervise until the plant is done, a node dies or a signal comes; stop all; report."""
     from ballscrew_ros.graph.monitor import Monitor, summary
     from ballscrew_ros.graph.supervisor import Supervisor
+    from ballscrew_ros.nodes.spin import StopFlag
 
     nodes = overrides(graph(args), args.param)
-    stop = threading.Event()
-    received: list[int] = []
+    stop = StopFlag()  # lock-free: set from the signal handler (a threading.Event there can deadlock)
 
     def on_signal(signum: int, _frame: Any) -> None:
-        received.append(signum)
-        stop.set()
+        stop.set(signum)
 
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     # the DDS profile of this process (its monitor) and of the nodes: a lockstep run's writers heartbeat fast, so
@@ -131,12 +129,12 @@ def run(args: argparse.Namespace) -> int:
         if died:
             print(f"  FAILED: {', '.join(dict.fromkeys(died))}", file=sys.stderr)
             return 1
-        if received and not finished:  # a run cut short must not look like a whole one
+        if stop.signal is not None and not finished:  # a run cut short must not look like a whole one
             print(
-                f"  STOPPED by signal {received[0]} before the end of the run ({args.duration:g} s)",
+                f"  STOPPED by signal {stop.signal} before the end of the run ({args.duration:g} s)",
                 file=sys.stderr,
             )
-            return 128 + received[0]
+            return 128 + stop.signal
         return 0
     finally:
         monitor.close()

@@ -9,15 +9,20 @@ from __future__ import annotations
 
 import signal
 import subprocess
-import threading
 import time
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from types import TracebackType
-from typing import IO
+from typing import IO, Protocol
 
 from ballscrew_ros.graph.process import Process, spawn
 from ballscrew_ros.graph.spec import NodeSpec
+
+
+class Flag(Protocol):
+    """What :meth:`Supervisor.watch` polls: a ``threading.Event``, or a signal handler's lock-free flag."""
+
+    def is_set(self) -> bool: ...
 
 
 class Supervisor:
@@ -54,9 +59,7 @@ class Supervisor:
         """The labels of the processes of ``executable``, in start order."""
         return [n for n, s in self.specs.items() if s.executable == executable]
 
-    def watch(
-        self, until: Iterable[str], timeout: float | None = None, stop: threading.Event | None = None
-    ) -> list[str]:
+    def watch(self, until: Iterable[str], timeout: float | None = None, stop: Flag | None = None) -> list[str]:
         """Wait until every process of ``until`` has exited or ``stop`` is set (returns []), or a required
         process outside ``until`` died (returns their labels). TimeoutError after ``timeout`` s."""
         until = list(until)

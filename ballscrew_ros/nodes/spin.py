@@ -38,21 +38,31 @@ def make_executor(context: rclpy.context.Context | None = None) -> rclpy.executo
 
 
 class StopFlag:
-    """Set by SIGINT/SIGTERM (or by the node itself); the spin loop polls it and returns."""
+    """Set by SIGINT/SIGTERM (or by the node itself); the spin loop polls it and returns.
+
+    Lock-free, so a signal handler may set it: a handler runs between two bytecodes of the main thread, which
+    may be inside ``threading.Event.set`` (holding its lock) from a callback or from a first handler that a
+    second signal interrupts, and an Event there would deadlock the process for good (a supervised node that
+    outlived its supervisor this way was seen blocked in nested handlers on one lock)."""
 
     def __init__(self) -> None:
-        self._event = threading.Event()
+        self._set = False
         self.signal: int | None = None
 
     def set(self, signum: int | None = None) -> None:
-        self.signal = signum if self.signal is None else self.signal
-        self._event.set()
+        if self.signal is None:
+            self.signal = signum
+        self._set = True
 
     def is_set(self) -> bool:
-        return self._event.is_set()
+        return self._set
 
     def wait(self, timeout: float | None = None) -> bool:
-        return self._event.wait(timeout)
+        """Whether it is set, polled every 10 ms for at most ``timeout`` s (forever if None)."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while not self._set and (deadline is None or time.monotonic() < deadline):
+            time.sleep(0.01)
+        return self._set
 
 
 def spin_until_stopped(node: Node, stop: StopFlag, executor: rclpy.executors.Executor | None = None) -> None:
