@@ -382,6 +382,15 @@ def numeric_values(status: Any) -> dict[str, float]:
     return out
 
 
+def alive(pid: int) -> bool:
+    """Whether process ``pid`` runs (a zombie, exited but not reaped, does not)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
 def wait_until(predicate: Callable[[], bool], timeout: float, interval: float = 0.02) -> bool:
     """Poll ``predicate`` until true (True) or ``timeout`` s pass (False)."""
     deadline = time.monotonic() + timeout

@@ -16,6 +16,7 @@ from conftest import (
     PYTHON,
     Collector,
     NodeProcess,
+    alive,
     domain_environment,
     numeric_values,
     observed,
@@ -220,14 +221,6 @@ def _children(pid: int) -> list[int]:
     return out
 
 
-def _alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
-
-
 @pytest.mark.ros
 def test_case_09_sigkill_to_bringup_leaves_no_orphans(start_node) -> None:
     """case 9: SIGKILL to bringup mid-run: its plant, controller, reference and manager exit within seconds
@@ -237,7 +230,7 @@ def test_case_09_sigkill_to_bringup_leaves_no_orphans(start_node) -> None:
     children = _children(proc.pid)
     assert len(children) == 4, children  # plant, controller, reference, manager
     os.kill(proc.pid, signal.SIGKILL)
-    assert wait_until(lambda: not any(_alive(c) for c in children), 20), [c for c in children if _alive(c)]
+    assert wait_until(lambda: not any(alive(c) for c in children), 20), [c for c in children if alive(c)]
 
 
 @pytest.mark.ros
