@@ -71,12 +71,12 @@ def test_jsonable_names_non_finite_floats() -> None:
 def test_the_tracking_error_is_kept_over_the_answered_samples_and_read_back_by_the_summary() -> None:
     """bringup's tracking line from the controller's status: final e and max |e| (µm of travel) of the samples
     answered, those between its first and last it did not answer "not seen"; a restart begins a new run."""
-    from ballscrew_ros.graph.monitor import controller_tracking
-    from ballscrew_ros.loop.control_loop import TrackingError
+    from ballscrew_ros.graph.monitor import tracking_line
     from ballscrew_ros.physics.params import MECHANICS
+    from ballscrew_ros.wire.tracking import TrackingError
 
     tracking = TrackingError()
-    assert controller_tracking({k: str(v) for k, v in tracking.values(MECHANICS.l_p).items()}).endswith(
+    assert tracking_line({k: str(v) for k, v in tracking.values(MECHANICS.l_p).items()}).endswith(
         "n/a (no matched samples seen)")  # fmt: skip
     for k, e in ((0, -2e-3), (1, 1e-3), (3, float("nan")), (4, 5e-4)):  # k = 2 never answered, k = 3 non-finite
         tracking.add(k, e)
@@ -84,7 +84,7 @@ def test_the_tracking_error_is_kept_over_the_answered_samples_and_read_back_by_t
     assert values["tracked"] == 3 and (values["tracked_first"], values["tracked_last"]) == (0, 4)
     assert values["error_final_um"] == 5e-4 * MECHANICS.l_p * 1e6
     assert values["error_max_um"] == 2e-3 * MECHANICS.l_p * 1e6
-    line = controller_tracking({k: str(v) for k, v in values.items()})
+    line = tracking_line({k: str(v) for k, v in values.items()})
     final, worst = 5e-4 * MECHANICS.l_p * 1e6, 2e-3 * MECHANICS.l_p * 1e6
     assert line == f"  tracking error   final {final:+.3f} µm   max |e| {worst:.3f} µm   (3 samples, 2 not seen)"
-    assert controller_tracking({}) == "  tracking error   n/a (no controller status)"
+    assert tracking_line({}) == "  tracking error   n/a (no controller status)"

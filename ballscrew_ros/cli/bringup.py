@@ -2,7 +2,7 @@
 
 ``python -m ballscrew_ros bringup --controller fsmc --duration 5 [--record DIR] [--live]`` starts the graph of
 :func:`graph` (start gates derived from it) and watches the run from an in-process monitor of the nodes'
-``/diagnostics``: the tracking error is the controller's (:class:`~ballscrew_ros.loop.control_loop.TrackingError`),
+``/diagnostics``: the tracking error is the controller's (:class:`~ballscrew_ros.wire.tracking.TrackingError`),
 so no 1 kHz stream leaves the graph for it and this process runs at normal priority. It forwards Ctrl-C / SIGTERM
 to the children, stops them when the plant has simulated ``--duration`` seconds (a recorder first, so it drains),
 and prints a one-screen summary. Exit code 0 only if every node ran and stopped cleanly; 128 + the signal if one

@@ -7,12 +7,13 @@ import argparse
 import os
 import threading
 import time
+from collections.abc import Mapping
 from typing import Any
 
 from ballscrew_ros.graph.spec import MONITOR
 from ballscrew_ros.physics.params import MECHANICS
 from ballscrew_ros.wire import validate
-from ballscrew_ros.wire.tracking import TrackingPairs
+from ballscrew_ros.wire.tracking import TrackingError, TrackingPairs
 from ballscrew_ros.wire.validate import KINDS
 
 
@@ -40,7 +41,7 @@ class Monitor:
         self.node = rclpy.create_node(MONITOR, context=self.context, namespace=namespace)
         self.hardware_id = self.node.get_namespace()  # the monitored axis: '/', '/x'
         self.pairs = TrackingPairs()  # state k and setpoint k, whichever comes first
-        self.errors: list[tuple[int, float]] = []  # (k, θ − θ_r) per sample (rad)
+        self.tracked = TrackingError()  # θ − θ_r of the pairs, as the controller keeps its own
         self.samples = 0
         self.rejected = dict.fromkeys(KINDS, 0)  # messages of joint_states / reference that failed validation
         self.started = False  # the plant's diagnostics report a started loop
@@ -87,7 +88,7 @@ class Monitor:
         pair = self.pairs.state(k, theta) if theta is not None else self.pairs.reference(k, theta_r)
         if pair is not None:
             with self.lock:
-                self.errors.append((k, pair[0] - pair[1]))
+                self.tracked.add(k, pair[0] - pair[1])
 
     def settle(self, samples: bool = False, quiet: float = 0.25, timeout: float = 3.0) -> Monitor:
         """Wait (at most ``timeout`` s) until no ``/diagnostics`` message (and with ``samples`` no state or
@@ -122,15 +123,10 @@ class Monitor:
         self.context.shutdown()
 
 
-def tracking_line(final_um: float, worst_um: float, samples: int, unseen: int) -> str:
-    """The summary's tracking line: final e and max |e| (µm of travel) over ``samples`` (``unseen`` not)."""
-    seen = f"{samples} samples" + (f", {unseen} not seen" if unseen else "")
-    return f"  tracking error   final {final_um:+.3f} µm   max |e| {worst_um:.3f} µm   ({seen})"
-
-
-def controller_tracking(stats: dict[str, str]) -> str:
-    """The tracking line from the controller's final status (:class:`~ballscrew_ros.loop.control_loop.
-    TrackingError`): samples k it did not answer between its first and last are "not seen"."""
+def tracking_line(stats: Mapping[str, Any]) -> str:
+    """The summary's tracking line from :meth:`~ballscrew_ros.wire.tracking.TrackingError.values` (or the
+    controller's status, which carries them as text): final e and max |e| (µm of travel); the samples k between
+    the first and the last that were not tracked are "not seen"."""
     try:
         count, first, last = (int(stats[k]) for k in ("tracked", "tracked_first", "tracked_last"))
         final, worst = float(stats["error_final_um"]), float(stats["error_max_um"])
@@ -138,15 +134,14 @@ def controller_tracking(stats: dict[str, str]) -> str:
         return "  tracking error   n/a (no controller status)"
     if count == 0:
         return "  tracking error   n/a (no matched samples seen)"
-    return tracking_line(final, worst, count, max(0, last - first + 1 - count))
+    unseen = max(0, last - first + 1 - count)
+    seen = f"{count} samples" + (f", {unseen} not seen" if unseen else "")
+    return f"  tracking error   final {final:+.3f} µm   max |e| {worst:.3f} µm   ({seen})"
 
 
 def summary(args: argparse.Namespace, monitor: Monitor, exits: dict[str, int | None], wall: float) -> str:
     """The one-screen report of a run."""
     l_p = MECHANICS.l_p
-    with monitor.lock:
-        matched = sorted(monitor.errors)
-    errors = [e for _, e in matched]
     stats = monitor.plant_stats
 
     def stat(key: str, fmt: str = "{:.0f}") -> str:
@@ -166,13 +161,11 @@ def summary(args: argparse.Namespace, monitor: Monitor, exits: dict[str, int | N
         f"ballscrew_ros bringup: {args.controller} on {args.reference} {args.amplitude_mm:g} mm, {args.mode}, "
         f"{args.duration:g} s simulated in {wall:.1f} s wall, qos {args.qos}",
     ]
-    if errors:  # a tracking observer's own pairs (benchmarks/loop.py --observer tracking)
-        final = errors[-1] * l_p * 1e6
-        worst = max(abs(e) for e in errors) * l_p * 1e6
-        unseen = max(0, matched[-1][0] - matched[0][0] + 1 - len(matched))  # samples k the monitor did not pair
-        lines.append(tracking_line(final, worst, len(errors), unseen))
+    if monitor.tracking:  # a tracking observer's own pairs (benchmarks/loop.py --observer tracking)
+        with monitor.lock:
+            lines.append(tracking_line(monitor.tracked.values(l_p)))
     else:  # the controller's: the error of every sample it answered
-        lines.append(controller_tracking(monitor.controller_stats))
+        lines.append(tracking_line(monitor.controller_stats))
     lines += [
         f"  plant            {stat('samples')} samples, achieved rate {stat('rate_hz', '{:.1f}')} Hz",
         f"  lost / late      missed {stat('missed')}  late {stat('late')}  watchdog {stat('timeouts')}  "

@@ -22,6 +22,7 @@ from ballscrew_ros.loop.pairing import Pair, SamplePairing
 from ballscrew_ros.loop.plant_loop import level
 from ballscrew_ros.physics.params import MECHANICS
 from ballscrew_ros.wire.topics import TABLE_JOINT
+from ballscrew_ros.wire.tracking import TrackingError
 from ballscrew_ros.wire.validate import KINDS
 
 STATE_NAMES = ("s", "s_c", "u_eq", "u_switch", "torque")
@@ -53,29 +54,6 @@ def jsonable(value: Any) -> Any:
     if isinstance(value, (list, tuple)):
         return [jsonable(v) for v in value]
     return value
-
-
-class TrackingError:
-    """e = θ − θ_r (rad) of the samples the law answered, from what it was given (the fed-back member): the
-    figures of bringup's summary, kept where the data already is (no 1 kHz observer needed)."""
-
-    def __init__(self) -> None:
-        self.first, self.last, self.count = -1, -1, 0
-        self.final, self.worst = math.nan, 0.0
-
-    def add(self, k: int, e: float) -> None:
-        if not math.isfinite(e):
-            return
-        if self.count == 0:
-            self.first = k
-        self.last, self.count, self.final = k, self.count + 1, e
-        self.worst = max(self.worst, abs(e))
-
-    def values(self, l_p: float) -> dict[str, Any]:
-        """The diagnostics values: samples tracked, first and last k, final e and max |e| (µm of travel)."""
-        um = l_p * 1e6 if self.count else math.nan
-        return {"tracked": self.count, "tracked_first": self.first, "tracked_last": self.last,
-                "error_final_um": self.final * um, "error_max_um": self.worst * um}  # fmt: skip
 
 
 class ControlLoop:

@@ -1,7 +1,11 @@
 """State θ and setpoint θ_r of the same sample k, paired whichever arrives first: the tracking error
-e = θ − θ_r of bringup's monitor and of the live view."""
+e = θ − θ_r of an observer (a tracking monitor, the live view); and the figures kept of it (by the controller, of
+the samples it answers)."""
 
 from __future__ import annotations
+
+import math
+from typing import Any
 
 PENDING_LIMIT = 20_000
 """Halves (states or setpoints) kept waiting for their partner, at most: 20 s at 1 kHz of a stream whose partner
@@ -41,3 +45,29 @@ class TrackingPairs:
         while len(mine) > self.limit:
             del mine[next(iter(mine))]
         return partner
+
+
+class TrackingError:
+    """e = θ − θ_r (rad) of the samples the law answered, from what it was given (the fed-back member): the
+    figures of bringup's summary, kept where the data already is (no 1 kHz observer needed). Samples may come in
+    any order (an observer's pairs): ``final`` is the error of the newest k."""
+
+    def __init__(self) -> None:
+        self.first, self.last, self.count = -1, -1, 0
+        self.final, self.worst = math.nan, 0.0
+
+    def add(self, k: int, e: float) -> None:
+        if not math.isfinite(e):
+            return
+        if self.count == 0 or k < self.first:
+            self.first = k
+        if self.count == 0 or k >= self.last:
+            self.last, self.final = k, e
+        self.count += 1
+        self.worst = max(self.worst, abs(e))
+
+    def values(self, l_p: float) -> dict[str, Any]:
+        """The diagnostics values: samples tracked, first and last k, final e and max |e| (µm of travel)."""
+        um = l_p * 1e6 if self.count else math.nan
+        return {"tracked": self.count, "tracked_first": self.first, "tracked_last": self.last,
+                "error_final_um": self.final * um, "error_max_um": self.worst * um}  # fmt: skip
