@@ -174,3 +174,42 @@ def test_a_node_started_by_hand_is_not_supervised() -> None:
     )
     under = subprocess.run([sys.executable, "-c", child], capture_output=True, text=True, check=True)
     assert (plain.stdout.strip(), under.stdout.strip(), supervised()) == ("False", "True", False)
+
+
+SIGNAL_STORM = textwrap.dedent(
+    """
+    import signal, time
+    from ballscrew_ros.nodes.spin import StopFlag
+
+    stop, got = StopFlag(), []
+
+    def handler(signum, _frame):
+        got.append(signum)
+        stop.set(signum)
+
+    signal.signal(signal.SIGUSR1, handler)
+    print("ready", flush=True)
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 2.0:
+        stop.set()  # the main thread inside set() when a signal, and a second one, interrupt it
+    print("done", len(got), stop.signal, flush=True)
+    """
+)
+
+
+def test_the_stop_flag_takes_signals_that_interrupt_its_own_set() -> None:
+    """A signal handler that sets the stop flag may run while the main thread is inside ``set`` (from a callback,
+    or from a first handler that a second signal interrupts). A flag built on ``threading.Event`` deadlocks there
+    on its lock (an orphaned controller was found blocked in nested handlers on one lock; this storm hangs such a
+    flag); the lock-free flag takes every signal and keeps the first one's number."""
+    import signal
+
+    proc = subprocess.Popen([sys.executable, "-c", SIGNAL_STORM], stdout=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().strip() == "ready"
+    t0, sent = time.monotonic(), 0
+    while time.monotonic() - t0 < 1.5 and proc.poll() is None:
+        os.kill(proc.pid, signal.SIGUSR1)
+        sent += 1
+    out, _ = proc.communicate(timeout=30)
+    done, received, first = out.split()
+    assert done == "done" and 0 < int(received) <= sent and first == str(int(signal.SIGUSR1)), out
