@@ -69,7 +69,10 @@ def test_an_axis_starts_on_the_reference_as_the_offline_loop_does(tmp_path: Path
     assert (axis.plant_params(False)["theta0"], axis.controller_params()["z_hat0"]) == (s0.theta, s0.z_hat)
     offline = sim.run("fsmc", ref, 0.001, start_on_reference=True)
     assert offline.theta[0] == s0.theta and offline.z[0] == s0.z
-    assert "theta0" not in Axis("t", "smc", SCENARIOS["step_1mm"], 0.1, tmp_path / "b").plant_params(False)
+    step = Axis("t", "smc", SCENARIOS["step_1mm"], 0.1, tmp_path / "b")
+    assert {k: step.plant_params(False)[k] for k in ("theta0", "omega0", "z0")} == dict.fromkeys(
+        ("theta0", "omega0", "z0"), 0.0
+    )
 
 
 def test_graph_names_must_be_distinct() -> None:

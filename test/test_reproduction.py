@@ -34,7 +34,8 @@ def test_figures_are_ready_once_every_controllers_run_is_in() -> None:
 
 def test_jobs_alternate_graphs_with_offline_runs_longest_first(tmp_path: Path) -> None:
     jobs = jobs_for(Settings(out=tmp_path))
-    assert [j.graph for j in jobs[:6]] == [True, False] * 3
+    assert [j.graph for j in jobs[:4]] == [True, False] * 2  # two graphs (§6, §7), every law through each
+    assert [j.controllers for j in jobs if j.graph] == [CONTROLLERS] * 2
     graphs = [j.cost for j in jobs if j.graph]
     assert graphs == sorted(graphs, reverse=True)
     assert {j.kind for j in jobs} == {"near", "ros", "circle", "backlash"}

@@ -245,7 +245,9 @@ def unwritable(output: Path) -> str | None:
 def parse_args(argv: list[str], description: str = "") -> argparse.Namespace:
     """The recorder's command line (README "Recording"); exits with the reason on a bad option."""
     parser = argparse.ArgumentParser(prog="ballscrew_ros recorder", description=description)
-    parser.add_argument("-o", "--output", type=Path, default=None, help="bag folder to create (must not exist)")
+    parser.add_argument("-o", "--output", type=Path, nargs="+", default=None, metavar="DIR",
+                        help="bag folder to create (must not exist); several: one per run of a session, each "
+                        "~/split closes one and opens the next")  # fmt: skip
     parser.add_argument("--no-compress", action="store_true", help="no zstd chunk compression")
     parser.add_argument("--chunk-kib", type=int, default=256, help="close a chunk at this size (KiB)")
     parser.add_argument(
@@ -277,14 +279,17 @@ def parse_args(argv: list[str], description: str = "") -> argparse.Namespace:
                            "writer stays normal)")  # fmt: skip
     args = parser.parse_args(argv)
     realtime.policy_from_arguments(parser, args, realtime.default_priority())
-    if args.output is None:
-        args.output = Path(time.strftime("bags/run_%Y%m%d_%H%M%S"))
-    if args.output.exists():
-        parser.error(f"{args.output} exists already; a bag is never overwritten")
-    problem = unwritable(args.output)
-    if problem:
-        print(f"error: -o {args.output}: {problem}", file=sys.stderr)
-        raise SystemExit(2)
+    args.outputs = args.output or [Path(time.strftime("bags/run_%Y%m%d_%H%M%S"))]
+    if len(set(args.outputs)) != len(args.outputs):
+        parser.error("-o: the bag folders of a session must be distinct")
+    for output in args.outputs:
+        if output.exists():
+            parser.error(f"{output} exists already; a bag is never overwritten")
+        problem = unwritable(output)
+        if problem:
+            print(f"error: -o {output}: {problem}", file=sys.stderr)
+            raise SystemExit(2)
+    args.output = args.outputs[0]
     if args.chunk_kib < 1:
         parser.error("--chunk-kib must be >= 1")
     if not args.chunk_seconds > 0:

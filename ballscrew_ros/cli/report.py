@@ -75,7 +75,8 @@ def main(argv: list[str] | None = None) -> int:
         for v in report.circle.verdicts:
             print(f"{v.verdict:9s} (§7)      {v.statement}")
     print(f"wrote {paths['html']} and {paths['markdown']} in {time.monotonic() - t_start:.1f} s")
-    print(f"time: {'; '.join(f'{k} {v:.1f} s' for k, v in report.timings.items())}")
+    processes = f"; node processes started {report.processes}" if report.processes else ""
+    print(f"time: {'; '.join(f'{k} {v:.1f} s' for k, v in report.timings.items())}{processes}")
     return 0
 
 

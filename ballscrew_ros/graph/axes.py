@@ -30,6 +30,12 @@ UNLIMITED_TORQUE = 1e6
 REFERENCE_KEYS = ("type", "amplitude_mm", "frequency_hz", "phase", "start_time")
 """The reference node's parameters that describe a :class:`Reference`."""
 
+PER_RUN = {"plant": ("theta0", "omega0", "z0", "duration"), "controller": ("controller", "z_hat0"),
+           "reference": REFERENCE_KEYS}  # fmt: skip
+"""Per executable, the parameters a session sets anew for each run (the others stay those of its first run).
+A run sets every one its nodes use (the plant's initial state and the controller's ẑ0 always: zeros from rest);
+a reference parameter a run leaves out (a step's frequency) is one its reference does not use."""
+
 
 @dataclass(frozen=True)
 class Axis:
@@ -79,14 +85,15 @@ class Axis:
             if self.feedback == "table":  # the table on the reference, as sim.simulate puts it
                 theta0 = screw_angle_for_table(make_plant(coupling=self.coupling), s0.theta, s0.omega)
             out.update(theta0=theta0, omega0=s0.omega, z0=s0.z)
+        else:
+            out.update(theta0=0.0, omega0=0.0, z0=0.0)  # the defaults, said: a session's next run resets them
         return out
 
     def controller_params(self) -> dict[str, Any]:
         out: dict[str, Any] = {"controller": self.controller}
         if self.feedback != "motor":
             out["feedback"] = self.feedback
-        if starts_on_reference(self.reference):
-            out["z_hat0"] = initial_state(self.reference).z_hat
+        out["z_hat0"] = initial_state(self.reference).z_hat if starts_on_reference(self.reference) else 0.0
         return out
 
 
@@ -128,6 +135,55 @@ def recorded_graph(
     return GraphSpec(tuple(nodes))
 
 
+def session_graph(
+    runs: Sequence[Sequence[Axis]], realtime: bool = False, margin: float = 0.0
+) -> tuple[GraphSpec, dict[str, list[dict[str, dict[str, Any]]]]]:
+    """A session: the runs ``runs`` (each a list of axes, the same namespaces sharing the same bags in every run)
+    through one graph. The graph is :func:`recorded_graph` of the first run, one DDS domain per bag, each
+    recorder given every run's bag (``-o``), the plants ``on_finish:=deactivate``; and per group the
+    ``manager``'s runs after the first: node → the :data:`PER_RUN` parameters of each. ValueError if a run
+    differs from the first in more than those."""
+    if not runs:
+        raise ValueError("a session needs at least one run")
+    first = {a.ns: a for a in runs[0]}
+    slots = {a.ns: Path(a.bag).name for a in runs[0]}  # namespace → its group (the first run's bag)
+    spec = recorded_graph(runs[0], realtime, margin, domain_per_bag=True)
+    plans: dict[str, list[dict[str, dict[str, Any]]]] = {g: [] for g in slots.values()}
+    outputs: dict[str, list[str]] = {g: [] for g in slots.values()}
+    for i, run in enumerate(runs):
+        if sorted(a.ns for a in run) != sorted(first):
+            raise ValueError(f"run {i + 1} has axes {sorted(a.ns for a in run)}, the first {sorted(first)}")
+        bags: dict[str, set[Path]] = {}
+        for a in run:
+            bags.setdefault(slots[a.ns], set()).add(Path(a.bag))
+        if any(len(b) != 1 for b in bags.values()):
+            raise ValueError(f"run {i + 1}: the axes of one bag of the first run must share one bag in every run")
+        for group, (bag,) in bags.items():
+            outputs[group].append(str(bag))
+        if i == 0:
+            continue
+        changes: dict[str, dict[str, dict[str, Any]]] = {g: {} for g in plans}
+        for a in run:
+            for mine, theirs in zip(a.nodes(realtime, margin), first[a.ns].nodes(realtime, margin), strict=True):
+                keys = PER_RUN[mine.executable]
+                fixed = {k: v for k, v in mine.params.items() if k not in keys}
+                if fixed != {k: v for k, v in theirs.params.items() if k not in keys}:
+                    raise ValueError(f"run {i + 1}, axis {a.ns}: the {mine.executable} differs from the first "
+                                     f"run's in more than {', '.join(keys)}")  # fmt: skip
+                changes[slots[a.ns]][mine.node_name] = {k: v for k, v in mine.params.items() if k in keys}
+        for group, change in changes.items():
+            plans[group].append(change)
+    nodes = []
+    for n in spec.nodes:
+        if n.executable == "recorder":
+            i = n.args.index("-o")
+            n = replace(n, args=(*n.args[: i + 1], *outputs[n.group], *n.args[i + 2 :]))
+        elif n.executable == "plant":
+            n = replace(n, params={**n.params, "on_finish": "deactivate"})
+        nodes.append(n)
+    return replace(spec, nodes=tuple(nodes)), plans
+
+
 def circle_axes(
     controller: str,
     radius_mm: float,
@@ -135,11 +191,13 @@ def circle_axes(
     bags: Path,
     settle_turns: float = 1.0,
     directions: Sequence[str] = ("cw", "ccw"),
+    prefixed: bool = True,
 ) -> list[Axis]:
     """The §7 circles of one controller as axis pairs of one graph: per direction and frequency the namespaces
-    ``<dir>_<f>hz/x`` and ``/y`` (x = R cos ωt, y = ±R sin ωt: ``studies.circle.circle_references``),
-    ``settle_turns`` + 1 turns long (one extra sample closes the turn, as ``simulate_circle``), one bag per
-    circle ``bags/<controller>_<dir>_<f>hz`` with both axes."""
+    ``<dir>_<f>hz/x`` and ``/y`` (``prefixed``; else ``x`` and ``y``, the runs of a session) (x = R cos ωt,
+    y = ±R sin ωt: ``studies.circle.circle_references``), ``settle_turns`` + 1 turns long (one extra sample
+    closes the turn, as ``simulate_circle``), one bag per circle ``bags/<controller>_<dir>_<f>hz`` with both
+    axes."""
     from ballscrew_ros.studies.circle import circle_namespace, circle_references
 
     if not (math.isfinite(settle_turns) and settle_turns >= 0.0):
@@ -152,5 +210,6 @@ def circle_axes(
             duration = settle_turns * period + period + 1.0 / 1000.0  # the float simulate_circle runs
             ns = circle_namespace(d, f)
             bag = bags / f"{controller}_{ns}"
-            out += [Axis(f"{ns}/x", controller, xr, duration, bag), Axis(f"{ns}/y", controller, yr, duration, bag)]
+            pre = f"{ns}/" if prefixed else ""
+            out += [Axis(f"{pre}x", controller, xr, duration, bag), Axis(f"{pre}y", controller, yr, duration, bag)]
     return out

@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import json
 import math
 import shutil
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
-from ballscrew_ros.graph.axes import Axis, recorded_graph
+from ballscrew_ros.graph.axes import Axis, recorded_graph, session_graph
 from ballscrew_ros.graph.domain import ROOT, domains, graph_environment
 from ballscrew_ros.graph.process import fork_safe
+from ballscrew_ros.graph.spec import NodeSpec
 from ballscrew_ros.graph.supervisor import Supervisor
 
 PLANT_MARGIN = 0.5
@@ -51,30 +54,73 @@ def run_graph(
     if not (math.isfinite(margin) and margin >= 0.0):
         raise ValueError(f"margin must be finite and >= 0, got {margin!r}")
     spec = recorded_graph(axes, realtime, margin, domain_per_bag)
+    bags = list(dict.fromkeys(Path(a.bag) for a in axes))
+    duration = max(a.duration for a in axes) + margin
+    _run(spec.processes(), bags, logs, realtime, timeout, duration, fork, "plant")
+    return bags
+
+
+def run_session(
+    runs: Sequence[Sequence[Axis]],
+    logs: Path,
+    realtime: bool = False,
+    timeout: float | None = None,
+    margin: float = PLANT_MARGIN,
+    fork: bool = False,
+) -> list[list[Path]]:
+    """Run the runs ``runs`` (each a list of axes) through one graph (:func:`~.axes.session_graph`: the same
+    processes, reset between runs); returns each run's bag folders. As :func:`run_graph` otherwise; ``timeout``
+    defaults to 120 s plus 40 s (lockstep) or 5 s (realtime) per simulated second of all runs."""
+    if not (math.isfinite(margin) and margin >= 0.0):
+        raise ValueError(f"margin must be finite and >= 0, got {margin!r}")
+    spec, plans = session_graph(runs, realtime, margin)
+    logs.mkdir(parents=True, exist_ok=True)
+    nodes = []
+    for n in spec.processes():
+        if n.executable == "manager":
+            path = logs / f"runs_{n.group or 'graph'}.json"
+            path.write_text(json.dumps(plans[n.group], indent=1), encoding="utf-8")
+            n = replace(n, params={**n.params, "runs": str(path), "recorders": "/recorder"})
+        nodes.append(n)
+    bags = [list(dict.fromkeys(Path(a.bag) for a in run)) for run in runs]
+    duration = sum(max(a.duration for a in run) + margin for run in runs)
+    _run(tuple(nodes), [b for run in bags for b in run], logs, realtime, timeout, duration, fork, "manager")
+    return bags
+
+
+def _run(
+    nodes: Sequence[NodeSpec],
+    bags: Sequence[Path],
+    logs: Path,
+    realtime: bool,
+    timeout: float | None,
+    duration: float,
+    fork: bool,
+    until: str,
+) -> None:
+    """Start ``nodes``, wait for the processes of ``until`` to end, stop the recorders, then the rest."""
     fork = fork and fork_safe()
     logs.mkdir(parents=True, exist_ok=True)
-    bags = list(dict.fromkeys(Path(a.bag) for a in axes))
     for bag in bags:
         if bag.exists():
             shutil.rmtree(bag)
         bag.parent.mkdir(parents=True, exist_ok=True)
     if timeout is None:
-        timeout = 120.0 + (max(a.duration for a in axes) + margin) * (5.0 if realtime else 40.0)
-    nodes = spec.processes()
+        timeout = 120.0 + duration * (5.0 if realtime else 40.0)
     with domains((n.group for n in nodes), graph_environment()) as envs, Supervisor(logs, fork, ROOT) as sup:
         for n in nodes:
             nice = LOCKSTEP_NICE if fork and not realtime and n.executable != "recorder" else 0
             sup.start(n, envs[n.group], nice)
-        plants = sup.labels("plant")
+        ends = sup.labels(until)
         try:
-            dead = sup.watch(plants, timeout)
+            dead = sup.watch(ends, timeout)
         except TimeoutError as exc:
             raise RuntimeError(f"{exc}; logs in {logs}") from None
         if dead:
             raise RuntimeError(f"{', '.join(dead)} exited during the run; logs in {logs}")
-        failed = {n: sup.procs[n].returncode for n in plants if sup.procs[n].returncode != 0}
+        failed = {n: sup.procs[n].returncode for n in ends if sup.procs[n].returncode != 0}
         if failed:
-            raise RuntimeError(f"plants failed {failed}; logs in {logs}")
+            raise RuntimeError(f"{until}s failed {failed}; logs in {logs}")
         # recorders first: they drain what is in flight and finalize their bags while the controllers and
         # references are still there to resend a sample a lagging reader lost; then those two (they hold nothing
         # to save; killed if slow to stop on a loaded machine)
@@ -84,5 +130,4 @@ def run_graph(
                 raise RuntimeError(f"{n} did not finalize its bag within 60 s; logs in {logs}")
             if code != 0:
                 raise RuntimeError(f"{n} exited with {code}; logs in {logs}")
-        sup.stop([n for n in sup.procs if n not in plants and n not in recorders], 30.0)
-    return bags
+        sup.stop([n for n in sup.procs if n not in ends and n not in recorders], 30.0)

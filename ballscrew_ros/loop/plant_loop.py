@@ -68,7 +68,7 @@ def clock_depth(clock_every: int, stream_depth: int) -> int:
 def describe(values: dict[str, Any], policy: dict[str, Any]) -> dict[str, Any]:
     """The plant's ``run_description``: its parameters that define the run and the real-time ``policy``."""
     coupling = coupling_from(values)
-    return {"node": "plant", **{k: values[k] for k in ("mode", "rate_hz", "preset", "clock_rate_hz")},
+    return {"node": "plant", **{k: values[k] for k in ("mode", "rate_hz", "preset", "clock_rate_hz", "duration")},
             "realtime": policy, "version": __version__,
             "initial_state": {k: values[k] for k in ("theta0", "omega0", "z0")},
             "coupling": None if coupling is None else coupling.as_dict()}  # fmt: skip

@@ -197,9 +197,11 @@ def apply(policy: Policy, exclude: Sequence[int] = ()) -> Applied:
     return out
 
 
-def normal_scheduling() -> None:
-    """Put the calling thread back on SCHED_OTHER (e.g. a disk writer beside a SCHED_FIFO receiver)."""
-    os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+def normal_scheduling(tid: int | None = 0) -> None:
+    """Put thread ``tid`` (0: the calling one; None: nothing) back on SCHED_OTHER, e.g. a disk writer started by
+    a SCHED_FIFO receiver (a new thread inherits its creator's policy)."""
+    if tid is not None:
+        os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
 
 
 def _rtprio_limit() -> tuple[int, int]:

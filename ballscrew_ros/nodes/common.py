@@ -176,6 +176,20 @@ class Diagnostics:
         self.pub.wait_for_all_acked(Duration(seconds=timeout))
 
 
+ACK_TIMEOUT = 5.0
+"""s a node waits for its last samples to be acknowledged (at the end of a run, before it exits or pauses)."""
+
+
+def wait_acked(*publishers: Any, timeout: float = ACK_TIMEOUT) -> None:
+    """Wait until every reliable reader acknowledged what each of ``publishers`` (None: skipped) sent: a run's
+    last samples reach every recorder before the next run starts or the participant goes away."""
+    from rclpy.duration import Duration
+
+    for pub in publishers:
+        if pub is not None:
+            pub.wait_for_all_acked(Duration(seconds=timeout))
+
+
 # --------------------------------------------------------------------------------------- spin and main
 
 

@@ -80,7 +80,12 @@ class ControllerNode(LoopNode):
         warm_up(self.ctl.T)  # the first sample and a run-time switch must not stall the loop (numba cache load)
 
     def cleanup(self) -> None:
-        """A fresh law and pairing (the state of a new process)."""
+        """A fresh law and pairing (the state of a new process); no joint_states subscription."""
+        self.drop(self.sub_state)
+        self.sub_state = None
+        self._fresh_law()
+
+    def _fresh_law(self) -> None:
         log = self.get_logger()
         error = lambda message: log.error(message, throttle_duration_sec=1.0)  # noqa: E731
         self.ctl = ControlLoop(self.p.values, c.STREAM_DEPTH, log.warn, error, self._switched)
@@ -104,7 +109,9 @@ class ControllerNode(LoopNode):
         self.get_logger().info(f"controller: {self.ctl.law.name} {self.ctl.gains()}")
 
     def activate(self) -> None:
-        """Arm: subscribe to joint_states once the answers have their listeners."""
+        """Arm: subscribe to joint_states once the answers have their listeners; answer again if subscribed."""
+        if self.sub_state is not None:
+            return
         p = self.p
         self._gates = (
             c.Gate(self, self.pub_cmd, p["wait_for_subscribers"], p["wait_for_nodes"]),
@@ -114,9 +121,20 @@ class ControllerNode(LoopNode):
         self._subscribe_when_ready()
 
     def deactivate(self) -> None:
-        """Stop answering: no joint_states subscription."""
-        self.drop(self._gate, self.sub_state)
-        self.sub_state = self._gate = None
+        """Stop answering, once every reliable reader has what was sent. The joint_states subscription stays
+        (states are ignored meanwhile), so a reactivated controller needs no new match."""
+        self.drop(self._gate)
+        self._gate = None
+        c.wait_acked(self.pub_cmd, self.pub_diag)
+
+    def reset_run(self) -> str:
+        """Not active: a fresh law and pairing from the current parameters (the state of a new process)."""
+        if self.active:
+            raise ValueError("deactivate the controller first")
+        self._fresh_law()
+        self.reported = {}
+        self._describe()
+        return f"reset: a fresh {self.ctl.law.name} {self.ctl.gains()}"
 
     def _subscribe_when_ready(self) -> None:
         if self.sub_state is not None or self._gate is None:
@@ -158,6 +176,8 @@ class ControllerNode(LoopNode):
             self._publish(pair.k, *self.ctl.answer(pair))
 
     def _on_state(self, data: bytes) -> None:
+        if not self.active:
+            return
         try:
             k, position, velocity = validate.state(data, self.T_ns, self.ctl.joint)
         except validate.Rejected as exc:

@@ -8,7 +8,12 @@ rclpy.lifecycle and ros2_control's hardware components have them.
   matched (its ``wait_for_*`` gates, derived from the graph by :meth:`~ballscrew_ros.graph.spec.GraphSpec.gated`),
   so no sample is sent before its readers are there; a subscriber from outside the graph (``ros2 topic echo``, a
   viewer, a second recorder) never starts anything;
-- ``deactivate``: the node stops streaming (the plant pauses its simulated time; ``activate`` resumes it);
+- ``deactivate``: the node stops streaming (the plant pauses its simulated time; ``activate`` resumes it), once
+  every reliable reader has acknowledged what it sent;
+- ``~/reset`` (std_srvs/Trigger, while configured): a fresh run from the current parameters, as a new process
+  would start it (the plant, while active, restarts its run instead); the parameters marked per-run (a run's
+  initial state and length) can be set only while the node is not active. A session of runs through one graph —
+  deactivate, set parameters, reset, activate — is what the ``manager``'s ``runs`` does;
 - ``cleanup``: every entity made by ``configure`` is destroyed and the node's state starts afresh;
 - ``shutdown``: the process exits.
 
@@ -28,6 +33,7 @@ from rclpy.clock import Clock as RclpyClock
 from rclpy.clock import ClockType
 from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
 from rclpy.lifecycle import Node as LifecycleNode
+from std_srvs.srv import Trigger
 
 from ballscrew_ros.nodes.common import sim_time_by_default
 from ballscrew_ros.nodes.parameters import Param, Params
@@ -65,7 +71,7 @@ class LoopNode(LifecycleNode):
         if sim_time:
             sim_time_by_default(self)
         self.stop, self.exit_code = stop, 0
-        self.p = Params(self, (*params, AUTOSTART), on_change=on_change)
+        self.p = Params(self, (*params, AUTOSTART), on_change=on_change, active=lambda: self.active)
         self.configured = self.active = False
         self._made: list[tuple[str, Any]] = []  # what configure() created, destroyed by cleanup
         self._steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
@@ -89,6 +95,11 @@ class LoopNode(LifecycleNode):
 
     def finish(self) -> None:
         """The process ends (configured nodes only): final diagnostics and summary."""
+
+    def reset_run(self) -> str:
+        """``~/reset``: start a fresh run from the current parameters, as a new process would; what was done (a
+        ValueError says why not)."""
+        raise ValueError(f"{self.get_name()} has no ~/reset")
 
     # ------------------------------------------------------------------------------------ transitions
     def _start_by_itself(self) -> None:
@@ -119,6 +130,8 @@ class LoopNode(LifecycleNode):
                 self._destroy_made()
             try:
                 self.configure()
+                if type(self).reset_run is not LoopNode.reset_run:
+                    self.create_service(Trigger, "~/reset", self._serve_reset)
             finally:  # what configure made, if it failed half-way too
                 self._made = [(k, e) for k in _KINDS for e in getattr(self, f"{k}s") if (k, id(e)) not in before]
             self.configured = True
@@ -155,6 +168,15 @@ class LoopNode(LifecycleNode):
         self.exit_code = self.exit_code or 1
         self.stop.set()
         return SUCCESS
+
+    def _serve_reset(self, _request: Any, response: Any) -> Any:
+        try:
+            response.message = self.reset_run()
+            response.success = True
+        except ValueError as exc:
+            response.success, response.message = False, f"reset refused: {exc}"
+        self.get_logger().info(f"{self.get_name()}: {response.message}")
+        return response
 
     def _destroy_made(self) -> None:
         for kind, entity in reversed(self._made):

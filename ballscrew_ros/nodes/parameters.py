@@ -36,8 +36,9 @@ class Param:
     """One declared parameter: default, description, bounds and choices, enforced by :func:`declare`.
 
     ``lo``/``hi`` are inclusive unless ``lo_open``/``hi_open``; ``choices`` restricts strings; ``read_only``
-    parameters can be set only at start-up (``--ros-args -p`` or a YAML file). ``default=None`` declares an
-    optional parameter of type ``type_`` that stays unset (None) until given a value.
+    parameters can be set only at start-up (``--ros-args -p`` or a YAML file); ``per_run`` ones (a run's initial
+    state and length) at start-up or while the node is not active, and they apply at its next ``~/reset``.
+    ``default=None`` declares an optional parameter of type ``type_`` that stays unset (None) until given a value.
     """
 
     name: str
@@ -49,6 +50,7 @@ class Param:
     hi_open: bool = False
     choices: tuple[str, ...] = ()
     read_only: bool = False
+    per_run: bool = False
     extra: str = field(default="", compare=False)
     type_: type | None = None
 
@@ -66,6 +68,8 @@ class Param:
             constraints.append("one of " + ", ".join(self.choices))
         if self.extra:
             constraints.append(self.extra)
+        if self.per_run:
+            constraints.append("set while not active; applies at the next ~/reset")
         d = ParameterDescriptor(
             name=self.name,
             description=self.description,
@@ -115,6 +119,7 @@ class Params:
 
     ``on_change(name, value)`` may raise ValueError to reject a value that is valid alone but not in context
     (e.g. an unknown preset name built lazily); the reason is returned to the caller and the old value stays.
+    ``active()`` says whether the node is active: a ``per_run`` parameter is refused then.
     """
 
     def __init__(
@@ -122,9 +127,11 @@ class Params:
         node: Node,
         specs: Sequence[Param],
         on_change: Callable[[dict[str, Any]], None] | None = None,
+        active: Callable[[], bool] | None = None,
     ) -> None:
         self._specs = {p.name: p for p in specs}
         self._on_change = on_change
+        self._active = active
         self.values: dict[str, Any] = {}
         for p in specs:
             # default None: an optional (dynamically typed) parameter that stays unset until given a value
@@ -157,6 +164,13 @@ class Params:
             reason = spec.check(prm.value)
             if reason:
                 return SetParametersResult(successful=False, reason=reason)
+            if spec.per_run and self._active is not None and self._active():
+                return SetParametersResult(
+                    successful=False,
+                    reason=(
+                        f"{prm.name} sets up a run: deactivate the node first, it applies at the next ~/reset"
+                    ),
+                )
             changes[prm.name] = self._coerce(spec, prm.value)
         if self._on_change is not None and changes:
             try:

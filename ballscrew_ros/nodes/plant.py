@@ -49,9 +49,9 @@ PARAMS = (
           choices=("realtime", "lockstep"), read_only=True),
     Param("preset", "true", "Table 2 friction preset of the simulated axis", choices=tuple(PRESETS),
           read_only=True),
-    Param("theta0", 0.0, "initial screw angle θ (rad)", read_only=True),
-    Param("omega0", 0.0, "initial speed ω (rad/s)", read_only=True),
-    Param("z0", 0.0, "initial bristle deflection z (rad)", read_only=True),
+    Param("theta0", 0.0, "initial screw angle θ (rad)", per_run=True),
+    Param("omega0", 0.0, "initial speed ω (rad/s)", per_run=True),
+    Param("z0", 0.0, "initial bristle deflection z (rad)", per_run=True),
     Param("command_timeout", 0.005, "realtime watchdog: zero torque if no valid command for this long (s)",
           lo=0.0, hi=10.0, lo_open=True),
     Param("max_torque", 100.0, "saturation of the applied torque (N·m)", lo=0.0, hi=1e6, lo_open=True),
@@ -68,7 +68,9 @@ PARAMS = (
     Param("table_viscous", _BL.table_viscous, "viscous friction c_t of the table's guides (N·s/m)", lo=0.0,
           hi=1e9, read_only=True),
     Param("duration", 0.0, "stop after this much simulated time (s); 0 = run until stopped", lo=0.0, hi=1e6,
-          read_only=True),
+          per_run=True),
+    Param("on_finish", "exit", "after duration: exit the process, or deactivate (paused at the end; ~/reset, then "
+          "activate, starts the next run: a session's plant)", choices=("exit", "deactivate"), read_only=True),
     wait_for_subscribers(2, "start only when joint_states has this many subscribers (controller, reference, ...)"),
     wait_for_nodes(topic="joint_states"),
     Param("hold", "arrival", "realtime: apply a command when it arrives, or from the next tick",
@@ -103,6 +105,7 @@ class PlantNode(LoopNode):
         self.T_ns = c.period_ns(self.p["rate_hz"])
         self.clock_every = clock_period(self.p["rate_hz"], self.p["clock_rate_hz"])
         self._start_timer = None
+        self._deactivate_due = False
         self.cleanup()
 
     def cleanup(self) -> None:
@@ -120,7 +123,7 @@ class PlantNode(LoopNode):
         )
         self.pub_desc = self.create_publisher(String, "run_description", c.LATCHED_QOS)
         self.diagnostics, self.reported = c.Diagnostics(self), {}  # reported: the counts of the last report
-        for name, action in (("reset", self._reset), ("pause", self.run.pause), ("unpause", self._unpause)):
+        for name, action in (("pause", lambda now: self.run.pause(now)), ("unpause", self._unpause)):
             self.create_service(Trigger, f"~/{name}", self._service(name, action))
         # the hot path is raw CDR (ballscrew_ros.wire.cdr): no message objects built or converted per sample
         self.sub_cmd = self.create_subscription(JointState, "torque_command", self._on_command, qos, raw=True)
@@ -195,8 +198,19 @@ class PlantNode(LoopNode):
         recv = time.perf_counter_ns()
         if self.run.receive(recv, data):
             self._start_schedule(recv)  # the loop is closed: the wall clock starts at this answer
+        if self._deactivate_due:
+            self._deactivate_finished()
+
+    def _deactivate_finished(self) -> None:
+        """``on_finish:=deactivate``, the run done: once its last state and /clock are acknowledged, go inactive
+        (on the executor's thread: the realtime loop finishes on its own)."""
+        self._deactivate_due = False
+        c.wait_acked(self.pub_state, self.pub_clock, self.diagnostics.pub)
+        self.trigger_deactivate()
 
     def _resend(self) -> None:
+        if self._deactivate_due:
+            self._deactivate_finished()
         if self.run.resend(self.p["resend_period"]):
             self.get_logger().warn(
                 f"no answer to sample {self.run.k} yet: republishing it", throttle_duration_sec=5.0
@@ -208,7 +222,10 @@ class PlantNode(LoopNode):
         self.run.finished = True
         self._wrap_up()
         self.get_logger().info(self.run.summary(self.loop.stats(), self.loop.gc_summary()))
-        self.stop.set()
+        if self.p["on_finish"] == "deactivate":
+            self._deactivate_due = True
+        else:
+            self.stop.set()
 
     def _wrap_up(self) -> None:
         self.run.t_end_wall = time.perf_counter_ns()
@@ -230,10 +247,22 @@ class PlantNode(LoopNode):
 
         return serve
 
-    def _reset(self, now: int) -> None:
-        self.run.reset(now)
-        if self.pub_clock is not None and self.run.paused:
-            self._publish_clock()  # sim time goes back to 0 now (unpaused, with state 0)
+    def reset_run(self) -> str:
+        """Active: the run back to its initial state (:meth:`PlantLoop.reset`). Not active: a fresh run from the
+        current parameters (initial state, duration), started by the next activation."""
+        if self.active:
+            self.run.reset(time.perf_counter_ns())
+            if self.pub_clock is not None and self.run.paused:
+                self._publish_clock()  # sim time goes back to 0 now (unpaused, with state 0)
+            return f"reset: sample {self.run.k}, {self.run.status}"
+        if self.run.thread is not None:
+            self.run.thread.join(timeout=2.0)
+        self.drop(getattr(self, "_tick_timer", None))
+        self._tick_timer = None
+        self.run = PlantLoop(self.p.values, self.T_ns, self._emit, self._finish, throttled(self.get_logger().warn))
+        self.reported = {}
+        self.pub_desc.publish(String(data=json.dumps(describe(self.p.values, self.loop.describe()))))
+        return f"reset: a fresh run of {self.p['duration']:g} s from θ0 = {self.p['theta0']:g} rad"
 
     def _unpause(self, now: int) -> None:
         pending = self.run.unpause(now)

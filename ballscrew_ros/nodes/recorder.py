@@ -14,7 +14,9 @@ the bag; after a SIGKILL, ``python -m ballscrew_ros bag recover DIR`` (refused w
 failed write (a full disk) stops the recorder: the bag is closed at its last complete chunk, one ``error:`` line,
 exit code 1. An output folder that cannot be created is refused before anything starts. Usage: ``python -m
 ballscrew_ros recorder -o DIR [--axes NS ...] [--gate] … [--ros-args -r __ns:=/x]`` (``--help``); ``--axes x y``
-records several namespaced axes of one graph into one bag (the §7 circle).
+records several namespaced axes of one graph into one bag (the §7 circle). ``-o A B C`` records a session of
+runs through one graph, one bag each: ``~/split`` (std_srvs/Trigger, the manager's ``runs`` call it between runs)
+takes what is pending into the current bag, finalizes it and opens the next.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ import argparse
 import importlib
 import sys
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 from rclpy.clock import Clock as RclpyClock
@@ -33,6 +36,7 @@ from rclpy.utilities import remove_ros_args
 
 from ballscrew_ros.bag.plan import RecordingPlan, contract_topics, parse_args, reader_depth
 from ballscrew_ros.bag.writer import BagWriter, RecordingStats, describe_error
+from ballscrew_ros.loop import realtime
 from ballscrew_ros.nodes.common import LoopProcess, sim_time_by_default
 from ballscrew_ros.nodes.parameters import check_overrides
 from ballscrew_ros.nodes.spin import StopFlag, make_executor, run_node
@@ -59,15 +63,12 @@ class RecorderNode(Node):
         self.sim_time = bool(self.get_parameter("use_sim_time").value)
         self.stop = stop
         self.exit_code = 0
-        try:
-            args.output.parent.mkdir(parents=True, exist_ok=True)
-            self.writer = BagWriter(args.output, compress=not args.no_compress, chunk_bytes=args.chunk_kib * 1024,
-                                    chunk_seconds=args.chunk_seconds, reserve=True)  # fmt: skip
-        except OSError as exc:
-            raise ValueError(f"cannot create the bag {args.output}: {describe_error(exc, args.output)}") from None
-        self.plan = RecordingPlan(self.writer, self.get_namespace(), args.axes, self.sim_time)
+        self.args = args
+        self.outputs = list(args.outputs[1:])  # the bags of the session's next runs
+        self._open(args.output)
         self.stats: RecordingStats | None = None
         self._subs: dict[str, Any] = {}
+        self._route: dict[str, Callable[[bytes], None]] = {}  # topic → the current bag's callback
         for topic, spec in (*contract_topics(self.resolve_topic_name, args.axes), (DIAGNOSTICS.name, DIAGNOSTICS)):
             self._subscribe(topic, spec)  # of /diagnostics, the plan keeps the statuses of the recorded axes
         steady = RclpyClock(clock_type=ClockType.STEADY_TIME)  # sim time may not run yet (or ever)
@@ -77,6 +78,10 @@ class RecorderNode(Node):
         if args.gate:
             self._gate_timer = self.create_timer(0.02, self._open_gate, clock=steady)
         self.create_timer(0.1, self._check_writer, clock=steady)
+        if self.outputs:
+            from std_srvs.srv import Trigger
+
+            self.create_service(Trigger, "~/split", self._split)
         if args.duration > 0:
             self.create_timer(args.duration, lambda: self.stop.set(), clock=steady)
         values = {"thread_priority": args.thread_priority, "cpu_affinity": args.cpu_affinity,
@@ -88,6 +93,22 @@ class RecorderNode(Node):
             f"{'message stamps (sim time)' if self.sim_time else 'wall-clock receive time'}; "
             f"disk writer thread {writer_tid} at normal priority"
         )
+
+    def _open(self, output: Path) -> None:
+        """Record into a new bag at ``output`` (ValueError if it cannot be created)."""
+        try:
+            output.parent.mkdir(parents=True, exist_ok=True)
+            self.writer = BagWriter(output, compress=not self.args.no_compress,
+                                    chunk_bytes=self.args.chunk_kib * 1024, chunk_seconds=self.args.chunk_seconds,
+                                    reserve=True)  # fmt: skip
+        except OSError as exc:
+            raise ValueError(f"cannot create the bag {output}: {describe_error(exc, output)}") from None
+        self.output = output
+        self.plan = RecordingPlan(self.writer, self.get_namespace(), self.args.axes, self.sim_time)
+
+    def _routed(self, topic: str) -> Callable[[bytes], None]:
+        then = (lambda data: self._on_description(data, topic)) if self.plan.is_description(topic) else None
+        return self.plan.callback(topic, then)
 
     def _subscribe(self, topic: str, spec: TopicSpec, handle: int | None = None) -> None:
         """Raw subscription to ``topic``; reliable unless a publisher offers only best effort (then it would
@@ -101,8 +122,9 @@ class RecorderNode(Node):
             durability=DurabilityPolicy.TRANSIENT_LOCAL if spec.transient_local else DurabilityPolicy.VOLATILE,
         )
         self.plan.add(topic, spec, reliable, handle)
-        then = (lambda data: self._on_description(data, topic)) if self.plan.is_description(topic) else None
-        self._subs[topic] = self.create_subscription(cls, topic, self.plan.callback(topic, then), qos, raw=True)
+        self._route[topic] = self._routed(topic)
+        route = self._route
+        self._subs[topic] = self.create_subscription(cls, topic, lambda data: route[topic](data), qos, raw=True)
 
     def _open_gate(self) -> None:
         """Once every stamped stream has a matched publisher *on this side* (DDS matches a writer to a reader
@@ -168,6 +190,50 @@ class RecorderNode(Node):
             executor.remove_node(self)
             executor.shutdown(timeout_sec=1.0)
 
+    def _take_pending(self) -> None:
+        """Take what the subscriptions hold now into the current bag (a session's run boundary: every writer
+        has had its samples acknowledged, so they are all here)."""
+        for topic, sub in self._subs.items():
+            if sub is None:
+                continue
+            with sub.handle:
+                while (got := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
+                    self._route[topic](got[0])
+
+    def _split(self, _request: Any, response: Any) -> Any:
+        """``~/split``: the run's bag finalized (what is pending taken first), the next ``-o`` bag opened."""
+        if not self.outputs:
+            response.success, response.message = False, f"no next bag: -o named {len(self.args.outputs)}"
+            return response
+        self._take_pending()
+        closed, readers = self.output, self.plan.readers
+        stats = self._close_bag()
+        if stats.error is not None:
+            response.success, response.message = False, f"{closed}: {stats.error}"
+            self.stop.set()
+            return response
+        try:
+            self._open(self.outputs.pop(0))
+        except ValueError as exc:
+            response.success, response.message = False, str(exc)
+            self.stop.set()
+            return response
+        for topic, reader in readers.items():
+            self.plan.add(topic, reader.spec, reader.reliable)
+            self._route[topic] = self._routed(topic)
+        realtime.normal_scheduling(self.writer.thread_id)  # made by a receiving thread: the writer runs normal
+        response.success = True
+        response.message = f"{closed} closed ({stats.messages} messages); recording {self.output}"
+        self.get_logger().info(f"split: {response.message}")
+        return response
+
+    def _close_bag(self) -> RecordingStats:
+        """Finalize the current bag and print its drop report (stderr)."""
+        self.plan.finish()
+        stats = self.writer.close(check=False)
+        print(stats.summary(), file=sys.stderr, flush=True)
+        return stats
+
     def close(self) -> None:
         """Drain what is still in flight, stop the subscriptions, finalize the bag, log the drop report."""
         if self.stats is not None:
@@ -177,9 +243,7 @@ class RecorderNode(Node):
         for sub in self._subs.values():
             if sub is not None:
                 self.destroy_subscription(sub)
-        self.plan.finish()
-        stats = self.stats = self.writer.close(check=False)
-        print(stats.summary(), file=sys.stderr, flush=True)
+        stats = self.stats = self._close_bag()
         if stats.error is not None:
             self.exit_code = 1
             js = [t for t in stats.topics.values() if t.topic.endswith("/joint_states") and t.last_stamp_ns]

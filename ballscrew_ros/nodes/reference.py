@@ -88,6 +88,11 @@ class ReferenceNode(LoopNode):
         self.cleanup()
 
     def cleanup(self) -> None:
+        self.drop(self.sub_state)
+        self.sub_state = None
+        self._restart()
+
+    def _restart(self) -> None:
         self.next_k: int | None = None  # first sample not yet published
         self.last_state: int | None = None  # newest joint_states sample seen
 
@@ -100,16 +105,30 @@ class ReferenceNode(LoopNode):
         self._describe()
 
     def activate(self) -> None:
-        """Arm: follow joint_states once ``reference`` has its listeners."""
+        """Arm: follow joint_states once ``reference`` has its listeners (again at once, if subscribed)."""
+        if self.sub_state is not None:
+            return
         self._listeners = c.Gate(self, self.pub, self.p["wait_for_subscribers"], self.p["wait_for_nodes"])
         self._gate = self.create_timer(0.01, self._subscribe_when_ready, clock=self.steady)
         self._subscribe_when_ready()
 
     def deactivate(self) -> None:
-        """Stop streaming: no joint_states subscription (the stream restarts from the next state seen)."""
-        self.drop(self._gate, self.sub_state)
-        self.sub_state = self._gate = None
+        """Stop streaming (the stream restarts from the next state seen), once every reliable reader has what was
+        sent; the joint_states subscription stays (states are ignored meanwhile)."""
+        self.drop(self._gate)
+        self._gate = None
         self.last_state = None
+        c.wait_acked(self.pub)
+
+    def reset_run(self) -> str:
+        """Not active: the reference of the current parameters, from its first sample (as a new process)."""
+        if self.active:
+            raise ValueError("deactivate the reference first")
+        self._restart()
+        self.ref = build_reference(self.p.values)
+        self.rejected = dict.fromkeys(validate.KINDS, 0)
+        self._describe()
+        return f"reset: {self.ref.describe()}"
 
     def _subscribe_when_ready(self) -> None:
         if self.sub_state is None and self._gate is not None and self._listeners.open():
@@ -134,6 +153,8 @@ class ReferenceNode(LoopNode):
         self.pub_desc.publish(String(data=json.dumps(desc)))
 
     def _on_state(self, data: bytes) -> None:
+        if not self.active:
+            return
         try:
             k, _, _ = validate.state(data, self.T_ns)
         except validate.Rejected as exc:  # never followed: it would restart the stream from its stamp

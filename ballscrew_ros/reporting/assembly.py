@@ -36,6 +36,8 @@ class Report:
     circle: CircleSection | None = None
     backlash: BacklashSection | None = None
     timings: dict[str, float] = field(default_factory=dict)
+    processes: int = 0
+    """Node processes the report's ROS graphs started (one log each under ``bags/logs``)."""
     notes: list[str] = field(default_factory=list)
     png_cache: dict[str, bytes] = field(default_factory=dict)
 

@@ -193,5 +193,5 @@ def build_document(report: Report) -> Document:
         sections.append(circle_block(report.circle))
     if report.backlash is not None:
         sections.append(backlash_block(report.backlash))
-    sections.append(parameters_section(report.settings, report.timings))
+    sections.append(parameters_section(report.settings, report.timings, report.processes))
     return Document(TITLE, subtitle(report), sections)

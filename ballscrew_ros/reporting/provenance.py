@@ -9,7 +9,7 @@ from collections.abc import Mapping
 from importlib import metadata
 from typing import Any
 
-from ballscrew_ros.reporting.document import Heading, Section, Table
+from ballscrew_ros.reporting.document import Heading, Paragraph, Section, Table
 
 PACKAGES = (
     "numpy",
@@ -63,9 +63,9 @@ def _pairs(items: Mapping[str, Any], prefix: str = "") -> list[list[Any]]:
     return [[f"{prefix}{k}", v] for k, v in items.items()]
 
 
-def parameters_section(settings: Mapping[str, Any], timings: Mapping[str, float]) -> Section:
+def parameters_section(settings: Mapping[str, Any], timings: Mapping[str, float], processes: int = 0) -> Section:
     """Tables 1–2, the §6 gains, the controller options, the run ``settings``, the software and the wall
-    ``timings`` (s) of the report's parts."""
+    ``timings`` (s) of the report's parts, and how many node ``processes`` its ROS graphs started."""
     sec = Section("Parameters and software", "parameters")
     p = parameters()
     m = p["mechanics"]
@@ -84,4 +84,6 @@ def parameters_section(settings: Mapping[str, Any], timings: Mapping[str, float]
     sec.add(Heading("Software"), Table(["software", "version"], _pairs(software_versions())))
     if timings:
         sec.add(Heading("Wall time (s)"), Table(["part", "s"], [[k, f"{v:.1f}"] for k, v in timings.items()]))
+    if processes:
+        sec.add(Paragraph(f"The ROS graphs started {processes} node processes (one log each under bags/logs)."))
     return sec

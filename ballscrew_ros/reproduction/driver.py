@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import multiprocessing
+import shutil
 import sys
 import time
 from collections.abc import Sequence
@@ -50,9 +51,10 @@ class Results:
     def add(self, kind: str, result: Any) -> None:
         if kind == "near":
             self.near.append(result)
-        elif kind == "circle":
-            self.circles[result[0]] = result[1]
-            self.circle_checks += result[2]
+        elif kind == "circle":  # per law: the tests (or why not) and the checks of its recorded circles
+            for law, tests, found in result:
+                self.circles[law] = tests
+                self.circle_checks += found
         elif kind == "backlash":
             if isinstance(result, dict):
                 self.backlash_circle = result
@@ -124,6 +126,8 @@ def run(settings: Settings) -> rp.Report:
     so that a figure whose runs are all in is rendered next while the remaining runs go on (and the polar plots
     once the circles are in), not after the last run. The report, with where the time went in ``timings``."""
     t_start = time.monotonic()
+    node_logs = settings.out / "bags" / "logs"  # one log per node process the graphs start
+    shutil.rmtree(node_logs, ignore_errors=True)
     jobs = jobs_for(settings)
     progress = Progress(sum(j.cost for j in jobs), enabled=not settings.quiet)
     res = Results()
@@ -170,7 +174,7 @@ def run(settings: Settings) -> rp.Report:
                         polar = result
                     else:
                         res.add(job.kind, result)
-                        progress.advance(job.cost, f"{job.kind} {job.controller} {job.scenario}")
+                        progress.advance(job.cost, f"{job.kind} {job.controller or 'all laws'} {job.scenario}")
                         t_runs = time.monotonic()
     finally:
         progress.close()
@@ -182,4 +186,5 @@ def run(settings: Settings) -> rp.Report:
     report = build_report(settings, res, polar)
     report.png_cache.update(pngs)
     report.timings = timings
+    report.processes = sum(1 for _ in node_logs.rglob("*.log"))
     return report

@@ -47,13 +47,14 @@ class Settings:
             source = "offline 1 kHz, two independent loops (ballscrew_ros.studies.circle)"
         else:
             mode = "realtime" if self.realtime else "lockstep"
-            source = f"ROS graph 1 kHz {mode}, namespaced axis pairs <dir>_<f>hz/x, /y, one bag per circle"
+            source = f"ROS graph 1 kHz {mode}, one axis pair /x, /y running every circle, one bag per circle"
         return source + f", run-in {CIRCLE_SETTLE_TURNS:g} turn"
 
 
 @dataclass(frozen=True)
 class Job:
-    """One unit of work for a worker: ``kind`` near | offline | ros | circle | backlash."""
+    """One unit of work for a worker: ``kind`` near | offline | ros | circle | backlash; a ``ros`` job and a
+    ROS ``circle`` job run every law of ``laws`` through one graph (``controller`` is then empty)."""
 
     kind: str
     controller: str
@@ -63,22 +64,29 @@ class Job:
     realtime: bool = False
     out_dir: str = ""
     frequencies_hz: tuple[float, ...] = CIRCLE_FREQUENCIES_HZ
+    laws: tuple[str, ...] = ()
+
+    @property
+    def controllers(self) -> tuple[str, ...]:
+        """The laws this job runs."""
+        return self.laws or (self.controller,)
 
     @property
     def cost(self) -> float:
         """Rough wall time alone in ms (for the progress bar and to start the longest jobs first): a lockstep
-        graph takes about 0.7 ms per axis-sample (its axes share the CPU), a realtime one its longest axis, plus
-        about 1.5 s to start and stop; a circle job also analyses its six bags."""
-        if self.kind == "ros":  # every scenario of the controller as its own axis, all at once
+        graph takes about 0.3 ms per axis-sample (its axes share the CPU), a realtime one its longest axis, per
+        law, plus about 3 s to start and stop; a circle job also analyses its six bags per law."""
+        laws = len(self.controllers)
+        if self.kind == "ros":  # every scenario as its own axis, all at once, one law after the other
             durations = [d * self.duration for d in SCENARIO_DURATIONS.values()]
-            return (max(durations) * 1000.0 if self.realtime else sum(durations) * 700.0) + 1500.0
+            return laws * (max(durations) * 1000.0 if self.realtime else sum(durations) * 300.0) + 3000.0
         if self.kind == "backlash":  # measured: a law's 12 runs ≈ 3.3 s, the two pairs of circles ≈ 9 s
             return 9000.0 if self.scenario == "circle" else 3300.0 * self.duration
         if self.kind == "circle":
             turns = [(1.0 + CIRCLE_SETTLE_TURNS) / f for f in self.frequencies_hz]
             if not self.out_dir:
-                return 4 * sum(turns) * 50.0
-            return (max(turns) * 1000.0 if self.realtime else 4 * sum(turns) * 700.0) + 1500.0 + 4000.0
+                return laws * 4 * sum(turns) * 50.0
+            return laws * (2 * sum(turns) * 1000.0 if self.realtime else 4 * sum(turns) * 300.0 + 4000.0) + 3000.0
         per_step = 1.0 if self.kind == "near" else 0.05
         return self.duration * self.rate_hz * per_step * 0.01 + 50.0
 
@@ -99,12 +107,13 @@ def jobs_for(settings: Settings) -> list[Job]:
             jobs.append(Job("near", c, s, d, settings.near_rate_hz))
             if settings.no_ros:
                 jobs.append(Job("offline", c, s, d, 1000.0))
-        if not settings.no_ros:  # one graph per controller; duration = the scale of the scenario durations
-            jobs.append(Job("ros", c, "", settings.duration_scale, 1000.0, settings.realtime, bags))
+        if settings.circle and settings.no_ros:
+            jobs.append(Job("circle", c, rate_hz=1000.0, frequencies_hz=settings.circle_hz))
+    if not settings.no_ros:  # one graph for every law, one session each; duration = the scale of the scenarios'
+        jobs.append(Job("ros", "", "", settings.duration_scale, 1000.0, settings.realtime, bags, laws=CONTROLLERS))
         if settings.circle:
-            circle_bags = "" if settings.no_ros else bags
-            jobs.append(Job("circle", c, rate_hz=1000.0, frequencies_hz=settings.circle_hz, out_dir=circle_bags,
-                            realtime=settings.realtime))  # fmt: skip
+            jobs.append(Job("circle", "", rate_hz=1000.0, frequencies_hz=settings.circle_hz, out_dir=bags,
+                            realtime=settings.realtime, laws=CONTROLLERS))  # fmt: skip
     jobs += [Job("backlash", c, duration=settings.duration_scale) for c in CONTROLLERS]
     if settings.circle:
         jobs.append(Job("backlash", "smc", "circle"))

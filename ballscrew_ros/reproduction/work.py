@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -18,6 +18,7 @@ from ballscrew_ros.reproduction import checks
 from ballscrew_ros.reproduction.jobs import CIRCLE_RADIUS_MM, CIRCLE_SETTLE_TURNS, Job
 
 PLOT_POINTS = 20_000
+K = TypeVar("K")
 
 
 def envelope(rec: rp.RunRecord, points: int = PLOT_POINTS) -> rp.RunRecord:
@@ -52,56 +53,80 @@ def offline(job: Job) -> rp.RunRecord:
     return envelope(rp.record_from_sim(res, job.scenario, f"{label} {job.rate_hz / 1000:g} kHz"))
 
 
-def run_graph(axes: Sequence[Axis], logs: Path, realtime: bool) -> None:
-    """``axes`` as the report runs them: nodes forked from this (preloaded) worker, no plant margin, one DDS
-    domain per bag."""
+def run_session(runs: Sequence[Sequence[Axis]], logs: Path, realtime: bool) -> None:
+    """``runs`` as the report runs them: one session (the same processes for every run, reset between runs:
+    :func:`~ballscrew_ros.graph.run.run_session`), nodes forked from this (preloaded) worker, no plant margin,
+    one DDS domain per bag."""
     from ballscrew_ros.graph.process import preload
-    from ballscrew_ros.graph.run import run_graph as run
+    from ballscrew_ros.graph.run import run_session as run
 
     preload()
-    run(axes, logs, realtime=realtime, margin=0.0, fork=True, domain_per_bag=True)
+    run(runs, logs, realtime=realtime, margin=0.0, fork=True)
+
+
+def run_units(
+    units: Sequence[K],
+    todo: Sequence[K],
+    runs: Callable[[Sequence[K]], list[list[Axis]]],
+    logs: Path,
+    realtime: bool,
+) -> None:
+    """Run ``todo`` of ``units``: all of them as one session (``runs``), or (a repeat of some) each unit as a
+    session of its own, one after the other (the repeated units may share namespaces)."""
+    if list(todo) == list(units):
+        return run_session(runs(todo), logs, realtime)
+    for i, unit in enumerate(todo):
+        run_session(runs([unit]), logs / f"unit{i}", realtime)
+    return None
 
 
 def ros(job: Job) -> list[rp.RunRecord]:
-    """The four §6 runs of one controller as four namespaced axes run together, each its own graph (plant,
-    controller, reference, recorder in a DDS domain of their own), one bag each, each checked against the
-    offline loop (:func:`.checks.with_retry` repeats a run whose bag lacks samples)."""
+    """The §6 runs of every law: the four scenarios as four namespaced axes run together, each in a graph of its
+    own (plant, controller, reference, recorder in a DDS domain of their own), one law after the other through
+    the same processes (a session); one bag each, each checked against the offline loop
+    (:func:`.checks.with_retry` repeats a run whose bag lacks samples)."""
     bags = Path(job.out_dir)
-    axes = {s: Axis(f"{job.controller}_{s}".replace(".", "p"), job.controller, ref,
-                    SCENARIO_DURATIONS[s] * job.duration, bags / f"{job.controller}_{s}")
-            for s, ref in SCENARIOS.items()}  # fmt: skip
+    units = [(c, s) for c in job.controllers for s in SCENARIOS]
+    axes = {(c, s): Axis(s.replace(".", "p"), c, SCENARIOS[s], SCENARIO_DURATIONS[s] * job.duration,
+                         bags / f"{c}_{s}") for c, s in units}  # fmt: skip
     mode = "realtime" if job.realtime else "lockstep"
 
-    def record(s: str) -> rp.RunRecord:
+    def runs(todo: Sequence[tuple[str, str]]) -> list[list[Axis]]:
+        laws = list(dict.fromkeys(c for c, _ in todo))
+        return [[axes[u] for u in todo if u[0] == c] for c in laws]
+
+    def record(u: tuple[str, str]) -> rp.RunRecord:
         from ballscrew_ros.bag import load
 
-        axis = axes[s]
+        c, s = u
+        axis = axes[u]
         n = round(axis.duration * 1000.0)
         until = (n - 0.5) / 1000.0  # the samples k < n of an offline run
         run = load(axis.bag)
         rec = rp.record_from_bag(run, f"ROS graph 1 kHz {mode}", s, until)
         checks.require_samples(axis.bag, np.rint(rec.t * 1000.0), n)
         checks.require_commands(axis.bag, [run], n)
-        return envelope(replace(rec, checks=checks.cross_check(rec, job.controller, s, axis.duration)))
+        return envelope(replace(rec, checks=checks.cross_check(rec, c, s, axis.duration)))
 
     out, reruns = checks.with_retry(
-        list(axes), lambda todo, logs: run_graph([axes[s] for s in todo], logs, job.realtime), record,
-        lambda s: axes[s].bag, bags / "logs" / job.controller,
+        units, lambda todo, logs: run_units(units, todo, runs, logs, job.realtime), record,
+        lambda u: axes[u].bag, bags / "logs" / "ros",
     )  # fmt: skip
-    return checks.with_reruns(list(axes), out, reruns)
+    return checks.with_reruns(units, out, reruns)
 
 
-def circle(job: Job) -> tuple[str, list[Any] | str, list[dict[str, Any]]]:
-    """CW + CCW circle tests of one controller at every feed: through the ROS graph (``job.out_dir``: one graph
-    and one bag per circle, all run together, each checked against the offline circle) or offline; the reason
-    instead of the tests if the ISO 230-4 analysis refuses a path."""
+def circle(job: Job) -> list[tuple[str, list[Any] | str, list[dict[str, Any]]]]:
+    """CW + CCW circle tests of every law of the job at every feed: through the ROS graph (``job.out_dir``: one
+    session of every circle, one bag per circle, each checked against the offline circle) or offline; per law,
+    the reason instead of the tests if the ISO 230-4 analysis refuses a path."""
     from ballscrew_ros.bag import BagError
     from ballscrew_ros.studies.circle import bidirectional, simulate_circle
 
     offline = {
-        (f, d): simulate_circle(
-            job.controller, CIRCLE_RADIUS_MM, f, d, rate_hz=job.rate_hz, settle=CIRCLE_SETTLE_TURNS * (1.0 / f)
+        (c, f, d): simulate_circle(
+            c, CIRCLE_RADIUS_MM, f, d, rate_hz=job.rate_hz, settle=CIRCLE_SETTLE_TURNS * (1.0 / f)
         )
+        for c in job.controllers
         for f in job.frequencies_hz
         for d in ("cw", "ccw")
     }
@@ -110,40 +135,46 @@ def circle(job: Job) -> tuple[str, list[Any] | str, list[dict[str, Any]]]:
         try:
             paths, found = circle_ros(job, offline)
         except BagError as exc:  # a circle twice incomplete: show the offline circles and say why
-            found = [{"controller": job.controller, "circle": f"bag incomplete, offline circles shown: {exc}",
+            found = [{"controller": c, "circle": f"bag incomplete, offline circles shown: {exc}",
                       "frequency_hz": math.nan, "samples": 0, "max_dx_um": math.nan, "max_dy_um": math.nan,
-                      "same_figures": False}]  # fmt: skip
-    try:
-        tests = [bidirectional(paths[f, "cw"], paths[f, "ccw"]) for f in job.frequencies_hz]
-        if paths is not offline:
-            same = [checks.same_test(bidirectional(offline[f, "cw"], offline[f, "ccw"]), t)
-                    for f, t in zip(job.frequencies_hz, tests, strict=True)]  # fmt: skip
-            for k in found:
-                k["same_figures"] = same[job.frequencies_hz.index(k["frequency_hz"])]
-    except ValueError as exc:
-        return job.controller, f"{job.controller}: {exc}", found
-    return job.controller, tests, found
+                      "same_figures": False} for c in job.controllers]  # fmt: skip
+    out: list[tuple[str, list[Any] | str, list[dict[str, Any]]]] = []
+    for c in job.controllers:
+        mine = [k for k in found if k["controller"] == c]
+        try:
+            tests = [bidirectional(paths[c, f, "cw"], paths[c, f, "ccw"]) for f in job.frequencies_hz]
+            if paths is not offline:
+                same = [checks.same_test(bidirectional(offline[c, f, "cw"], offline[c, f, "ccw"]), t)
+                        for f, t in zip(job.frequencies_hz, tests, strict=True)]  # fmt: skip
+                for k in mine:
+                    k["same_figures"] = same[job.frequencies_hz.index(k["frequency_hz"])]
+        except ValueError as exc:
+            out.append((c, f"{c}: {exc}", mine))
+            continue
+        out.append((c, tests, mine))
+    return out
 
 
 def circle_ros(
-    job: Job, offline: dict[tuple[float, str], Any]
-) -> tuple[dict[tuple[float, str], Any], list[dict[str, Any]]]:
-    """Every circle of ``job`` (CW and CCW at every feed) as axis pairs run together, each circle its own graph
-    (x and y axes and their recorder in one DDS domain), one bag per circle; paths, checks (a circle repeated
+    job: Job, offline: dict[tuple[str, float, str], Any]
+) -> tuple[dict[tuple[str, float, str], Any], list[dict[str, Any]]]:
+    """Every circle of ``job`` (each law, CW and CCW at every feed) as runs of one session of an axis pair
+    (``/x``, ``/y`` and their recorder in one DDS domain), one bag per circle; paths, checks (a circle repeated
     because its first bag lacked samples says why in ``rerun``)."""
     from ballscrew_ros.bag import load
+    from ballscrew_ros.studies.circle import circle_namespace
     from ballscrew_ros.studies.circle_runs import circle_of_axes
 
     bags = Path(job.out_dir)
-    circles = [(f, d) for f in job.frequencies_hz for d in ("cw", "ccw")]
-    axes = {(f, d): circle_axes(job.controller, CIRCLE_RADIUS_MM, [f], bags, CIRCLE_SETTLE_TURNS, directions=(d,))
-            for f, d in circles}  # fmt: skip
+    circles = [(c, f, d) for c in job.controllers for f in job.frequencies_hz for d in ("cw", "ccw")]
+    axes = {(c, f, d): circle_axes(c, CIRCLE_RADIUS_MM, [f], bags, CIRCLE_SETTLE_TURNS, directions=(d,),
+                                   prefixed=False) for c, f, d in circles}  # fmt: skip
 
-    def record(c: tuple[float, str]) -> tuple[Any, dict[str, Any]]:
+    def record(u: tuple[str, float, str]) -> tuple[Any, dict[str, Any]]:
         """The recorded circle and its check against the offline circle; BagError unless the bag holds every
         sample k <= n of both axes (state n answers the offline run's last command)."""
-        off, bag = offline[c], axes[c][0].bag
-        ax, ay = (load(bag, a.ns) for a in axes[c])
+        off, bag = offline[u], axes[u][0].bag
+        ax, ay = (load(bag, a.ns) for a in axes[u])
         run = circle_of_axes(ax, ay, settle=off.settle)
         run = run.until(off.t[-1] + 1e-3)
         # the commanded circle (circle_from_axes estimates R and f from the reference path, to the last bit)
@@ -153,18 +184,18 @@ def circle_ros(
         checks.require_commands(bag, [ax, ay], off.t.size)
         ok = k < off.t.size
         return run, {
-            "controller": job.controller, "circle": axes[c][0].ns.split("/")[0], "frequency_hz": c[0],
+            "controller": u[0], "circle": circle_namespace(u[2], u[1]), "frequency_hz": u[1],
             "samples": int(ok.sum()), "max_dx_um": checks.max_um(np.abs(run.x[ok] - off.x[k[ok]])),
             "max_dy_um": checks.max_um(np.abs(run.y[ok] - off.y[k[ok]])), "same_figures": False,
         }  # fmt: skip
 
     out, reruns = checks.with_retry(
-        circles, lambda todo, logs: run_graph([a for c in todo for a in axes[c]], logs, job.realtime), record,
-        lambda c: axes[c][0].bag, bags / "logs" / f"{job.controller}_circle",
+        circles, lambda todo, logs: run_units(circles, todo, lambda t: [axes[u] for u in t], logs, job.realtime),
+        record, lambda u: axes[u][0].bag, bags / "logs" / "circle",
     )  # fmt: skip
-    for c, reason in reruns.items():
-        out[c][1]["rerun"] = reason
-    return {c: out[c][0] for c in circles}, [out[c][1] for c in circles]
+    for u, reason in reruns.items():
+        out[u][1]["rerun"] = reason
+    return {u: out[u][0] for u in circles}, [out[u][1] for u in circles]
 
 
 def run_job(job: Job) -> Any:
