@@ -43,7 +43,7 @@ class Controller(ABC):
         self.friction_mode = config.friction_estimate_for(self.name)
         self.P = kernel.pack(self.name, config, self.default_sampling_c)
         self.X = np.zeros(kernel.N_X)
-        self._out = np.zeros(5)
+        self._out, self._work = np.zeros(5), np.empty(kernel.N_WORK)  # results, the law's scratch
         self.reset()
 
     # --- state -------------------------------------------------------------------------------------------
@@ -85,7 +85,7 @@ class Controller(ABC):
 
     def robust(self, s: float, s_c: float, v: float) -> float:
         """The robust part as a torque (N·m): −K·sat(s/φ) (11), −K·sat((s+s_c)/φ) (15) or K_f(s, s_c) (17)."""
-        return kernel.robust(self.P, float(s), float(s_c), float(v))
+        return kernel.robust(self.P, float(s), float(s_c), float(v), self._work)
 
     def compute(self, t: float, theta: float, omega: float, ref: ReferenceSample, steps: int = 1) -> ControlOutput:
         """One sample: torque for [t, t+T) from measured θ (rad), ω (rad/s) and the reference sample.
@@ -97,7 +97,7 @@ class Controller(ABC):
             raise ValueError(f"{self.name}: steps must be an integer >= 1, got {steps!r}")
         out = self._out
         status = kernel.law_step(self.P, self.X, float(t), float(theta), float(omega), float(ref[0]),
-                                 float(ref[1]), float(ref[2]), steps, out)  # fmt: skip
+                                 float(ref[1]), float(ref[2]), steps, out, self._work)  # fmt: skip
         if status != kernel.OK:
             raise ValueError(kernel.failure(self.name, status, out[0], (t, theta, omega, *ref)))
         return ControlOutput(float(out[0]), float(out[1]), float(out[2]), float(out[3]), float(out[4]))

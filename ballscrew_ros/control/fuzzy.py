@@ -31,8 +31,9 @@ def _tri(x: float, a: float, b: float, c: float) -> float:
     return 1.0
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _aggregate(y: float, w: np.ndarray, out_mf: np.ndarray) -> float:
+    """μ(y) of the aggregated output: max over the labels k of min(w[k], μ_k(y)) (w: the first 5 floats)."""
     mu = 0.0
     for k in range(out_mf.shape[0]):
         if w[k] > 0.0:
@@ -41,12 +42,12 @@ def _aggregate(y: float, w: np.ndarray, out_mf: np.ndarray) -> float:
     return mu
 
 
-@numba.njit(cache=True)
-def firing_strengths(x1: float, x2: float, in_mf: np.ndarray, rules: np.ndarray) -> np.ndarray:
-    """Per output label: max over rules of min(μ_s, μ_sc) at the (clipped) normalized inputs."""
+@numba.njit(cache=True, inline="always")
+def _firing_into(x1: float, x2: float, in_mf: np.ndarray, rules: np.ndarray, w: np.ndarray) -> None:
     x1 = min(max(x1, -1.0), 1.0)
     x2 = min(max(x2, -1.0), 1.0)
-    w = np.zeros(5)
+    for k in range(5):
+        w[k] = 0.0
     for i in range(3):
         m1 = _tri(x1, in_mf[i, 0], in_mf[i, 1], in_mf[i, 2])
         if m1 == 0.0:
@@ -55,63 +56,85 @@ def firing_strengths(x1: float, x2: float, in_mf: np.ndarray, rules: np.ndarray)
             m = min(m1, _tri(x2, in_mf[j, 0], in_mf[j, 1], in_mf[j, 2]))
             k = rules[i, j]
             w[k] = max(w[k], m)
+
+
+@numba.njit(cache=True)
+def firing_strengths(x1: float, x2: float, in_mf: np.ndarray, rules: np.ndarray) -> np.ndarray:
+    """Per output label: max over rules of min(μ_s, μ_sc) at the (clipped) normalized inputs."""
+    w = np.empty(5)
+    _firing_into(x1, x2, in_mf, rules, w)
     return w
+
+
+SCRATCH = 5 + 4 * 10 + 3 * 5 + 2 * 5 * 5 + 4 * 5 * 5
+"""Floats of :func:`mamdani_centroid`'s work buffer: the 5 firing strengths, 4 × 10 edge lines, and the breakpoints
+(vertices, level crossings, edge crossings)."""
+_LO, _HI, _SL, _IC, _PTS = 5, 15, 25, 35, 45  # offsets in the buffer (indexed, never sliced: a view costs)
 
 
 @numba.njit(cache=True)
 def mamdani_centroid(x1: float, x2: float, in_mf: np.ndarray, out_mf: np.ndarray, rules: np.ndarray) -> float:
     """Centroid (on [−1, 1]) of the Mamdani min/max output for normalized inputs x1 = s/S, x2 = s_c/S_c."""
-    w = firing_strengths(x1, x2, in_mf, rules)
+    return centroid_into(x1, x2, in_mf, out_mf, rules, np.empty(SCRATCH))
+
+
+@numba.njit(cache=True)
+def centroid_into(
+    x1: float, x2: float, in_mf: np.ndarray, out_mf: np.ndarray, rules: np.ndarray, b: np.ndarray
+) -> float:
+    """:func:`mamdani_centroid` in the caller's work buffer ``b`` (:data:`SCRATCH` floats; a loop allocates it
+    once)."""
+    _firing_into(x1, x2, in_mf, rules, b)  # b[:5] = w
     n = out_mf.shape[0]
-    pts = np.empty(3 * n + 2 * n * n + 4 * n * n)
-    m = 0
-    # Edges of every active triangle as lines y ↦ slope·y + icpt over [lo, hi].
-    e_lo = np.empty(2 * n)
-    e_hi = np.empty(2 * n)
-    e_sl = np.empty(2 * n)
-    e_ic = np.empty(2 * n)
-    ne = 0
+    m = 0  # breakpoints at b[_PTS:]
+    ne = 0  # edges of every active triangle as lines y ↦ slope·y + icpt over [lo, hi]
     for k in range(n):
-        if w[k] <= 0.0:
+        if b[k] <= 0.0:
             continue
-        a, b, c = out_mf[k, 0], out_mf[k, 1], out_mf[k, 2]
-        pts[m] = a
-        pts[m + 1] = b
-        pts[m + 2] = c
+        lo, mid, hi = out_mf[k, 0], out_mf[k, 1], out_mf[k, 2]
+        b[_PTS + m] = lo
+        b[_PTS + m + 1] = mid
+        b[_PTS + m + 2] = hi
         m += 3
-        if b > a:
-            e_lo[ne], e_hi[ne], e_sl[ne], e_ic[ne] = a, b, 1.0 / (b - a), -a / (b - a)
+        if mid > lo:
+            b[_LO + ne], b[_HI + ne], b[_SL + ne], b[_IC + ne] = lo, mid, 1.0 / (mid - lo), -lo / (mid - lo)
             ne += 1
-        if c > b:
-            e_lo[ne], e_hi[ne], e_sl[ne], e_ic[ne] = b, c, -1.0 / (c - b), c / (c - b)
+        if hi > mid:
+            b[_LO + ne], b[_HI + ne], b[_SL + ne], b[_IC + ne] = mid, hi, -1.0 / (hi - mid), hi / (hi - mid)
             ne += 1
     if m == 0:
         return 0.0
     for i in range(ne):
         for k in range(n):  # edge i crosses firing level w_k
-            if w[k] > 0.0:
-                y = (w[k] - e_ic[i]) / e_sl[i]
-                if e_lo[i] < y < e_hi[i]:
-                    pts[m] = y
+            if b[k] > 0.0:
+                y = (b[k] - b[_IC + i]) / b[_SL + i]
+                if b[_LO + i] < y < b[_HI + i]:
+                    b[_PTS + m] = y
                     m += 1
         for j in range(i + 1, ne):  # edge i crosses edge j
-            ds = e_sl[i] - e_sl[j]
+            ds = b[_SL + i] - b[_SL + j]
             if ds != 0.0:
-                y = (e_ic[j] - e_ic[i]) / ds
-                if max(e_lo[i], e_lo[j]) < y < min(e_hi[i], e_hi[j]):
-                    pts[m] = y
+                y = (b[_IC + j] - b[_IC + i]) / ds
+                if max(b[_LO + i], b[_LO + j]) < y < min(b[_HI + i], b[_HI + j]):
+                    b[_PTS + m] = y
                     m += 1
-    ys = np.sort(pts[:m])
+    for i in range(_PTS + 1, _PTS + m):  # sort the breakpoints in place (a few dozen: insertion sort)
+        v = b[i]
+        j = i - 1
+        while j >= _PTS and b[j] > v:
+            b[j + 1] = b[j]
+            j -= 1
+        b[j + 1] = v
     area = 0.0
     moment = 0.0
-    y0 = ys[0]
-    mu0 = _aggregate(y0, w, out_mf)
-    for idx in range(1, m):
-        y1 = ys[idx]
+    y0 = b[_PTS]
+    mu0 = _aggregate(y0, b, out_mf)
+    for idx in range(_PTS + 1, _PTS + m):
+        y1 = b[idx]
         h = y1 - y0
         if h <= 0.0:
             continue
-        mu1 = _aggregate(y1, w, out_mf)
+        mu1 = _aggregate(y1, b, out_mf)
         area += 0.5 * h * (mu0 + mu1)
         moment += h * (y0 * (2.0 * mu0 + mu1) + y1 * (mu0 + 2.0 * mu1)) / 6.0
         y0, mu0 = y1, mu1

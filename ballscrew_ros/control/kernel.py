@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from ballscrew_ros.control.config import ControllerConfig
-from ballscrew_ros.control.fuzzy import RULES, mamdani_centroid
+from ballscrew_ros.control.fuzzy import RULES, SCRATCH, centroid_into
 from ballscrew_ros.physics.jit import libm_pow, njit
 from ballscrew_ros.physics.params import FrictionParams
 
@@ -38,6 +38,8 @@ SIGMA0, SIGMA1, SIGMA2, FC, FS, VS = range(6)  # offsets in a friction block
 # X: the law's state
 XI, E_PREV, Z_HAT = range(3)
 N_X = 3
+N_WORK = SCRATCH
+"""Floats of a law's scratch buffer (``work`` of :func:`law_step`): the fuzzy inference's."""
 
 # the status of a sample
 OK = 0
@@ -98,13 +100,15 @@ def _sat(x):
 
 
 @njit
-def robust(P, s, s_c, v):
-    """The robust part as a torque (N·m): −K·sat(s/φ) (11), −K·sat((s+s_c)/φ) (15) or K_f(s, s_c) (17)."""
+def robust(P, s, s_c, v, work):
+    """The robust part as a torque (N·m): −K·sat(s/φ) (11), −K·sat((s+s_c)/φ) (15) or K_f(s, s_c) (17);
+    ``work``: :data:`N_WORK` floats of scratch (the fuzzy inference's)."""
     law = P[P_LAW]
     if law == FSMC:
         in_mf = P[P_IN_MF : P_IN_MF + 9].reshape(3, 3)
         out_mf = P[P_OUT_MF : P_OUT_MF + 15].reshape(5, 3)
-        return P[P_OUT_SCALE] * mamdani_centroid(s / P[P_S_SCALE], s_c / P[P_SC_SCALE], in_mf, out_mf, RULES)
+        x1, x2 = s / P[P_S_SCALE], s_c / P[P_SC_SCALE]
+        return P[P_OUT_SCALE] * centroid_into(x1, x2, in_mf, out_mf, RULES, work)
     K = gain(P, v)
     if law == SMC:
         return -K * _sat(s / layer(P, K))
@@ -112,8 +116,9 @@ def robust(P, s, s_c, v):
 
 
 @njit
-def law_step(P, X, t, theta, omega, r_theta, r_omega, r_alpha, steps, out):
-    """One sample k of the law (eqs 8-11, 14-15, 17): out = (torque, s, s_c, u_eq, u_sw); X advanced to k + 1.
+def law_step(P, X, t, theta, omega, r_theta, r_omega, r_alpha, steps, out, work):
+    """One sample k of the law (eqs 8-11, 14-15, 17): out = (torque, s, s_c, u_eq, u_sw); X advanced to k + 1;
+    ``work``: :data:`N_WORK` floats of scratch, allocated once by the caller.
 
     ``steps`` periods since the previous sample (ξ's trapezoid and ẑ's hold span steps·T). Returns :data:`OK`,
     or :data:`BAD_INPUT` (out[0] = the index in :data:`INPUT_LABELS`) / :data:`BAD_TORQUE` (out[0] = u), X
@@ -136,7 +141,7 @@ def law_step(P, X, t, theta, omega, r_theta, r_omega, r_alpha, steps, out):
     z = X[Z_HAT]
     f_hat = 0.0 if P[P_MODE] == NONE else hold_average(z, v_f, dt, P, P_NOMINAL)[2]
     u_eq = f_hat + J * (r_alpha - 3.0 * lam * lam * e - 3.0 * lam * ed - lam * lam * lam * xi)
-    u_sw = robust(P, s, s_c, r_omega if P[P_BOUND_ON_REF] != 0.0 else omega)
+    u_sw = robust(P, s, s_c, r_omega if P[P_BOUND_ON_REF] != 0.0 else omega, work)
     u = u_eq + u_sw
     if not math.isfinite(u):
         out[0] = u

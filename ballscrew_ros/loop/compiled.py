@@ -37,7 +37,7 @@ def closed_loop(P, X, R, t0, dt, two_mass, table_fb, q, limit, l_p, p, qc, tol, 
     ``table`` (2 × n: x_t, ẋ_t). ``fail`` = (k, how it ended, the values its message names); X and S are left as
     the run left them."""
     n = R.shape[1]
-    u5 = np.zeros(5)
+    u5, work = np.zeros(5), np.empty(kernel.N_WORK)
     vw, h_factor = integrator.DEFAULT_V_WEIGHT, integrator.H_JUMP_FACTOR
     y = S[1:5].copy()
     theta, h, s, c, u_prev, t_plant = S[0], S[5], S[6], S[7], S[8], S[9]
@@ -59,7 +59,7 @@ def closed_loop(P, X, R, t0, dt, two_mass, table_fb, q, limit, l_p, p, qc, tol, 
             break
         # on the table, its scale as the plant node publishes it (loop/feedback.py); else the encoder
         theta_m = quantize(x_t, l_p * q) / l_p if two_mass and table_fb else quantize(theta_f, q)
-        status = kernel.law_step(P, X, t, theta_m, omega_f, r_theta, r_omega, r_alpha, 1, u5)
+        status = kernel.law_step(P, X, t, theta_m, omega_f, r_theta, r_omega, r_alpha, 1, u5, work)
         if status != kernel.OK:
             fail[0], fail[1], fail[2], fail[3], fail[4], fail[5] = k, LAW_FAILED, status, u5[0], theta_m, omega_f
             break
