@@ -118,3 +118,12 @@ def test_the_session_spec_derives_bags_finish_and_per_run_parameters(tmp_path: P
     other = Axis("x", "smc", SCENARIOS["step_1mm"], 0.1, tmp_path / "c", feedback="table")
     with pytest.raises(ValueError, match="differs from the first run's in more than"):
         session_graph([runs[0], [other]])
+
+
+def test_a_session_of_one_run_ends_with_its_run(ros_domain, tmp_path: Path) -> None:
+    """The report repeats an incomplete bag as a session of its own run: its manager ends with that run."""
+    from ballscrew_ros.graph.run import run_session
+
+    (run,) = axes(tmp_path, "one")[1:2]
+    assert run_session([run], tmp_path / "logs", margin=0.0, timeout=60.0) == [[run[0].bag]]
+    assert streams(run[0].bag)["/x/joint_states"][-1][0] == 200_000_000  # state n = 200 of the 0.2 s step

@@ -97,7 +97,8 @@ class ManagerNode(Node):
         self.stop, self.exit_code = stop, 0
         self.p = Params(self, PARAMS)
         self.nodes = names(self.p["node_names"])
-        self.runs = read_runs(self.p["runs"]) if self.p["runs"] else []
+        self.session = bool(self.p["runs"])  # a session, if only of one run: the manager ends with it
+        self.runs = read_runs(self.p["runs"]) if self.session else []
         self.recorders = names(self.p["recorders"])
         unknown = {n for run in self.runs for n in run} - set(self.nodes)
         if unknown:
@@ -106,7 +107,7 @@ class ManagerNode(Node):
             raise ValueError("a session (runs) has no relay: its impairments cannot be reset")
         self.change = {n: self.create_client(ChangeState, f"{n}/change_state") for n in self.nodes}
         self.get = {n: self.create_client(GetState, f"{n}/get_state") for n in self.nodes}
-        self.session = {n: self.create_client(SetParameters, f"{n}/set_parameters") for n in self.nodes}
+        self.set_params = {n: self.create_client(SetParameters, f"{n}/set_parameters") for n in self.nodes}
         self.reset = {n: self.create_client(Trigger, f"{n}/reset") for n in self.nodes}
         self.split = {n: self.create_client(Trigger, f"{n}/split") for n in self.recorders}
         self.worker = threading.Thread(target=self._bring_up, name="lifecycle", daemon=True)
@@ -205,7 +206,7 @@ class ManagerNode(Node):
         params = [
             (
                 n,
-                self.session[n],
+                self.set_params[n],
                 SetParameters.Request(
                     parameters=[Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]
                 ),
@@ -225,8 +226,8 @@ class ManagerNode(Node):
         """The runs after the first, then the end of the last (every plant inactive, every node deactivated)."""
         plants = [n for n in self.nodes if role(n) == "plant"]
         others = [n for n in self.nodes if role(n) != "plant"]
-        services = [(n, c[n]) for n in self.nodes for c in (self.session, self.reset)]
-        services += [(n, self.split[n]) for n in self.recorders]  # ~/reset exists once configured
+        services = [(n, c[n]) for n in self.nodes for c in (self.set_params, self.reset)] if self.runs else []
+        services += [(n, self.split[n]) for n in self.recorders if self.runs]  # ~/reset: once configured
         for n, client in services:
             if not client.wait_for_service(timeout_sec=timeout):
                 return f"{n} offers no {client.srv_name} within {timeout:g} s"
@@ -251,7 +252,7 @@ class ManagerNode(Node):
             if why is not None:
                 return self._fail(why)
         self.get_logger().info(f"manager: {len(self.nodes)} node(s) active: {', '.join(self.nodes)}")
-        if not self.runs:
+        if not self.session:
             return None
         why = self._session(timeout)
         if why == "stopped":
