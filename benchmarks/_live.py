@@ -35,12 +35,16 @@ class Client:
             url = found[-1].decode() if found else None
         if url is None:
             return
+        from websockets.exceptions import ConnectionClosed
+
         with connect(url, subprotocols=["foxglove.sdk.v1"], max_size=None) as ws:
             while not self._stop.is_set():
                 try:
                     frame = ws.recv(timeout=0.2)
                 except TimeoutError:
                     continue
+                except ConnectionClosed:  # the live node ended with the run
+                    return
                 if isinstance(frame, str) and json.loads(frame)["op"] == "advertise":
                     subs = [{"id": c["id"], "channelId": c["id"]} for c in json.loads(frame)["channels"]]
                     ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))

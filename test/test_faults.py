@@ -259,7 +259,9 @@ def _stalled_answers(start_graph, ros_node, state_depth: int) -> tuple[set[int],
     commands = Collector(ros_node, JointState, "torque_command")
     pub = ros_node.create_publisher(JointState, "joint_states", stream_qos())
     controller_spec = NodeSpec("controller", {"controller": "smc", "state_depth": state_depth})
-    graph = GraphSpec((controller_spec, NodeSpec("reference", STEP_REF)), listeners=(COMMANDS,))
+    # this test plays the plant without /clock: the reference follows joint_states
+    reference_spec = NodeSpec("reference", {**STEP_REF, "follow": "joint_states"})
+    graph = GraphSpec((controller_spec, reference_spec), listeners=(COMMANDS,))
     procs = start_graph(graph)
     controller, reference = procs["controller"], procs["reference"]
 

@@ -24,8 +24,8 @@ def gates(nodes: tuple[NodeSpec, ...]) -> dict[str, dict[str, int]]:
 def test_a_recorded_axis_waits_for_its_recorder_and_the_recorder_gate(tmp_path: Path) -> None:
     axis = Axis("x", "smc", Step(amplitude_mm=1.0), 1.0, tmp_path / "bag")
     got = gates(recorded_graph([axis]).gated())
-    # joint_states: controller, reference, recorder + its gate; torque_command: plant + recorder
-    assert got["x.plant"] == {"wait_for_subscribers": 4}
+    # joint_states: controller, recorder + its gate (the reference follows /clock); torque_command: plant, recorder
+    assert got["x.plant"] == {"wait_for_subscribers": 3}
     assert got["x.controller"] == {"wait_for_subscribers": 2, "wait_for_diag_subscribers": 1}
     assert got["x.reference"] == {"wait_for_subscribers": 2}
     assert got["recorder_bag"] == {}
@@ -33,12 +33,12 @@ def test_a_recorded_axis_waits_for_its_recorder_and_the_recorder_gate(tmp_path: 
 
 def test_bringup_gates_count_the_graph_and_a_recorder_of_its_own_not_the_monitor(tmp_path: Path) -> None:
     plain = gates(bringup.overrides(bringup.graph(bringup.parse_args([])), []))
-    assert plain["plant"] == {"wait_for_subscribers": 2}  # controller, reference (the monitor reads no stream)
+    assert plain["plant"] == {"wait_for_subscribers": 1}  # the controller (the reference follows /clock)
     assert plain["controller"] == {"wait_for_subscribers": 1, "wait_for_diag_subscribers": 0}
     assert plain["reference"] == {"wait_for_subscribers": 1}  # the controller
     recorded = bringup.graph(bringup.parse_args(["--record", str(tmp_path / "bag")]))
     got = gates(bringup.overrides(recorded, []))
-    assert got["plant"] == {"wait_for_subscribers": 4}
+    assert got["plant"] == {"wait_for_subscribers": 3}
     assert got["controller"] == {"wait_for_subscribers": 2, "wait_for_diag_subscribers": 1}
     assert got["reference"] == {"wait_for_subscribers": 2}
     # a user's -p comes last
@@ -58,7 +58,7 @@ def test_circle_graph_has_one_recorder_per_circle_and_axes_in_their_namespaces(t
     assert {n.group for n in nodes} == {n.group for n in recorders}  # one DDS domain per bag
     plant = next(n for n in nodes if n.label == "cw_1hz.y.plant")
     assert plant.command()[-4:] == ["-r", "__ns:=/cw_1hz/y", "-r", "/clock:=/cw_1hz/y/clock"]
-    assert gates((plant,))[plant.label] == {"wait_for_subscribers": 4}
+    assert gates((plant,))[plant.label] == {"wait_for_subscribers": 3}
     assert plant.params["thread_priority"] == 0  # lockstep: normal scheduling
 
 

@@ -12,6 +12,7 @@ cut the run short.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import signal
@@ -45,6 +46,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("-p", "--param", action="append", default=[], metavar="NODE:NAME=VALUE", help=PARAM_HELP)
     realtime.add_arguments(ap, "every node; default 50 in realtime, 0 in lockstep")
     ap.add_argument("--idle-poll", action="store_true", help=IDLE_POLL_HELP)
+    ap.add_argument("--json", action="store_true", help="print the summary as one JSON object (null: no figure)")
     args = ap.parse_args(argv)
     args.policy = realtime.policy_from_arguments(
         ap, args, realtime.default_priority() if args.mode == "realtime" else 0
@@ -92,7 +94,7 @@ def overrides(spec: GraphSpec, items: list[str]) -> tuple[NodeSpec, ...]:
 
 def run(args: argparse.Namespace) -> int:
     """Start the processes, supervise until the plant is done, a node dies or a signal comes; stop all; report."""
-    from ballscrew_ros.graph.monitor import Monitor, summary
+    from ballscrew_ros.graph.monitor import Monitor, summary, summary_data
     from ballscrew_ros.graph.supervisor import Supervisor
     from ballscrew_ros.nodes.spin import StopFlag
 
@@ -125,7 +127,11 @@ def run(args: argparse.Namespace) -> int:
             exits = {n: codes[n] for n in sup.procs}
             died += [f"{n} (killed)" for n in sup.killed]
             died += [n for n, code in exits.items() if code != 0 and n not in died]
-        print(summary(args, monitor.settle(samples=True), exits, wall))  # the stopped nodes' final statuses
+        settled = monitor.settle(samples=True)  # the stopped nodes' final statuses
+        if args.json:
+            print(json.dumps(summary_data(args, settled, exits, wall), allow_nan=False))
+        else:
+            print(summary(args, settled, exits, wall))
         if died:
             print(f"  FAILED: {', '.join(dict.fromkeys(died))}", file=sys.stderr)
             return 1

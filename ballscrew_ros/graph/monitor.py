@@ -4,6 +4,7 @@ and the plant's diagnostics, and the one-screen summary of a run."""
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import threading
 import time
@@ -137,6 +138,40 @@ def tracking_line(stats: Mapping[str, Any]) -> str:
     unseen = max(0, last - first + 1 - count)
     seen = f"{count} samples" + (f", {unseen} not seen" if unseen else "")
     return f"  tracking error   final {final:+.3f} µm   max |e| {worst:.3f} µm   ({seen})"
+
+
+NONFINITE = ("nan", "inf", "-inf")
+
+
+def _number(value: Any) -> float | int | None:
+    """A diagnostics value as a JSON number (None if it is none, or not finite)."""
+    try:
+        x = float(str(value).strip("'\""))
+    except ValueError:
+        return None
+    if not math.isfinite(x):
+        return None
+    return int(x) if x.is_integer() and abs(x) < 2**53 else x
+
+
+def summary_data(
+    args: argparse.Namespace, monitor: Monitor, exits: dict[str, int | None], wall: float
+) -> dict[str, Any]:
+    """The figures of :func:`summary` as JSON-ready data (``bringup --json``): the run, the plant's and the
+    controller's final diagnostics as numbers (text values left out; a missing or non-finite figure is null),
+    and each node's exit code."""
+
+    def numbers(stats: Mapping[str, Any]) -> dict[str, float | int | None]:
+        kept = {k: v for k, v in stats.items() if _number(v) is not None or str(v).strip("'") in NONFINITE}
+        return {k: _number(v) for k, v in kept.items()}
+
+    return {
+        "run": {"controller": args.controller, "reference": args.reference, "amplitude_mm": args.amplitude_mm,
+                "mode": args.mode, "duration_s": args.duration, "qos": args.qos, "wall_s": wall},
+        "plant": numbers(monitor.plant_stats),
+        "controller": numbers(monitor.controller_stats),
+        "exits": exits,
+    }  # fmt: skip
 
 
 def summary(args: argparse.Namespace, monitor: Monitor, exits: dict[str, int | None], wall: float) -> str:

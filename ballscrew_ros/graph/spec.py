@@ -23,11 +23,14 @@ _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*(/[A-Za-z][A-Za-z0-9_]*)*$")
 LISTENS: Mapping[str, tuple[str, ...]] = {
     "plant": ("torque_command",),
     "controller": ("joint_states", "reference"),
-    "reference": ("joint_states",),
+    "reference": (),  # it follows the latched /clock (follow:=joint_states: joint_states, FOLLOWS)
     "recorder": tuple(t.name for t in CONTRACT),
     "monitor": ("joint_states", "reference"),
 }
 """The topics of its own axis each executable subscribes to (``monitor``: bringup's in-process tracker)."""
+
+FOLLOWS = {"joint_states": ("joint_states",)}
+"""The reference's subscriptions by its ``follow`` parameter, beyond ``/clock`` (latched: no gate waits on it)."""
 
 GATES: Mapping[str, Mapping[str, tuple[str, str]]] = {
     "plant": {"wait_for_subscribers": ("joint_states", "wait_for_nodes")},
@@ -125,7 +128,10 @@ class NodeSpec:
     def listens(self) -> list[tuple[str, str, str]]:
         """``(namespace, topic, node name)`` of every subscription this node makes to the graph's streams."""
         spaces = self.axes if self.executable == "recorder" and self.axes else (self.namespace,)
-        out = [(ns, t, self.node_name) for ns in spaces for t in LISTENS.get(self.executable, ())]
+        topics = LISTENS.get(self.executable, ())
+        if self.executable == "reference":
+            topics = FOLLOWS.get(str(self.params.get("follow", "clock")), topics)
+        out = [(ns, t, self.node_name) for ns in spaces for t in topics]
         if self.gate:
             out += [(ns, "joint_states", self.node_name) for ns in spaces]
         return out

@@ -161,9 +161,9 @@ class PlantNode(LoopNode):
         if self.clock_every and not self.run.k % self.clock_every:
             self._publish_clock()
 
-    def _publish_clock(self) -> None:
+    def _publish_clock(self, k: int | None = None) -> None:
         clock = self.clock_msg.clock
-        clock.sec, clock.nanosec = divmod(self.run.k * self.T_ns, 1_000_000_000)
+        clock.sec, clock.nanosec = divmod((self.run.k if k is None else k) * self.T_ns, 1_000_000_000)
         self.pub_clock.publish(self.clock_msg)
 
     def _try_start(self) -> None:
@@ -216,6 +216,8 @@ class PlantNode(LoopNode):
                 f"no answer to sample {self.run.k} yet: republishing it", throttle_duration_sec=5.0
             )
             self.pub_state.publish(self.run.state_bytes())
+            if self.pub_clock is not None:  # the last tick again: a reference following /clock resends from it
+                self._publish_clock(self.run.k // self.clock_every * self.clock_every)
 
     def _finish(self) -> None:
         """``duration`` is stepped (called once, by the loop)."""

@@ -1,18 +1,23 @@
 """``reference`` node: streams θ_r, θ̇_r, θ̈_r (:mod:`ballscrew_ros.loop.trajectory`) on ``reference``, a point a
 sample.
 
-Synchronisation (deterministic in both plant modes): the node follows ``joint_states``; on state k, once the
-setpoints sent reach no further than k + ``lookahead``, it publishes the next ``chunk`` of them (default 50) as
-one JointTrajectory: ``header.stamp`` = t_j of its first point, point i = sample j + i (``time_from_start`` =
-i·T). The controller pairs state k with the point for t_k, so it always uses exactly the sample-k reference;
-with ``lookahead`` ≥ 1 (default) that setpoint is already there when state k arrives, which keeps the reference
-hop out of the state → command latency, and one delivery per chunk instead of per sample takes it off the
-controller's loop. A state stamp going backwards (the plant restarted) or repeated (a lockstep resend) starts
-the stream again from that sample. Changing the reference parameters at run time takes effect for the samples
-not yet sent (at most ``chunk`` + ``lookahead`` samples later).
-A lifecycle node (:mod:`~ballscrew_ros.nodes.lifecycle`): activated, it listens on ``joint_states`` once
-``reference`` has ``wait_for_subscribers`` matched subscribers (the controller, a recorder; the named
-``wait_for_nodes`` among them), so the plant's start gate covers this hop too.
+Synchronisation (deterministic in both plant modes): the node follows the plant's simulated time, ``/clock``
+(``follow:=clock``, default: a tick every ``rate_hz / clock_rate_hz`` samples, 10 by default) or every state
+(``follow:=joint_states``, for a plant without ``/clock``); at tick or state k, while the setpoints sent reach no
+further than k + ``lookahead`` (default 100), it publishes the next ``chunk`` of them (default 50) as one
+JointTrajectory: ``header.stamp`` = t_j of its first point, point i = sample j + i (``time_from_start`` = i·T).
+The controller pairs state k with the point for t_k, so it always uses exactly the sample-k reference; with a
+lookahead beyond the next tick that setpoint is already there when state k arrives, which keeps the reference hop
+out of the state → command latency, and one delivery per chunk and one wake-up per tick (not per sample) take
+it off the loop (benchmarks/loop.py). A tick or state going backwards (the plant restarted) or repeated (a
+lockstep resend: the plant then repeats its last ``/clock`` too) starts the stream again from that sample.
+Changing the reference parameters at run time takes effect for the samples not yet sent (at most ``chunk`` +
+``lookahead`` samples later).
+A lifecycle node (:mod:`~ballscrew_ros.nodes.lifecycle`): activated, it follows once ``reference`` has
+``wait_for_subscribers`` matched subscribers (the controller, a recorder; the named ``wait_for_nodes`` among
+them). ``/clock`` is latched (transient local), so a reference that joins after the plant's first tick starts
+from it; following ``joint_states``, the plant's start gate covers this hop (:data:`~ballscrew_ros.graph.spec.
+LISTENS`).
 """
 
 from __future__ import annotations
@@ -23,6 +28,8 @@ from typing import Any
 
 from rclpy.clock import Clock as RclpyClock
 from rclpy.clock import ClockType
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
@@ -46,7 +53,22 @@ PARAMS = (
     Param("frequency_hz", 1.0 / (2.0 * math.pi), "sine frequency (Hz)", lo=0.0, hi=1000.0, lo_open=True),
     Param("phase", 0.0, "sine phase (rad)", lo=-1e3, hi=1e3),
     Param("start_time", 0.0, "time the step / sine starts (s)", lo=0.0, hi=1e6),
-    Param("lookahead", 1, "samples sent ahead of the latest state", lo=0, hi=1000, read_only=True),
+    Param(
+        "follow",
+        "clock",
+        "what the stream follows: the plant's /clock ticks, or every joint_states (a plant "
+        "with clock_rate_hz:=0 has no /clock)",
+        choices=("clock", "joint_states"),
+        read_only=True,
+    ),
+    Param(
+        "lookahead",
+        100,
+        "samples sent ahead of the latest tick or state (more than a clock period)",
+        lo=0,
+        hi=1000,
+        read_only=True,
+    ),
     Param(
         "chunk",
         CHUNK,
@@ -134,9 +156,14 @@ class ReferenceNode(LoopNode):
         if self.sub_state is None and self._gate is not None and self._listeners.open():
             self.destroy_timer(self._gate)
             self._gate = None
-            self.sub_state = self.create_subscription(
-                JointState, "joint_states", self._on_state, self.qos, raw=True
-            )
+            if self.p["follow"] == "clock":  # latched: a tick sent before this match arrives still
+                qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)  # fmt: skip
+                self.sub_state = self.create_subscription(Clock, "/clock", self._on_clock, qos, raw=True)
+            else:
+                self.sub_state = self.create_subscription(
+                    JointState, "joint_states", self._on_state, self.qos, raw=True
+                )
 
     def _rebuild(self, values: dict[str, Any]) -> None:
         self.ref = build_reference(values)  # raises ValueError → the change is rejected, old reference stays
@@ -152,6 +179,17 @@ class ReferenceNode(LoopNode):
         }
         self.pub_desc.publish(String(data=json.dumps(desc)))
 
+    def _on_clock(self, data: bytes) -> None:
+        if not self.active:
+            return
+        try:
+            k = validate.clock(data, self.T_ns)
+        except validate.Rejected as exc:  # never followed: it would restart the stream from its time
+            self.rejected[exc.kind] += 1
+            self.get_logger().warn(f"{exc.kind} /clock ({exc}) ignored", throttle_duration_sec=1.0)
+            return
+        self._follow(k)
+
     def _on_state(self, data: bytes) -> None:
         if not self.active:
             return
@@ -161,22 +199,24 @@ class ReferenceNode(LoopNode):
             self.rejected[exc.kind] += 1
             self.get_logger().warn(f"{exc.kind} joint_states ({exc}) ignored", throttle_duration_sec=1.0)
             return
+        self._follow(k)
+
+    def _follow(self, k: int) -> None:
+        """Tick or state k: send the chunks that reach k + lookahead (from k again if k went back or repeats)."""
         last = k + self.lookahead
         if self.next_k is None or self.last_state is None or k < self.last_state:
             self.next_k = k  # first state, or the plant was restarted from an earlier time
         elif k == self.last_state:  # a repeated state (lockstep resend): the setpoints may have been lost, resend
             self.next_k = k
         self.last_state = k
-        if self.next_k > last:
-            return
-        # one message for the next ``chunk`` samples (at least up to ``last``)
-        j, n = self.next_k, max(self.p["chunk"], last - self.next_k + 1)
-        writer = self.writers.get(n)
-        if writer is None:
-            writer = self.writers[n] = TrajectoryWriter(c.JOINT, n, self.T_ns)
-        sample, T = self.ref.sample, self.T
-        self.pub.publish(writer.write(j * self.T_ns, [tuple(sample((j + i) * T)) for i in range(n)]))
-        self.next_k = j + n
+        sample, T, n = self.ref.sample, self.T, self.p["chunk"]
+        while self.next_k <= last:  # one message per ``chunk`` samples
+            j = self.next_k
+            writer = self.writers.get(n)
+            if writer is None:
+                writer = self.writers[n] = TrajectoryWriter(c.JOINT, n, self.T_ns)
+            self.pub.publish(writer.write(j * self.T_ns, [tuple(sample((j + i) * T)) for i in range(n)]))
+            self.next_k = j + n
 
     def finish(self) -> None:
         self.get_logger().info(f"reference: done at sample {self.last_state}; rejected {self.rejected}")

@@ -6,6 +6,7 @@ bringup's summary) and warns about; it never reaches a law or the physics, and n
 - ``joint_states`` (controller, reference, bringup's monitor): one position and one velocity at least, finite, of
   the first joint or of the joint named (the controller's full-closed loop reads ``table``, and a state without
   it is ``malformed``);
+- ``/clock`` (reference): a time on the grid, its sample;
 - ``reference`` (controller, monitor): every point with a position, velocity and acceleration, finite;
 - ``torque_command`` (plant): exactly one effort, answering a sample already published (0 ≤ k ≤ the newest): a
   stamp ahead of the plant is ``out_of_window`` (in realtime it would otherwise be applied as if on time). A
@@ -18,7 +19,7 @@ from __future__ import annotations
 
 import math
 
-from ballscrew_ros.wire.cdr import CdrError, read_joint_state, read_trajectory
+from ballscrew_ros.wire.cdr import CdrError, read_joint_state, read_trajectory, stamp_ns
 
 KINDS = ("malformed", "non_finite_input", "out_of_window")
 """The kinds of rejected messages, as counted: not a message of its type or of the wrong lengths; values that are
@@ -44,6 +45,14 @@ def sample(stamp: int, period_ns: int) -> int:
 def _finite(values: tuple[float, ...], what: str) -> None:
     if not all(math.isfinite(v) for v in values):
         raise Rejected("non_finite_input", f"non-finite {what}")
+
+
+def clock(data: bytes | memoryview, period_ns: int) -> int:
+    """The sample k of a ``rosgraph_msgs/Clock`` message's time."""
+    try:
+        return sample(stamp_ns(data), period_ns)
+    except CdrError as exc:
+        raise Rejected("malformed", str(exc)) from None
 
 
 def state(data: bytes | memoryview, period_ns: int, joint: str = "") -> tuple[int, float, float]:
