@@ -107,9 +107,13 @@ class SamplePairing:
         return out
 
     def _pair(self, k: int, theta: float, omega: float) -> Pair:
-        ref = self.refs.pop(k)
-        for old in [j for j in self.refs if j < k]:
-            del self.refs[old]
+        refs = self.refs
+        ref = refs.pop(k)
+        while refs:  # the setpoints before k are never used: they arrived in stamp order, so at the front
+            j = next(iter(refs))
+            if j >= k:
+                break
+            del refs[j]
         steps = k - self._paired if 0 <= self._paired < k else 1  # > 1: skipped states (ξ, ẑ span the gap)
         self._paired = k
         return Pair(k, theta, omega, ref, steps)

@@ -170,62 +170,6 @@ class TrajectoryWriter:
 # ------------------------------------------------------------------------------------------- decoding
 
 
-class _Decoder:
-    __slots__ = ("data", "pos")
-
-    def __init__(self, data: bytes | memoryview) -> None:
-        if len(data) < 12 or data[1] != 1:
-            raise CdrError(f"not a little-endian CDR payload of a stamped message ({len(data)} bytes)")
-        self.data = data
-        self.pos = 4
-
-    def align(self, n: int) -> None:
-        self.pos += -(self.pos - 4) % n
-
-    def u32(self) -> int:
-        self.align(4)
-        if self.pos + 4 > len(self.data):
-            raise CdrError("payload ends inside a length field")
-        (v,) = _U32.unpack_from(self.data, self.pos)
-        self.pos += 4
-        return v
-
-    def time_ns(self) -> int:
-        self.align(4)
-        if self.pos + 8 > len(self.data):
-            raise CdrError("payload ends inside a time stamp")
-        sec, nsec = _TIME.unpack_from(self.data, self.pos)
-        self.pos += 8
-        return sec * 1_000_000_000 + nsec
-
-    def skip_string(self) -> None:
-        n = self.u32()
-        self.pos += n
-        if self.pos > len(self.data):
-            raise CdrError("payload ends inside a string")
-
-    def strings(self) -> list[str]:
-        out = []
-        for _ in range(self.u32()):
-            n = self.u32()
-            if n == 0 or self.pos + n > len(self.data):
-                raise CdrError("malformed string")
-            out.append(bytes(self.data[self.pos : self.pos + n - 1]).decode(errors="replace"))
-            self.pos += n
-        return out
-
-    def doubles(self) -> tuple[float, ...]:
-        n = self.u32()
-        if n:
-            self.align(8)
-        end = self.pos + 8 * n
-        if end > len(self.data):
-            raise CdrError(f"payload ends inside a sequence of {n} doubles")
-        out = struct.unpack_from(f"<{n}d", self.data, self.pos)
-        self.pos = end
-        return out
-
-
 def stamp_ns(data: bytes | memoryview) -> int:
     """The leading ``builtin_interfaces/Time`` (Header.stamp, Clock.clock) of a CDR payload, in ns (an odd
     representation id in the encapsulation header is little-endian)."""
@@ -238,29 +182,99 @@ def stamp_ns(data: bytes | memoryview) -> int:
 def read_joint_state(
     data: bytes | memoryview,
 ) -> tuple[int, list[str], tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
-    """``(stamp_ns, name, position, velocity, effort)`` of a serialized ``sensor_msgs/msg/JointState``."""
-    d = _Decoder(data)
-    stamp = d.time_ns()
-    d.skip_string()  # frame_id
-    name = d.strings()
-    return stamp, name, d.doubles(), d.doubles(), d.doubles()
+    """``(stamp_ns, name, position, velocity, effort)`` of a serialized ``sensor_msgs/msg/JointState``.
+
+    One function, no decoder object (this runs for every state and command: each call it saves is a fraction
+    of a µs per sample); every length checked against the payload."""
+    size = len(data)
+    if size < 12 or data[1] != 1:
+        raise CdrError(f"not a little-endian CDR payload of a stamped message ({size} bytes)")
+    sec, nsec = _TIME.unpack_from(data, 4)
+    pos = 12
+    (n,) = _U32.unpack_from(data, pos) if pos + 4 <= size else _short()
+    pos += 4 + n  # frame_id
+    if pos > size:
+        raise CdrError("payload ends inside a string")
+    pos += -(pos - 4) % 4
+    (count,) = _U32.unpack_from(data, pos) if pos + 4 <= size else _short()
+    pos += 4
+    name = []
+    for _ in range(count):
+        pos += -(pos - 4) % 4
+        (n,) = _U32.unpack_from(data, pos) if pos + 4 <= size else _short()
+        pos += 4
+        if n == 0 or pos + n > size:
+            raise CdrError("malformed string")
+        name.append(bytes(data[pos : pos + n - 1]).decode(errors="replace"))
+        pos += n
+    seqs = []
+    for _ in range(3):  # position, velocity, effort
+        pos += -(pos - 4) % 4
+        (n,) = _U32.unpack_from(data, pos) if pos + 4 <= size else _short()
+        pos += 4
+        if n:
+            pos += -(pos - 4) % 8
+        end = pos + 8 * n
+        if end > size:
+            raise CdrError(f"payload ends inside a sequence of {n} doubles")
+        seqs.append(struct.unpack_from(f"<{n}d", data, pos))
+        pos = end
+    return sec * 1_000_000_000 + nsec, name, seqs[0], seqs[1], seqs[2]
+
+
+def _short() -> tuple[int]:
+    raise CdrError("payload ends inside a length field")
 
 
 def read_trajectory(
     data: bytes | memoryview,
 ) -> tuple[int, list[tuple[int, tuple[float, ...], tuple[float, ...], tuple[float, ...]]]]:
     """``(stamp_ns, [(time_from_start_ns, positions, velocities, accelerations), ...])`` of a serialized
-    ``trajectory_msgs/msg/JointTrajectory`` (the joint names are not returned)."""
-    d = _Decoder(data)
-    stamp = d.time_ns()
-    d.skip_string()  # frame_id
-    d.strings()  # joint_names
+    ``trajectory_msgs/msg/JointTrajectory`` (the joint names are not returned); written out in one function,
+    as :func:`read_joint_state` (a message carries a chunk of 50 points)."""
+    size = len(data)
+    if size < 12 or data[1] != 1:
+        raise CdrError(f"not a little-endian CDR payload of a stamped message ({size} bytes)")
+    sec, nsec = _TIME.unpack_from(data, 4)
+    pos = 12
+    (n,) = _U32.unpack_from(data, pos) if pos + 4 <= size else _short()
+    pos += 4 + n  # frame_id
+    if pos > size:
+        raise CdrError("payload ends inside a string")
+    pos += -(pos - 4) % 4
+    (count,) = _U32.unpack_from(data, pos) if pos + 4 <= size else _short()
+    pos += 4
+    for _ in range(count):  # joint_names
+        pos += -(pos - 4) % 4
+        (n,) = _U32.unpack_from(data, pos) if pos + 4 <= size else _short()
+        pos += 4
+        if n == 0 or pos + n > size:
+            raise CdrError("malformed string")
+        pos += n
+    pos += -(pos - 4) % 4
+    (count,) = _U32.unpack_from(data, pos) if pos + 4 <= size else _short()
+    pos += 4
     points = []
-    for _ in range(d.u32()):
-        positions, velocities, accelerations = d.doubles(), d.doubles(), d.doubles()
-        d.doubles()  # effort
-        points.append((d.time_ns(), positions, velocities, accelerations))
-    return stamp, points
+    for _ in range(count):
+        seqs = []
+        for _ in range(4):  # positions, velocities, accelerations, effort
+            pos += -(pos - 4) % 4
+            (n,) = _U32.unpack_from(data, pos) if pos + 4 <= size else _short()
+            pos += 4
+            if n:
+                pos += -(pos - 4) % 8
+            end = pos + 8 * n
+            if end > size:
+                raise CdrError(f"payload ends inside a sequence of {n} doubles")
+            seqs.append(struct.unpack_from(f"<{n}d", data, pos))
+            pos = end
+        pos += -(pos - 4) % 4
+        if pos + 8 > size:
+            raise CdrError("payload ends inside a time stamp")
+        t_sec, t_nsec = _TIME.unpack_from(data, pos)
+        pos += 8
+        points.append((t_sec * 1_000_000_000 + t_nsec, seqs[0], seqs[1], seqs[2]))
+    return sec * 1_000_000_000 + nsec, points
 
 
 def trajectory_stamps(data: bytes | memoryview) -> list[int]:
