@@ -179,13 +179,11 @@ def stamp_ns(data: bytes | memoryview) -> int:
     return sec * 1_000_000_000 + nsec
 
 
-def read_joint_state(
-    data: bytes | memoryview,
-) -> tuple[int, list[str], tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
-    """``(stamp_ns, name, position, velocity, effort)`` of a serialized ``sensor_msgs/msg/JointState``.
-
-    One function, no decoder object (this runs for every state and command: each call it saves is a fraction
-    of a µs per sample); every length checked against the payload."""
+def _head(data: bytes | memoryview, names: list[str] | None) -> tuple[int, int, int]:
+    """``(stamp_ns, offset, size)`` after the Header and the string sequence that follows it (its strings
+    appended to ``names`` unless None): the start of JointState and JointTrajectory. One function per message,
+    no decoder object (this runs for every state and command: each call saved is a fraction of a µs a sample);
+    every length is checked against the payload."""
     size = len(data)
     if size < 12 or data[1] != 1:
         raise CdrError(f"not a little-endian CDR payload of a stamped message ({size} bytes)")
@@ -198,83 +196,69 @@ def read_joint_state(
     pos += -(pos - 4) % 4
     (count,) = _U32.unpack_from(data, pos) if pos + 4 <= size else _short()
     pos += 4
-    name = []
     for _ in range(count):
         pos += -(pos - 4) % 4
         (n,) = _U32.unpack_from(data, pos) if pos + 4 <= size else _short()
         pos += 4
         if n == 0 or pos + n > size:
             raise CdrError("malformed string")
-        name.append(bytes(data[pos : pos + n - 1]).decode(errors="replace"))
+        if names is not None:
+            names.append(bytes(data[pos : pos + n - 1]).decode(errors="replace"))
         pos += n
-    seqs = []
-    for _ in range(3):  # position, velocity, effort
-        pos += -(pos - 4) % 4
-        (n,) = _U32.unpack_from(data, pos) if pos + 4 <= size else _short()
-        pos += 4
-        if n:
-            pos += -(pos - 4) % 8
-        end = pos + 8 * n
-        if end > size:
-            raise CdrError(f"payload ends inside a sequence of {n} doubles")
-        seqs.append(struct.unpack_from(f"<{n}d", data, pos))
-        pos = end
-    return sec * 1_000_000_000 + nsec, name, seqs[0], seqs[1], seqs[2]
+    return sec * 1_000_000_000 + nsec, pos, size
+
+
+def _doubles(data: bytes | memoryview, pos: int, size: int) -> tuple[tuple[float, ...], int]:
+    """The float64 sequence at ``pos`` and the offset after it."""
+    pos += -(pos - 4) % 4
+    (n,) = _U32.unpack_from(data, pos) if pos + 4 <= size else _short()
+    pos += 4
+    if n:
+        pos += -(pos - 4) % 8
+    end = pos + 8 * n
+    if end > size:
+        raise CdrError(f"payload ends inside a sequence of {n} doubles")
+    return struct.unpack_from(f"<{n}d", data, pos), end
 
 
 def _short() -> tuple[int]:
     raise CdrError("payload ends inside a length field")
 
 
+def read_joint_state(
+    data: bytes | memoryview,
+) -> tuple[int, list[str], tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
+    """``(stamp_ns, name, position, velocity, effort)`` of a serialized ``sensor_msgs/msg/JointState``."""
+    name: list[str] = []
+    stamp, pos, size = _head(data, name)
+    position, pos = _doubles(data, pos, size)
+    velocity, pos = _doubles(data, pos, size)
+    effort, _ = _doubles(data, pos, size)
+    return stamp, name, position, velocity, effort
+
+
 def read_trajectory(
     data: bytes | memoryview,
 ) -> tuple[int, list[tuple[int, tuple[float, ...], tuple[float, ...], tuple[float, ...]]]]:
     """``(stamp_ns, [(time_from_start_ns, positions, velocities, accelerations), ...])`` of a serialized
-    ``trajectory_msgs/msg/JointTrajectory`` (the joint names are not returned); written out in one function,
-    as :func:`read_joint_state` (a message carries a chunk of 50 points)."""
-    size = len(data)
-    if size < 12 or data[1] != 1:
-        raise CdrError(f"not a little-endian CDR payload of a stamped message ({size} bytes)")
-    sec, nsec = _TIME.unpack_from(data, 4)
-    pos = 12
-    (n,) = _U32.unpack_from(data, pos) if pos + 4 <= size else _short()
-    pos += 4 + n  # frame_id
-    if pos > size:
-        raise CdrError("payload ends inside a string")
-    pos += -(pos - 4) % 4
-    (count,) = _U32.unpack_from(data, pos) if pos + 4 <= size else _short()
-    pos += 4
-    for _ in range(count):  # joint_names
-        pos += -(pos - 4) % 4
-        (n,) = _U32.unpack_from(data, pos) if pos + 4 <= size else _short()
-        pos += 4
-        if n == 0 or pos + n > size:
-            raise CdrError("malformed string")
-        pos += n
+    ``trajectory_msgs/msg/JointTrajectory`` (the joint names are not returned)."""
+    stamp, pos, size = _head(data, None)
     pos += -(pos - 4) % 4
     (count,) = _U32.unpack_from(data, pos) if pos + 4 <= size else _short()
     pos += 4
     points = []
     for _ in range(count):
-        seqs = []
-        for _ in range(4):  # positions, velocities, accelerations, effort
-            pos += -(pos - 4) % 4
-            (n,) = _U32.unpack_from(data, pos) if pos + 4 <= size else _short()
-            pos += 4
-            if n:
-                pos += -(pos - 4) % 8
-            end = pos + 8 * n
-            if end > size:
-                raise CdrError(f"payload ends inside a sequence of {n} doubles")
-            seqs.append(struct.unpack_from(f"<{n}d", data, pos))
-            pos = end
+        positions, pos = _doubles(data, pos, size)
+        velocities, pos = _doubles(data, pos, size)
+        accelerations, pos = _doubles(data, pos, size)
+        _effort, pos = _doubles(data, pos, size)
         pos += -(pos - 4) % 4
         if pos + 8 > size:
             raise CdrError("payload ends inside a time stamp")
         t_sec, t_nsec = _TIME.unpack_from(data, pos)
         pos += 8
-        points.append((t_sec * 1_000_000_000 + t_nsec, seqs[0], seqs[1], seqs[2]))
-    return sec * 1_000_000_000 + nsec, points
+        points.append((t_sec * 1_000_000_000 + t_nsec, positions, velocities, accelerations))
+    return stamp, points
 
 
 def trajectory_stamps(data: bytes | memoryview) -> list[int]:
