@@ -27,6 +27,7 @@ from ballscrew_ros.wire.topics import (
     JOINT_STATES,
     REFERENCE,
     RUN_DESCRIPTION,
+    SCREW_JOINT,
     TABLE_JOINT,
     TORQUE_COMMAND,
 )
@@ -44,7 +45,8 @@ class Run:
     ``u`` (N·m, ``torque_command``); the controller's ``s``, ``s_c``, ``u_eq``, ``u_switch``, ``torque``;
     ``description`` (the run description dict). A two-mass axis' ``joint_states`` has a joint ``table`` too:
     ``x_table`` (m), ``v_table`` (m/s), ``contact_force`` (N), empty arrays otherwise; :attr:`x` is then the
-    table's travel (:attr:`x_source` says which).
+    table's travel (:attr:`x_source` says which). Joints are read by name: ``malformed`` counts, by topic, the
+    messages left out because they lack the joint ``screw``.
     """
 
     path: Path
@@ -65,6 +67,7 @@ class Run:
     x_table: np.ndarray = field(default_factory=lambda: np.empty(0))
     v_table: np.ndarray = field(default_factory=lambda: np.empty(0))
     contact_force: np.ndarray = field(default_factory=lambda: np.empty(0))
+    malformed: dict[str, int] = field(default_factory=dict)
 
     @property
     def l_p(self) -> float:
@@ -230,6 +233,7 @@ def load(path: str | Path, namespace: str | None = None) -> Run:
     descriptions: list[dict[str, Any]] = []
     frame_id = ""
     counts: dict[str, int] = {}
+    skipped: dict[str, int] = {}  # messages without the joint screw, by topic
     try:
         with AnyReader([folder]) as reader:  # opened once: parsing metadata.yaml is a good part of the cost
             namespace = _pick_namespace(folder, sorted(reader.topics), namespace)
@@ -247,22 +251,35 @@ def load(path: str | Path, namespace: str | None = None) -> Run:
                 counts[conn.topic] = counts.get(conn.topic, 0) + 1
                 msg: Any = reader.deserialize(raw, conn.msgtype)
                 if kind == "js":
-                    js[_stamp(msg.header)] = (_first(msg.position), _first(msg.velocity), _first(msg.effort))
-                    if TABLE_JOINT in msg.name:
+                    joints = list(msg.name)
+                    if SCREW_JOINT not in joints:  # joints by name: a state without the screw is malformed
+                        skipped[conn.topic] = skipped.get(conn.topic, 0) + 1
+                        continue
+                    i = joints.index(SCREW_JOINT)
+                    js[_stamp(msg.header)] = tuple(_at(v, i) for v in (msg.position, msg.velocity, msg.effort))
+                    if TABLE_JOINT in joints:
                         i = list(msg.name).index(TABLE_JOINT)
                         table[_stamp(msg.header)] = tuple(
                             _at(v, i) for v in (msg.position, msg.velocity, msg.effort)
                         )
                 elif kind == "ref":  # one point per sample: stamp + time_from_start
-                    t0 = _stamp(msg.header)
+                    joints = list(msg.joint_names)
+                    if SCREW_JOINT not in joints:
+                        skipped[conn.topic] = skipped.get(conn.topic, 0) + 1
+                        continue
+                    i, t0 = joints.index(SCREW_JOINT), _stamp(msg.header)
                     for point in msg.points:
                         ref[t0 + _duration_ns(point.time_from_start)] = (
-                            _first(point.positions),
-                            _first(point.velocities),
-                            _first(point.accelerations),
+                            _at(point.positions, i),
+                            _at(point.velocities, i),
+                            _at(point.accelerations, i),
                         )
                 elif kind == "cmd":
-                    cmd[_stamp(msg.header)] = _first(msg.effort)
+                    joints = list(msg.name)
+                    if SCREW_JOINT not in joints:
+                        skipped[conn.topic] = skipped.get(conn.topic, 0) + 1
+                        continue
+                    cmd[_stamp(msg.header)] = _at(msg.effort, joints.index(SCREW_JOINT))
                 elif kind == "ctl":
                     ctl[_stamp(msg.header)] = dict(zip(msg.name, map(float, msg.position), strict=False))
                     frame_id = msg.header.frame_id or frame_id
@@ -271,7 +288,8 @@ def load(path: str | Path, namespace: str | None = None) -> Run:
     except (AnyReaderError, ReaderError, EOFError, OSError) as exc:
         raise BagError(f"{folder}: cannot read bag ({exc}); if it is truncated, try `bag recover`") from None
     if not js:
-        raise BagError(f"{folder}: joint_states in {namespace!r} holds no messages")
+        why = f" with a joint {SCREW_JOINT!r}" if skipped else ""
+        raise BagError(f"{folder}: joint_states in {namespace!r} holds no messages{why}")
     extra = custom_data(folder)
     if not descriptions and RUN_DESCRIPTION_KEY in extra:
         descriptions = _parse_descriptions(extra[RUN_DESCRIPTION_KEY], "metadata.yaml custom_data")
@@ -309,15 +327,12 @@ def load(path: str | Path, namespace: str | None = None) -> Run:
         x_table=table_arr[:, 0],
         v_table=table_arr[:, 1],
         contact_force=table_arr[:, 2],
+        malformed=skipped,
     )
 
 
 def _duration_ns(d: Any) -> int:
     return int(d.sec) * 1_000_000_000 + int(d.nanosec)
-
-
-def _first(values: Any) -> float:
-    return _at(values, 0)
 
 
 def _at(values: Any, i: int) -> float:

@@ -21,7 +21,7 @@ from ballscrew_ros.loop.feedback import table_angle
 from ballscrew_ros.loop.pairing import Pair, SamplePairing
 from ballscrew_ros.loop.plant_loop import level
 from ballscrew_ros.physics.params import MECHANICS
-from ballscrew_ros.wire.topics import TABLE_JOINT
+from ballscrew_ros.wire.topics import SCREW_JOINT, TABLE_JOINT
 from ballscrew_ros.wire.tracking import TrackingError
 from ballscrew_ros.wire.validate import KINDS
 
@@ -82,13 +82,15 @@ class ControlLoop:
         self.switch_sample = -1
         self.error, self.switched = error, switched
         self.feedback = values.get("feedback", "motor")
-        self.joint = TABLE_JOINT if self.feedback == "table" else ""
+        self.joint = TABLE_JOINT if self.feedback == "table" else SCREW_JOINT
         """The ``joint_states`` joint the law is fed back from ('' = the first, the screw)."""
 
     def measured(self, position: float, velocity: float) -> tuple[float, float]:
         """The law's (θ, ω) from the fed-back joint's reading: the screw's as it is, the table's (m, m/s) as the
         equivalent screw angle (:func:`~ballscrew_ros.loop.feedback.table_angle`), as ``sim.simulate``."""
-        return table_angle(position, velocity, MECHANICS.l_p) if self.joint else (position, velocity)
+        if self.joint == TABLE_JOINT:
+            return table_angle(position, velocity, MECHANICS.l_p)
+        return position, velocity
 
     def reconfigure(self, values: dict[str, Any]) -> None:
         """Validate new parameter ``values`` (ValueError: rejected) and schedule the law they describe."""

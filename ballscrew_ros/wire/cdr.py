@@ -238,11 +238,11 @@ def read_joint_state(
 
 
 def read_trajectory(
-    data: bytes | memoryview,
+    data: bytes | memoryview, names: list[str] | None = None
 ) -> tuple[int, list[tuple[int, tuple[float, ...], tuple[float, ...], tuple[float, ...]]]]:
     """``(stamp_ns, [(time_from_start_ns, positions, velocities, accelerations), ...])`` of a serialized
-    ``trajectory_msgs/msg/JointTrajectory`` (the joint names are not returned)."""
-    stamp, pos, size = _head(data, None)
+    ``trajectory_msgs/msg/JointTrajectory``; its joint names are appended to ``names`` if given."""
+    stamp, pos, size = _head(data, names)
     pos += -(pos - 4) % 4
     (count,) = _U32.unpack_from(data, pos) if pos + 4 <= size else _short()
     pos += 4

@@ -28,6 +28,7 @@ from ballscrew_ros.wire.topics import (
     JOINT_STATES,
     REFERENCE,
     RUN_DESCRIPTION,
+    SCREW_JOINT,
     TORQUE_COMMAND,
     TopicSpec,
     resolve,
@@ -111,7 +112,8 @@ class Sample:
 
 class Tracker:
     """Pairs an axis's ``joint_states`` θ with the ``reference`` θ_r of the same stamp (raw CDR in; only the
-    stamp and position[0] of a state, the points of a reference chunk are decoded), every ``decimation``-th
+    stamp and the ``screw`` joint's position of a state, the points of a reference chunk; a message without that
+    joint is skipped), every ``decimation``-th
     sample k (k ≡ 0 mod ``decimation``, so a live run and its bag agree on which)."""
 
     def __init__(self, period_ns: int, decimation: int = 1) -> None:
@@ -126,25 +128,30 @@ class Tracker:
 
     def on_reference(self, data: bytes | memoryview) -> list[Sample]:
         """Store a chunk's setpoints; the samples it completes (states that came first)."""
-        stamp, points = read_trajectory(data)
-        out = []
+        names: list[str] = []
+        stamp, points = read_trajectory(data, names)
+        out: list[Sample] = []
+        if SCREW_JOINT not in names:
+            return out
+        i = names.index(SCREW_JOINT)
         for dt, positions, _, _ in points:
             k = self._k(stamp + dt)
-            if k % self.decimation or not positions:
+            if k % self.decimation or len(positions) <= i:
                 continue
-            pair = self._pairs.reference(k, positions[0])
+            pair = self._pairs.reference(k, positions[i])
             if pair is not None:
                 out.append(Sample(k * self.period_ns, *pair))
         return out
 
     def on_state(self, data: bytes | memoryview) -> Sample | None:
         """The paired sample of a state, or None (not a decimated sample, no position, or θ_r still to come)."""
-        stamp, _, position, _, _ = read_joint_state(data)
+        stamp, names, position, _, _ = read_joint_state(data)
         self.latest_ns = stamp
         k = self._k(stamp)
-        if k % self.decimation or not position:
+        i = names.index(SCREW_JOINT) if SCREW_JOINT in names else len(position)
+        if k % self.decimation or len(position) <= i:
             return None
-        pair = self._pairs.state(k, position[0])
+        pair = self._pairs.state(k, position[i])
         return None if pair is None else Sample(stamp, *pair)
 
 

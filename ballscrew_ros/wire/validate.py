@@ -3,12 +3,16 @@ length, finiteness and the stamp's sample against the run. A message that fails 
 ``kind`` (one of :data:`KINDS`), which the receiving node counts under that name in its ``/diagnostics`` (and
 bringup's summary) and warns about; it never reaches a law or the physics, and never raises anything else.
 
-- ``joint_states`` (controller, reference, bringup's monitor): one position and one velocity at least, finite, of
-  the first joint or of the joint named (the controller's full-closed loop reads ``table``, and a state without
-  it is ``malformed``);
+Joints are looked up by name (JointState and JointTrajectory are keyed by it): a message without the joint read
+is ``malformed``.
+
+- ``joint_states`` (controller, reference, bringup's monitor): a finite position and velocity of the joint named,
+  ``screw`` (the controller's full-closed loop reads ``table``);
 - ``/clock`` (reference): a time on the grid, its sample;
-- ``reference`` (controller, monitor): every point with a position, velocity and acceleration, finite;
-- ``torque_command`` (plant): exactly one effort, answering a sample already published (0 ≤ k ≤ the newest): a
+- ``reference`` (controller, monitor): every point with a finite position, velocity and acceleration of
+  ``screw``;
+- ``torque_command`` (plant): an effort per joint named, one of them ``screw``'s, answering a sample already
+  published (0 ≤ k ≤ the newest): a
   stamp ahead of the plant is ``out_of_window`` (in realtime it would otherwise be applied as if on time). A
   non-finite effort passes: the plant's command hold replaces it by zero torque and counts it ``nonfinite``.
 
@@ -20,6 +24,7 @@ from __future__ import annotations
 import math
 
 from ballscrew_ros.wire.cdr import CdrError, read_joint_state, read_trajectory, stamp_ns
+from ballscrew_ros.wire.topics import SCREW_JOINT
 
 KINDS = ("malformed", "non_finite_input", "out_of_window")
 """The kinds of rejected messages, as counted: not a message of its type or of the wrong lengths; values that are
@@ -55,20 +60,24 @@ def clock(data: bytes | memoryview, period_ns: int) -> int:
         raise Rejected("malformed", str(exc)) from None
 
 
-def state(data: bytes | memoryview, period_ns: int, joint: str = "") -> tuple[int, float, float]:
-    """``(k, position, velocity)`` of a ``joint_states`` message: of the first joint, or of the one named
-    ``joint``; :class:`Rejected` if it is not there (or has no position and velocity)."""
+def _joint(names: list[str], joint: str) -> int:
+    """The index of ``joint`` among a message's ``names``; :class:`Rejected` (malformed) if it is not there."""
+    try:
+        return names.index(joint)
+    except ValueError:
+        raise Rejected("malformed", f"no joint {joint!r} (joints: {', '.join(names) or 'none'})") from None
+
+
+def state(data: bytes | memoryview, period_ns: int, joint: str = SCREW_JOINT) -> tuple[int, float, float]:
+    """``(k, position, velocity)`` of ``joint`` in a ``joint_states`` message; :class:`Rejected` if it is not
+    there (or has no position and velocity)."""
     try:
         stamp, names, position, velocity, _ = read_joint_state(data)
     except CdrError as exc:
         raise Rejected("malformed", str(exc)) from None
-    i = 0
-    if joint:
-        if joint not in names:
-            raise Rejected("malformed", f"no joint {joint!r} (joints: {', '.join(names) or 'none'})")
-        i = names.index(joint)
+    i = _joint(names, joint)
     if not (len(position) > i and len(velocity) > i):
-        raise Rejected("malformed", f"no position or velocity{f' of joint {joint!r}' if joint else ''}")
+        raise Rejected("malformed", f"no position or velocity of joint {joint!r}")
     _finite((position[i], velocity[i]), "position or velocity")
     return sample(stamp, period_ns), position[i], velocity[i]
 
@@ -76,15 +85,17 @@ def state(data: bytes | memoryview, period_ns: int, joint: str = "") -> tuple[in
 def reference(data: bytes | memoryview, period_ns: int) -> list[tuple[int, float, float, float]]:
     """``[(k, θ_r, θ̇_r, θ̈_r), ...]`` of a ``reference`` message (point i at stamp + time_from_start), or
     :class:`Rejected` for the whole message if one point is bad."""
+    names: list[str] = []
     try:
-        stamp, points = read_trajectory(data)
+        stamp, points = read_trajectory(data, names)
     except CdrError as exc:
         raise Rejected("malformed", str(exc)) from None
+    i = _joint(names, SCREW_JOINT)
     out = []
     for offset, positions, velocities, accelerations in points:
-        if not (positions and velocities and accelerations):
+        if not (len(positions) > i and len(velocities) > i and len(accelerations) > i):
             raise Rejected("malformed", "a point without position, velocity and acceleration")
-        values = (positions[0], velocities[0], accelerations[0])
+        values = (positions[i], velocities[i], accelerations[i])
         _finite(values, "setpoint")
         out.append((sample(stamp + offset, period_ns), *values))
     return out
@@ -94,12 +105,13 @@ def command(data: bytes | memoryview, period_ns: int, newest: int) -> tuple[int,
     """``(k, u)`` of a ``torque_command`` answering sample k ≤ ``newest`` (the last state published), or
     :class:`Rejected`."""
     try:
-        stamp, _, _, _, effort = read_joint_state(data)
+        stamp, names, _, _, effort = read_joint_state(data)
     except CdrError as exc:
         raise Rejected("malformed", str(exc)) from None
-    if len(effort) != 1:
-        raise Rejected("malformed", f"effort of length {len(effort)}, not 1")
+    i = _joint(names, SCREW_JOINT)
+    if len(effort) != len(names):
+        raise Rejected("malformed", f"effort of length {len(effort)} for {len(names)} joint(s)")
     k = sample(stamp, period_ns)
     if k > newest:
         raise Rejected("out_of_window", f"answers sample {k}, not yet published (the newest is {newest})")
-    return k, effort[0]
+    return k, effort[i]
