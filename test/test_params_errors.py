@@ -12,6 +12,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from ballscrew_ros.graph.spec import GraphSpec, NodeSpec
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -70,15 +72,28 @@ def test_case_11_unknown_minus_p_parameter_of_a_node(start_node) -> None:
     _refused(b, "'comand_timeout'", "'command_timeout'")
 
 
-def test_case_11_bringup_with_an_unknown_plant_parameter_fails(ros_domain: int) -> None:
-    """case 11 (also): bringup -p plant:bogus=1 fails (non-zero) with the plant's one error line on its stderr"""
-    argv = [sys.executable, "-m", "ballscrew_ros", "bringup", "--mode", "lockstep", "--duration", "0.2",
-            "-p", "plant:bogus=1"]  # fmt: skip
-    run = subprocess.run(argv, capture_output=True, text=True, timeout=120, cwd=ROOT, env=dict(os.environ))
-    errors = [line for line in run.stderr.splitlines() if line.startswith("error:")]
-    assert run.returncode != 0, run.stdout + run.stderr
-    assert errors == ["error: unknown parameter 'bogus' for node /plant"], run.stderr
-    assert "Traceback" not in run.stdout + run.stderr
+BRINGUP_REFUSED = [
+    (["-p", "plant:bogus=1"], "error: plant: unknown parameter 'bogus'"),
+    (["--controller", "pid"], "error: controller: controller must be one of ['smc', 'csmc', 'fsmc'], got 'pid'"),
+    (["--duration", "1e9"], "error: plant: duration must be <= 1e+06, got 1000000000.0"),
+    (["-p", "controller:lam=-3"], "error: controller: lam must be > 0, got -3.0"),
+    (["--reference", "bogus"], "error: reference: type must be one of ['step', 'sine'], got 'bogus'"),
+    (["--amplitude-mm", "500"], "500 mm is beyond the axis' travel of ±100 mm"),
+    (["--record", "/proc/no/bag"], "--record /proc/no/bag: cannot write in /proc"),
+]
+
+
+@pytest.mark.parametrize(("args", "line"), BRINGUP_REFUSED, ids=[" ".join(a) for a, _ in BRINGUP_REFUSED])
+def test_case_11_bringup_refuses_bad_arguments_before_any_node_starts(args: list[str], line: str) -> None:
+    """Issue 25, case 5-6: bringup checks every node's parameters against the node's own table (and the
+    amplitude against the axis' travel, a --record folder by writing in it) before it starts a process: one
+    error line, exit 2, no node's output, no traceback."""
+    argv = [sys.executable, "-m", "ballscrew_ros", "bringup", "--mode", "lockstep", "--duration", "0.2", *args]
+    run = subprocess.run(argv, capture_output=True, text=True, timeout=60, cwd=ROOT, env=dict(os.environ))
+    out = run.stdout + run.stderr
+    errors = [ln for ln in run.stderr.splitlines() if "error:" in ln]
+    assert run.returncode == 2 and len(errors) == 1 and line in errors[0], out
+    assert "Traceback" not in out and "[INFO]" not in out and "configured" not in out, out  # no node started
 
 
 def test_case_11_missing_or_malformed_params_file(start_node, tmp_path: Path) -> None:

@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
+import tempfile
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -229,17 +229,25 @@ class RecordingPlan:
             self.writer.custom_data[RUN_DESCRIPTION_KEY] = json.dumps(list(self.descriptions.values()))
 
 
+def cannot_write(folder: Path) -> str | None:
+    """Why no file can be created in the existing ``folder``, else None: tried, since mode bits do not stop root
+    (``os.access`` says yes to root on a read-only mount or in /proc)."""
+    try:
+        tempfile.TemporaryFile(dir=folder).close()
+    except OSError as exc:
+        return f"cannot write in {folder}: {exc.strerror}"
+    return None
+
+
 def unwritable(output: Path) -> str | None:
-    """Why the bag folder ``output`` cannot be created (its nearest existing parent is no folder, or read-only),
-    else None: checked before a recorder starts."""
+    """Why the bag folder ``output`` cannot be created (its nearest existing parent is no folder, or cannot be
+    written in), else None: checked before a recorder starts."""
     parent = output.absolute().parent
     while not parent.exists():
         parent = parent.parent
     if not parent.is_dir():
         return f"{parent} is not a folder"
-    if not os.access(parent, os.W_OK | os.X_OK):
-        return f"{parent} is not writable"
-    return None
+    return cannot_write(parent)
 
 
 def parse_args(argv: list[str], description: str = "") -> argparse.Namespace:

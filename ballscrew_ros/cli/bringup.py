@@ -22,6 +22,8 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from ballscrew_ros.bag.plan import unwritable
+from ballscrew_ros.cli import checks
 from ballscrew_ros.graph.spec import GraphSpec, NodeSpec
 from ballscrew_ros.loop import realtime
 from ballscrew_ros.wire.dds import use_profile
@@ -35,7 +37,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(prog="ballscrew_ros bringup", description=__doc__.splitlines()[0])
     ap.add_argument("--controller", default="smc", help="smc | csmc | fsmc (default smc)")
     ap.add_argument("--reference", default="step", help="reference type: step | sine (default step)")
-    ap.add_argument("--amplitude-mm", type=float, default=1.0, help="reference amplitude, mm of travel")
+    ap.add_argument("--amplitude-mm", type=checks.travel_mm, default=1.0, help="reference amplitude, mm of travel")
     ap.add_argument("--frequency-hz", type=float, default=1.0 / (2.0 * math.pi), help="sine frequency (Hz)")
     ap.add_argument("--duration", type=float, default=5.0, help="simulated seconds (default 5)")
     ap.add_argument("--mode", default="realtime", choices=("realtime", "lockstep"))
@@ -55,6 +57,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         ap.error(f"--duration must be > 0, got {args.duration}")
     if args.record is not None and args.record.exists():
         ap.error(f"--record {args.record} exists already; a bag is never overwritten")
+    if args.record is not None and (problem := unwritable(args.record)):
+        ap.error(f"--record {args.record}: {problem}")
     return args
 
 
@@ -96,9 +100,14 @@ def run(args: argparse.Namespace) -> int:
     """Start the processes, supervise until the plant is done, a node dies or a signal comes; stop all; report."""
     from ballscrew_ros.graph.monitor import Monitor, summary, summary_data
     from ballscrew_ros.graph.supervisor import Supervisor
+    from ballscrew_ros.nodes.parameters import check_graph
     from ballscrew_ros.nodes.spin import StopFlag
 
     nodes = overrides(graph(args), args.param)
+    why = check_graph(nodes)  # before any process starts: one line, nothing half started
+    if why is not None:
+        print(f"error: {why}", file=sys.stderr)
+        return 2
     stop = StopFlag()  # lock-free: set from the signal handler (a threading.Event there can deadlock)
 
     def on_signal(signum: int, _frame: Any) -> None:

@@ -8,7 +8,6 @@ import argparse
 import dataclasses
 import math
 import os
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
@@ -66,11 +65,12 @@ def travel_mm(text: str) -> float:
 
 
 def _probe(folder: Path) -> None:
-    """ArgumentTypeError unless a file can be created in ``folder`` (tried: mode bits do not stop root)."""
-    try:
-        tempfile.TemporaryFile(dir=folder).close()
-    except OSError as exc:
-        raise argparse.ArgumentTypeError(f"cannot write in {folder}: {exc.strerror}") from None
+    """ArgumentTypeError unless a file can be created in ``folder`` (bag.plan.cannot_write)."""
+    from ballscrew_ros.bag.plan import cannot_write
+
+    problem = cannot_write(folder)
+    if problem:
+        raise argparse.ArgumentTypeError(problem)
 
 
 def output_file(text: str, suffix: str = "") -> Path:

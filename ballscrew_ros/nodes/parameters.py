@@ -231,6 +231,46 @@ LOOP_PARAMS = (RATE_HZ, QOS, *REALTIME_PARAMS)
 
 # ------------------------------------------------------------------------------- start-up overrides and files
 
+NODE_MODULES = {exe: f"ballscrew_ros.nodes.{exe}" for exe in ("plant", "controller", "reference", "relay",
+                                                             "manager", "live")}  # fmt: skip
+"""The executables whose ROS parameters are declared from a ``PARAMS`` table (the recorder takes options)."""
+BUILT_IN = ("use_sim_time",)
+"""Parameters every rclpy node declares itself."""
+
+
+def check_graph(nodes: Iterable[Any]) -> str | None:
+    """Why the parameters of a graph's nodes (:class:`~ballscrew_ros.graph.spec.NodeSpec`, values as given:
+    ``-p`` strings are read as YAML, as rcl does) would be refused by the nodes themselves, or None: checked
+    before any process starts, so a bad value is one line and no node is left half started."""
+    import importlib
+
+    import yaml
+
+    for node in nodes:
+        module = NODE_MODULES.get(node.executable)
+        if module is None:
+            continue
+        table = {p.name: p for p in importlib.import_module(module).PARAMS}
+        if node.executable in ("plant", "controller", "reference", "relay"):
+            from ballscrew_ros.nodes.lifecycle import AUTOSTART
+
+            table[AUTOSTART.name] = AUTOSTART
+        for name, value in node.params.items():
+            spec = table.get(name)
+            if spec is None:
+                if name in BUILT_IN:
+                    continue
+                return f"{node.label}: unknown parameter {name!r}{_closest(name, table)}"
+            if isinstance(value, str) and spec.kind is not str:
+                try:
+                    value = yaml.safe_load(value)
+                except yaml.YAMLError:
+                    return f"{node.label}: {name} must be of type {spec.kind.__name__}, got {value!r}"
+            reason = spec.check(value)
+            if reason:
+                return f"{node.label}: {reason}"
+    return None
+
 
 def _closest(name: str, known: Iterable[str]) -> str:
     """`` (did you mean 'x'?)`` for the closest of ``known`` (difflib), or ''."""

@@ -40,6 +40,7 @@ from ballscrew_ros.nodes import common as c
 from ballscrew_ros.nodes.lifecycle import LoopNode
 from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param, wait_for_nodes, wait_for_subscribers
 from ballscrew_ros.nodes.spin import StopFlag, run_node
+from ballscrew_ros.physics.params import TRAVEL
 from ballscrew_ros.wire import validate
 from ballscrew_ros.wire.cdr import TrajectoryWriter
 
@@ -49,7 +50,13 @@ delivery costs the controller ≈ 30 µs of rclpy time; doc/measurements.md)."""
 
 PARAMS = (
     Param("type", "step", "reference shape", choices=tuple(REFERENCES)),
-    Param("amplitude_mm", 1.0, "amplitude in mm of table travel", lo=-1000.0, hi=1000.0),
+    Param(
+        "amplitude_mm",
+        1.0,
+        "amplitude in mm of table travel, within the axis' travel",
+        lo=-TRAVEL * 1e3,
+        hi=TRAVEL * 1e3,
+    ),
     Param("frequency_hz", 1.0 / (2.0 * math.pi), "sine frequency (Hz)", lo=0.0, hi=1000.0, lo_open=True),
     Param("phase", 0.0, "sine phase (rad)", lo=-1e3, hi=1e3),
     Param("start_time", 0.0, "time the step / sine starts (s)", lo=0.0, hi=1e6),
