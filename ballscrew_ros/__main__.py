@@ -8,6 +8,8 @@ when it is run, so ``python -m ballscrew_ros demo`` never loads rclpy.
 from __future__ import annotations
 
 import importlib
+import os
+import signal
 import sys
 
 # One row a command: name, package (cli | nodes: ballscrew_ros.<package>.<name>), one-line help. Add a command
@@ -57,7 +59,12 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     module = importlib.import_module(COMMANDS[name][0])
     sys.argv = [f"ballscrew_ros {name}", *rest]
-    result = module.main(rest)
+    try:
+        result = module.main(rest)
+        sys.stdout.flush()
+    except BrokenPipeError:  # the reader went away (``bag info DIR | head -1``): stop quietly, as shell tools do
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # nothing left to flush at exit
+        return 128 + signal.SIGPIPE
     return int(result or 0)
 
 
