@@ -125,8 +125,9 @@ def read_only_folder(tmp_path: Path) -> Iterator[Path]:
 
 @pytest.mark.ros
 def test_case_01_recover_refuses_a_live_bag(start_node, ros_node, tmp_path: Path) -> None:
-    """case 1: `bag recover` on a bag still being recorded is refused in one line and renames nothing; the
-    recorder then closes it with every message. Counted: metadata counts = the .mcap's."""
+    """case 1: `bag recover` on a bag still being recorded is refused in one line and renames nothing (and
+    `bag info` says it is being recorded, by which pid); the recorder then closes it with every message.
+    Counted: metadata counts = the .mcap's."""
     n = 3000
     bag = tmp_path / "bag"
     rec = start_node("recorder", "-o", str(bag), "--chunk-seconds", "0.2")
@@ -141,6 +142,9 @@ def test_case_01_recover_refuses_a_live_bag(start_node, ros_node, tmp_path: Path
     assert out.returncode != 0 and "being recorded" in line and "recording pid" in line, line
     assert sorted(p.name for p in bag.iterdir()) == ["bag.mcap", "recording.lock"]
     assert not any(p.name.startswith(".bag") for p in tmp_path.iterdir())  # no half-built copy left
+    info = _cli("bag", "info", str(bag))  # issue 25, case 7: a live bag is said to be recorded, not crashed
+    line = _one_error_line(info.stderr)
+    assert info.returncode != 0 and "being recorded" in line and "recording pid" in line, line
     publisher.join()
     graph.wait_delivered()
     rec.signal(signal.SIGINT)

@@ -148,6 +148,11 @@ def bag_dir(path: str | Path) -> Path:
         else:
             raise BagError(f"{p}: not a bag (expected a rosbag2 bag folder with metadata.yaml)")
     if not (p / "metadata.yaml").is_file():
+        from ballscrew_ros.bag.lock import BagBusy, holder
+
+        busy = holder(p)
+        if busy is not None:  # a live recording: its lock is held
+            raise BagBusy(f"{p}: being recorded ({busy} holds its lock); it is readable once the recording ends")
         if any(p.glob("*.mcap")):
             raise BagError(
                 f"{p}: no metadata.yaml - the recording was not finalized (crash?); "
