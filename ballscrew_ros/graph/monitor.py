@@ -48,7 +48,6 @@ class Monitor:
         self.started = False  # the plant's diagnostics report a started loop
         self.controller_stats: dict[str, str] = {}
         self.plant_stats: dict[str, str] = {}
-        self.plant_history: list[dict[str, str]] = []  # every plant diagnostics (about one a second)
         self.last_diag = self.last_sample = 0.0  # time.monotonic() of the newest /diagnostics, state or setpoint
         self.lock = threading.Lock()
         q = stream_qos(qos, depth=1000)
@@ -110,8 +109,7 @@ class Monitor:
             if status.hardware_id != self.hardware_id:
                 continue
             if status.name.endswith("plant"):
-                self.plant_stats = {kv.key: kv.value for kv in status.values}
-                self.plant_history.append(self.plant_stats)
+                self.plant_stats = {kv.key: kv.value for kv in status.values}  # the latest only: bounded
                 self.started = self.started or not status.message.startswith("waiting")
             elif status.name.endswith("controller"):
                 self.controller_stats = {kv.key: kv.value for kv in status.values}

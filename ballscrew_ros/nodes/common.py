@@ -180,14 +180,20 @@ ACK_TIMEOUT = 5.0
 """s a node waits for its last samples to be acknowledged (at the end of a run, before it exits or pauses)."""
 
 
-def wait_acked(*publishers: Any, timeout: float = ACK_TIMEOUT) -> None:
-    """Wait until every reliable reader acknowledged what each of ``publishers`` (None: skipped) sent: a run's
-    last samples reach every recorder before the next run starts or the participant goes away."""
+def wait_acked(*publishers: Any, timeout: float = ACK_TIMEOUT) -> bool:
+    """Wait until every reliable reader acknowledged what each of ``publishers`` (None: skipped) sent, at most
+    ``timeout`` s in all (a reader that died never answers: its writer must not be held for each publisher in
+    turn): a run's last samples reach every recorder before the next run starts or the participant goes away.
+    Whether all were acknowledged."""
     from rclpy.duration import Duration
 
+    deadline = time.monotonic() + timeout
+    acked = True
     for pub in publishers:
         if pub is not None:
-            pub.wait_for_all_acked(Duration(seconds=timeout))
+            left = max(deadline - time.monotonic(), 0.0)
+            acked = pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))) and acked
+    return acked
 
 
 # --------------------------------------------------------------------------------------- spin and main

@@ -28,7 +28,6 @@ from typing import Any
 
 from rclpy.clock import Clock as RclpyClock
 from rclpy.clock import ClockType
-from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -87,7 +86,6 @@ PARAMS = (
           "/clock (a second axis of a graph)", lo=0.0, hi=100_000.0, read_only=True),
     *LOOP_PARAMS,
 )  # fmt: skip
-ACK_TIMEOUT = 5.0  # s the plant's close() waits for its last samples to be acknowledged
 
 
 def clock_qos(clock_every: int) -> QoSProfile:
@@ -278,11 +276,10 @@ class PlantNode(LoopNode):
         if not self.run.finished:
             self._wrap_up()
         # the last state and /clock must reach every reliable reader (controller, recorders) before the
-        # participant goes away, or a loaded reader loses the run's tail. A reader acknowledges in answer to the
-        # writer's heartbeat, every 3 s by Fast DDS's default, so the wait allows for more than one period.
-        for pub in (self.pub_state, self.pub_clock):
-            if pub is not None:
-                pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT))
+        # participant goes away, or a loaded reader loses the run's tail; within one deadline for both (a dead
+        # reader never acknowledges: the plant must still end well inside its stop limit)
+        if not c.wait_acked(self.pub_state, self.pub_clock):
+            self.get_logger().warn(f"plant: a reader did not acknowledge the last samples in {c.ACK_TIMEOUT:g} s")
         time.sleep(0.2)  # and the diagnostics
 
 
