@@ -98,6 +98,7 @@ def overrides(spec: GraphSpec, items: list[str]) -> tuple[NodeSpec, ...]:
 
 def run(args: argparse.Namespace) -> int:
     """Start the processes, supervise until the plant is done, a node dies or a signal comes; stop all; report."""
+    from ballscrew_ros.graph.domain import hold_graph
     from ballscrew_ros.graph.monitor import Monitor, summary, summary_data
     from ballscrew_ros.graph.supervisor import Supervisor
     from ballscrew_ros.nodes.parameters import check_graph
@@ -119,9 +120,18 @@ def run(args: argparse.Namespace) -> int:
     use_profile(os.environ, heartbeat=args.mode == "lockstep")
     # the summary's figures come from the nodes' /diagnostics (the controller keeps the tracking error), so this
     # process follows no 1 kHz stream and stays at normal priority, off the loop's real-time CPUs
+    domain = os.environ.get("ROS_DOMAIN_ID", "0")
+    held = hold_graph(domain)  # this host's other bringups, even one started at the same moment
     monitor = Monitor(args.qos, track=False)
     t0 = time.monotonic()
     try:
+        # and any plant already in the domain and namespace (another host's too): two graphs wreck each other
+        other = held if isinstance(held, str) else monitor.another_plant()
+        if other is not None:
+            print(f"error: another graph runs here: {other} has a plant on ROS_DOMAIN_ID {domain}, namespace "
+                  f"/; stop it or set another ROS_DOMAIN_ID", file=sys.stderr)  # fmt: skip
+            return 2
+        t0 = time.monotonic()
         with Supervisor() as sup:
             for n in nodes:
                 sup.start(n, os.environ)
@@ -153,6 +163,8 @@ def run(args: argparse.Namespace) -> int:
         return 0
     finally:
         monitor.close()
+        if not isinstance(held, str):
+            held.close()
         for s, h in previous.items():
             signal.signal(s, h)
 

@@ -75,3 +75,24 @@ def domains(groups: Iterable[str], base: dict[str, str]) -> Iterator[dict[str, d
     finally:
         for lock in locks:
             lock.close()
+
+
+def hold_graph(domain: str) -> IO[str] | str:
+    """The lock of "a graph runs on this host in ROS_DOMAIN_ID ``domain``" (a file under :data:`LOCK_DIR` with
+    the holder's pid; keep it open while the graph runs), or who holds it (``pid P``): two bringups started at
+    the same moment, before either's plant can be discovered, still find each other."""
+    LOCK_DIR.mkdir(exist_ok=True)
+    path = LOCK_DIR / f"graph_{domain}.lock"
+    f = open(path, "a+")  # noqa: SIM115 - held for the run
+    try:
+        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        f.seek(0)
+        holder = f.read().strip() or "?"
+        f.close()
+        return f"pid {holder}"
+    f.seek(0)
+    f.truncate()
+    f.write(str(os.getpid()))
+    f.flush()
+    return f

@@ -114,6 +114,44 @@ class Monitor:
             elif status.name.endswith("controller"):
                 self.controller_stats = {kv.key: kv.value for kv in status.values}
 
+    def another_plant(self, wait: float = 0.6) -> str | None:
+        """Who runs a plant in this domain and namespace already (``pid P on HOST``, from its latched run
+        description; ``a plant`` if that is not in within 1 s), else None: looked for during ``wait`` s, the
+        time for this new participant to be matched with the running ones (the package's DDS profile)."""
+        import json
+
+        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+        from std_msgs.msg import String
+
+        found: list[dict[str, Any]] = []
+
+        def on_description(msg: Any) -> None:
+            try:
+                desc = json.loads(msg.data)
+            except ValueError:
+                return
+            if isinstance(desc, dict) and desc.get("node") == "plant":
+                found.append(desc)
+
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)  # fmt: skip
+        sub = self.node.create_subscription(String, "run_description", on_description, qos)
+        ns = self.node.get_namespace()
+        try:
+            deadline, seen = time.monotonic() + wait, False
+            while time.monotonic() < deadline and not found:
+                seen = seen or ("plant", ns) in self.node.get_node_names_and_namespaces()
+                time.sleep(0.02)
+            if seen and not found:  # a plant node is there: its description comes with the match
+                later = time.monotonic() + 1.0
+                while time.monotonic() < later and not found:
+                    time.sleep(0.02)
+        finally:
+            self.node.destroy_subscription(sub)
+        if found:
+            return f"pid {found[0].get('pid', '?')} on {found[0].get('host', '?')}"
+        return "a plant" if seen else None
+
     def close(self) -> None:
         self.stop.set()
         self.thread.join(5)

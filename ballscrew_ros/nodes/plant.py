@@ -22,6 +22,8 @@ each period from the command hold (:mod:`ballscrew_ros.loop.hold`: ``hold``, ``c
 from __future__ import annotations
 
 import json
+import os
+import socket
 import time
 from collections.abc import Callable
 from typing import Any
@@ -131,7 +133,12 @@ class PlantNode(LoopNode):
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         self.create_timer(self.p["resend_period"] / 2, self._resend, clock=steady)
         self.loop = c.LoopProcess(self, self.p.values)
-        self.pub_desc.publish(String(data=json.dumps(describe(self.p.values, self.loop.describe()))))
+        self._describe()
+
+    def _describe(self) -> None:
+        """The latched run description, with the process (pid, host) that runs this plant."""
+        desc = {**describe(self.p.values, self.loop.describe()), "pid": os.getpid(), "host": socket.gethostname()}
+        self.pub_desc.publish(String(data=json.dumps(desc)))
 
     def activate(self) -> None:
         """Arm the start gate (first activation) or resume a deactivated run, as ``~/unpause``."""
@@ -261,7 +268,7 @@ class PlantNode(LoopNode):
         self._tick_timer = None
         self.run = PlantLoop(self.p.values, self.T_ns, self._emit, self._finish, throttled(self.get_logger().warn))
         self.reported = {}
-        self.pub_desc.publish(String(data=json.dumps(describe(self.p.values, self.loop.describe()))))
+        self._describe()
         return f"reset: a fresh run of {self.p['duration']:g} s from θ0 = {self.p['theta0']:g} rad"
 
     def _unpause(self, now: int) -> None:
