@@ -264,7 +264,7 @@ def test_case_12_recorder_refuses_a_read_only_output_folder(read_only_folder: Pa
     t0 = time.monotonic()
     out = _cli("recorder", "-o", str(read_only_folder / "bag"))
     line = _one_error_line(out.stderr)
-    assert out.returncode == 2 and "not writable" in line and str(read_only_folder) in line, line
+    assert out.returncode == 2 and "cannot write in" in line and str(read_only_folder) in line, line
     assert time.monotonic() - t0 < 20 and not (read_only_folder / "bag").exists()
 
 
