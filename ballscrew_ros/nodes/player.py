@@ -74,21 +74,38 @@ def _selected(topic: str, wanted: list[str] | None) -> bool:
     return wanted is None or topic in wanted or relative(topic) in wanted
 
 
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
 def play(args: argparse.Namespace) -> int:
     """Play the bag as ``args`` say (bag, rate, topics, loop, namespace, wait_for_subscribers, delay); 0 when
-    done or interrupted, BagError if the bag cannot be played."""
+    done or stopped (SIGINT, SIGTERM: every wait is cut short, the publishers stop cleanly), BagError if the bag
+    cannot be played."""
     import rclpy
     from rclpy.node import Node
     from rosbags.highlevel import AnyReader, AnyReaderError
     from rosbags.rosbag2 import ReaderError
 
+    from ballscrew_ros.nodes.spin import StopFlag
     from ballscrew_ros.wire.dds import use_profile
 
     folder = bag_dir(args.bag)
     use_profile(os.environ)  # before the process's first participant
-    rclpy.init()
+    stop = StopFlag()  # set by SIGINT / SIGTERM (rclpy's own handlers would shut its context under a publish)
+    previous = {sig: signal.signal(sig, lambda signum, _frame: stop.set(signum)) for sig in STOP_SIGNALS}
+    rclpy.init(signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     node = Node("bag_player")
     live = None
+
+    def sleep(seconds: float) -> bool:
+        """Sleep, or less if stopped meanwhile (a long wait is polled; a short one, between two messages, is
+        exact); whether to go on."""
+        if seconds > 0.05:
+            return not stop.wait(seconds)
+        if seconds > 0:
+            time.sleep(seconds)
+        return not stop.is_set()
+
     try:
         try:
             reader = AnyReader([folder])
@@ -112,33 +129,36 @@ def play(args: argparse.Namespace) -> int:
         while time.monotonic() < deadline and any(p.get_subscription_count() == 0 for p in waited):
             if live is not None and live.poll() is not None:
                 return live.returncode  # it could not serve (it said why)
-            time.sleep(0.01)
-        time.sleep(args.delay)  # e.g. let a just-matched reliable reader finish its handshake
+            if not sleep(0.01):
+                break
+        if stop.is_set() or not sleep(args.delay):  # e.g. let a just-matched reliable reader finish its handshake
+            print(f"stopped by signal {stop.signal} before playing {folder}", file=sys.stderr, flush=True)
+            return 0
         total = 0
-        while True:
+        while not stop.is_set():
             start_wall = 0.0
             start_log: int | None = None
             for conn, log_time, raw in reader.messages(connections=conns):
                 if start_log is None:  # the clock starts at the first message (the reader loads a chunk first)
                     start_log, start_wall = log_time, time.monotonic()
                 due = start_wall + (log_time - start_log) * 1e-9 / args.rate
-                delay = due - time.monotonic()
-                if delay > 0:
-                    time.sleep(delay)
+                if not sleep(due - time.monotonic()):
+                    break
                 pubs[conn.id].publish(bytes(raw))
                 total += 1
             if not args.loop:
                 break
         reader.close()
         time.sleep(0.2)  # let reliable writers deliver the tail before the node goes away
-        print(f"played {total} messages from {folder}", file=sys.stderr, flush=True)
-        while live is not None and live.poll() is None:  # the view stays up until Ctrl-C
-            time.sleep(0.1)
-        return 0 if live is None else live.returncode
-    except KeyboardInterrupt:
-        return 0
+        stopped = f" (stopped by signal {stop.signal})" if stop.is_set() else ""
+        print(f"played {total} messages from {folder}{stopped}", file=sys.stderr, flush=True)
+        while live is not None and live.poll() is None and sleep(0.1):  # the view stays up until stopped
+            pass
+        return 0 if live is None or stop.is_set() else live.returncode
     finally:
         _stop(live)
         node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)

@@ -1,0 +1,41 @@
+"""Issue 25, case 8 (part): commands stop cleanly. One whose reader goes away (``bag info DIR | head -1``) stops
+quietly, as a shell tool does: exit 128 + SIGPIPE, no BrokenPipeError traceback (real processes, the reading end
+closed before they write); ``play`` stops on SIGTERM as on SIGINT."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLE = str(ROOT / "bags" / "samples" / "step_1mm_smc")
+
+
+@pytest.mark.parametrize("args", [["bag", "info", SAMPLE], ["analyze", SAMPLE]], ids=["bag info", "analyze"])
+def test_a_closed_pipe_ends_a_command_quietly(args: list[str]) -> None:
+    proc = subprocess.Popen([sys.executable, "-m", "ballscrew_ros", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, cwd=ROOT)  # fmt: skip
+    assert proc.stdout is not None and proc.stderr is not None
+    proc.stdout.close()  # the reader is gone before the first line
+    err = proc.stderr.read().decode()
+    assert proc.wait(60) == 128 + signal.SIGPIPE, err
+    assert "Traceback" not in err and "BrokenPipeError" not in err, err
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
+def test_play_stops_cleanly_on_a_signal_even_in_a_long_wait(ros_domain: int, sig: int) -> None:
+    """Issue 25, case 8 (part): ``play --delay 1e9`` stops on SIGTERM as on SIGINT, with exit 0 and no
+    traceback (rclpy's own handlers used to shut its context under a publish: RCLError, exit 1)."""
+    proc = subprocess.Popen([sys.executable, "-m", "ballscrew_ros", "play", SAMPLE, "--delay", "1e9"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)  # fmt: skip
+    assert proc.stderr is not None
+    time.sleep(6.0)  # imported, waiting
+    proc.send_signal(sig)
+    out, err = proc.communicate(timeout=15)
+    assert proc.returncode == 0 and f"stopped by signal {int(sig)}" in err and "Traceback" not in err, out + err
