@@ -39,3 +39,22 @@ def test_play_stops_cleanly_on_a_signal_even_in_a_long_wait(ros_domain: int, sig
     proc.send_signal(sig)
     out, err = proc.communicate(timeout=15)
     assert proc.returncode == 0 and f"stopped by signal {int(sig)}" in err and "Traceback" not in err, out + err
+
+
+def test_ctrl_c_in_a_long_sweep_prints_what_finished_and_exits_130() -> None:
+    """Issue 25, case 8 (part): Ctrl-C (SIGINT to the process group, as a terminal sends it) in a long sweep:
+    the runs not started are cancelled, those under way end, the table of the finished ones is printed, exit 130,
+    no traceback (it used to wait for every queued run, then print a traceback and no table)."""
+    import os
+
+    argv = [sys.executable, "-m", "ballscrew_ros", "sweep", "--delay-ms", "0,1,2,3,4,5,6,7", "--loss",
+            "0,0.01,0.05", "--duration", "10", "--no-progress"]  # fmt: skip
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
+                            start_new_session=True)  # fmt: skip
+    time.sleep(10.0)  # some runs done, most still queued (72 runs of 10 s take about 45 s here)
+    os.killpg(proc.pid, signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    done = [line for line in err.splitlines() if line.startswith("interrupted:")]
+    assert proc.returncode == 130 and len(done) == 1 and "Traceback" not in err, out + err
+    finished = int(done[0].split()[1])
+    assert 0 < finished < 72 and "delay ms" in out, out + err  # the partial table

@@ -132,6 +132,10 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, OSError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
+    if sweep.interrupted:  # Ctrl-C: what finished, then the shell's code for SIGINT
+        print(f"interrupted: {len(rows)} of {len(specs)} runs done", file=sys.stderr)
+        if not rows:
+            return 130
     summary = summarize(rows)
     runs_per_minute = 60.0 * len(rows) / sweep.elapsed_s if sweep.elapsed_s > 0 else math.nan
     if args.json:
@@ -142,7 +146,7 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"{len(rows)} runs of {args.duration:g} s in {sweep.elapsed_s:.1f} s ({runs_per_minute:.0f} runs/min)"
         )
-    return 0
+    return 130 if sweep.interrupted else 0
 
 
 if __name__ == "__main__":

@@ -208,12 +208,17 @@ def _write_bag(spec: RunSpec, res: Any, applied: np.ndarray) -> str:
 
 @dataclass
 class Sweep:
-    """Runs specs on ``workers`` local processes, or on the Dask cluster at ``scheduler`` (``tcp://host:port``)."""
+    """Runs specs on ``workers`` local processes, or on the Dask cluster at ``scheduler`` (``tcp://host:port``).
+
+    Ctrl-C (KeyboardInterrupt) stops it: the runs not started are cancelled, those under way finish (the local
+    workers ignore SIGINT, so none dies mid-run), and :meth:`run` returns the rows done with ``interrupted``
+    set."""
 
     workers: int = 2
     scheduler: str | None = None
     progress: Callable[[dict[str, Any]], None] | None = None
     elapsed_s: float = field(default=0.0, init=False)
+    interrupted: bool = field(default=False, init=False)
 
     def __post_init__(self) -> None:
         if isinstance(self.workers, bool) or not isinstance(self.workers, int) or self.workers < 1:
@@ -226,22 +231,39 @@ class Sweep:
         rows: list[dict[str, Any] | None] = [None] * len(specs)
 
         def done(i: int, row: dict[str, Any]) -> None:
+            if rows[i] is not None:
+                return
             rows[i] = row
             if self.progress is not None:
                 self.progress(row)
 
-        if self.scheduler is not None:
-            self._run_dask(specs, done)
-        elif self.workers == 1 or len(specs) <= 1:
-            for i, spec in enumerate(specs):
-                done(i, run_one(spec))
-        else:
-            with ProcessPoolExecutor(max_workers=min(self.workers, len(specs))) as pool:
-                futures = {pool.submit(run_one, spec): i for i, spec in enumerate(specs)}
-                for fut in as_completed(futures):
-                    done(futures[fut], fut.result())
+        try:
+            if self.scheduler is not None:
+                self._run_dask(specs, done)
+            elif self.workers == 1 or len(specs) <= 1:
+                for i, spec in enumerate(specs):
+                    done(i, run_one(spec))
+            else:
+                self._run_local(specs, done)
+        except KeyboardInterrupt:
+            self.interrupted = True
         self.elapsed_s = time.perf_counter() - t0
         return [r for r in rows if r is not None]
+
+    def _run_local(self, specs: list[RunSpec], done: Callable[[int, dict[str, Any]], None]) -> None:
+        pool = ProcessPoolExecutor(max_workers=min(self.workers, len(specs)), initializer=_ignore_sigint)
+        futures = {pool.submit(run_one, spec): i for i, spec in enumerate(specs)}
+        try:
+            for fut in as_completed(futures):
+                done(futures[fut], fut.result())
+        except KeyboardInterrupt:  # the runs under way finish; none not started begins
+            pool.shutdown(wait=True, cancel_futures=True)
+            for fut, i in futures.items():
+                if fut.done() and not fut.cancelled() and fut.exception() is None:
+                    done(i, fut.result())
+            raise
+        finally:
+            pool.shutdown(wait=True)
 
     def _run_dask(self, specs: list[RunSpec], done: Callable[[int, dict[str, Any]], None]) -> None:
         try:
@@ -254,6 +276,13 @@ class Sweep:
             index = {f.key: i for i, f in enumerate(futures)}
             for fut in dask_completed(futures):
                 done(index[fut.key], fut.result())
+
+
+def _ignore_sigint() -> None:
+    """A local worker leaves Ctrl-C to the sweep, which stops what is not started and lets its runs end."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _spread(values: list[float]) -> dict[str, float]:
