@@ -32,18 +32,17 @@ def test_a_killed_recorder_is_what_failed_and_the_plant_ends_cleanly(ros_domain:
             "--record", str(bag)]  # fmt: skip
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
     try:
-        deadline, pid = time.monotonic() + 60, None
-        while time.monotonic() < deadline and not (bag / "bag.mcap").exists():  # recording
+        deadline, mcap = time.monotonic() + 60, bag / "bag.mcap"
+        while time.monotonic() < deadline and not (mcap.exists() and mcap.stat().st_size > 50_000):  # mid-run
             time.sleep(0.1)
         pid = _recorder_pid(proc.pid)
-        assert pid is not None and (bag / "bag.mcap").exists(), "the recorder never started"
-        time.sleep(1.0)  # mid-run
+        assert pid is not None and mcap.stat().st_size > 50_000, "the run never got under way"
         os.kill(pid, signal.SIGKILL)
         out, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()
-    failed = [line.strip() for line in err.splitlines() if "FAILED" in line]
-    assert proc.returncode == 1 and failed == ["FAILED: recorder"], out + err
+    failed = [line.rsplit("FAILED: ", 1)[1] for line in err.splitlines() if "FAILED: " in line]
+    assert proc.returncode == 1 and failed == ["recorder"], out + err  # bringup's line (a child may share it)
     assert "plant: exit 0" in out and "controller: exit 0" in out, out
     assert "Traceback" not in err, err
