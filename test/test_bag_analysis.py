@@ -55,7 +55,7 @@ def test_analyze_gives_the_known_figures(tmp_path: Path) -> None:
         assert r["rms_error_um"] == pytest.approx(A_UM / math.sqrt(2), rel=1e-9)  # whole periods
         assert r["max_torque"] == pytest.approx(3.0)
         assert r["chatter"] == pytest.approx(2.0 * (N - 1) / 1.999)  # |Δu| = 2 every sample
-        assert math.isnan(r["reversal_peak_um"])  # a step has no reversals
+        assert r["reversal_peak_um"] is None  # a step has no reversals: null in JSON
     table = _cli("analyze", *bags)
     assert table.returncode == 0 and "step_1mm" in table.stdout and "7" in table.stdout.splitlines()[1]
     rows_csv = list(csv.DictReader(io.StringIO(_cli("analyze", *bags, "--csv").stdout)))

@@ -82,5 +82,5 @@ def test_a_bag_and_analyze_read_the_screw_whatever_its_place(tmp_path: Path, cap
     np.testing.assert_allclose(run.theta_r, theta_r)
     np.testing.assert_allclose(run.u, 0.1)
     assert main([str(bag), "--json"]) == 0
-    (got,) = json.loads(capsys.readouterr().out.replace("NaN", "null"))  # NaN: issue 26 makes it null
+    (got,) = json.loads(capsys.readouterr().out)
     assert abs(got["max_error_um"] - 1000.0) < 1.0, got  # the step's 1 mm, not the other joint's 1e3 rad

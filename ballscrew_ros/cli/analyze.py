@@ -8,12 +8,12 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import math
 import sys
 from typing import Any
 
 from ballscrew_ros.bag.errors import BagError
+from ballscrew_ros.cli.output import to_json
 
 COLUMNS = (
     ("max_error_um", "max|e| µm"),
@@ -61,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 1
     if args.json:
-        print(json.dumps(rows, indent=2))
+        print(to_json(rows, indent=2))
     elif args.csv:
         keys = list(dict.fromkeys(k for row in rows for k in row))
         writer = csv.DictWriter(sys.stdout, fieldnames=keys, lineterminator="\n")

@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 from ballscrew_ros.cli import checks
+from ballscrew_ros.cli.output import to_json
 from ballscrew_ros.cli.simulate import add_config_arguments, config_overrides
 
 COLUMNS = (
@@ -41,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     verdicts = evaluate(table)
     if args.json:
-        print(json.dumps({"rate_hz": args.rate_hz, "overrides": config_overrides(args), "table": table,
+        print(to_json({"rate_hz": args.rate_hz, "overrides": config_overrides(args), "table": table,
                           "verdicts": [v._asdict() for v in verdicts]}, indent=2))  # fmt: skip
         return 0
     print(f"rate {args.rate_hz:g} Hz, overrides {config_overrides(args) or 'none (defaults)'}")

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from functools import partial
 
 from ballscrew_ros.cli import checks
+from ballscrew_ros.cli.output import to_json
 from ballscrew_ros.control import CONTROLLERS, ControllerConfig
 from ballscrew_ros.control.config import options, overrides_from
 from ballscrew_ros.physics.encoder import resolution
@@ -73,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.out:
         res.save(str(args.out))
     if args.json:
-        print(json.dumps({"controller": args.controller, "reference": ref.describe(), "rate_hz": args.rate_hz,
+        print(to_json({"controller": args.controller, "reference": ref.describe(), "rate_hz": args.rate_hz,
                           "config": cfg.as_dict(), "figures": figs}, indent=2))  # fmt: skip
     else:
         f_hat = cfg.friction_estimate_for(args.controller)

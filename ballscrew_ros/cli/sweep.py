@@ -9,12 +9,12 @@ controller loses stability (see :mod:`ballscrew_ros.studies.grid` for the defini
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from typing import Any
 
 from ballscrew_ros.cli import checks
+from ballscrew_ros.cli.output import to_json
 from ballscrew_ros.cli.simulate import add_config_arguments, config_overrides
 from ballscrew_ros.control import CONTROLLERS
 
@@ -139,7 +139,7 @@ def main(argv: list[str] | None = None) -> int:
     summary = summarize(rows)
     runs_per_minute = 60.0 * len(rows) / sweep.elapsed_s if sweep.elapsed_s > 0 else math.nan
     if args.json:
-        print(json.dumps({"rows": rows, "summary": summary, "runs": len(rows), "elapsed_s": sweep.elapsed_s,
+        print(to_json({"rows": rows, "summary": summary, "runs": len(rows), "elapsed_s": sweep.elapsed_s,
                           "runs_per_minute": runs_per_minute}, default=str))  # fmt: skip
     else:
         print(table(summary, args.stable_um))
