@@ -57,11 +57,13 @@ def main(argv: list[str] | None = None) -> int:
     if name not in COMMANDS:
         print(f"unknown command {name!r}\n\n{_usage()}", file=sys.stderr)
         return 2
-    module = importlib.import_module(COMMANDS[name][0])
-    sys.argv = [f"ballscrew_ros {name}", *rest]
     try:
+        module = importlib.import_module(COMMANDS[name][0])
+        sys.argv = [f"ballscrew_ros {name}", *rest]
         result = module.main(rest)
         sys.stdout.flush()
+    except KeyboardInterrupt:  # Ctrl-C before the command took over its signals (while importing): no traceback
+        return 128 + signal.SIGINT
     except BrokenPipeError:  # the reader went away (``bag info DIR | head -1``): stop quietly, as shell tools do
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # nothing left to flush at exit
         return 128 + signal.SIGPIPE

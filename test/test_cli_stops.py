@@ -35,10 +35,21 @@ def test_play_stops_cleanly_on_a_signal_even_in_a_long_wait(ros_domain: int, sig
     proc = subprocess.Popen([sys.executable, "-m", "ballscrew_ros", "play", SAMPLE, "--delay", "1e9"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)  # fmt: skip
     assert proc.stderr is not None
-    time.sleep(6.0)  # imported, waiting
+    first = _line_within(proc.stderr, 60.0)  # it says it waits once its subscribers' wait is over
+    assert first.startswith("waiting 1e+09 s before playing"), first
     proc.send_signal(sig)
     out, err = proc.communicate(timeout=15)
+    err = first + err
     assert proc.returncode == 0 and f"stopped by signal {int(sig)}" in err and "Traceback" not in err, out + err
+
+
+def _line_within(stream: object, timeout: float) -> str:
+    """The next line of a text pipe, or AssertionError after ``timeout`` s."""
+    import select
+
+    ready, _, _ = select.select([stream], [], [], timeout)
+    assert ready, f"no line within {timeout:g} s"
+    return stream.readline()  # type: ignore[attr-defined]
 
 
 def test_ctrl_c_in_a_long_sweep_prints_what_finished_and_exits_130() -> None:

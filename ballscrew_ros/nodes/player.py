@@ -81,18 +81,30 @@ def play(args: argparse.Namespace) -> int:
     """Play the bag as ``args`` say (bag, rate, topics, loop, namespace, wait_for_subscribers, delay); 0 when
     done or stopped (SIGINT, SIGTERM: every wait is cut short, the publishers stop cleanly), BagError if the bag
     cannot be played."""
+    from ballscrew_ros.nodes.spin import StopFlag
+
+    stop = StopFlag()  # set by SIGINT / SIGTERM (rclpy's own handlers would shut its context under a publish)
+    previous = {sig: signal.signal(sig, lambda signum, _frame: stop.set(signum)) for sig in STOP_SIGNALS}
+    try:
+        return _play(args, stop)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _play(args: argparse.Namespace, stop: Any) -> int:
     import rclpy
     from rclpy.node import Node
     from rosbags.highlevel import AnyReader, AnyReaderError
     from rosbags.rosbag2 import ReaderError
 
-    from ballscrew_ros.nodes.spin import StopFlag
     from ballscrew_ros.wire.dds import use_profile
 
     folder = bag_dir(args.bag)
     use_profile(os.environ)  # before the process's first participant
-    stop = StopFlag()  # set by SIGINT / SIGTERM (rclpy's own handlers would shut its context under a publish)
-    previous = {sig: signal.signal(sig, lambda signum, _frame: stop.set(signum)) for sig in STOP_SIGNALS}
+    if stop.is_set():
+        print(f"stopped by signal {stop.signal} before playing {folder}", file=sys.stderr, flush=True)
+        return 0
     rclpy.init(signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     node = Node("bag_player")
     live = None
@@ -131,6 +143,8 @@ def play(args: argparse.Namespace) -> int:
                 return live.returncode  # it could not serve (it said why)
             if not sleep(0.01):
                 break
+        if args.delay >= 1.0:
+            print(f"waiting {args.delay:g} s before playing {folder}", file=sys.stderr, flush=True)
         if stop.is_set() or not sleep(args.delay):  # e.g. let a just-matched reliable reader finish its handshake
             print(f"stopped by signal {stop.signal} before playing {folder}", file=sys.stderr, flush=True)
             return 0
@@ -160,5 +174,3 @@ def play(args: argparse.Namespace) -> int:
         node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
