@@ -12,7 +12,6 @@ cut the run short.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import signal
@@ -24,6 +23,7 @@ from typing import Any
 
 from ballscrew_ros.bag.plan import unwritable
 from ballscrew_ros.cli import checks
+from ballscrew_ros.cli.output import to_json
 from ballscrew_ros.graph.spec import GraphSpec, NodeSpec
 from ballscrew_ros.loop import realtime
 from ballscrew_ros.wire.dds import use_profile
@@ -148,7 +148,7 @@ def run(args: argparse.Namespace) -> int:
             died += [n for n, code in exits.items() if code != 0 and n not in died]
         settled = monitor.settle(samples=True)  # the stopped nodes' final statuses
         if args.json:
-            print(json.dumps(summary_data(args, settled, exits, wall), allow_nan=False))
+            print(to_json(summary_data(args, settled, exits, wall)))  # a non-finite figure is null
         else:
             print(summary(args, settled, exits, wall))
         if died:

@@ -110,6 +110,8 @@ def recorded_graph(
     ``domain_per_bag`` each bag's nodes form a group of their own (its own DDS domain)."""
     if not axes:
         raise ValueError("a graph needs at least one axis")
+    if not (math.isfinite(margin) and margin >= 0.0):
+        raise ValueError(f"margin must be finite and >= 0, got {margin!r}")
     names = [a.ns for a in axes]
     if len(set(names)) != len(names):
         raise ValueError(f"axis namespaces must be distinct, got {names}")

@@ -4,7 +4,6 @@ and the plant's diagnostics, and the one-screen summary of a run."""
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import threading
 import time
@@ -176,16 +175,11 @@ def tracking_line(stats: Mapping[str, Any]) -> str:
     return f"  tracking error   final {final:+.3f} µm   max |e| {worst:.3f} µm   ({seen})"
 
 
-NONFINITE = ("nan", "inf", "-inf")
-
-
 def _number(value: Any) -> float | int | None:
-    """A diagnostics value as a JSON number (None if it is none, or not finite)."""
+    """A diagnostics value as a number (nan and inf included), or None if it is text."""
     try:
         x = float(str(value).strip("'\""))
     except ValueError:
-        return None
-    if not math.isfinite(x):
         return None
     return int(x) if x.is_integer() and abs(x) < 2**53 else x
 
@@ -193,13 +187,11 @@ def _number(value: Any) -> float | int | None:
 def summary_data(
     args: argparse.Namespace, monitor: Monitor, exits: dict[str, int | None], wall: float
 ) -> dict[str, Any]:
-    """The figures of :func:`summary` as JSON-ready data (``bringup --json``): the run, the plant's and the
-    controller's final diagnostics as numbers (text values left out; a missing or non-finite figure is null),
-    and each node's exit code."""
+    """The figures of :func:`summary` as data (``bringup --json``): the run, the plant's and the controller's
+    final diagnostics as numbers (text values left out), and each node's exit code."""
 
-    def numbers(stats: Mapping[str, Any]) -> dict[str, float | int | None]:
-        kept = {k: v for k, v in stats.items() if _number(v) is not None or str(v).strip("'") in NONFINITE}
-        return {k: _number(v) for k, v in kept.items()}
+    def numbers(stats: Mapping[str, Any]) -> dict[str, float | int]:
+        return {k: x for k, v in stats.items() if (x := _number(v)) is not None}
 
     return {
         "run": {"controller": args.controller, "reference": args.reference, "amplitude_mm": args.amplitude_mm,

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
 import shutil
 from collections.abc import Sequence
 from dataclasses import replace
@@ -51,8 +50,6 @@ def run_graph(
     are done the recorders are stopped first (they drain what is in flight while every writer is still there to
     resend), then the controllers and references.
     """
-    if not (math.isfinite(margin) and margin >= 0.0):
-        raise ValueError(f"margin must be finite and >= 0, got {margin!r}")
     spec = recorded_graph(axes, realtime, margin, domain_per_bag)
     bags = list(dict.fromkeys(Path(a.bag) for a in axes))
     duration = max(a.duration for a in axes) + margin
@@ -71,8 +68,6 @@ def run_session(
     """Run the runs ``runs`` (each a list of axes) through one graph (:func:`~.axes.session_graph`: the same
     processes, reset between runs); returns each run's bag folders. As :func:`run_graph` otherwise; ``timeout``
     defaults to 120 s plus 40 s (lockstep) or 5 s (realtime) per simulated second of all runs."""
-    if not (math.isfinite(margin) and margin >= 0.0):
-        raise ValueError(f"margin must be finite and >= 0, got {margin!r}")
     spec, plans = session_graph(runs, realtime, margin)
     logs.mkdir(parents=True, exist_ok=True)
     nodes = []

@@ -58,12 +58,13 @@ def stream_qos(reliability: str = "reliable", depth: int = STREAM_DEPTH) -> QoSP
     )
 
 
-LATCHED_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=1,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
+def latched_qos(depth: int = 1) -> QoSProfile:
+    """Reliable, transient local, the last ``depth`` values: a late joiner still gets them."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)  # fmt: skip
+
+
+LATCHED_QOS = latched_qos()
 """QoS of ``run_description``: the last value is kept for late-joining subscribers."""
 
 

@@ -97,6 +97,8 @@ class ManagerNode(Node):
         self.stop, self.exit_code = stop, 0
         self.p = Params(self, PARAMS)
         self.nodes = names(self.p["node_names"])
+        self.plants = [n for n in self.nodes if role(n) == "plant"]  # they start a run: activated last
+        self.others = [n for n in self.nodes if role(n) != "plant"]
         self.session = bool(self.p["runs"])  # a session, if only of one run: the manager ends with it
         self.runs = read_runs(self.p["runs"]) if self.session else []
         self.recorders = names(self.p["recorders"])
@@ -201,8 +203,6 @@ class ManagerNode(Node):
         """Between two runs of a session: split the bags, set ``run``'s parameters, reset, activate."""
         from rclpy.parameter import Parameter
 
-        plants = [n for n in self.nodes if role(n) == "plant"]
-        others = [n for n in self.nodes if role(n) != "plant"]
         params = [
             (
                 n,
@@ -217,22 +217,20 @@ class ManagerNode(Node):
             lambda: self._calls([(n, self.split[n], Trigger.Request()) for n in self.recorders], timeout),
             lambda: self._calls(params, timeout),
             lambda: self._calls([(n, self.reset[n], Trigger.Request()) for n in self.nodes], timeout),
-            lambda: self._batch(others, "activate", timeout),
-            lambda: self._batch(plants, "activate", timeout),
+            lambda: self._batch(self.others, "activate", timeout),
+            lambda: self._batch(self.plants, "activate", timeout),
         )  # fmt: skip
         return next((why for step in steps if (why := step()) is not None), None)
 
     def _session(self, timeout: float) -> str | None:
         """The runs after the first, then the end of the last (every plant inactive, every node deactivated)."""
-        plants = [n for n in self.nodes if role(n) == "plant"]
-        others = [n for n in self.nodes if role(n) != "plant"]
         services = [(n, c[n]) for n in self.nodes for c in (self.set_params, self.reset)] if self.runs else []
         services += [(n, self.split[n]) for n in self.recorders if self.runs]  # ~/reset: once configured
         for n, client in services:
             if not client.wait_for_service(timeout_sec=timeout):
                 return f"{n} offers no {client.srv_name} within {timeout:g} s"
         for i, run in enumerate([*self.runs, None], 2):
-            why = self._finished(plants) or self._batch(others, "deactivate", timeout)
+            why = self._finished(self.plants) or self._batch(self.others, "deactivate", timeout)
             if why is None and run is not None:
                 why = self._next_run(run, timeout)
             if why is not None:

@@ -7,6 +7,7 @@ Option` metadata, as the ``simulate`` CLI options are).
 
 from __future__ import annotations
 
+import contextlib
 import difflib
 import math
 import re
@@ -231,9 +232,6 @@ LOOP_PARAMS = (RATE_HZ, QOS, *REALTIME_PARAMS)
 
 # ------------------------------------------------------------------------------- start-up overrides and files
 
-NODE_MODULES = {exe: f"ballscrew_ros.nodes.{exe}" for exe in ("plant", "controller", "reference", "relay",
-                                                             "manager", "live")}  # fmt: skip
-"""The executables whose ROS parameters are declared from a ``PARAMS`` table (the recorder takes options)."""
 BUILT_IN = ("use_sim_time",)
 """Parameters every rclpy node declares itself."""
 
@@ -246,14 +244,15 @@ def check_graph(nodes: Iterable[Any]) -> str | None:
 
     import yaml
 
-    for node in nodes:
-        module = NODE_MODULES.get(node.executable)
-        if module is None:
-            continue
-        table = {p.name: p for p in importlib.import_module(module).PARAMS}
-        if node.executable in ("plant", "controller", "reference", "relay"):
-            from ballscrew_ros.nodes.lifecycle import AUTOSTART
+    from ballscrew_ros.nodes.lifecycle import AUTOSTART, LoopNode
 
+    for node in nodes:
+        module = importlib.import_module(f"ballscrew_ros.nodes.{node.executable}")
+        if not hasattr(module, "PARAMS"):  # the recorder takes command-line options
+            continue
+        table = {p.name: p for p in module.PARAMS}
+        classes = [v for v in vars(module).values() if isinstance(v, type) and v is not LoopNode]
+        if any(issubclass(v, LoopNode) for v in classes):  # a lifecycle node declares it beside its own
             table[AUTOSTART.name] = AUTOSTART
         for name, value in node.params.items():
             spec = table.get(name)
@@ -266,6 +265,9 @@ def check_graph(nodes: Iterable[Any]) -> str | None:
                     value = yaml.safe_load(value)
                 except yaml.YAMLError:
                     return f"{node.label}: {name} must be of type {spec.kind.__name__}, got {value!r}"
+                if spec.kind is float and isinstance(value, str):  # 1e9: YAML 1.1 wants a dot, rcl does not
+                    with contextlib.suppress(ValueError):
+                        value = float(value)
             reason = spec.check(value)
             if reason:
                 return f"{node.label}: {reason}"

@@ -112,8 +112,11 @@ class PlantNode(LoopNode):
         """A fresh run (the state of a new process); refused once the run has started (``~/reset`` restarts it)."""
         if getattr(self, "run", None) is not None and self.run.started:
             raise ValueError("the run has started: ~/reset takes it back to its initial state")
-        warn = throttled(self.get_logger().warn)
-        self.run = PlantLoop(self.p.values, self.T_ns, self._emit, self._finish, warn)
+        self._new_run()
+
+    def _new_run(self) -> None:
+        """A :class:`PlantLoop` from the current parameters."""
+        self.run = PlantLoop(self.p.values, self.T_ns, self._emit, self._finish, throttled(self.get_logger().warn))
 
     def configure(self) -> None:
         qos = c.stream_qos(self.p["qos"])
@@ -266,7 +269,7 @@ class PlantNode(LoopNode):
             self.run.thread.join(timeout=2.0)
         self.drop(getattr(self, "_tick_timer", None))
         self._tick_timer = None
-        self.run = PlantLoop(self.p.values, self.T_ns, self._emit, self._finish, throttled(self.get_logger().warn))
+        self._new_run()
         self.reported = {}
         self._describe()
         return f"reset: a fresh run of {self.p['duration']:g} s from θ0 = {self.p['theta0']:g} rad"

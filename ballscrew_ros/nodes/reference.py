@@ -28,7 +28,6 @@ from typing import Any
 
 from rclpy.clock import Clock as RclpyClock
 from rclpy.clock import ClockType
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -164,8 +163,7 @@ class ReferenceNode(LoopNode):
             self.destroy_timer(self._gate)
             self._gate = None
             if self.p["follow"] == "clock":  # latched: a tick sent before this match arrives still
-                qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)  # fmt: skip
+                qos = c.latched_qos(10)
                 self.sub_state = self.create_subscription(Clock, "/clock", self._on_clock, qos, raw=True)
             else:
                 self.sub_state = self.create_subscription(
