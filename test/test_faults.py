@@ -73,6 +73,13 @@ def _last_k(collector: Collector) -> int:
     return _stamp_k(collector.messages[-1]) if collector.messages else -1
 
 
+def _after_restart(messages: list) -> tuple[list, list]:
+    """``messages`` split where their stamps first go back (a plant restarted): (before, from then on)."""
+    ks = [_stamp_k(m) for m in messages]
+    cut = next((i for i in range(1, len(ks)) if ks[i] < ks[i - 1]), len(ks))
+    return messages[:cut], messages[cut:]
+
+
 def _final_stats(diagnostics: Collector, node_name: str = "plant") -> dict[str, float]:
     """The key/values of the newest diagnostics status of ``node_name``."""
     for msg in reversed(diagnostics.messages):
@@ -577,16 +584,15 @@ def test_plant_restarted_while_the_controller_runs_gets_a_fresh_controller(start
     assert states.wait_for(k_kill, 30), first.log()
     first.signal(signal.SIGKILL)
     assert first.wait(10) == -signal.SIGKILL
-    # the answer to the killed plant's last state has arrived (nothing else is on its way)
-    assert wait_until(lambda: _last_k(commands) >= _last_k(states), 10)
-    n_states, n_commands = len(states), len(commands)
-    k_first = max(_stamp_k(m) for m in commands.messages)
-    (second_spec,) = with_params((first_spec,), ["plant"], duration=duration)  # the same gates
-    second = start_node(*second_spec.command())
+    # the collectors may still be draining the killed plant's run (a loaded box lags behind a lockstep loop) and
+    # its last state may never reach the controller (lost with its writer): each stream is split where its
+    # stamps go back to 0, the restart (a reader keeps each writer's order, and the controller answers in order)
+    second = start_node(*with_params((first_spec,), ["plant"], duration=duration)[0].command())  # the same gates
     assert second.wait(60) == 0, second.log()
-    assert commands.wait_for(n_commands + n, 10)
-    run2 = unique_by_stamp(states.messages[n_states:])
-    cmd2 = unique_by_stamp(commands.messages[n_commands:])
+    assert wait_until(lambda: len({_stamp_k(m) for m in _after_restart(commands.messages)[1]}) >= n, 10)
+    first_commands, after = _after_restart(commands.messages)
+    run2, cmd2 = unique_by_stamp(_after_restart(states.messages)[1]), unique_by_stamp(after)
+    k_first = max(_stamp_k(m) for m in first_commands)
     assert [_stamp_k(m) for m in run2] == list(range(n + 1))
     offline = sim.run("smc", Step(amplitude_mm=1.0), duration)
     np.testing.assert_array_equal([m.position[0] for m in run2[:n]], offline.theta)
