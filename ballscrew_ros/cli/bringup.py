@@ -5,8 +5,9 @@
 ``/diagnostics``: the tracking error is the controller's (:class:`~ballscrew_ros.wire.tracking.TrackingError`),
 so no 1 kHz stream leaves the graph for it and this process runs at normal priority. It forwards Ctrl-C / SIGTERM
 to the children, stops them when the plant has simulated ``--duration`` seconds (a recorder first, so it drains),
-and prints a one-screen summary. Exit code 0 only if every node ran and stopped cleanly; 128 + the signal if one
-cut the run short.
+and prints a one-screen summary (``--quiet``, or ``--ros-args --log-level warn``: only the nodes' warnings and
+errors before it). Exit code 0 only if every node ran and stopped cleanly; 128 + the signal if one cut the run
+short.
 """
 
 from __future__ import annotations
@@ -33,8 +34,49 @@ IDLE_POLL_HELP = ("keep every CPU from halting (a SCHED_IDLE busy loop per CPU, 
                   "the vCPU wake-up off the loop's latency")  # fmt: skip
 
 
+QUIET_HELP = "only the nodes' warnings and errors, then the summary (as --ros-args --log-level warn)"
+ROS_ARGS_HELP = (
+    "ROS arguments: --ros-args --log-level LEVEL (or NAME:=LEVEL, repeatable), for every node it starts"
+)
+LOG_LEVELS = ("debug", "info", "warn", "warning", "error", "fatal", "unset")
+"""The severities rcutils takes after ``--log-level`` (any case), alone or as ``NAME:=LEVEL``."""
+
+
+def split_ros_args(ap: argparse.ArgumentParser, argv: list[str]) -> tuple[list[str], tuple[str, ...]]:
+    """bringup's own arguments and the ``--log-level`` values of its ``--ros-args`` sections (each up to ``--``
+    or the end), passed to every node it starts; any other ROS argument is refused (``ap.error``): the nodes'
+    parameters are ``-p NODE:NAME=VALUE``."""
+    own: list[str] = []
+    levels: list[str] = []
+    ros = False
+    it = iter(argv)
+    for arg in it:
+        if arg == "--ros-args":
+            ros = True
+        elif ros and arg == "--":
+            ros = False
+        elif not ros:
+            own.append(arg)
+        elif arg != "--log-level":
+            ap.error(f"after --ros-args bringup takes only --log-level LEVEL, got {arg!r} (a node's parameter: "
+                     f"-p NODE:NAME=VALUE)")  # fmt: skip
+        else:
+            level = next(it, None)
+            if level is None:
+                ap.error("--log-level needs a LEVEL (or NAME:=LEVEL)")
+            if level.rsplit(":=", 1)[-1].lower() not in LOG_LEVELS:
+                ap.error(f"--log-level: expected LEVEL or NAME:=LEVEL with LEVEL one of {', '.join(LOG_LEVELS)}, "
+                         f"got {level!r}")  # fmt: skip
+            levels.append(level)
+    return own, tuple(levels)
+
+
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    ap = argparse.ArgumentParser(prog="ballscrew_ros bringup", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(
+        prog="ballscrew_ros bringup",
+        description=__doc__.splitlines()[0],
+        epilog=ROS_ARGS_HELP,
+    )
     ap.add_argument("--controller", default="smc", help="smc | csmc | fsmc (default smc)")
     ap.add_argument("--reference", default="step", help="reference type: step | sine (default step)")
     ap.add_argument("--amplitude-mm", type=checks.travel_mm, default=1.0, help="reference amplitude, mm of travel")
@@ -49,7 +91,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     realtime.add_arguments(ap, "every node; default 50 in realtime, 0 in lockstep")
     ap.add_argument("--idle-poll", action="store_true", help=IDLE_POLL_HELP)
     ap.add_argument("--json", action="store_true", help="print the summary as one JSON object (null: no figure)")
-    args = ap.parse_args(argv)
+    ap.add_argument("-q", "--quiet", action="store_true", help=QUIET_HELP)
+    own, levels = split_ros_args(ap, list(sys.argv[1:] if argv is None else argv))
+    args = ap.parse_args(own)
+    args.log_levels = ("warn", *levels) if args.quiet else levels  # a --log-level given too has the last word
     args.policy = realtime.policy_from_arguments(
         ap, args, realtime.default_priority() if args.mode == "realtime" else 0
     )
@@ -104,7 +149,7 @@ def run(args: argparse.Namespace) -> int:
     from ballscrew_ros.nodes.parameters import check_graph
     from ballscrew_ros.nodes.spin import StopFlag
 
-    nodes = overrides(graph(args), args.param)
+    nodes = tuple(replace(n, log_levels=args.log_levels) for n in overrides(graph(args), args.param))
     why = check_graph(nodes)  # before any process starts: one line, nothing half started
     if why is not None:
         print(f"error: {why}", file=sys.stderr)

@@ -32,7 +32,7 @@ def _parse(argv: list[str]) -> argparse.Namespace:
         type=checks.non_negative,
         default=0.0,
         metavar="S",
-        help="wait up to S seconds until every topic has a subscriber before playing",
+        help="wait up to S seconds until every topic has a subscriber before playing (said on stderr)",
     )
     parser.add_argument(
         "--delay", type=checks.non_negative, default=0.0, metavar="S", help="sleep S seconds before playing"

@@ -75,7 +75,8 @@ class NodeSpec:
     (it listens to every contract topic of each, and ``gate`` adds one more ``joint_states`` subscriber per axis
     once its readers are matched). A namespaced node gets the axis's own clock (``/clock`` → ``/<ns>/clock``).
     ``required``: its death ends the run. ``group``: nodes of one group share a DDS domain (:mod:`.domain`);
-    ``name``: the process's label (default ``<namespace>.<executable>``).
+    ``name``: the process's label (default ``<namespace>.<executable>``); ``log_levels``: one ``--log-level`` each
+    (``warn``, ``NAME:=LEVEL``), after ``--ros-args``.
     """
 
     executable: str
@@ -87,6 +88,7 @@ class NodeSpec:
     required: bool = True
     group: str = ""
     name: str = ""
+    log_levels: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         check_namespace(self.namespace)
@@ -106,6 +108,8 @@ class NodeSpec:
     def command(self) -> list[str]:
         """The arguments after ``python -m ballscrew_ros``."""
         ros = [*ros_args(self.params), *self.remaps()] if self.params or self.namespace else []
+        if self.log_levels:
+            ros = [*(ros or ["--ros-args"]), *(a for level in self.log_levels for a in ("--log-level", level))]
         return [self.executable, *self.args, *ros]
 
     def argv(self) -> list[str]:

@@ -14,6 +14,7 @@ import re
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 from rcl_interfaces.msg import (
@@ -59,7 +60,9 @@ class Param:
     def kind(self) -> type:
         return self.type_ or type(self.default)
 
-    def descriptor(self) -> ParameterDescriptor:
+    def constraints(self) -> list[str]:
+        """Bounds, choices and when it may be set, as the descriptor's ``additional_constraints`` and ``--help``
+        say them."""
         constraints = []
         if self.lo is not None or self.hi is not None:
             lo = "-inf" if self.lo is None else f"{self.lo:g}"
@@ -71,10 +74,13 @@ class Param:
             constraints.append(self.extra)
         if self.per_run:
             constraints.append("set while not active; applies at the next ~/reset")
+        return constraints
+
+    def descriptor(self) -> ParameterDescriptor:
         d = ParameterDescriptor(
             name=self.name,
             description=self.description,
-            additional_constraints="; ".join(constraints),
+            additional_constraints="; ".join(self.constraints()),
             read_only=self.read_only,
         )
         if self.kind is list:
@@ -244,16 +250,11 @@ def check_graph(nodes: Iterable[Any]) -> str | None:
 
     import yaml
 
-    from ballscrew_ros.nodes.lifecycle import AUTOSTART, LoopNode
-
     for node in nodes:
-        module = importlib.import_module(f"ballscrew_ros.nodes.{node.executable}")
-        if not hasattr(module, "PARAMS"):  # the recorder takes command-line options
+        params = node_params(importlib.import_module(f"ballscrew_ros.nodes.{node.executable}"))
+        if params is None:  # the recorder takes command-line options
             continue
-        table = {p.name: p for p in module.PARAMS}
-        classes = [v for v in vars(module).values() if isinstance(v, type) and v is not LoopNode]
-        if any(issubclass(v, LoopNode) for v in classes):  # a lifecycle node declares it beside its own
-            table[AUTOSTART.name] = AUTOSTART
+        table = {p.name: p for p in params}
         for name, value in node.params.items():
             spec = table.get(name)
             if spec is None:
@@ -362,3 +363,56 @@ def check_node_keys(files: Mapping[Path, Sequence[str]], fqn: str, ours: Iterabl
         if not any(_key_pattern(key).fullmatch(fqn) for key in keys):
             raise ValueError(f"--params-file {path} sets nothing for node {fqn}: its node keys are "
                              f"{', '.join(map(repr, keys))}")  # fmt: skip
+
+
+# ------------------------------------------------------------------------------------------- a node's --help
+
+
+def node_params(module: ModuleType) -> tuple[Param, ...] | None:
+    """Every parameter the node of ``module`` declares: its ``PARAMS`` table and, for a lifecycle node,
+    :data:`~ballscrew_ros.nodes.lifecycle.AUTOSTART`; None if it has no table (the recorder takes command-line
+    options)."""
+    from ballscrew_ros.nodes.lifecycle import AUTOSTART, LoopNode
+
+    table = getattr(module, "PARAMS", None)
+    if table is None:
+        return None
+    classes = [v for v in vars(module).values() if isinstance(v, type) and v is not LoopNode]
+    lifecycle = any(issubclass(v, LoopNode) for v in classes)  # it declares autostart beside its own
+    return (*table, AUTOSTART) if lifecycle else tuple(table)
+
+
+def _shown(value: Any) -> str:
+    """A default as it is written after ``-p NAME:=`` (booleans lower-case, '' quoted, None: unset)."""
+    if value is None:
+        return "(unset)"
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, str):
+        return value or "''"
+    return f"{value:.6g}" if isinstance(value, float) else repr(value)
+
+
+KIND_NAMES = {float: "float", int: "int", str: "string", bool: "bool", list: "int list"}
+
+
+def help_text(prog: str, summary: str, params: Sequence[Param], width: int = 100) -> str:
+    """A node's ``--help``: usage, ``summary``, then per parameter its name, default, type and constraints on one
+    line and its description wrapped beneath (all from ``params``, the node's table)."""
+    import textwrap
+
+    usage = f"usage: {prog} [-h] [--ros-args [-p NAME:=VALUE]... [--params-file FILE] [-r FROM:=TO]... "
+    lines = [usage + "[--log-level LEVEL]]", "", summary, "",
+             "parameters (--ros-args -p NAME:=VALUE, or a --params-file):"]  # fmt: skip
+    names = max(len(p.name) for p in params)
+    defaults = min(max(len(_shown(p.default)) for p in params), 16)
+    for p in params:
+        kind = "; ".join(
+            [KIND_NAMES.get(p.kind, p.kind.__name__), *p.constraints()] + ["start-up only"] * p.read_only
+        )
+        lines.append(f"  {p.name:<{names}}  {_shown(p.default):<{defaults}}  {kind}")
+        lines += textwrap.wrap(p.description, width, initial_indent=" " * 6, subsequent_indent=" " * 6)
+    lines += ["", *textwrap.wrap(f"Also rclpy's own {', '.join(BUILT_IN)}. -r __ns:=/NS puts the node in a "
+                                 "namespace; --log-level warn (or NAME:=LEVEL) keeps its log to warnings and "
+                                 "errors.", width)]  # fmt: skip
+    return "\n".join(lines)

@@ -4,7 +4,8 @@ Each message's bytes are published unchanged, scaled in time by ``rate``, on a p
 says was offered (so the latched ``run_description`` is transient-local again); ``namespace`` moves the axis
 topics. ``live``: a ``live`` node process (:mod:`ballscrew_ros.nodes.live`) serves the played axes; playing
 waits (up to ``wait_for_subscribers`` s, at least :data:`LIVE_WAIT_S`) until it subscribes, and after the bag the
-view stays up until Ctrl-C. The argparse shell is :mod:`ballscrew_ros.cli.play`.
+view stays up until Ctrl-C. A wait of a second or more is said on stderr (for what, how long), and so are
+topics still without a subscriber when it ends. The argparse shell is :mod:`ballscrew_ros.cli.play`.
 """
 
 from __future__ import annotations
@@ -77,6 +78,12 @@ def _selected(topic: str, wanted: list[str] | None) -> bool:
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
+def waiting_line(wait: float, topics: list[str], folder: object) -> str:
+    """What the subscribers' wait waits for, said once before it: every topic needs one subscriber."""
+    each = topics[0] if len(topics) == 1 else f"each of {len(topics)} topics ({', '.join(sorted(topics))})"
+    return f"waiting up to {wait:g} s for 1 subscriber on {each} before playing {folder}"
+
+
 def play(args: argparse.Namespace) -> int:
     """Play the bag as ``args`` say (bag, rate, topics, loop, namespace, wait_for_subscribers, delay); 0 when
     done or stopped (SIGINT, SIGTERM: every wait is cut short, the publishers stop cleanly), BagError if the bag
@@ -138,11 +145,17 @@ def _play(args: argparse.Namespace, stop: Any) -> int:
             live, served = _start_live(args, [p.topic_name for p in waited])
             wait, waited = max(wait, LIVE_WAIT_S), [p for p in waited if p.topic_name in served]
         deadline = time.monotonic() + wait
+        if wait >= 1.0 and any(p.get_subscription_count() == 0 for p in waited):
+            print(waiting_line(wait, [p.topic_name for p in waited], folder), file=sys.stderr, flush=True)
         while time.monotonic() < deadline and any(p.get_subscription_count() == 0 for p in waited):
             if live is not None and live.poll() is not None:
                 return live.returncode  # it could not serve (it said why)
             if not sleep(0.01):
                 break
+        alone = sorted(p.topic_name for p in waited if p.get_subscription_count() == 0)
+        if wait > 0 and alone and not stop.is_set():
+            which = "any of them" if len(alone) == len(waited) > 1 else ", ".join(alone)
+            print(f"no subscriber on {which} after {wait:g} s; playing anyway", file=sys.stderr, flush=True)
         if args.delay >= 1.0:
             print(f"waiting {args.delay:g} s before playing {folder}", file=sys.stderr, flush=True)
         if stop.is_set() or not sleep(args.delay):  # e.g. let a just-matched reliable reader finish its handshake

@@ -1,8 +1,9 @@
 """The spin loop of every node: a stop flag set by SIGINT/SIGTERM, the executor, ``main()`` of an executable.
 
-``main()`` refuses to start (exit 2, one ``error:`` line) on bad ROS arguments, an unreadable or malformed params
-file, a params-file node key that names no node of the package or nothing for this node, and a parameter the node
-does not declare (:mod:`ballscrew_ros.nodes.parameters`).
+``main()`` prints the node's parameter table on ``-h``/``--help`` (before rclpy starts), and refuses to start
+(exit 2, one ``error:`` line) on an argument that is not rclpy's, bad ROS arguments, an unreadable or malformed
+params file, a params-file node key that names no node of the package or nothing for this node, and a parameter the
+node does not declare (:mod:`ballscrew_ros.nodes.parameters`).
 """
 
 from __future__ import annotations
@@ -14,14 +15,22 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import rclpy
 from rclpy.clock import Clock as RclpyClock
 from rclpy.clock import ClockType
 from rclpy.node import Node
 
-from ballscrew_ros.nodes.parameters import check_node_keys, check_overrides, params_files, read_params_file
+from ballscrew_ros.nodes.parameters import (
+    Param,
+    check_node_keys,
+    check_overrides,
+    help_text,
+    node_params,
+    params_files,
+    read_params_file,
+)
 from ballscrew_ros.wire.dds import use_profile
 
 
@@ -102,11 +111,21 @@ def run_node(
     (the node's ``close()`` if it has one); exit code the node's ``exit_code``, 2 on bad start-up parameters.
 
     ``args`` are the command-line arguments after the program name (as ``python -m ballscrew_ros <cmd>`` passes
-    them); with None, ``sys.argv`` is used as ``ros2 run`` passes it.
+    them); with None, ``sys.argv`` is used as ``ros2 run`` passes it. A node with a ``PARAMS`` table in the module
+    of ``factory`` (:func:`node_of`) takes no options of its own: ``-h``/``--help`` before any ``--ros-args``
+    prints its parameters and returns 0 before rclpy starts, any other argument that is not rclpy's is refused
+    (exit 2); a node without one (the recorder) parses its own options.
     """
     argv = list(sys.argv if args is None else ["ballscrew_ros", *args])
+    exe, params = node_of(factory)
+    head = argv[1 : argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
+    if params is not None and ("-h" in head or "--help" in head):  # before rclpy: no context, no port bound
+        print(help_text(f"ballscrew_ros {exe}", command_help(exe), params))
+        return 0
     try:
         files = {path: read_params_file(path) for path in params_files(argv)}
+        if params is not None:
+            check_no_options(exe, argv)
         orphan, teardown = timeout(ORPHAN_TIMEOUT), timeout(TEARDOWN_TIMEOUT)
         use_profile(os.environ)  # before the process's first participant (a late joiner is matched at once)
         rclpy.init(args=argv, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
@@ -115,6 +134,9 @@ def run_node(
         return 2
     except rclpy.impl.implementation_singleton.rclpy_implementation.RCLError as exc:  # bad --ros-args
         print(f"error: {rcl_message(exc)}", file=sys.stderr)
+        return 2
+    except rclpy.impl.implementation_singleton.rclpy_implementation.UnknownROSArgsError as exc:
+        print(f"error: {unknown_ros_args(exc)}", file=sys.stderr)
         return 2
     stop = StopFlag()
     signals = (signal.SIGINT, signal.SIGTERM)
@@ -230,6 +252,44 @@ def node_names() -> tuple[str, ...]:
     from ballscrew_ros.__main__ import COMMANDS
 
     return tuple(name for name, (module, _) in COMMANDS.items() if module.startswith("ballscrew_ros.nodes."))
+
+
+def node_of(factory: Callable[..., Node]) -> tuple[str, tuple[Param, ...] | None]:
+    """The executable a node factory belongs to (its module's last name) and the parameters it declares
+    (:func:`~ballscrew_ros.nodes.parameters.node_params` of that module; None: it has no table)."""
+    module = sys.modules.get(getattr(factory, "__module__", "") or "")
+    name = getattr(module, "__name__", "node").rsplit(".", 1)[-1]
+    return name, None if module is None else node_params(module)
+
+
+def command_help(exe: str) -> str:
+    """The one-line help of executable ``exe`` (``ballscrew_ros.__main__``), or ''."""
+    from ballscrew_ros.__main__ import COMMANDS
+
+    return COMMANDS.get(exe, ("", ""))[1]
+
+
+def check_no_options(exe: str, argv: Sequence[str]) -> None:
+    """ValueError if ``argv`` (program name first) has an argument that is not rclpy's (``--ros-args ...``, the
+    ``--`` that ends them): a node with a parameter table takes no options of its own."""
+    from rclpy.utilities import remove_ros_args
+
+    extra = [a for a in remove_ros_args(list(argv))[1:] if a != "--"]
+    if extra:
+        raise ValueError(f"unrecognized argument{'s' * (len(extra) > 1)}: {' '.join(extra)} ({exe} takes ROS "
+                         f"arguments only, after --ros-args; --help lists its parameters)")  # fmt: skip
+
+
+def unknown_ros_args(exc: Exception) -> str:
+    """rclpy's UnknownROSArgsError (its text is the list of the arguments) as one line."""
+    import ast
+
+    try:
+        args = [str(a) for a in ast.literal_eval(str(exc))]
+    except (ValueError, SyntaxError):
+        args = [str(exc)]
+    return (f"unknown ROS argument{'s' * (len(args) > 1)} {' '.join(args)} after --ros-args (rclpy's are -p, -r, "
+            "--params-file, --log-level, ...; options such as --help go before --ros-args)")  # fmt: skip
 
 
 def rcl_message(exc: Exception) -> str:
