@@ -5,6 +5,7 @@ every bag read back with the independent ``mcap`` reader. Each test's docstring 
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import signal
 import subprocess
@@ -174,8 +175,11 @@ def test_case_02_recorder_counts_missing_samples_from_k0(start_node, ros_node, t
     ctl = load(bag).recorder_stats["topics"]["/controller_state"]
     assert (ctl["expected"], ctl["missing"], ctl.get("before_first")) == (n, late, late), ctl
     info = _cli("bag", "info", str(bag))
-    line = f"/controller_state: received {n - late}, expected {n} (t = 0 … {(n - 1) / 1000:.3f} s), missing {late}"
-    assert line in info.stdout, info.stdout
+    row = ["/controller_state", "messages", str(n), str(n - late), str(late), str(late), f"{(n - 1) / 1000:.3f}"]
+    assert any(line.split()[:7] == row for line in info.stdout.splitlines()), info.stdout
+    gaps = json.loads(_cli("bag", "info", str(bag), "--json").stdout)["recording"]["topics"]["/controller_state"]
+    got = (gaps["expected"], gaps["received_stamps"], gaps["missing"], gaps["before_first"])
+    assert got == (n, n - late, late, late), gaps
     for sample in sorted((ROOT / "bags" / "samples").glob("step_1mm_*")):
         mcap = next(sample.glob("*.mcap"))
         for topic in ("/joint_states", "/torque_command", "/controller_state"):
@@ -256,7 +260,9 @@ def test_case_04_bag_info_of_a_recovered_bag(start_node, ros_node, tmp_path: Pat
     assert out.returncode == 0, out.stderr
     assert "drops: 0" in out.stdout, out.stdout
     assert f"torque_command {len(skipped)}, controller_state {len(skipped)}" in out.stdout, out.stdout
-    assert "wall time is unknown" in out.stdout and " s\n" not in out.stdout.split("recorder:")[1], out.stdout
+    recording = next(line for line in out.stdout.splitlines() if line.startswith("recording:"))
+    assert "wall time is unknown" in recording and "of wall time" not in recording, out.stdout
+    assert json.loads(_cli("bag", "info", str(bag), "--json").stdout)["recording"]["wall_s"] is None
 
 
 def test_case_12_recorder_refuses_a_read_only_output_folder(read_only_folder: Path) -> None:

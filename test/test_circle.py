@@ -144,7 +144,7 @@ def test_dbb_command_reads_npz_runs_and_plots(circles, tmp_path, capsys):
     for d, p in circles.items():
         p.save(tmp_path / f"{d}.npz")
     png = tmp_path / "dbb.png"
-    assert main(["dbb", str(tmp_path / "cw.npz"), str(tmp_path / "ccw.npz"), "--plot", str(png)]) == 0
+    assert main(["dbb", str(tmp_path / "cw.npz"), str(tmp_path / "ccw.npz"), "--plot", str(png), "--detail"]) == 0
     out = capsys.readouterr().out
     test = bidirectional(circles["cw"], circles["ccw"])
     assert f"bidirectional G(b) = {test.bidirectional_deviation * 1e6:.3f} µm" in out
@@ -164,7 +164,7 @@ def test_dbb_command_reads_a_two_axis_bag(circles, tmp_path, capsys):
     assert np.allclose(run.x, p.x, atol=1e-15) and np.allclose(run.y, p.y, atol=1e-15)
     direct = analyse_circle(p)
     assert analyse_circle(run).circular_deviation == pytest.approx(direct.circular_deviation, rel=1e-9)
-    assert main([str(tmp_path / "bag")]) == 0
+    assert main([str(tmp_path / "bag"), "--detail"]) == 0
     assert f"G = {direct.circular_deviation * 1e6:.3f} µm" in capsys.readouterr().out
 
 

@@ -70,7 +70,7 @@ def test_two_axis_circle_graph_records_one_bag_per_circle_equal_to_the_offline_l
     # the dbb command on the two bags: the whole recorded turns after the run-in, CW and CCW paired
     bag_args = [str(tmp_path / "bags" / f"fsmc_{d}_2hz") for d in ("cw", "ccw")]
     settle = SETTLE_TURNS / FREQUENCY_HZ
-    assert main([*bag_args, "--settle", str(settle)]) == 0
+    assert main([*bag_args, "--settle", str(settle), "--detail"]) == 0
     out = capsys.readouterr().out
     (cw,), (ccw,) = (load_runs(b, settle=settle) for b in bag_args)
     assert f"bidirectional G(b) = {bidirectional(cw, ccw).bidirectional_deviation * 1e6:.3f} µm" in out

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 from ballscrew_ros.analysis.dbb_types import AxisPlay, BidirectionalTest, CircularRun, RadiusShrink
 
@@ -89,4 +90,98 @@ def format_single(run: CircularRun) -> str:
         f"G = {run.circular_deviation * um:.3f} µm, mean radius dev. = {run.mean_radius_deviation * um:.3f} µm, "
         f"F max/min = {run.radial_deviation_max * um:+.2f}/{run.radial_deviation_min * um:+.2f} µm\n"
         f"spikes h[µm]/w: {spikes}" + (f"\n{format_lost_motion(run.lost_motion)}" if run.lost_motion else "")
+    )
+
+
+def _lost(entry: BidirectionalTest | CircularRun) -> dict[str, AxisPlay]:
+    return {p.axis: p for p in entry.lost_motion}
+
+
+def summary_record(
+    controller: str, entry: BidirectionalTest | CircularRun, frequency_hz: float | None = None
+) -> dict[str, Any]:
+    """One test as a flat dict at the edge (µm, ms, mm, mm/min, Hz): the commanded ``frequency_hz`` (default:
+    the measured turn rate) and its feed 2πR·f, G per direction, G(b), H, mean radius deviation, y lag, each
+    axis' backlash and lateral play; None where a lone direction has no figure."""
+    um = 1e6
+    runs = {r.direction: r for r in ((entry.cw, entry.ccw) if isinstance(entry, BidirectionalTest) else (entry,))}
+    first = next(iter(runs.values()))
+    pair = isinstance(entry, BidirectionalTest)
+    play = _lost(entry)
+    frequency = first.angular_rate / (2.0 * math.pi) if frequency_hz is None else float(frequency_hz)
+    return {
+        "controller": controller,
+        "radius_mm": first.nominal_radius * 1e3,
+        "frequency_hz": frequency,
+        "feed_mm_min": 2.0 * math.pi * first.nominal_radius * frequency * 6e4,
+        "directions": sorted(runs),
+        "g_cw_um": runs["cw"].circular_deviation * um if "cw" in runs else None,
+        "g_ccw_um": runs["ccw"].circular_deviation * um if "ccw" in runs else None,
+        "g_bidirectional_um": entry.bidirectional_deviation * um if pair else None,
+        "hysteresis_um": entry.hysteresis * um if pair else None,
+        "mean_radius_deviation_um": sum(r.mean_radius_deviation for r in runs.values()) / len(runs) * um,
+        "y_lag_ms": (entry.lag if pair else first.axis_lag) * 1e3,
+        "backlash_x_um": play["x"].backlash * um if "x" in play else None,
+        "backlash_y_um": play["y"].backlash * um if "y" in play else None,
+        "lateral_play_x_um": play["x"].lateral_play * um if "x" in play else None,
+        "lateral_play_y_um": play["y"].lateral_play * um if "y" in play else None,
+    }
+
+
+SUMMARY_COLUMNS: tuple[tuple[str, str, str], ...] = (
+    ("controller", "controller", "s"),
+    ("radius_mm", "R mm", "g"),
+    ("frequency_hz", "f Hz", ".4g"),
+    ("feed_mm_min", "feed mm/min", ".1f"),
+    ("g_cw_um", "G CW µm", ".2f"),
+    ("g_ccw_um", "G CCW µm", ".2f"),
+    ("g_bidirectional_um", "G(b) µm", ".2f"),
+    ("hysteresis_um", "H µm", ".2f"),
+    ("mean_radius_deviation_um", "ΔR mean µm", ".2f"),
+    ("y_lag_ms", "y lag ms", ".4f"),
+    ("backlash_x_um", "backl. x µm", ".2f"),
+    ("backlash_y_um", "backl. y µm", ".2f"),
+)
+"""(record key, header, format) of the summary table's columns."""
+
+
+def format_summary(records: list[dict[str, Any]]) -> str:
+    """The summary table of :func:`summary_record` rows, one line per test (``-``: no such figure)."""
+
+    def cell(value: Any, fmt: str) -> str:
+        if value is None or (isinstance(value, float) and not math.isfinite(value)):
+            return "-"
+        return format(value, fmt)
+
+    rows = [[h for _, h, _ in SUMMARY_COLUMNS]]
+    rows += [[cell(r[k], fmt) for k, _, fmt in SUMMARY_COLUMNS] for r in records]
+    widths = [max(len(row[i]) for row in rows) for i in range(len(SUMMARY_COLUMNS))]
+
+    def line(row: list[str]) -> str:
+        return "  ".join(
+            c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(row, widths, strict=True))
+        )
+
+    return "\n".join(line(row) for row in rows)
+
+
+def shrink_record(controller: str, radius: float, direction: str, shrink: RadiusShrink) -> dict[str, Any]:
+    """The radius shrink against feed (Fig 21) of one controller, radius (m) and direction, at the edge."""
+    return {
+        "controller": controller,
+        "radius_mm": radius * 1e3,
+        "direction": direction,
+        "feeds_mm_min": [float(f) * 6e4 for f in shrink.feeds],
+        "mean_radius_deviations_um": [float(d) * 1e6 for d in shrink.radius_deviations],
+        "slope_um_per_mm_min": shrink.slope * 1e6 / 6e4,
+        "shrinks": shrink.shrinks,
+    }
+
+
+def format_shrink_line(record: dict[str, Any]) -> str:
+    """One line of :func:`shrink_record`: slope and whether the radius shrinks as the feed rises."""
+    return (
+        f"{record['controller']} R {record['radius_mm']:g} mm {record['direction'].upper()}: "
+        f"{record['slope_um_per_mm_min']:.4g} µm per mm/min over {len(record['feeds_mm_min'])} feeds, "
+        f"shrinks as feed rises: {'yes' if record['shrinks'] else 'no'}"
     )

@@ -131,38 +131,100 @@ def drops_of(topics: Mapping[str, Mapping[str, Any]]) -> int:
     return sum(from_zero(s)["missing"] or 0 for t, s in topics.items() if not is_answer(t))
 
 
+def unit_of(s: Mapping[str, Any], msgtype: str = "") -> str:
+    """What a topic's stamps count: ``points`` for a trajectory (a message carries many, each stamped
+    stamp + time_from_start; known from ``msgtype``, else from more stamps than messages), else ``messages``."""
+    if msgtype.endswith("JointTrajectory") or int(s.get("distinct_stamps") or 0) > int(s.get("received") or 0):
+        return "points"
+    return "messages"
+
+
+def gap_rows(stats: Mapping[str, Any], msgtypes: Mapping[str, str] | None = None) -> list[dict[str, Any]]:
+    """One dict per stamped topic of a recorder-stats dict, counted in the topic's unit (:func:`unit_of`):
+    ``messages`` received, ``unit``, ``expected`` / ``received_stamps`` / ``missing`` / ``before_first``
+    (k·T stamps from k = 0), ``duplicates``, ``period_s``, ``last_s`` (s), ``answer`` (a controller's answer:
+    a gap is an unanswered sample, not a drop)."""
+    rows = []
+    for name, s in (stats.get("topics") or {}).items():
+        s = from_zero(s)
+        if s.get("expected") is None:
+            continue
+        rows.append(
+            {
+                "topic": name,
+                "unit": unit_of(s, (msgtypes or {}).get(name, "")),
+                "messages": int(s.get("received") or 0),
+                "expected": s["expected"],
+                "received_stamps": int(s.get("distinct_stamps") or 0),
+                "missing": s["missing"],
+                "before_first": s["before_first"],
+                "duplicates": int(s.get("duplicates") or 0),
+                "period_s": s["period_ns"] / 1e9,
+                "last_s": (s["expected"] - 1) * s["period_ns"] / 1e9,
+                "answer": is_answer(name),
+            }
+        )
+    return rows
+
+
 def report(stats: Mapping[str, Any], recovered: Mapping[str, Any] | None = None) -> list[str]:
     """The lines of a recorder-stats dict (``custom_data`` ``ballscrew_ros.recorder_stats``): totals, per topic
-    received / expected / missing, drops (source streams) apart from unanswered samples (the answers)."""
+    received / expected / missing (in points for a trajectory topic: :func:`unit_of`), drops (source streams)
+    apart from unanswered samples (the answers)."""
     topics = {t: from_zero(s) for t, s in (stats.get("topics") or {}).items()}
-    wall = stats.get("wall_s")
-    if recovered is not None:
-        when = (
-            f"recovered from {recovered.get('chunks')} complete chunks of {recovered.get('source')} (torn tail of "
-            f"{recovered.get('dropped_bytes')} bytes dropped); the recording's wall time is unknown"
-        )
-    elif wall is None:
-        when = "wall time unknown"
-    else:
-        when = f"in {wall:.1f} s"
-    size = f" ({stats['bytes'] / 1e6:.2f} MB)" if stats.get("bytes") else ""
-    lines = [f"recorded {stats.get('messages', 0)} messages{size} {when}"]
+    lines = [f"recorded {stats.get('messages', 0)} messages{_size(stats)} {recording_time(stats, recovered)}"]
     for name, s in topics.items():
         gap = ""
+        points = unit_of(s) == "points"
         if s.get("expected") is not None:
             span = (s["expected"] - 1) * s["period_ns"] / 1e9
-            gap = f", expected {s['expected']} (t = 0 … {span:.3f} s), missing {s['missing']}"
+            unit = " points" if points else ""
+            gap = f", expected {s['expected']}{unit} (t = 0 … {span:.3f} s), missing {s['missing']}{unit}"
             if s.get("before_first"):
                 gap += f" ({s['before_first']} before the first received)"
-        lines.append(f"  {name}: received {s.get('received', 0)}{gap}")
-    backlog = stats.get("max_backlog")
-    backlog_text = f" (largest write backlog {backlog} messages)" if backlog else ""
-    lines.append(f"drops: {drops_of(topics)}{backlog_text}")
-    answers = {t.rsplit("/", 1)[-1]: s.get("missing") or 0 for t, s in topics.items() if is_answer(t)}
+        received = f"{s.get('received', 0)} messages" if points else f"{s.get('received', 0)}"
+        lines.append(f"  {name}: received {received}{gap}")
+    lines.append(drops_line(stats))
+    answers = answer_gaps(stats)
     if any(answers.values()):
-        per = ", ".join(f"{t} {n}" for t, n in answers.items())
-        lines.append(f"answer gaps, not drops: {per} (samples the controller skipped, or answered before this "
-                     "recorder matched)")  # fmt: skip
+        lines.append(answers_line(answers))
     if stats.get("error"):
         lines.append(f"stopped early: {stats['error']}")
     return lines
+
+
+def _size(stats: Mapping[str, Any]) -> str:
+    return f" ({stats['bytes'] / 1e6:.2f} MB)" if stats.get("bytes") else ""
+
+
+def recording_time(stats: Mapping[str, Any], recovered: Mapping[str, Any] | None = None) -> str:
+    """``in 14.5 s``, or why the recording's wall time is unknown (a recovered bag: where it came from)."""
+    if recovered is not None:
+        return (
+            f"recovered from {recovered.get('chunks')} complete chunks of {recovered.get('source')} (torn tail of "
+            f"{recovered.get('dropped_bytes')} bytes dropped); the recording's wall time is unknown"
+        )
+    wall = stats.get("wall_s")
+    return "wall time unknown" if wall is None else f"in {wall:.1f} s"
+
+
+def drops_line(stats: Mapping[str, Any]) -> str:
+    """``drops: N`` (source streams, from k = 0) and the largest write backlog."""
+    topics = {t: from_zero(s) for t, s in (stats.get("topics") or {}).items()}
+    backlog = stats.get("max_backlog")
+    return f"drops: {drops_of(topics)}" + (f" (largest write backlog {backlog} messages)" if backlog else "")
+
+
+def answer_gaps(stats: Mapping[str, Any]) -> dict[str, int]:
+    """Unanswered samples of the controller's answers, by topic (``/torque_command``: 3)."""
+    topics = {t: from_zero(s) for t, s in (stats.get("topics") or {}).items()}
+    return {t: s.get("missing") or 0 for t, s in topics.items() if is_answer(t)}
+
+
+def answers_line(answers: Mapping[str, int]) -> str:
+    """``answer gaps, not drops: torque_command 3, …`` (leaf names, whole topics when several axes share one)."""
+    leaves = [t.rsplit("/", 1)[-1] for t in answers]
+    names = leaves if len(set(leaves)) == len(leaves) else list(answers)
+    per = ", ".join(f"{name} {n}" for name, n in zip(names, answers.values(), strict=True))
+    return (f"answer gaps, not drops: {per} (samples the controller skipped, or answered before this recorder "
+            "matched)")  # fmt: skip
