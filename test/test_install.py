@@ -13,15 +13,18 @@ one needs no change here.
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import subprocess
 import sys
 import sysconfig
+import xml.etree.ElementTree as ET
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+import yaml
 from conftest import ROOT, ros_args
 
 pytestmark = pytest.mark.ros
@@ -217,3 +220,38 @@ def test_colcon_build_installs_entry_points_bound_to_the_building_python(
     for wrapper in ([], ["env"], ["nice", "-n", "0"]):  # ros2 run --prefix 'X' runs: X <executable> <args>
         log = _run_installed_plant([*wrapper, str(lib / "plant")], env, build.root)
         assert "done after 5 samples" in log, wrapper
+
+
+def _pip_keys() -> set[str]:
+    """package.xml's rosdep keys that resolve to pip, not apt: rosdistro's ``*-pip`` keys, the pip rules of
+    rosdep/ballscrew_ros.yaml, and a key named after a package of requirements-ros.txt (the pip-only packages of
+    an apt install: ``mcap-ros2-support``)."""
+    keys = {el.text.strip() for el in ET.parse(ROOT / "package.xml").getroot() if str(el.tag).endswith("depend")}
+    custom = yaml.safe_load((ROOT / "rosdep" / "ballscrew_ros.yaml").read_text())
+    reqs = [line.split("#")[0].strip() for line in (ROOT / "requirements-ros.txt").read_text().splitlines()]
+    pip_only = {re.split(r"[=<>\[;\s]", r)[0] for r in reqs if r}
+
+    def pip_names(key: str) -> set[str]:
+        if key in custom:
+            return {p for rule in custom[key].values() for p in rule.get("pip", {}).get("packages", [])}
+        if key.startswith("python3-") and key.endswith("-pip"):
+            return {key.removeprefix("python3-").removesuffix("-pip")}
+        return {key} & pip_only
+
+    found = {k for k in keys if k.endswith("-pip") or pip_names(k)}
+    assert all(pip_names(k) <= pip_only for k in found), {k: pip_names(k) for k in found}
+    return found
+
+
+def test_the_rosdep_install_of_doc_install_skips_every_pip_key_of_package_xml() -> None:
+    """Ubuntu 24.04's Python refuses rosdep's ``sudo pip install`` (PEP 668): doc/install.md's ``rosdep
+    install --skip-keys`` must leave out every pip key package.xml declares, and nothing else (the apt keys it
+    installs)."""
+    pip_keys = _pip_keys()
+    assert {"python3-foxglove-sdk-pip", "python3-mcap-pip", "mcap-ros2-support"} <= pip_keys  # the scan sees them
+    doc = (ROOT / "doc" / "install.md").read_text().replace("\\\n", " ")  # shell line continuations
+    lists = re.findall(r"rosdep install [^\n]*--skip-keys\s+\"([^\"]*)\"", doc)
+    assert lists, "doc/install.md has a rosdep install --skip-keys"
+    for skipped in lists:
+        assert set(skipped.split()) == pip_keys, (sorted(set(skipped.split()) - pip_keys),
+                                                  sorted(pip_keys - set(skipped.split())))  # fmt: skip

@@ -10,6 +10,7 @@ import re
 import socket
 import struct
 import threading
+import time
 import xml.etree.ElementTree as ET
 from collections import defaultdict
 from pathlib import Path
@@ -110,6 +111,11 @@ def states(client: Client, topic: str) -> dict[int, float]:
     return out
 
 
+def description(raw: bytes) -> dict[str, Any]:
+    """The JSON of a ``run_description`` message (``std_msgs/String``, CDR)."""
+    return json.loads(TYPES.deserialize_cdr(raw, "std_msgs/msg/String").data)
+
+
 def tracking(client: Client, topic: str) -> dict[int, dict[str, float]]:
     return {log_time: json.loads(raw) for log_time, raw in client.messages[topic]}
 
@@ -172,7 +178,9 @@ def test_clients_connecting_mid_run_or_dropping_leave_the_loop_unchanged(
     start_node, start_graph, tmp_path: Path
 ) -> None:
     """A lockstep run with the live node beside it: one client drops (TCP reset) mid-run, another connects
-    after it; the bag has every sample, bit for bit the offline loop, and the plant missed nothing."""
+    after it; the bag has every sample, bit for bit the offline loop, and the plant missed nothing. The late
+    client gets the run's latched ``run_description`` all the same, one message of each node, although every
+    node published it before that client connected."""
     duration = 4.0
     axis = Axis("x", "smc", SINE, duration, tmp_path / "bag")
     spec = recorded_graph([axis])
@@ -183,7 +191,7 @@ def test_clients_connecting_mid_run_or_dropping_leave_the_loop_unchanged(
     dropped = Client(url, ["/x/joint_states", "/x/live/tracking"])
     assert wait_until(lambda: len(dropped.messages["/x/live/tracking"]) > 50, 60), procs["x.plant"].log()
     dropped.abort()
-    late = Client(url, ["/x/joint_states", "/x/live/tracking"])
+    late = Client(url, ["/x/joint_states", "/x/live/tracking", "/x/run_description"])
     plant = procs["x.plant"]
     assert plant.wait(180) == 0, plant.log()
     procs["recorder_bag"].signal()
@@ -200,6 +208,10 @@ def test_clients_connecting_mid_run_or_dropping_leave_the_loop_unchanged(
     np.testing.assert_array_equal(run.x[: n - 1], offline.x)
     assert procs["live"].poll() is None, procs["live"].log()  # the drop did not take the server down
     assert_equals_the_bag(late, run, "/x", at_least=100)  # the late client got the rest of the run
+    # latched: published at the start, before the late client connected, and still sent to it, once per node
+    nodes = [description(raw)["node"] for _, raw in late.messages["/x/run_description"]]
+    assert sorted(nodes) == ["controller", "plant", "reference"], nodes
+    assert description(late.messages["/x/run_description"][nodes.index("controller")][1])["controller"] == "smc"
 
 
 @pytest.mark.ros
@@ -221,6 +233,29 @@ def test_play_live_serves_a_bag_as_a_live_run(start_node, tmp_path: Path) -> Non
             for _, raw in client.messages["/run_description"]} == {"smc"}  # fmt: skip
 
 
+async def _handshake(url: str, subprotocols: list[str]) -> str | int | None:
+    """The subprotocol the server chose for a client offering ``subprotocols``, or the HTTP status refusing it."""
+    try:
+        async with websockets.connect(url, subprotocols=subprotocols) as ws:
+            return ws.subprotocol
+    except websockets.InvalidStatus as exc:
+        return exc.response.status_code
+
+
+@pytest.mark.ros
+def test_the_server_speaks_the_subprotocol_doc_live_names(start_node) -> None:
+    """``foxglove.sdk.v1`` only: a client offering only the older ``foxglove.websocket.v1`` is refused with HTTP
+    400 (and the server goes on serving), one offering both gets the new one; doc/live.md says so."""
+    live = start_node("live", "--ros-args", "-p", "port:=0")
+    url = served_url(live)
+    assert asyncio.run(_handshake(url, ["foxglove.sdk.v1"])) == "foxglove.sdk.v1"
+    assert asyncio.run(_handshake(url, ["foxglove.websocket.v1"])) == 400
+    assert asyncio.run(_handshake(url, ["foxglove.websocket.v1", "foxglove.sdk.v1"])) == "foxglove.sdk.v1"
+    assert live.poll() is None, live.log()
+    doc = " ".join((ROOT / "doc" / "live.md").read_text().split())
+    assert "subprotocol `foxglove.sdk.v1`" in doc and "`foxglove.websocket.v1`" in doc and "HTTP 400" in doc
+
+
 @pytest.mark.ros
 def test_a_taken_port_is_a_one_line_error(start_node) -> None:
     with socket.socket() as taken:
@@ -233,6 +268,29 @@ def test_a_taken_port_is_a_one_line_error(start_node) -> None:
 
 
 # ---------------------------------------------------------------------------------------------- pure parts
+
+
+def test_the_latch_sends_a_late_subscriber_the_last_message_of_each_publisher() -> None:
+    """The live node's :class:`~ballscrew_ros.nodes.live.Latch` on a real foxglove-sdk server and a real client:
+    a publisher's newer message replaces its older one, at most ``depth`` publishers are kept (the one heard from
+    longest ago goes), and a client subscribing afterwards gets each kept message once, with its log time."""
+    import foxglove
+
+    from ballscrew_ros.nodes.live import Latch
+
+    latch, ctx = Latch(depth=2), foxglove.Context()
+    server = foxglove.start_server(port=0, server_listener=latch, context=ctx)
+    try:
+        channel = foxglove.Channel("/latched", message_encoding="json", context=ctx)
+        for publisher, data, t in (("a", b"1", 10), ("b", b"2", 20), ("a", b"3", 30), ("c", b"4", 40)):
+            latch.log(channel, publisher, data, t)
+        late = Client(f"ws://127.0.0.1:{server.port}", ["/latched"])
+        assert wait_until(lambda: len(late.messages["/latched"]) >= 2, 10), late.messages
+        time.sleep(0.2)  # and nothing more
+        late.close()
+    finally:
+        server.stop()
+    assert late.messages["/latched"] == [(30, b"3"), (40, b"4")]  # b (heard from longest ago) went
 
 
 def test_tracker_pairs_states_and_references_in_either_order_and_decimates() -> None:

@@ -12,18 +12,27 @@ best effort by default (a slow view never holds a reliable writer of the loop), 
 messages for a client that reads too slowly. ``host`` is loopback unless set (``0.0.0.0``: every interface);
 ``port`` 0 picks a free port, printed either way. ``mcap:=FILE`` also writes every served channel to an MCAP
 file (PlotJuggler opens it with ``share/ballscrew_ros/layouts/ballscrew.plotjuggler.xml``).
+
+``run_description`` is latched in ROS (transient local) but the WebSocket protocol has no latching: the node keeps
+the last message of each publisher (node) of every axis's ``run_description`` and sends them again when a client
+subscribes to that channel (:class:`Latch`), so a viewer that connects mid-run still gets the run's description.
+foxglove-sdk's Python API does not name a client's sink, so the resend goes to every subscriber of the channel
+(and to the ``mcap`` file): a client subscribed earlier gets the same message again, unchanged.
 """
 
 from __future__ import annotations
 
 import contextlib
+import json
 import sys
+import threading
 from collections.abc import Callable
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -52,6 +61,40 @@ PARAMS = (
 CLASSES = {"sensor_msgs/msg/JointState": JointState, "trajectory_msgs/msg/JointTrajectory": JointTrajectory,
            "std_msgs/msg/String": String, "diagnostic_msgs/msg/DiagnosticArray": DiagnosticArray}  # fmt: skip
 TIME_EVERY = 10  # samples between two server-time broadcasts (10 ms at 1 kHz)
+LATCHED_DEPTH = 20  # publishers kept per latched channel (as the depth of the latched subscriptions)
+
+
+class Latch:
+    """The latched channels' last message of each publisher, sent again to a client when it subscribes: ROS's
+    transient-local durability over the WebSocket server (its ``server_listener``). :meth:`log` logs a message and
+    keeps it under its publisher's key (a newer one replaces it); :meth:`on_subscribe` (a server thread) logs the
+    kept ones of the subscribed channel again. One lock orders the two, so a subscriber never gets a publisher's
+    older message after its newer one."""
+
+    def __init__(self, depth: int = LATCHED_DEPTH) -> None:
+        self.depth = depth
+        self._lock = threading.Lock()
+        self._channels: dict[int, Any] = {}  # channel id -> foxglove.Channel
+        self._kept: dict[int, dict[object, tuple[bytes, int]]] = {}  # channel id -> publisher -> (data, log time)
+
+    def log(self, channel: Any, publisher: object, data: bytes, log_time: int) -> None:
+        with self._lock:
+            kept = self._kept.setdefault(channel.id(), {})
+            self._channels[channel.id()] = channel
+            kept.pop(publisher, None)
+            kept[publisher] = (data, log_time)
+            while len(kept) > self.depth:  # the publisher heard from longest ago goes
+                kept.pop(next(iter(kept)))
+            channel.log(data, log_time=log_time)
+
+    def on_subscribe(self, client: Any, channel: Any) -> None:
+        with self._lock:
+            target = self._channels.get(channel.id)
+            for data, log_time in self._kept.get(channel.id, {}).values():
+                target.log(data, log_time=log_time)
+
+    def on_unsubscribe(self, client: Any, channel: Any) -> None:
+        return None
 
 
 class LiveNode(Node):
@@ -68,9 +111,11 @@ class LiveNode(Node):
         self.xy = lc.XYPairer(MECHANICS.l_p) if len(self.axes) >= 2 else None
         self.ctx = foxglove.Context()
         self.mcap = foxglove.open_mcap(self.p["mcap"], context=self.ctx) if self.p["mcap"] else None
+        self.latch = Latch()
         try:
             self.server = foxglove.start_server(name="ballscrew_ros", host=self.p["host"], port=self.p["port"],
-                                                capabilities=[Capability.Time], context=self.ctx)  # fmt: skip
+                                                capabilities=[Capability.Time], server_listener=self.latch,
+                                                context=self.ctx)  # fmt: skip
         except RuntimeError as exc:  # port in use, unknown host
             raise ValueError(f"cannot serve on {self.p['host']}:{self.p['port']} ({exc})") from None
         self.chan = {topic: self._channel(topic, kind) for topic, kind in lc.channels(self.axes).items()}
@@ -105,8 +150,9 @@ class LiveNode(Node):
         """The raw callback of one forwarded topic of axis ``ns``."""
         log = self.chan[topic].log
         tracker = self.trackers[ns]
-        if name == RUN_DESCRIPTION.name:  # unstamped: at the axis's latest sample
-            return lambda data: log(data, log_time=tracker.latest_ns)
+        if name == RUN_DESCRIPTION.name:  # unstamped: at the axis's latest sample; latched, for late clients
+            channel = self.chan[topic]
+            return lambda data: self.latch.log(channel, self._publisher(data), data, tracker.latest_ns)
         if name == JOINT_STATES.name:
             return lambda data: self._on_state(ns, log, data)
         if name == REFERENCE.name:
@@ -117,6 +163,16 @@ class LiveNode(Node):
                 log(data, log_time=stamp_ns(data))
 
         return forward
+
+    def _publisher(self, data: bytes) -> object:
+        """Who published a ``run_description``: its JSON's ``node`` (every node of an axis publishes one), else
+        the message itself."""
+        try:
+            desc = json.loads(self.types.deserialize_cdr(data, RUN_DESCRIPTION.msgtype).data)
+        except (SerdeError, ValueError):  # malformed, or not JSON
+            return data
+        node = desc.get("node") if isinstance(desc, dict) else None
+        return node if isinstance(node, str) else data
 
     def _on_state(self, ns: str, log: Callable[..., None], data: bytes) -> None:
         try:
