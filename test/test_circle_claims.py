@@ -12,12 +12,16 @@ pytestmark = pytest.mark.numeric
 
 
 def test_grade_and_feed_label() -> None:
-    assert [cc.grade(f) for f in ([True, True], [True, False], [False], [])] == [
+    assert [cc.grade(f) for f in ([True, True], [True, False], [False], [], [True, None])] == [
         "confirmed",
         "partly",
         "refuted",
-        "refuted",
+        "not evaluated",  # nothing to judge
+        "not evaluated",  # one check without data
     ]
+    assert cc.overall({"smc": "confirmed", "fsmc": "refuted"}) == "partly"
+    assert cc.overall({"smc": "confirmed", "fsmc": "not evaluated"}) == "not evaluated"
+    assert cc.overall({}) == "not evaluated"
     assert cc.feed_label(0.1 / 60) == "100 mm/min"
 
 
@@ -40,3 +44,13 @@ def test_verdicts_on_two_feeds() -> None:
         cc.by_feed({"fsmc": tests, "smc": tests[:1]})
     with pytest.raises(ValueError, match="at least one controller"):
         cc.by_feed({})
+
+
+def test_radius_shrink_at_a_single_feed_is_not_evaluated() -> None:
+    """One feed has no shrink with feed to judge: 'not evaluated' with the reason, never 'partly' or 'refuted'."""
+    tests = {"fsmc": [bidirectional(*(simulate_circle("fsmc", 1.0, 2.0, d, settle=0.125) for d in ("cw", "ccw")))]}
+    peaks, radius = cc.circle_verdicts(cc.by_feed(tests), {})
+    assert peaks.verdict in ("confirmed", "partly", "refuted") and peaks.reason == ""
+    assert radius.verdict == "not evaluated" and radius.per_controller == {"fsmc": "not evaluated"}
+    assert "two or more feeds" in radius.reason and "ran 1 (754 mm/min)" in radius.reason
+    assert radius.shown == f"not evaluated ({radius.reason})"

@@ -96,7 +96,7 @@ def test_case_12_report_into_a_read_only_folder_is_refused_at_start(read_only: P
     """case 12 (also): report --out a read-only folder is refused at start (no 6 s of runs first)"""
     t0 = time.monotonic()
     line = refused("report", "--out", str(read_only / "sub"), "--no-ros", "--no-circle", "--quiet",
-                    "--duration-scale", "0.05")  # fmt: skip
+                    "--time-scale", "0.05")  # fmt: skip
     assert "--out" in line and f"cannot write in {read_only}" in line
     assert time.monotonic() - t0 < 30.0  # the parse, not the report's runs
 

@@ -45,7 +45,8 @@ def test_compare_prints_the_table_and_verdicts(capsys):
     doc = json.loads(capsys.readouterr().out)
     assert set(doc["table"]) == {"smc", "csmc", "fsmc"}
     assert all(len(rows) == 4 for rows in doc["table"].values())
-    assert {v["verdict"] for v in doc["verdicts"]} <= {"confirmed", "partly", "refuted"}
+    assert {v["verdict"] for v in doc["verdicts"]} <= {"confirmed", "partly", "refuted", "not evaluated"}
+    assert all(bool(v["reason"]) == (v["verdict"] == "not evaluated") for v in doc["verdicts"])
 
 
 def test_module_entry_point_runs_simulate():

@@ -35,10 +35,11 @@ CHROMIUM_FLAGS = (
 @pytest.fixture(scope="module")
 def report_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("report")
-    cmd = [sys.executable, "-m", "ballscrew_ros", "report", "--out", str(out), "--duration-scale", SCALE,
+    cmd = [sys.executable, "-m", "ballscrew_ros", "report", "--out", str(out), "--time-scale", SCALE,
            "--circle-hz", "1,2", "--quiet"]  # fmt: skip
     proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout + proc.stderr
+    (out / "stdout.txt").write_text(proc.stdout, encoding="utf8")
     return out
 
 
@@ -65,8 +66,24 @@ def test_report_has_every_section_from_ros_bags(report_dir: Path) -> None:
     assert md.count(" | yes |") == 12
     # every §6 claim has a computed verdict in both columns (and the offline 1 kHz check's), every §7 statement
     # one per controller and one overall
-    verdicts = re.findall(r'<td class="v-(confirmed|partly|refuted)">', page)
+    verdicts = re.findall(r'<td class="v-(confirmed|partly|refuted|not-evaluated)">', page)
     assert len(verdicts) == 3 * 8 + 2 * (3 + 1)
+    # shortened: said at the top; the claims that need the full runs are not evaluated, with the reason, in the
+    # page, the metadata and stdout (under a header), never refuted
+    assert md.startswith("# ballscrew_ros — reproduction report\n\n> **Shortened runs (×0.05 the full length")
+    assert "in 3 columns: 100 kHz offline, ROS 1 kHz lockstep and offline 1 kHz." in md
+    step = next(line for line in md.splitlines() if line.startswith("| step: SMC has the largest positioning"))
+    assert step.count("| not evaluated (no settled_max_error_um for SMC, CSMC, FSMC on step_1mm") == 3, step
+    assert re.search(r"^Code: ballscrew_ros (git [0-9a-f]{40}|unknown)", md, re.M)
+    meta = json.loads((report_dir / "metadata.json").read_text("utf8"))
+    assert re.fullmatch(r"[0-9a-f]{40}|unknown", meta["code"]["commit"]) and meta["shortened"]
+    ranking = meta["claims"][0]
+    assert ranking["key"] == "step_ranking" and {v["verdict"] for v in ranking["verdicts"].values()} == {
+        "not evaluated"
+    }
+    stdout = (report_dir / "stdout.txt").read_text("utf8").splitlines()
+    assert stdout[0].startswith("NOTE: Shortened runs")
+    assert stdout[1].split(" | ")[-1] == "§6 claim" and "step_ranking" not in "\n".join(stdout)
     # Figs 11-14 in both columns, the contrast chart and one polar plot per circle feed, each a PNG file
     names = {f"{s}_{col}.png" for s in SCENARIOS for col in ("near", "net")} | {"contrast.png", "dbb_0.png"}
     assert names | {"dbb_1.png"} == {p.name for p in (report_dir / "figures").iterdir()}

@@ -15,6 +15,7 @@ TABLE = Table(
         ["a < b & c", "confirmed", 1.23456, {"k": 1}],
         ["pipe | cell", "refuted", math.nan, None],
         ["e", "partly", 0, 2e5],
+        ["f", "not evaluated (no settled error)", "not evaluated", "refuted (x)"],
     ],
     "claims",
 )
@@ -56,21 +57,29 @@ def test_markdown_and_html_render_the_same_cells() -> None:
     assert md == parser.rows == [list(TABLE.header), *map(list, TABLE.rows)]
     assert TABLE.rows[1] == ("pipe | cell", "refuted", "–", "–")  # cells formatted once, in the model
     assert TABLE.rows[2][2:] == ("0", "2.00e+05")
-    assert parser.classes[len(TABLE.header) :: len(TABLE.header)] == [None] * 3
-    assert [c for c in parser.classes if c] == ["v-confirmed", "v-refuted", "v-partly"]
+    assert parser.classes[len(TABLE.header) :: len(TABLE.header)] == [None] * 4
+    assert [c for c in parser.classes if c] == ["v-confirmed", "v-refuted", "v-partly", "v-not-evaluated",
+                                                "v-not-evaluated", "v-refuted"]  # fmt: skip
 
 
 def test_every_block_in_both_renderers() -> None:
     sec = Section("A <title>", "a").add(
         Paragraph("x < 1"), Note("n"), Heading("Table 1", "detail"), TABLE, Image("p.png", b"\x89PNG", "alt")
     )
-    doc = Document("T", "sub", [sec, Section("B", "b")])
+    doc = Document("T", "sub", [sec, Section("B", "b")], banner="Short <runs>", provenance="Code: git abc")
     md = to_markdown(doc)
-    assert md.startswith("# T\n\nContents: [A <title>](#a), [B](#b)\n\n")
+    assert md.startswith(
+        "# T\n\n> **Short <runs>**\n\nsub\n\nCode: git abc\n\nContents: [A <title>](#a), [B](#b)\n\n"
+    )
+    assert to_markdown(Document("T", "", [sec])).startswith("# T\n\nContents: [A <title>](#a)\n\n")
     assert '<a id="a"></a>\n\n## A <title>\n\nx < 1\n\nNote: n\n\n**Table 1** (detail)\n\n| claim |' in md
     assert "![alt](figures/p.png)\n" in md and md.endswith("## B\n")
     page = to_html(doc)
     assert '<section id="a"><h2>A &lt;title&gt;</h2><p>x &lt; 1</p><p>Note: n</p><h3>Table 1 (detail)</h3>' in page
     assert 'data:image/png;base64,iVBORw==" alt="alt" data-name="p.png">' in page
     assert '<p class="subtitle">sub</p>' in page and '<li><a href="#b">B</a></li>' in page
+    top = page.index("<h1>T</h1>")
+    assert page.index('<p class="banner" role="note">Short &lt;runs&gt;</p>') == top + len("<h1>T</h1>\n")
+    assert '<p class="provenance">Code: git abc</p>' in page
+    assert 'class="banner"' not in to_html(Document("T", "sub", [sec]))
     assert doc.images() == {"p.png": b"\x89PNG"} and doc.tables() == [TABLE]

@@ -4,7 +4,9 @@ Input: ``tests[controller]`` = one :class:`~ballscrew_ros.analysis.iso230_4.Bidi
 shrink of the mean radius with feed (:func:`~ballscrew_ros.analysis.iso230_4.radius_shrink`) per controller and
 direction. Output: one :class:`CircleVerdict` per statement. A spike counts when it reaches the double ball bar's
 resolution (:data:`ballscrew_ros.analysis.claims.ZERO_ERROR_UM`, §7.1); a peak is at a reversal when it lies
-within :data:`REVERSAL_ZONE_DEG` of an axis reversal.
+within :data:`REVERSAL_ZONE_DEG` of an axis reversal. A statement without the data to judge it (the radius
+shrink of a test at a single feed, a run without a finite path) is ``not evaluated`` with the reason, as in
+:mod:`ballscrew_ros.analysis.claims`.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from ballscrew_ros.analysis.claims import ZERO_ERROR_UM
+from ballscrew_ros.analysis.claims import CONFIRMED, NOT_EVALUATED, PARTLY, REFUTED, ZERO_ERROR_UM
 from ballscrew_ros.analysis.iso230_4 import BidirectionalTest, RadiusShrink
 from ballscrew_ros.analysis.metrics import UM
 
@@ -29,21 +31,40 @@ MM_PER_MIN = 6e4
 
 @dataclass(frozen=True)
 class CircleVerdict:
-    """One §7 statement per controller: ``verdict`` (confirmed / partly / refuted) and the figures behind it."""
+    """One §7 statement per controller: ``verdict`` (one of :data:`ballscrew_ros.analysis.claims.VERDICTS`), the
+    figures behind it and, when not evaluated, the ``reason``."""
 
     key: str
     statement: str
     per_controller: dict[str, str]
     verdict: str
     figures: dict[str, Any]
+    reason: str = ""
+
+    @property
+    def shown(self) -> str:
+        """The verdict as shown: ``not evaluated (<reason>)`` or the verdict itself."""
+        return f"{self.verdict} ({self.reason})" if self.reason else self.verdict
 
 
-def grade(flags: Sequence[bool]) -> str:
-    """'confirmed' if every flag holds, 'refuted' if none, else 'partly'."""
+def grade(flags: Sequence[bool | None]) -> str:
+    """'confirmed' if every flag holds, 'refuted' if none, else 'partly'; 'not evaluated' if there are no flags
+    or one is None (no data to judge it)."""
+    if not flags or any(f is None for f in flags):
+        return NOT_EVALUATED
     held = sum(bool(f) for f in flags)
     if held == 0:
-        return "refuted"
-    return "confirmed" if held == len(flags) else "partly"
+        return REFUTED
+    return CONFIRMED if held == len(flags) else PARTLY
+
+
+def overall(per_controller: Mapping[str, str]) -> str:
+    """The statement's verdict from the controllers': 'not evaluated' if any is (or there are none), the common
+    verdict if all agree, else 'partly'."""
+    grades = set(per_controller.values())
+    if not grades or NOT_EVALUATED in grades:
+        return NOT_EVALUATED
+    return grades.pop() if len(grades) == 1 else PARTLY
 
 
 def feed_label(feed: float) -> str:
@@ -66,12 +87,17 @@ def _reversal_peaks(tests: Mapping[str, Sequence[BidirectionalTest]]) -> CircleV
     per: dict[str, str] = {}
     figs: dict[str, Any] = {}
     for c, ts in tests.items():
-        flags = []
+        flags: list[bool | None] = []
         fc: dict[str, Any] = {}
         for t in ts:
             for run in (t.cw, t.ccw):
                 sizes = [max(sp.height, -sp.depth) for sp in run.spikes]
-                k = int(np.argmax(np.abs(run.deviation)))
+                dev = np.abs(np.asarray(run.deviation, dtype=float))
+                if dev.size == 0 or not np.isfinite(dev).all():
+                    flags.append(None)  # no path to judge
+                    fc[f"{feed_label(run.feed)} {run.direction}"] = {"peak_at_reversal": None}
+                    continue
+                k = int(np.argmax(dev))
                 ang = math.degrees(float(run.angles[k])) % QUADRANT_DEG
                 in_zone = min(ang, QUADRANT_DEG - ang) <= REVERSAL_ZONE_DEG
                 flags.append(bool(sizes) and min(sizes) >= resolution and in_zone)
@@ -83,23 +109,33 @@ def _reversal_peaks(tests: Mapping[str, Sequence[BidirectionalTest]]) -> CircleV
         per[c] = grade(flags)
         figs[c] = fc
     reversals = ", ".join(f"{a:g}°" for a in np.arange(0.0, 360.0, QUADRANT_DEG))
-    overall = grade([v == "confirmed" for v in per.values()]) if "partly" not in per.values() else "partly"
     statement = f"reversal peaks from stick motion at the axis reversals ({reversals})"
-    return CircleVerdict("reversal_peaks", statement, per, overall, figs)
+    verdict = overall(per)
+    lacking = [c.upper() for c, v in per.items() if v == NOT_EVALUATED]
+    reason = "" if verdict != NOT_EVALUATED else f"no finite ΔR path for {', '.join(lacking) or 'any controller'}"
+    return CircleVerdict("reversal_peaks", statement, per, verdict, figs, reason)
 
 
-def _radius_shrink(shrink: Mapping[str, Mapping[str, RadiusShrink]]) -> CircleVerdict:
+def _radius_shrink(
+    tests: Mapping[str, Sequence[BidirectionalTest]], shrink: Mapping[str, Mapping[str, RadiusShrink]]
+) -> CircleVerdict:
     per: dict[str, str] = {}
     figs: dict[str, Any] = {}
-    for c, by_dir in shrink.items():
+    for c in tests:
+        by_dir = shrink.get(c, {})
         per[c] = grade([s.shrinks for s in by_dir.values()])
         figs[c] = {
             d: {feed_label(f): dev * UM for f, dev in zip(s.feeds, s.radius_deviations, strict=True)}
             for d, s in by_dir.items()
         }
-    grades = set(per.values())
-    overall = grades.pop() if len(grades) == 1 else "partly"
-    return CircleVerdict("radius_shrink", "the circle's radius shrinks as the feed rises", per, overall, figs)
+    verdict = overall(per)
+    reason = ""
+    if verdict == NOT_EVALUATED:
+        feeds = sorted({t.cw.feed for ts in tests.values() for t in ts})
+        ran = ", ".join(feed_label(f) for f in feeds) or "none"
+        reason = f"a shrink with feed needs circles at two or more feeds, this test ran {len(feeds)} ({ran})"
+    statement = "the circle's radius shrinks as the feed rises"
+    return CircleVerdict("radius_shrink", statement, per, verdict, figs, reason)
 
 
 def circle_verdicts(
@@ -110,6 +146,7 @@ def circle_verdicts(
     *Reversal peaks from stick motion*: at every axis reversal (4 per turn, CW and CCW, every feed) the path shows
     a spike — outward height or inward dip — of at least the DBB resolution, and the largest |ΔR| of the turn lies
     in a reversal zone (within :data:`REVERSAL_ZONE_DEG` of 0/90/180/270°). *Radius shrinks as feed rises*: the
-    mean radius deviation falls strictly with feed (Fig 21), both directions.
+    mean radius deviation falls strictly with feed (Fig 21), both directions; not evaluated for a controller
+    without a shrink in ``shrink`` (a test at a single feed).
     """
-    return [_reversal_peaks(tests), _radius_shrink(shrink)]
+    return [_reversal_peaks(tests), _radius_shrink(tests, shrink)]

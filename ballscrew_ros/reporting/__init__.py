@@ -1,4 +1,4 @@
-"""The reproduction report (issue 6): gathered runs → a document model → a self-contained HTML page and a
+"""The reproduction report: gathered runs → a document model → a self-contained HTML page and a
 Markdown file. Pure Python + numpy + matplotlib (Agg); no ROS.
 
 The runs come from the offline simulator (:func:`record_from_sim`) or from recorded bags
@@ -10,14 +10,14 @@ torques in N·m.
 Modules: :mod:`.records` (the runs), :mod:`.assembly` (:class:`Report`), :mod:`.circle_summary` (the §7 results),
 :mod:`.document` and :mod:`.renderers` (the document model, to Markdown and to HTML), :mod:`.cells` (cell text),
 :mod:`.content`, :mod:`.circle_content` and :mod:`.provenance` (the sections), :mod:`.drawing` (matplotlib),
-:mod:`.publish` (:func:`write_report`).
+:mod:`.publish` (:func:`write_report`, :func:`metadata`).
 """
 
 from ballscrew_ros.reporting.assembly import ClaimRow, Report
 from ballscrew_ros.reporting.backlash_content import BacklashSection, backlash_block
-from ballscrew_ros.reporting.cells import fmt, format_figures
+from ballscrew_ros.reporting.cells import fmt, format_figures, verdict_lines
 from ballscrew_ros.reporting.circle_summary import CircleSection, circle_section
-from ballscrew_ros.reporting.content import METRIC_COLUMNS, build_document, check_summary
+from ballscrew_ros.reporting.content import METRIC_COLUMNS, build_document, check_summary, verdict_columns
 from ballscrew_ros.reporting.drawing import (
     SCENARIO_TITLES,
     contrast_png,
@@ -27,8 +27,8 @@ from ballscrew_ros.reporting.drawing import (
     render_task,
     scenario_png,
 )
-from ballscrew_ros.reporting.provenance import parameters, software_versions
-from ballscrew_ros.reporting.publish import write_report
+from ballscrew_ros.reporting.provenance import code_revision, parameters, revision_text, software_versions
+from ballscrew_ros.reporting.publish import metadata, write_report
 from ballscrew_ros.reporting.records import (
     CONTROLLERS,
     UM,
@@ -52,18 +52,23 @@ __all__ = [
     "build_document",
     "check_summary",
     "circle_section",
+    "code_revision",
     "contrast_png",
     "figure_tasks",
     "figures_table",
     "fmt",
     "format_figures",
+    "metadata",
     "parameters",
     "polar_tasks",
     "record_from_bag",
     "record_from_sim",
     "render_polar",
     "render_task",
+    "revision_text",
     "scenario_png",
     "software_versions",
+    "verdict_columns",
+    "verdict_lines",
     "write_report",
 ]

@@ -40,6 +40,9 @@ class Report:
     """Node processes the report's ROS graphs started (one log each under ``bags/logs``)."""
     notes: list[str] = field(default_factory=list)
     png_cache: dict[str, bytes] = field(default_factory=dict)
+    revision: dict[str, Any] | None = None
+    """The git commit of the code that made it (:func:`~ballscrew_ros.reporting.provenance.code_revision`; None:
+    read when the document is built)."""
 
     def figure_tables(self) -> tuple[FiguresTable, FiguresTable]:
         """The figures of the near-continuous and of the networked runs, ``table[controller][scenario]``."""

@@ -1,13 +1,15 @@
 """Table cells as text: a figure to 3–4 significant digits (:func:`fmt`), nested verdict figures on one line
-(:func:`format_figures`)."""
+(:func:`format_figures`), and verdicts as a plain-text table for a terminal (:func:`verdict_lines`)."""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
+
+from ballscrew_ros.analysis.claims import VERDICTS
 
 
 def fmt(value: Any) -> str:
@@ -42,3 +44,27 @@ def format_figures(figs: Mapping[str, Any]) -> str:
         else:
             parts.append(f"{k}={fmt(v)}")
     return "; ".join(parts) if any(isinstance(v, Mapping) for v in figs.values()) else ", ".join(parts)
+
+
+def verdict_lines(
+    columns: Sequence[str], rows: Sequence[tuple[str, Sequence[Any]]], title: str = "claim"
+) -> list[str]:
+    """A plain-text verdict table: a header (one column per label of ``columns``, then ``title``) and a rule, one
+    line per ``(name, verdicts)`` row (each verdict has ``.verdict`` and ``.reason``), and under it each reason it
+    is not evaluated (with the columns it applies to, if more than one)."""
+    widths = [max(len(c), *(len(v) for v in VERDICTS)) for c in columns]
+
+    def line(cells: Sequence[str], name: str) -> str:
+        return " | ".join(f"{c:{w}s}" for c, w in zip(cells, widths, strict=True)) + " | " + name
+
+    out = [line(columns, title), "-+-".join("-" * w for w in widths) + "-+-" + "-" * len(title)]
+    for name, verdicts in rows:
+        out.append(line([v.verdict for v in verdicts], name))
+        reasons: dict[str, list[str]] = {}
+        for c, v in zip(columns, verdicts, strict=True):
+            if v.reason:
+                reasons.setdefault(v.reason, []).append(c)
+        for why, cs in reasons.items():
+            where = f" ({', '.join(cs)})" if len(columns) > 1 else ""
+            out.append(f"    not evaluated{where}: {why}")
+    return out

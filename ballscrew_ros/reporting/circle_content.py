@@ -39,7 +39,7 @@ def circle_block(circle: CircleSection) -> Section:
         f"one analysed turn resampled at {360 / GRID_POINTS:g}° ({GRID_POINTS} points, §7.1)."
     ))  # fmt: skip
     header = ["statement", *(c.upper() for c in circle.tests), "verdict", "figures"]
-    body = [[v.statement, *(v.per_controller.get(c, "–") for c in circle.tests), v.verdict,
+    body = [[v.statement, *(v.per_controller.get(c, "–") for c in circle.tests), v.shown,
              format_figures(v.figures)] for v in circle.verdicts]  # fmt: skip
     sec.add(Table(header, body, "claims"), _figures(circle))
     if circle.checks:

@@ -16,7 +16,7 @@ from ballscrew_ros.reporting.cells import fmt, format_figures
 from ballscrew_ros.reporting.circle_content import circle_block
 from ballscrew_ros.reporting.document import Document, Heading, Image, Note, Paragraph, Section, Table
 from ballscrew_ros.reporting.drawing import contrast_png, figure_tasks, scenario_png
-from ballscrew_ros.reporting.provenance import parameters_section
+from ballscrew_ros.reporting.provenance import code_revision, parameters_section, revision_text
 from ballscrew_ros.reporting.records import CONTROLLERS, UM, RunRecord, paired_figures, run_order
 
 TITLE = "ballscrew_ros — reproduction report"
@@ -38,36 +38,52 @@ METRIC_COLUMNS: tuple[tuple[str, str], ...] = (
 )
 KICK_N_M = 1e-9
 """A first-sample |Δu| (N·m) above this means the run started differently from the offline one."""
+SHORT_RATIO = 0.99
+"""A run shorter than this fraction of its scenario's full length makes the report a shortened one."""
+
+
+def verdict_columns(report: Report) -> list[str]:
+    """The labels of the claims table's verdict columns: near-continuous, networked and, when the networked runs
+    were checked against it, the offline 1 kHz loop."""
+    cols = [report.near_label, report.networked_label]
+    return [*cols, f"offline {NETWORKED}"] if report.offline_table is not None else cols
+
+
+def _listing(items: Sequence[str]) -> str:
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
 
 
 def claims_section(report: Report) -> Section:
-    """§6: the verdicts of both columns (and of the offline 1 kHz loop, when checked), notes, what changes."""
+    """§6: the verdicts of every column (near-continuous, networked and the offline 1 kHz loop, when checked), how
+    many of each, notes, what changes between the columns."""
     from ballscrew_ros.physics.params import TRUE
 
     near_lbl, net_lbl = report.near_label, report.networked_label
     rows = report.claim_rows()
+    offline = all(r.offline is not None for r in rows)
+    columns = verdict_columns(report)
     sec = Section("§6 claims: verdicts computed from the runs", "claims")
     sec.add(Paragraph(
-        f"Each claim of §6 is judged by ballscrew_ros.analysis.claims.evaluate on the figures of the runs, in two "
-        f"columns: {near_lbl} and {net_lbl}. Thresholds: 'zero' error < {claims.ZERO_ERROR_UM} µm (the DBB "
-        f"resolution), 'zero' torque < {claims.ZERO_TORQUE} N·m ({claims.ZERO_TORQUE / TRUE.Fc * 100:g} % of "
-        f"F_C), decay < {claims.DECAY_S} s."
+        f"Each claim of §6 is judged by ballscrew_ros.analysis.claims.evaluate on the figures of the runs, in "
+        f"{len(columns)} columns: {_listing(columns)}. Thresholds: 'zero' error < {claims.ZERO_ERROR_UM} µm "
+        f"(the DBB resolution), 'zero' torque < {claims.ZERO_TORQUE} N·m "
+        f"({claims.ZERO_TORQUE / TRUE.Fc * 100:g} % of F_C), decay < {claims.DECAY_S} s. A claim whose figures "
+        f"are missing from the runs is '{claims.NOT_EVALUATED}', with the reason, never confirmed or refuted."
     ))  # fmt: skip
-    header = [
-        "claim",
-        f"verdict: {near_lbl}",
-        f"verdict: {net_lbl}",
-        f"figures: {near_lbl}",
-        f"figures: {net_lbl}",
-    ]
-    body = [[r.claim, r.near.verdict, r.networked.verdict, format_figures(r.near.figures),
+    header = ["claim", *(f"verdict: {c}" for c in columns[:2]), *(f"figures: {c}" for c in columns[:2])]
+    body = [[r.claim, r.near.shown, r.networked.shown, format_figures(r.near.figures),
              format_figures(r.networked.figures)] for r in rows]  # fmt: skip
-    offline = all(r.offline is not None for r in rows)
     if offline:
-        header.insert(3, f"verdict: offline {NETWORKED}")
+        header.insert(3, f"verdict: {columns[2]}")
         for r, line in zip(rows, body, strict=True):
-            line.insert(3, r.offline.verdict)  # type: ignore[union-attr]
+            line.insert(3, r.offline.shown)  # type: ignore[union-attr]
     sec.add(Table(header, body, "claims"))
+    per_column = [[r.near for r in rows], [r.networked for r in rows]]
+    if offline:
+        per_column.append([r.offline for r in rows])  # type: ignore[misc]
+    counts = "; ".join(f"{label}: {claims.count([v.verdict for v in vs])}"
+                       for label, vs in zip(columns, per_column, strict=True))  # fmt: skip
+    sec.add(Paragraph(f"Verdicts of the {len(rows)} claims — {counts}."))
     if offline:
         sec.add(Paragraph(
             f"'offline {NETWORKED}' is ballscrew_ros.loop.sim at {NETWORKED} with the near-continuous runs' start "
@@ -76,8 +92,30 @@ def claims_section(report: Report) -> Section:
             "below)."
         ))  # fmt: skip
     sec.add(*(Note(n) for n in report.notes))
-    changed = [r.key for r in rows if r.near.verdict != r.networked.verdict]
-    return sec.add(Paragraph(f"Verdicts that change between the columns: {', '.join(changed) or 'none'}."))
+    changed = [f"'{r.claim}'" for r in rows if r.near.verdict != r.networked.verdict]
+    return sec.add(Paragraph(
+        f"Verdicts that change between {near_lbl} and {net_lbl}: {'; '.join(changed) or 'none'}."
+    ))  # fmt: skip
+
+
+def shortened(records: Sequence[RunRecord]) -> str:
+    """The banner of a shortened report: '' unless a run of ``records`` (the near-continuous ones: offline, no
+    sample lost) spans less than its scenario's full length (``sim.SCENARIO_DURATIONS``), else how much shorter
+    and what it leaves out."""
+    from ballscrew_ros.loop.sim import SCENARIO_DURATIONS
+
+    ratios = [(float(r.t[-1] - r.t[0]) + 1.0 / r.rate_hz) / SCENARIO_DURATIONS[r.scenario] for r in records
+              if r.scenario in SCENARIO_DURATIONS and r.rate_hz > 0 and len(r.t)]  # fmt: skip
+    if not ratios or min(ratios) >= SHORT_RATIO:
+        return ""
+    lo, hi = min(ratios), max(ratios)
+    scale = f"×{lo:.3g}" if hi - lo <= 0.01 * hi else f"×{lo:.3g}–{hi:.3g}"
+    full = ", ".join(f"{s} {d:g} s" for s, d in SCENARIO_DURATIONS.items())
+    return (
+        f"Shortened runs ({scale} the full length: {full}) — a test of the pipeline, not the chapter's "
+        "reproduction. Figures that need the full run (the error after the settle window, the reversals) are "
+        f"missing, and the claims that read them are '{claims.NOT_EVALUATED}'."
+    )
 
 
 def sampling_limits() -> str:
@@ -178,20 +216,21 @@ def metrics_section(report: Report) -> Section:
 
 
 def subtitle(report: Report) -> str:
-    """The page's subtitle: what was run and the two columns."""
-    return (
-        f"{len(CONTROLLERS)} controllers × {len(SCENARIOS)} scenarios of the chapter; columns: "
-        f"{report.near_label} | {report.networked_label}"
-    )
+    """The page's subtitle: what was run and the verdict columns."""
+    columns = " | ".join(verdict_columns(report))
+    return f"{len(CONTROLLERS)} controllers × {len(SCENARIOS)} scenarios of the chapter; columns: {columns}"
 
 
 def build_document(report: Report) -> Document:
     """The report's sections: §6 claims, the contrast, Figs 11–14, metrics, the §7 circle and backlash (if run),
-    parameters."""
+    parameters; the shortened-run banner (:func:`shortened`) and the code's git commit
+    (``report.revision``, else :func:`~ballscrew_ros.reporting.provenance.code_revision`)."""
     sections = [claims_section(report), contrast_section(report), figures_section(report), metrics_section(report)]
     if report.circle is not None:
         sections.append(circle_block(report.circle))
     if report.backlash is not None:
         sections.append(backlash_block(report.backlash))
-    sections.append(parameters_section(report.settings, report.timings, report.processes))
-    return Document(TITLE, subtitle(report), sections)
+    revision = report.revision if report.revision is not None else code_revision()
+    sections.append(parameters_section(report.settings, report.timings, report.processes, revision))
+    banner = shortened(report.near or report.networked)
+    return Document(TITLE, subtitle(report), sections, banner, f"Code: ballscrew_ros {revision_text(revision)}")

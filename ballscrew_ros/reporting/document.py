@@ -77,11 +77,14 @@ class Section:
 
 @dataclass(frozen=True)
 class Document:
-    """The whole page: ``title``, ``subtitle`` and the sections."""
+    """The whole page: ``title``, ``subtitle``, the sections, a ``banner`` shown at the top when the runs are not
+    the chapter's (a shortened report; '' for none) and the ``provenance`` line (the code that made it)."""
 
     title: str
     subtitle: str
     sections: Sequence[Section]
+    banner: str = ""
+    provenance: str = ""
 
     def images(self) -> dict[str, bytes]:
         """Every image of the document: file name → PNG bytes."""

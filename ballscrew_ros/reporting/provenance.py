@@ -1,12 +1,15 @@
 """What the runs used: Tables 1–2, the §6 gains and controller options (:func:`parameters`), the software
-(:func:`software_versions`), and the report's "Parameters and software" section (:func:`parameters_section`)."""
+(:func:`software_versions`), the git commit of the code (:func:`code_revision`), and the report's "Parameters and
+software" section (:func:`parameters_section`)."""
 
 from __future__ import annotations
 
 import platform
+import subprocess
 import sys
 from collections.abc import Mapping
 from importlib import metadata
+from pathlib import Path
 from typing import Any
 
 from ballscrew_ros.reporting.document import Heading, Paragraph, Section, Table
@@ -59,13 +62,50 @@ def software_versions() -> dict[str, str]:
     return out
 
 
+PACKAGE_DIR = Path(__file__).resolve().parents[1]
+"""The ``ballscrew_ros`` folder whose git checkout :func:`code_revision` reads."""
+UNKNOWN = "unknown"
+
+
+def code_revision(package_dir: Path = PACKAGE_DIR) -> dict[str, Any]:
+    """The code that runs: ``{"commit": <git rev-parse HEAD>, "dirty": <uncommitted or untracked changes>}`` when
+    ``package_dir`` is tracked in a git checkout, else ``{"commit": "unknown", "dirty": None}`` (an installed
+    package, no git, or a folder git does not track)."""
+
+    def git(*args: str) -> str:
+        done = subprocess.run(["git", "-C", str(package_dir), *args], capture_output=True, text=True, timeout=20,
+                              check=True)  # fmt: skip
+        return done.stdout.strip()
+
+    try:
+        git("ls-files", "--error-unmatch", "__init__.py")  # the package's own files are in this checkout
+        commit = git("rev-parse", "HEAD")
+        dirty = bool(git("status", "--porcelain"))
+    except (OSError, subprocess.SubprocessError):
+        return {"commit": UNKNOWN, "dirty": None}
+    return {"commit": commit, "dirty": dirty}
+
+
+def revision_text(revision: Mapping[str, Any]) -> str:
+    """A :func:`code_revision` as one line: ``git <sha>`` (``+ uncommitted changes``), or ``unknown (…)``."""
+    if revision.get("commit", UNKNOWN) == UNKNOWN:
+        return f"{UNKNOWN} (not run from a git checkout)"
+    return f"git {revision['commit']}" + (" + uncommitted changes" if revision.get("dirty") else "")
+
+
 def _pairs(items: Mapping[str, Any], prefix: str = "") -> list[list[Any]]:
     return [[f"{prefix}{k}", v] for k, v in items.items()]
 
 
-def parameters_section(settings: Mapping[str, Any], timings: Mapping[str, float], processes: int = 0) -> Section:
-    """Tables 1–2, the §6 gains, the controller options, the run ``settings``, the software and the wall
-    ``timings`` (s) of the report's parts, and how many node ``processes`` its ROS graphs started."""
+def parameters_section(
+    settings: Mapping[str, Any],
+    timings: Mapping[str, float],
+    processes: int = 0,
+    revision: Mapping[str, Any] | None = None,
+) -> Section:
+    """Tables 1–2, the §6 gains, the controller options, the run ``settings``, the software (with the code's
+    ``revision``, :func:`code_revision` if not given) and the wall ``timings`` (s) of the report's parts, and how
+    many node ``processes`` its ROS graphs started."""
     sec = Section("Parameters and software", "parameters")
     p = parameters()
     m = p["mechanics"]
@@ -81,7 +121,9 @@ def parameters_section(settings: Mapping[str, Any], timings: Mapping[str, float]
             *_pairs(p["fuzzy_output_mf"], "output MF ")]  # fmt: skip
     sec.add(Heading("Controller options and fuzzy MFs", "triangles on [−1, 1]"), Table(["option", "value"], rows))
     sec.add(Heading("Run settings"), Table(["setting", "value"], _pairs(settings)))
-    sec.add(Heading("Software"), Table(["software", "version"], _pairs(software_versions())))
+    code = revision_text(code_revision() if revision is None else revision)
+    sec.add(Heading("Software"), Table(["software", "version"], [["ballscrew_ros code", code],
+                                                                 *_pairs(software_versions())]))  # fmt: skip
     if timings:
         sec.add(Heading("Wall time (s)"), Table(["part", "s"], [[k, f"{v:.1f}"] for k, v in timings.items()]))
     if processes:

@@ -9,11 +9,19 @@ import html
 from pathlib import Path
 from string import Template
 
+from ballscrew_ros.analysis.claims import VERDICTS
 from ballscrew_ros.reporting.document import Block, Document, Heading, Image, Note, Paragraph, Section, Table
 
 TEMPLATE = Path(__file__).with_name("templates") / "report.html"
-VERDICTS = ("confirmed", "partly", "refuted")
-"""Cells with one of these texts get the CSS class ``v-<text>``."""
+
+
+def verdict_class(text: str) -> str | None:
+    """The CSS class of a verdict cell (a cell whose text is a verdict, or ``<verdict> (<reason>)``):
+    ``v-<verdict>`` with spaces as dashes (``v-not-evaluated``); None for any other cell."""
+    for v in VERDICTS:
+        if text == v or text.startswith(f"{v} ("):
+            return "v-" + v.replace(" ", "-")
+    return None
 
 
 # ----------------------------------------------------------------------------------------------- Markdown
@@ -44,8 +52,13 @@ def markdown_block(block: Block) -> list[str]:
 
 
 def to_markdown(doc: Document) -> str:
-    """The document as Markdown: title, a contents line, then each section under an anchor."""
-    md = [f"# {doc.title}", "", "Contents: " + ", ".join(f"[{s.title}](#{s.anchor})" for s in doc.sections), ""]
+    """The document as Markdown: title, the banner (a quote, if any), subtitle, provenance, a contents line, then
+    each section under an anchor."""
+    md = [f"# {doc.title}", ""]
+    if doc.banner:
+        md += [f"> **{doc.banner}**", ""]
+    md += [line for text in (doc.subtitle, doc.provenance) if text for line in (text, "")]
+    md += ["Contents: " + ", ".join(f"[{s.title}](#{s.anchor})" for s in doc.sections), ""]
     for s in doc.sections:
         md += [f'<a id="{s.anchor}"></a>', "", f"## {s.title}", ""]
         for block in s.blocks:
@@ -55,13 +68,14 @@ def to_markdown(doc: Document) -> str:
 
 # --------------------------------------------------------------------------------------------------- HTML
 def html_table(table: Table) -> str:
-    """A ``<table>`` of class ``table.style``; verdict cells get the class ``v-<verdict>``."""
+    """A ``<table>`` of class ``table.style``; verdict cells get the class of :func:`verdict_class`."""
     head = "".join(f"<th>{html.escape(h)}</th>" for h in table.header)
     body = []
     for r in table.rows:
         cells = []
         for text in r:
-            klass = f' class="v-{text}"' if text in VERDICTS else ""
+            name = verdict_class(text)
+            klass = f' class="{name}"' if name else ""
             cells.append(f"<td{klass}>{html.escape(text)}</td>")
         body.append("<tr>" + "".join(cells) + "</tr>")
     return f'<table class="{table.style}"><thead><tr>{head}</tr></thead><tbody>{"".join(body)}</tbody></table>'
@@ -95,11 +109,16 @@ def html_section(section: Section) -> str:
 
 
 def to_html(doc: Document) -> str:
-    """The document as one self-contained HTML page (the template's title, subtitle, contents and body)."""
+    """The document as one self-contained HTML page (the template's title, banner, subtitle, provenance, contents
+    and body)."""
     toc = "".join(f'<li><a href="#{s.anchor}">{html.escape(s.title)}</a></li>' for s in doc.sections)
+    banner = f'<p class="banner" role="note">{html.escape(doc.banner)}</p>' if doc.banner else ""
+    provenance = f'<p class="provenance">{html.escape(doc.provenance)}</p>' if doc.provenance else ""
     return Template(TEMPLATE.read_text("utf8")).substitute(
         title=html.escape(doc.title),
+        banner=banner,
         toc=toc,
         body="".join(html_section(s) for s in doc.sections),
         subtitle=html.escape(doc.subtitle),
+        provenance=provenance,
     )
