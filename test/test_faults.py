@@ -253,19 +253,21 @@ def test_killed_controller_watchdog_restart_and_the_bag_keeps_the_whole_episode(
 
 # ------------------------------------------------------------------------------------ controller stalled
 
-BACKLOG = 50  # states published while the controller process is stopped
+STOPPED_S = 0.3  # how long the controller process is stopped: longer than its max_gap (0.1 s), a stall
 
 
-def _stalled_answers(start_graph, ros_node, state_depth: int) -> tuple[set[int], dict[str, float]]:
-    """This test plays the plant: state 0, then BACKLOG states while the controller is SIGSTOPped, then one more
-    after SIGCONT. Returns the samples answered among the backlog, and the controller's final counts."""
+def _stalled_answers(start_graph, ros_node, controller: dict) -> tuple[set[int], int, dict[str, float]]:
+    """This test plays a realtime plant: state k at t0 + k·T, answered or not, while the controller (with the
+    ``controller`` parameters) is SIGSTOPped for :data:`STOPPED_S` and after SIGCONT, until it answers a state
+    published after the resume (at most 3 s). Returns the samples answered among those published while it was
+    stopped, the first sample published after the resume, and the controller's final counts."""
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
 
     diagnostics = Collector(ros_node, DiagnosticArray, "/diagnostics")
     commands = Collector(ros_node, JointState, "torque_command")
     pub = ros_node.create_publisher(JointState, "joint_states", stream_qos())
-    controller_spec = NodeSpec("controller", {"controller": "smc", "state_depth": state_depth})
+    controller_spec = NodeSpec("controller", {"controller": "smc", **controller})
     # this test plays the plant without /clock: the reference follows joint_states
     reference_spec = NodeSpec("reference", {**STEP_REF, "follow": "joint_states"})
     graph = GraphSpec((controller_spec, reference_spec), listeners=(COMMANDS,))
@@ -282,18 +284,25 @@ def _stalled_answers(start_graph, ros_node, state_depth: int) -> tuple[set[int],
         return wait_until(lambda: len(commands) >= 1, 0.2)
 
     assert wait_until(answered_0, 30), controller.log()
+    t0, k = time.monotonic() - T, 1
+
+    def publish_until(end: float) -> None:  # on the plant's schedule: state k at t0 + k·T
+        nonlocal k
+        while time.monotonic() < end:
+            time.sleep(max(t0 + k * T - time.monotonic(), 0.0))
+            state(k)
+            k += 1
+
     controller.signal(signal.SIGSTOP)
     try:
-        for k in range(1, BACKLOG + 1):
-            state(k)
-            time.sleep(T)
-        time.sleep(0.2)  # the reference's setpoints and the states reach (the buffers of) the stopped process
+        publish_until(time.monotonic() + STOPPED_S)
     finally:
         controller.signal(signal.SIGCONT)
-    # a state the stopped process could not take waits for the writer's next heartbeat (Fast DDS: up to 3 s)
-    wait_until(lambda: _last_k(commands) >= BACKLOG, 5)
-    state(BACKLOG + 1)
-    assert wait_until(lambda: _last_k(commands) == BACKLOG + 1, 10), controller.log()
+    resumed = k
+    deadline = time.monotonic() + 3.0
+    while _last_k(commands) < resumed and time.monotonic() < deadline:
+        publish_until(time.monotonic() + 0.05)
+    assert _last_k(commands) >= resumed, controller.log()
     for proc in (controller, reference):
         proc.signal(signal.SIGINT)
         assert proc.wait(20) == 0, proc.log()
@@ -301,23 +310,24 @@ def _stalled_answers(start_graph, ros_node, state_depth: int) -> tuple[set[int],
     ros_node.destroy_publisher(pub)
     for collector in (diagnostics, commands):
         ros_node.destroy_subscription(collector.sub)
-    answered = {_stamp_k(m) for m in commands.messages} & set(range(1, BACKLOG + 1))
-    return answered, _final_stats(diagnostics, "controller")
+    answered = {_stamp_k(m) for m in commands.messages} & set(range(1, resumed))
+    return answered, resumed, _final_stats(diagnostics, "controller")
 
 
-def test_stalled_controller_answers_the_newest_state_not_its_backlog(start_graph, ros_node) -> None:
+def test_stalled_controller_skips_its_backlog_and_resynchronises_at_the_live_edge(start_graph, ros_node) -> None:
     """Must survive: the controller process stopped while states keep coming (a stalled CPU, a debugger, a
-    swap-out). With its joint_states queue of depth 1 (the default) it skips the states it missed and answers the
-    newest: in a realtime loop an answer to an old state is dead time the plant applies. A 1000-deep queue is
-    the contrast that shows the check can fail: it answers the whole backlog."""
-    answered, counts = _stalled_answers(start_graph, ros_node, state_depth=1)
-    print(f"\ndepth 1: answered {sorted(answered)} of the {BACKLOG}-state backlog; controller {counts}")
-    assert BACKLOG in answered  # the newest state of the backlog is answered
-    assert len(answered) <= 5, answered  # and (almost) nothing older
-    assert counts["skipped"] == BACKLOG - len(answered), counts
-    answered, counts = _stalled_answers(start_graph, ros_node, state_depth=1000)
-    print(f"depth 1000: answered {len(answered)} of the backlog; controller {counts}")
-    assert answered == set(range(1, BACKLOG + 1)) and counts["skipped"] == 0, counts
+    swap-out). It finds, on resuming, that it did not run for longer than max_gap: it answers none of the states
+    published meanwhile (an answer to an old state is dead time the plant would apply, and integrating them would
+    wind up the law) and resynchronises at the first state of the live edge. With the stall check off (max_gap
+    1e6) and a 1000-deep queue, the contrast that shows the check can fail, it answers the whole backlog."""
+    answered, resumed, counts = _stalled_answers(start_graph, ros_node, {})
+    print(f"\nanswered {sorted(answered)} of the {resumed - 1} states sent while stopped; controller {counts}")
+    assert not answered, answered
+    assert counts["stalls"] == 1 and counts["resyncs"] == 1, counts
+    assert counts["skipped"] >= 1, counts
+    answered, resumed, counts = _stalled_answers(start_graph, ros_node, {"max_gap": 1e6, "state_depth": 1000})
+    print(f"stall check off, depth 1000: answered {len(answered)} of {resumed - 1}; controller {counts}")
+    assert answered == set(range(1, resumed)) and counts["stalls"] == 0, counts
 
 
 # ------------------------------------------------------------------------------------ malformed commands

@@ -74,6 +74,16 @@ class Controller(ABC):
         """Take over ξ, e_{k−1} and ẑ (a bumpless switch)."""
         self.X[:] = tuple(map(float, state))
 
+    def resync(self, theta: float, omega: float, ref: ReferenceSample) -> None:
+        """A bumpless restart at a sample after the law was away (its process stalled while the axis moved on):
+        ξ such that s = 0 there (8), so no integral of the stale samples is applied, and ẑ at the steady state of
+        eq (1) for the velocity the estimate follows (ω with the observer, else θ̇_r)."""
+        lam = float(self.P[kernel.P_LAM])
+        e, e_dot = float(theta) - float(ref[0]), float(omega) - float(ref[1])
+        v = float(omega) if self.P[kernel.P_MODE] == kernel.OBSERVER else float(ref[1])
+        xi = -(e_dot + 2.0 * lam * e) / (lam * lam)
+        self.X[:] = (xi, math.nan, kernel.steady_z(v, self.P, kernel.P_NOMINAL))
+
     # --- the law -----------------------------------------------------------------------------------------
     def gain(self, v: float) -> float:
         """K = F̃(v) + η as a torque (N·m), eq (11); v is θ̇_r or ω (``bound_velocity``)."""

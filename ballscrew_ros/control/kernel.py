@@ -81,6 +81,12 @@ def hold_average(z, v, dt, f, o):
 
 
 @njit
+def steady_z(v, f, o):
+    """Eq (1) at rest in ẑ for a constant v: ẑ_ss = sgn(v)·g(v) (rad), 0 at v = 0."""
+    return 0.0 if v == 0.0 else math.copysign(g(v, f, o), v)
+
+
+@njit
 def gain(P, v):
     """K = F̃(v) + η as a torque (N·m), eq (11)."""
     return bound_torque(v, P, P_BOUND) + P[P_ETA]

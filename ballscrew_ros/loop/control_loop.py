@@ -6,11 +6,21 @@ input gives no torque (NaN: the plant's guard holds 0) and is counted. A paramet
 (ControllerConfig's own validation, and the switch itself must be possible; a ValueError rejects it, the old law
 stays) and applied at the start of the next sample computed, bumplessly (:func:`switch_controller` carries ξ,
 e_{k−1} and ẑ over): that sample is ``switch_sample``.
+
+A stall of the process itself (stopped, swapped out, starved: :class:`StallWatch` saw it not run for over
+``max_gap``) leaves a backlog of states that the transport still delivers once it runs again (a reliable writer
+repairs what the stopped reader missed, in order, for about as long as the stall lasted); answering them would
+integrate ξ over samples whose answers the plant no longer applies, then throw the axis with the wound-up law.
+So after a stall (:meth:`ControlLoop.admit`) the stale states are skipped until one is at the live edge, whose
+pair resynchronises the law bumplessly (:meth:`~ballscrew_ros.control.base.Controller.resync`), or a state comes
+again (lockstep: the plant still waits for that answer and no time passed, so the law goes on as it was).
 """
 
 from __future__ import annotations
 
 import math
+import threading
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -27,9 +37,14 @@ from ballscrew_ros.wire.validate import KINDS
 
 STATE_NAMES = ("s", "s_c", "u_eq", "u_switch", "torque")
 """Order of the values of an answer (``controller_state.position``)."""
-COUNTS = ("samples", "resets", "switches", "resends", "nonfinite", "unanswered", "skipped", *KINDS)
+COUNTS = ("samples", "resets", "switches", "resends", "nonfinite", "unanswered", "skipped", "stalls", "resyncs",
+          *KINDS)  # fmt: skip
 """The controller's counters, in the order of its diagnostics (the last: messages rejected, by kind)."""
-CONTROLLER_WARN = ("skipped", "unanswered", *KINDS)
+CONTROLLER_WARN = ("skipped", "unanswered", "stalls", *KINDS)
+LIVE_SLACK = 5
+"""After a stall, a state lagging the wall clock by at most this many periods more than the last one before it
+is at the live edge (the plant's default watchdog is 5 periods: an older answer it would not apply)."""
+
 CONTROLLER_ERROR = ("nonfinite",)
 
 
@@ -81,6 +96,13 @@ class ControlLoop:
         self.pairing = SamplePairing(round(values["max_gap"] / self.T), backlog, self.counts, warn)
         self.switch_sample = -1
         self.error, self.switched = error, switched
+        self.T_ns = round(self.T * 1e9)
+        self.resync_limit_ns = backlog * self.T_ns  # the writers' history: what they can still repair
+        self.stall_pending = False  # set by the stall watch's thread, taken by admit()
+        self.resyncing = False
+        self._resync_k = -1  # the sample whose pair resynchronises the law
+        self._lag: int | None = None  # recv − k·T (ns) of the last state admitted
+        self._live_lag, self._since, self._seen = 0, 0, -1  # while resyncing: the lag before, since when, last k
         self.feedback = values.get("feedback", "motor")
         self.joint = TABLE_JOINT if self.feedback == "table" else SCREW_JOINT
         """The ``joint_states`` joint the law is fed back from ('' = the first, the screw)."""
@@ -102,10 +124,48 @@ class ControlLoop:
         self.pairing.max_gap = round(values["max_gap"] / self.T)
 
     def reset(self) -> None:
-        """A time jump (the plant restarted, or a gap > ``max_gap``): the law starts afresh (ξ = 0, ẑ = z_hat0),
-        and so does the tracking error (a new run)."""
+        """A time jump (the plant restarted, or a gap > ``max_gap``): the law starts afresh (ξ = 0, ẑ = z_hat0);
+        after a restart, so does the tracking error (a new run)."""
         self.law.reset(self.values["z_hat0"])
-        self.tracking = TrackingError()
+        if self.pairing.went_back:
+            self.tracking = TrackingError()
+
+    def stalled(self) -> None:
+        """The process did not run for over ``max_gap`` (called from :class:`StallWatch`'s thread)."""
+        self.stall_pending = True
+
+    def admit(self, k: int, recv_ns: int) -> bool:
+        """Whether state k, received at ``recv_ns`` (monotonic ns), is to be paired and answered: always, but
+        after a stall the stale states are skipped (counted) until one is at the live edge, its lag behind the
+        wall clock (recv − k·T) within :data:`LIVE_SLACK` periods of the last state's before the stall, or
+        ``backlog`` periods have passed since the first (its pair resynchronises the law), or a state comes again
+        (a lockstep plant waits for that answer, and no time passed: the law goes on).
+
+        The time limit is what decides when the writer's schedule moved during the stall (a plant that paused,
+        or whose publish blocked on the stopped reader: seen here, ≈ 0.1 s): every later lag is then shifted, and
+        a reliable writer repairs the missed states in order at the stream's pace, so nothing at the receiver
+        tells live from late; its history (``backlog`` states, the stream depth) is the most it can repair."""
+        lag = recv_ns - k * self.T_ns
+        if self.stall_pending:
+            self.stall_pending = False
+            self.counts["stalls"] += 1
+            if self._lag is not None:  # a state came before the stall: there is a law state to protect
+                self.resyncing, self._live_lag, self._since, self._seen = True, self._lag, recv_ns, -1
+        if self.resyncing:
+            if k == self._seen:  # asked again
+                self.counts["skipped"] -= 1
+                self.resyncing = False
+            elif k < self.pairing.last_state:  # a restart: the pairing resets the law
+                self.resyncing = False
+            elif lag - self._live_lag <= LIVE_SLACK * self.T_ns or recv_ns - self._since > self.resync_limit_ns:
+                self.resyncing, self._resync_k = False, k
+                self.pairing.resync()
+            else:
+                self._seen = k
+                self.pairing.skip(k)
+                return False
+        self._lag = lag
+        return True
 
     def answer(self, pair: Pair) -> tuple[float, list[float]]:
         """The torque and the :data:`STATE_NAMES` values for ``pair`` (remembered for a resend)."""
@@ -117,6 +177,10 @@ class ControlLoop:
             self.switch_sample = k
             self.counts["switches"] += 1
             self.switched(k)
+        if k == self._resync_k:
+            self._resync_k = -1
+            self.law.resync(pair.theta, pair.omega, pair.ref)
+            self.counts["resyncs"] += 1
         try:
             out = self.law.compute(k * self.T, pair.theta, pair.omega, pair.ref, pair.steps)
             values = [out.s, out.s_c, out.u_eq, out.u_switch, out.torque]
@@ -157,3 +221,25 @@ class ControlLoop:
     def summary(self, tail: str) -> str:
         n = self.counts
         return f"controller: done, {n['samples']} samples, {n['resets']} resets, {n['switches']} switches; {tail}"
+
+
+class StallWatch:
+    """A daemon thread that wakes every ``period`` s and calls ``stalled()`` when it finds that the process did
+    not run for longer than ``limit()`` s (its wake-up came that late): a SIGSTOP, a swap-out, a starved CPU."""
+
+    def __init__(self, stalled: Callable[[], None], limit: Callable[[], float], period: float = 0.02) -> None:
+        self.stalled, self.limit, self.period = stalled, limit, period
+        self.stop = threading.Event()
+        self.thread = threading.Thread(target=self._run, name="stall watch", daemon=True)
+        self.thread.start()
+
+    def _run(self) -> None:
+        last = time.monotonic()
+        while not self.stop.wait(self.period):
+            now = time.monotonic()
+            if now - last > self.limit():
+                self.stalled()
+            last = now
+
+    def close(self) -> None:
+        self.stop.set()

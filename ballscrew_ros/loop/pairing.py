@@ -7,7 +7,9 @@ was sent before the controller listened) is dropped, counted ``unanswered``. A r
 is a resend, answered again from the last answer and never computed twice; states skipped between two received
 (overwritten in a short queue) are counted ``skipped``, and the next pair spans the gap (``steps`` > 1). A stamp
 going backwards (the plant restarted) or jumping forward by more than ``max_gap`` samples is a reset: counted
-``resets``, everything pending dropped, the setpoints of the new timeline kept.
+``resets``, everything pending dropped, the setpoints of the new timeline kept. An owner that resynchronises
+after a stall skips the states of its backlog (:meth:`skip`) and starts afresh at the first live one
+(:meth:`resync`).
 """
 
 from __future__ import annotations
@@ -61,6 +63,7 @@ class SamplePairing:
         self.last_answer: Any = None  # what the owner answered for last_k (resent on a repeated state)
         self.last_state = -1  # last state received
         self._paired = -1  # last sample paired
+        self.went_back = False  # the last reset was a restart (stamps went back), not a forward jump
 
     def reference(self, k: int, sample: ReferenceSample) -> None:
         """The setpoint for sample k arrived (then :meth:`drain` gives the pairs it completes)."""
@@ -118,6 +121,16 @@ class SamplePairing:
         self._paired = k
         return Pair(k, theta, omega, ref, steps)
 
+    def skip(self, k: int) -> None:
+        """State k arrived and is left unanswered (counted ``skipped``): a stale state of a stalled owner."""
+        self.counts["skipped"] += 1
+        self.last_state = max(self.last_state, k)
+
+    def resync(self) -> None:
+        """The next state starts afresh after skipped ones: nothing older is pending, its pair spans one step."""
+        self.pending.clear()
+        self._paired = -1
+
     def answered(self, k: int, answer: Any) -> None:
         """The owner's answer to sample k (resent as is if state k comes again)."""
         self.last_k, self.last_answer = k, answer
@@ -126,6 +139,7 @@ class SamplePairing:
         what = "went back" if k < last else f"jumped {k - last} samples"
         self.warn(f"controller: state stamp {what} from sample {last} to {k}: law reset (ξ = 0, ẑ = z_hat0)")
         self.counts["resets"] += 1
+        self.went_back = k < last
         self.last_k = self._paired = -1
         self.last_answer = None
         self.pending.clear()

@@ -18,7 +18,10 @@ dead time the plant would apply. In lockstep only one state is ever outstanding,
 law is run once at start-up (:func:`warm_up`), so neither the first sample nor a switch waits for the compiled
 fuzzy inference to load. Time jumps: a state stamp going backwards (the plant restarted) or jumping forward by
 more than ``max_gap`` resets the law (ξ = 0, ẑ = ``z_hat0``) instead of integrating across the jump; each reset
-is logged and counted (``resets`` in ``diagnostics``, once a second and on every reset or switch).
+is logged and counted (``resets`` in ``diagnostics``, once a second and on every reset or switch). A stall of the
+controller's own process for over ``max_gap`` (SIGSTOP, swap-out) is counted (``stalls``): the burst of stale
+states it finds is skipped and the law resynchronises bumplessly at the live edge (``resyncs``; ξ with s = 0,
+ẑ at its steady state), as :mod:`~ballscrew_ros.loop.control_loop` explains.
 
 A lifecycle node (:mod:`~ballscrew_ros.nodes.lifecycle`). Activated, it subscribes to ``joint_states`` once
 ``torque_command`` / ``controller_state`` have ``wait_for_subscribers`` / ``wait_for_diag_subscribers`` matched
@@ -30,6 +33,7 @@ deactivated, it drops that subscription and answers nothing.
 from __future__ import annotations
 
 import json
+import time
 
 from rclpy.clock import Clock as RclpyClock
 from rclpy.clock import ClockType
@@ -38,7 +42,7 @@ from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
 from ballscrew_ros.control import CONTROLLERS, warm_up
-from ballscrew_ros.loop.control_loop import ControlLoop, controller_level
+from ballscrew_ros.loop.control_loop import ControlLoop, StallWatch, controller_level
 from ballscrew_ros.loop.feedback import FEEDBACKS
 from ballscrew_ros.loop.trajectory import ReferenceSample
 from ballscrew_ros.nodes import common as c
@@ -57,7 +61,7 @@ PARAMS = (
     Param("z_hat0", 0.0, "initial friction-estimate state ẑ (rad), e.g. the steady deflection on a moving "
           "reference", lo=-1.0, hi=1.0),
     Param("max_gap", 0.1, "a forward jump of the state stamps by more than this (s) resets the law, like a "
-          "restart", lo=0.0, hi=1e6, lo_open=True),
+          "restart; a stall of this process for longer resynchronises it", lo=0.0, hi=1e6, lo_open=True),
     Param("state_depth", 1, "joint_states queue depth; 1 = answer the newest state only (a backlog is skipped, "
           "never answered late)", lo=1, hi=c.STREAM_DEPTH, read_only=True),
     wait_for_subscribers(0, "subscribe to joint_states only when torque_command has this many subscribers"),
@@ -78,6 +82,7 @@ class ControllerNode(LoopNode):
         self.sub_state = self._gate = None
         self.cleanup()
         warm_up(self.ctl.T)  # the first sample and a run-time switch must not stall the loop (numba cache load)
+        self.stall_watch = StallWatch(lambda: self.ctl.stalled(), lambda: self.p["max_gap"])
 
     def cleanup(self) -> None:
         """A fresh law and pairing (the state of a new process); no joint_states subscription."""
@@ -88,7 +93,8 @@ class ControllerNode(LoopNode):
     def _fresh_law(self) -> None:
         log = self.get_logger()
         error = lambda message: log.error(message, throttle_duration_sec=1.0)  # noqa: E731
-        self.ctl = ControlLoop(self.p.values, c.STREAM_DEPTH, log.warn, error, self._switched)
+        warn = lambda message: log.warn(message, throttle_duration_sec=1.0)  # noqa: E731  (counted in diagnostics)
+        self.ctl = ControlLoop(self.p.values, c.STREAM_DEPTH, warn, error, self._switched)
 
     def configure(self) -> None:
         # the hot path is raw CDR (ballscrew_ros.wire.cdr): pre-encoded messages re-filled in place per sample
@@ -143,6 +149,7 @@ class ControllerNode(LoopNode):
             return
         self.destroy_timer(self._gate)
         self._gate = None
+        self.ctl.stall_pending = False  # a start-up stall is no backlog
         self.diag_listened.refresh()
         self.sub_state = self.create_subscription(
             JointState, "joint_states", self._on_state, self.state_qos, raw=True
@@ -182,16 +189,19 @@ class ControllerNode(LoopNode):
             k, position, velocity = validate.state(data, self.T_ns, self.ctl.joint)
         except validate.Rejected as exc:
             return self._rejected("joint_states", exc)
-        theta, omega = self.ctl.measured(position, velocity)
-        out = self.ctl.pairing.state(k, theta, omega)
+        ctl = self.ctl
+        if not ctl.admit(k, time.monotonic_ns()):
+            return  # the backlog of a stall: skipped until the live edge
+        theta, omega = ctl.measured(position, velocity)
+        out = ctl.pairing.state(k, theta, omega)
         if out.resend is not None:  # a resend: answer again, do not compute twice
             self._publish(k, *out.resend)
             return
         if out.reset:  # a time jump (the plant restarted, or a gap > max_gap): start the law afresh
-            self.ctl.reset()
+            ctl.reset()
             self._publish_status()
         for pair in out.pairs:
-            self._publish(pair.k, *self.ctl.answer(pair))
+            self._publish(pair.k, *ctl.answer(pair))
 
     def _publish(self, k: int, torque: float, values: list[float]) -> None:
         """torque_command first (the plant waits for it), then controller_state if listened to; stamped t_k."""
