@@ -29,6 +29,7 @@ from ballscrew_ros.loop import sim
 from ballscrew_ros.loop.trajectory import Sine
 from ballscrew_ros.physics.params import MECHANICS
 from ballscrew_ros.wire import live_channels as lc
+from ballscrew_ros.wire.cdr import stamp_ns
 
 LAYOUTS = ROOT / "layouts"
 SINE = Sine(amplitude_mm=1.0, frequency_hz=1.0)
@@ -265,6 +266,48 @@ def test_a_taken_port_is_a_one_line_error(start_node) -> None:
         assert proc.wait(60) == 2
     log = proc.log().strip().splitlines()
     assert log[-1].startswith("error: cannot serve on 127.0.0.1:") and "Traceback" not in proc.log(), log
+
+
+@pytest.mark.ros
+def test_a_malformed_diagnostics_message_is_counted_and_the_node_keeps_serving(start_node, ros_node) -> None:
+    """``/diagnostics`` messages with a valid stamp but a truncated body (rosbags raises SerdeError on it) and
+    one stamped before t = 0 are not served: the first is said at once (WARN), the count when the node stops
+    (exit 0, no traceback); whole messages after them are served unchanged."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from rclpy.serialization import serialize_message
+    from rosbags.serde import SerdeError
+
+    live = start_node("live", "--ros-args", "-p", "port:=0")
+    client = Client(served_url(live), ["/diagnostics"])
+    status = DiagnosticStatus(name="plant", hardware_id="/", message="ok",
+                              values=[KeyValue(key="latency_p50_us", value="12.0")])  # fmt: skip
+    msg = DiagnosticArray(status=[status])
+    msg.header.stamp.sec = 3
+    whole = serialize_message(msg)
+    truncated = whole[: len(whole) // 2]
+    for raw in (truncated, truncated + bytes(-len(truncated) % 4)):  # as published, as DDS may pad it
+        assert stamp_ns(raw) == 3_000_000_000
+        with pytest.raises(SerdeError):
+            TYPES.deserialize_cdr(raw, "diagnostic_msgs/msg/DiagnosticArray")
+    early = bytearray(whole)
+    struct.pack_into("<i", early, 4, -1)  # t = -1 s
+    pub = ros_node.create_publisher(DiagnosticArray, "/diagnostics", 10)
+    assert wait_until(lambda: pub.get_subscription_count() >= 1, 30), live.log()
+    for raw in (truncated, truncated, bytes(early)):
+        pub.publish(raw)
+    said = "ignoring a malformed message on /diagnostics ("
+    assert wait_until(lambda: said in live.log(), 20), live.log()
+    assert live.log().count(said) == 1, live.log()  # said once, then counted
+    # still serving: whole messages reach the client (published until its subscription is in place)
+    assert wait_until(lambda: pub.publish(whole) or len(client.messages["/diagnostics"]) >= 3, 30, 0.1)
+    client.close()
+    assert all(log_time == 3_000_000_000 and raw.rstrip(b"\0") == whole.rstrip(b"\0")
+               for log_time, raw in client.messages["/diagnostics"]), client.messages["/diagnostics"]  # fmt: skip
+    assert live.poll() is None, live.log()
+    live.signal()
+    assert live.wait(30) == 0, live.log()
+    log = live.log()
+    assert "ignored 3 malformed messages (/diagnostics 3)" in log and "Traceback" not in log, log
 
 
 # ---------------------------------------------------------------------------------------------- pure parts

@@ -11,7 +11,9 @@ The node only listens: it is in no start gate (``graph/spec.py`` LISTENS has no 
 best effort by default (a slow view never holds a reliable writer of the loop), and the SDK drops the oldest
 messages for a client that reads too slowly. ``host`` is loopback unless set (``0.0.0.0``: every interface);
 ``port`` 0 picks a free port, printed either way. ``mcap:=FILE`` also writes every served channel to an MCAP
-file (PlotJuggler opens it with ``share/ballscrew_ros/layouts/ballscrew.plotjuggler.xml``).
+file (PlotJuggler opens it with ``share/ballscrew_ros/layouts/ballscrew.plotjuggler.xml``). A malformed message (no
+stamp or one before t = 0; a state, reference or ``/diagnostics`` body that does not decode, as a truncated one) is
+not served but counted: the first of each topic is logged (WARN), the counts when the node stops.
 
 ``run_description`` is latched in ROS (transient local) but the WebSocket protocol has no latching: the node keeps
 the last message of each publisher (node) of every axis's ``run_description`` and sends them again when a client
@@ -22,10 +24,10 @@ foxglove-sdk's Python API does not name a client's sink, so the resend goes to e
 
 from __future__ import annotations
 
-import contextlib
 import json
 import sys
 import threading
+from collections import Counter
 from collections.abc import Callable
 from typing import Any
 
@@ -112,6 +114,7 @@ class LiveNode(Node):
         self.ctx = foxglove.Context()
         self.mcap = foxglove.open_mcap(self.p["mcap"], context=self.ctx) if self.p["mcap"] else None
         self.latch = Latch()
+        self.malformed: Counter[str] = Counter()  # per topic: messages ignored as malformed
         try:
             self.server = foxglove.start_server(name="ballscrew_ros", host=self.p["host"], port=self.p["port"],
                                                 capabilities=[Capability.Time], server_listener=self.latch,
@@ -159,10 +162,21 @@ class LiveNode(Node):
             return lambda data: self._on_reference(ns, log, data)
 
         def forward(data: bytes) -> None:
-            with contextlib.suppress(CdrError):  # malformed: nothing to serve
-                log(data, log_time=stamp_ns(data))
+            try:
+                stamp = checked_stamp(data)
+            except CdrError as exc:  # malformed: nothing to serve
+                self._malformed(topic, exc)
+                return
+            log(data, log_time=stamp)
 
         return forward
+
+    def _malformed(self, topic: str, why: Exception) -> None:
+        """Count a message of ``topic`` ignored as malformed; the first of each topic is said (WARN), the count
+        at the end (:meth:`close`)."""
+        self.malformed[topic] += 1
+        if self.malformed[topic] == 1:
+            self.get_logger().warning(f"ignoring a malformed message on {topic} ({why}); later ones are counted")
 
     def _publisher(self, data: bytes) -> object:
         """Who published a ``run_description``: its JSON's ``node`` (every node of an axis publishes one), else
@@ -176,8 +190,10 @@ class LiveNode(Node):
 
     def _on_state(self, ns: str, log: Callable[..., None], data: bytes) -> None:
         try:
+            checked_stamp(data)  # before the tracker keeps it as the axis's time
             sample = self.trackers[ns].on_state(data)
-        except CdrError:
+        except CdrError as exc:
+            self._malformed(resolve(JOINT_STATES.name, ns), exc)
             return
         stamp = self.trackers[ns].latest_ns
         log(data, log_time=stamp)
@@ -188,10 +204,12 @@ class LiveNode(Node):
 
     def _on_reference(self, ns: str, log: Callable[..., None], data: bytes) -> None:
         try:
+            stamp = checked_stamp(data)
             samples = self.trackers[ns].on_reference(data)
-            log(data, log_time=stamp_ns(data))
-        except CdrError:
+        except CdrError as exc:
+            self._malformed(resolve(REFERENCE.name, ns), exc)
             return
+        log(data, log_time=stamp)
         for sample in samples:
             self._derived(ns, sample)
 
@@ -207,9 +225,10 @@ class LiveNode(Node):
     def _on_diagnostics(self, data: bytes) -> None:
         """Forwarded; the plants' latency figures of the served axes on their ``live/latency`` (1 Hz)."""
         try:
-            stamp = stamp_ns(data)
+            stamp = checked_stamp(data)
             msg = self.types.deserialize_cdr(data, DIAGNOSTICS.msgtype)
-        except (CdrError, ValueError, IndexError, UnicodeDecodeError):  # malformed
+        except (CdrError, SerdeError, ValueError, IndexError, UnicodeDecodeError) as exc:  # e.g. a truncated body
+            self._malformed(DIAGNOSTICS.name, exc)
             return
         self.chan[DIAGNOSTICS.name].log(data, log_time=stamp)
         rows = lc.latency_of((s.name, s.hardware_id, [(v.key, v.value) for v in s.values]) for s in msg.status)
@@ -218,9 +237,21 @@ class LiveNode(Node):
                 self.chan[resolve(lc.LATENCY, ns)].log(lc.to_json(lc.LATENCY_FIELDS, values), log_time=stamp)
 
     def close(self) -> None:
+        if self.malformed:
+            per = ", ".join(f"{topic} {n}" for topic, n in sorted(self.malformed.items()))
+            self.get_logger().warning(f"ignored {self.malformed.total()} malformed messages ({per})")
         self.server.stop()
         if self.mcap is not None:
             self.mcap.close()
+
+
+def checked_stamp(data: bytes) -> int:
+    """:func:`~ballscrew_ros.wire.cdr.stamp_ns` of a message to serve; CdrError before t = 0 too (a log time
+    is unsigned)."""
+    stamp = stamp_ns(data)
+    if stamp < 0:
+        raise CdrError(f"stamp {stamp / 1e9:g} s is before t = 0")
+    return stamp
 
 
 def main(args: list[str] | None = None) -> int:

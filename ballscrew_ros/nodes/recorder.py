@@ -7,10 +7,11 @@ compression and disk writes run on the writer thread, at normal priority while t
 SCHED_FIFO (``--thread-priority``). ``/diagnostics`` is recorded with the statuses of the recorded axes only
 (``hardware_id``). Topics that appear later are added when discovered (every second). On a stop request the samples
 still in flight are drained before the bag is closed (benchmarks/recorder_load.py). The latched ``run_description``
-messages are recorded and, on close, copied into
-``metadata.yaml`` ``custom_data`` (``ballscrew_ros.run_description``); the drop report (received, expected,
-missing per topic, from k = 0) is logged and stored as ``ballscrew_ros.recorder_stats``. SIGINT/SIGTERM finalize
-the bag; after a SIGKILL, ``python -m ballscrew_ros bag recover DIR`` (refused while the recorder is alive). A
+messages are recorded and, on close, copied into ``metadata.yaml`` ``custom_data``
+(``ballscrew_ros.run_description``); the drop report (received, expected, missing per topic, from k = 0) is logged
+at INFO (``--ros-args --log-level warn``, ``bringup --quiet``: not shown), at WARN if samples are missing or the
+recording stopped early, and stored as ``ballscrew_ros.recorder_stats``. SIGINT/SIGTERM finalize the bag; after a
+SIGKILL, ``python -m ballscrew_ros bag recover DIR`` (refused while the recorder is alive). A
 failed write (a full disk) stops the recorder: the bag is closed at its last complete chunk, one ``error:`` line,
 exit code 1. An output folder that cannot be created is refused before anything starts. Usage: ``python -m
 ballscrew_ros recorder -o DIR [--axes NS ...] [--gate] … [--ros-args -r __ns:=/x]`` (``--help``); ``--axes x y``
@@ -30,6 +31,7 @@ from typing import Any
 
 from rclpy.clock import Clock as RclpyClock
 from rclpy.clock import ClockType
+from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.utilities import remove_ros_args
@@ -39,7 +41,7 @@ from ballscrew_ros.bag.writer import BagWriter, RecordingStats, describe_error
 from ballscrew_ros.loop import realtime
 from ballscrew_ros.nodes.common import LoopProcess, sim_time_by_default
 from ballscrew_ros.nodes.parameters import check_overrides
-from ballscrew_ros.nodes.spin import StopFlag, make_executor, run_node
+from ballscrew_ros.nodes.spin import StopFlag, make_executor, rcl_message, run_node, unknown_ros_args
 from ballscrew_ros.wire.topics import DIAGNOSTICS, TopicSpec
 
 
@@ -228,10 +230,14 @@ class RecorderNode(Node):
         return response
 
     def _close_bag(self) -> RecordingStats:
-        """Finalize the current bag and print its drop report (stderr)."""
+        """Finalize the current bag and log its drop report: INFO (``--log-level warn`` hides it), WARN if the
+        bag lacks samples (drops) or the recording stopped early (a failed write)."""
         self.plan.finish()
         stats = self.writer.close(check=False)
-        print(stats.summary(), file=sys.stderr, flush=True)
+        if stats.drops or stats.error is not None:
+            self.get_logger().warning(stats.summary())
+        else:
+            self.get_logger().info(stats.summary())
         return stats
 
     def close(self) -> None:
@@ -253,8 +259,6 @@ class RecorderNode(Node):
             )
             print(f"error: recording stopped: {stats.error}; the bag is closed at its last complete chunk "
                   f"({stats.messages} messages{span}; {closed})", file=sys.stderr, flush=True)  # fmt: skip
-        elif stats.drops:
-            self.get_logger().warning(f"{stats.drops} samples published but not received")
 
 
 def _spin(kind: str) -> Callable[[Node, StopFlag], None]:
@@ -281,7 +285,15 @@ def _spin(kind: str) -> Callable[[Node, StopFlag], None]:
 def main(args: list[str] | None = None) -> int:
     """Record until SIGINT/SIGTERM (or ``--duration``), then drain, finalize and report; exit 0 if finalized."""
     argv = list(sys.argv[1:] if args is None else args)
-    options = parse_args(remove_ros_args(["recorder", *argv])[1:], __doc__.split("\n\n")[0])
+    try:
+        own = remove_ros_args(["recorder", *argv])[1:]  # the ROS arguments checked and split off for argparse
+    except rclpy_implementation.UnknownROSArgsError as exc:  # --ros-args --help: argparse's help is before it
+        print(f"error: {unknown_ros_args(exc)}", file=sys.stderr)
+        return 2
+    except rclpy_implementation.RCLError as exc:  # a malformed ROS argument (-p without a NAME:=VALUE)
+        print(f"error: {rcl_message(exc)}", file=sys.stderr)
+        return 2
+    options = parse_args(own, __doc__.split("\n\n")[0])
     return run_node(lambda stop: RecorderNode(stop, options), argv, _spin(options.executor))
 
 
