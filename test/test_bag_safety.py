@@ -1,6 +1,7 @@
-"""Issue 14, the bag and recorder cases: a live bag, k = 0 counting, a full disk, a recovered bag's report, a
+"""Bags and recorders under faults: a live bag, k = 0 counting, a full disk, a recovered bag's report, a
 read-only output folder, garbage metadata. Real recorder processes over real DDS, real file systems (tmpfs), and
-every bag read back with the independent ``mcap`` reader. Each test's docstring is its fault-matrix row."""
+every bag read back with the independent ``mcap`` reader. Each test's ``fault`` marker is its fault-matrix row
+(test/fault_matrix.py)."""
 
 from __future__ import annotations
 
@@ -125,10 +126,15 @@ def read_only_folder(tmp_path: Path) -> Iterator[Path]:
 
 
 @pytest.mark.ros
-def test_case_01_recover_refuses_a_live_bag(start_node, ros_node, tmp_path: Path) -> None:
-    """case 1: `bag recover` on a bag still being recorded is refused in one line and renames nothing (and
-    `bag info` says it is being recorded, by which pid); the recorder then closes it with every message.
-    Counted: metadata counts = the .mcap's."""
+@pytest.mark.fault(
+    "live bag",
+    happens="`bag recover` on a bag still being recorded is refused in one line and renames nothing (and"
+    " `bag info` says it is being recorded, by which pid); the recorder then closes it with every message",
+    counted="metadata counts = the .mcap's",
+)
+def test_recover_refuses_a_live_bag(start_node, ros_node, tmp_path: Path) -> None:
+    """A bag being recorded: recover and info refuse it and leave it untouched; its recorder then closes it
+    whole."""
     n = 3000
     bag = tmp_path / "bag"
     rec = start_node("recorder", "-o", str(bag), "--chunk-seconds", "0.2")
@@ -143,7 +149,7 @@ def test_case_01_recover_refuses_a_live_bag(start_node, ros_node, tmp_path: Path
     assert out.returncode != 0 and "being recorded" in line and "recording pid" in line, line
     assert sorted(p.name for p in bag.iterdir()) == ["bag.mcap", "recording.lock"]
     assert not any(p.name.startswith(".bag") for p in tmp_path.iterdir())  # no half-built copy left
-    info = _cli("bag", "info", str(bag))  # issue 25, case 7: a live bag is said to be recorded, not crashed
+    info = _cli("bag", "info", str(bag))  # a live bag is said to be recorded, not crashed
     line = _one_error_line(info.stderr)
     assert info.returncode != 0 and "being recorded" in line and "recording pid" in line, line
     publisher.join()
@@ -159,9 +165,15 @@ def test_case_01_recover_refuses_a_live_bag(start_node, ros_node, tmp_path: Path
 
 
 @pytest.mark.ros
-def test_case_02_recorder_counts_missing_samples_from_k0(start_node, ros_node, tmp_path: Path) -> None:
-    """case 2: the committed sample bags hold every stamped topic from k = 0 without a gap. Counted: samples
-    missing before the first one received, as missing from k = 0 of the run."""
+@pytest.mark.fault(
+    "samples missing from k = 0",
+    happens="a stream whose first samples never reach the recorder is counted from k = 0 (its stats, `bag info`,"
+    " --json); the committed sample bags hold every stamped topic from k = 0 without a gap",
+    counted="samples missing before the first one received, as missing from k = 0 of the run",
+)
+def test_recorder_counts_missing_samples_from_k0(start_node, ros_node, tmp_path: Path) -> None:
+    """The 40 samples of a stream sent before its first recorded one are missing, in the recorder's stats, bag
+    info and --json; the sample bags miss none."""
     n, late = 600, 40
     bag = tmp_path / "bag"
     rec = start_node("recorder", "-o", str(bag))
@@ -191,10 +203,15 @@ def test_case_02_recorder_counts_missing_samples_from_k0(start_node, ros_node, t
 
 
 @pytest.mark.ros
-def test_case_03_recorder_survives_a_full_disk(start_node, ros_node, small_disk: Path, tmp_path: Path) -> None:
-    """case 3: a recorder that fills its disk stops with one error line and exit 1, its bag closed at the last
-    complete chunk; `bag recover` on the full disk: one line. Counted: gap-free from k = 0, metadata = the
-    .mcap's."""
+@pytest.mark.fault(
+    "full disk",
+    happens="a recorder that fills its disk stops with one error line and exit 1, its bag closed at the last"
+    " complete chunk; `bag recover` on the full disk: one line",
+    counted="gap-free from k = 0, metadata = the .mcap's",
+)
+def test_recorder_survives_a_full_disk(start_node, ros_node, small_disk: Path, tmp_path: Path) -> None:
+    """A recorder on a 1 MiB tmpfs ends in one line with a readable bag; recover on the full disk changes
+    nothing."""
     bag = small_disk / "bag"
     rec = start_node("recorder", "-o", str(bag), "--no-compress", "--chunk-kib", "16")
     graph = FakeGraph(ros_node)
@@ -239,9 +256,14 @@ def test_case_03_recorder_survives_a_full_disk(start_node, ros_node, small_disk:
 
 
 @pytest.mark.ros
-def test_case_04_bag_info_of_a_recovered_bag(start_node, ros_node, tmp_path: Path) -> None:
-    """case 4: `bag info` on a recovered bag claims no recording time (the recovery's is not the recording's).
-    Counted: the controller's unanswered samples apart from drops (0)."""
+@pytest.mark.fault(
+    "recovered bag",
+    happens="`bag info` on a recovered bag claims no recording time (the recovery's is not the recording's)",
+    counted="the controller's unanswered samples apart from drops (0)",
+)
+def test_bag_info_of_a_recovered_bag(start_node, ros_node, tmp_path: Path) -> None:
+    """The bag of a SIGKILLed recorder, recovered: its info says the wall time is unknown (null in --json), drops
+    0, and counts the unanswered samples apart."""
     n = 800
     skipped = set(range(100, 200, 10))
     bag = tmp_path / "bag"
@@ -265,8 +287,9 @@ def test_case_04_bag_info_of_a_recovered_bag(start_node, ros_node, tmp_path: Pat
     assert json.loads(_cli("bag", "info", str(bag), "--json").stdout)["recording"]["wall_s"] is None
 
 
-def test_case_12_recorder_refuses_a_read_only_output_folder(read_only_folder: Path) -> None:
-    """case 12 (also): `recorder -o` into a read-only folder: one error line and exit 2 before any ROS work"""
+@pytest.mark.fault("hostile command-line value")
+def test_recorder_refuses_a_read_only_output_folder(read_only_folder: Path) -> None:
+    """`recorder -o` into a read-only folder: one error line and exit 2 before any ROS work"""
     t0 = time.monotonic()
     out = _cli("recorder", "-o", str(read_only_folder / "bag"))
     line = _one_error_line(out.stderr)
@@ -274,9 +297,10 @@ def test_case_12_recorder_refuses_a_read_only_output_folder(read_only_folder: Pa
     assert time.monotonic() - t0 < 20 and not (read_only_folder / "bag").exists()
 
 
-def test_case_13_recover_rebuilds_garbage_metadata_of_an_intact_mcap(tmp_path: Path) -> None:
-    """case 13 (also): `bag recover` on an intact .mcap with garbage (or lying) metadata.yaml rebuilds it from
-    the .mcap, which it leaves untouched, and `analyze` then reads the bag"""
+@pytest.mark.fault("misleading message")
+def test_recover_rebuilds_garbage_metadata_of_an_intact_mcap(tmp_path: Path) -> None:
+    """`bag recover` on an intact .mcap with garbage (or lying) metadata.yaml rebuilds it from the .mcap, which it
+    leaves untouched, and `analyze` then reads the bag"""
     bag = tmp_path / "bag"
     make_bag(bag, n=400)
     mcap = bag / "bag.mcap"
@@ -285,7 +309,7 @@ def test_case_13_recover_rebuilds_garbage_metadata_of_an_intact_mcap(tmp_path: P
     for garbage in ("{not: [yaml", _lying_metadata(bag)):
         (bag / "metadata.yaml").write_text(garbage)
         if garbage.startswith("{not"):
-            assert "bag recover" in _cli("analyze", str(bag)).stderr  # as the issue saw it
+            assert "bag recover" in _cli("analyze", str(bag)).stderr  # analyze names the cure
         out = _cli("bag", "recover", str(bag))
         assert out.returncode == 0 and "metadata.yaml rebuilt" in out.stdout, out.stdout + out.stderr
         assert _metadata_counts(bag) == _mcap_counts(mcap) == good

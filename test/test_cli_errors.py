@@ -1,5 +1,6 @@
-"""Issue 14, cases 12 and 13: hostile command-line input gets one ``error:`` line naming the cause, a non-zero
-exit and no traceback, before any work starts (:mod:`ballscrew_ros.cli.checks`).
+"""Hostile command-line input (zero rates, runs too big for memory, NaN, unwritable outputs, inputs beyond the
+axis) gets one ``error:`` line naming the real cause, a non-zero exit and no traceback, before any work starts
+(:mod:`ballscrew_ros.cli.checks`).
 
 Every command runs in this process through ``python -m ballscrew_ros``'s own ``main(argv)``, its output captured
 (the refusals come before any work, so no process boundary is involved; an exception that escapes fails the test as
@@ -69,22 +70,29 @@ def read_only(tmp_path: Path) -> Iterator[Path]:
         folder.chmod(0o755)
 
 
-def test_case_12_zero_rate_of_simulate_and_compare(refused) -> None:
-    """case 12: a zero rate, a run too big for memory, an unwritable output: one error line and a non-zero exit,
-    before any work. Counted: nothing, no run starts."""
+@pytest.mark.fault(
+    "hostile command-line value",
+    happens="a zero rate, a NaN, a run too big for memory, an unwritable output: one error line and a non-zero"
+    " exit, before any work",
+    counted="nothing, no run starts",
+)
+def test_a_zero_rate_of_simulate_and_compare_is_refused(refused) -> None:
+    """simulate and compare refuse --rate-hz 0 in one line naming the option"""
     for command in ("simulate", "compare"):
         line = refused(command, "--rate-hz", "0")
         assert "--rate-hz" in line and "must be > 0" in line
 
 
-def test_case_12_run_that_cannot_fit_in_memory(refused) -> None:
-    """case 12 (also): simulate --duration 1e9 (87 TiB of arrays) is refused with the size and the memory free"""
+@pytest.mark.fault("hostile command-line value")
+def test_a_run_that_cannot_fit_in_memory_is_refused(refused) -> None:
+    """simulate --duration 1e9 (87 TiB of arrays) is refused with the size and the memory free"""
     line = refused("simulate", "--duration", "1e9")
     assert "--duration" in line and "1e+12 samples" in line and "TiB" in line and "memory available" in line
 
 
-def test_case_12_plot_output_in_a_missing_folder_or_a_folder(tmp_path: Path, refused) -> None:
-    """case 12 (also): plot -o /nonexistent/dir/x.png or -o a folder is refused before the bags are read"""
+@pytest.mark.fault("hostile command-line value")
+def test_plot_output_in_a_missing_folder_or_a_folder_is_refused(tmp_path: Path, refused) -> None:
+    """plot -o /nonexistent/dir/x.png or -o a folder is refused before the bags are read"""
     line = refused("plot", str(SAMPLE_BAG), "-o", "/nonexistent/dir/x.png")
     assert "/nonexistent/dir does not exist" in line
     line = refused("plot", str(SAMPLE_BAG), "-o", str(tmp_path))
@@ -92,8 +100,9 @@ def test_case_12_plot_output_in_a_missing_folder_or_a_folder(tmp_path: Path, ref
     assert not list(tmp_path.iterdir())
 
 
-def test_case_12_report_into_a_read_only_folder_is_refused_at_start(read_only: Path, refused) -> None:
-    """case 12 (also): report --out a read-only folder is refused at start (no 6 s of runs first)"""
+@pytest.mark.fault("hostile command-line value")
+def test_report_into_a_read_only_folder_is_refused_at_start(read_only: Path, refused) -> None:
+    """report --out a read-only folder is refused at start (no 6 s of runs first)"""
     t0 = time.monotonic()
     line = refused("report", "--out", str(read_only / "sub"), "--no-ros", "--no-circle", "--quiet",
                     "--time-scale", "0.05")  # fmt: skip
@@ -101,8 +110,9 @@ def test_case_12_report_into_a_read_only_folder_is_refused_at_start(read_only: P
     assert time.monotonic() - t0 < 30.0  # the parse, not the report's runs
 
 
-def test_case_12_hostile_values_of_the_other_commands(tmp_path: Path, read_only: Path, refused) -> None:
-    """case 12 (also): dbb, sweep, report, play refuse zero rates, huge runs, NaN, bad outputs: one line each"""
+@pytest.mark.fault("hostile command-line value")
+def test_hostile_values_of_the_other_commands_are_refused(tmp_path: Path, read_only: Path, refused) -> None:
+    """dbb, sweep, report, play refuse zero rates, huge runs, NaN, bad outputs: one line each"""
     cases = [
         (("dbb", "--simulate", "--rate-hz", "0"), "--rate-hz"),
         (("dbb", "--simulate", "--frequency-hz", "1", "--save", str(read_only / "runs")), "cannot write in"),
@@ -128,10 +138,15 @@ def test_case_12_hostile_values_of_the_other_commands(tmp_path: Path, read_only:
     assert not list(tmp_path.glob("*.npz")) and not (tmp_path.parent / f"{tmp_path.name}.npz").exists()
 
 
-def test_case_13_huge_amplitude_blames_the_input_not_the_controller(refused) -> None:
-    """case 13: a message names the real cause: an input beyond the axis' travel or speed (not a 'diverged'
-    controller), a text file named .npz (not pickled data), a garbage metadata.yaml of an intact bag (rebuilt).
-    Counted: nothing, refused as input."""
+@pytest.mark.fault(
+    "misleading message",
+    happens="a message names the real cause: an input beyond the axis' travel or speed (not a 'diverged'"
+    " controller), a text file named .npz (not pickled data), a garbage metadata.yaml of an intact bag (rebuilt)",
+    counted="nothing, refused as input",
+)
+def test_a_huge_amplitude_blames_the_input_not_the_controller(refused) -> None:
+    """An amplitude or radius beyond the travel, a sine beyond the top speed: refused as such, never a 'diverged'
+    controller"""
     line = refused("simulate", "--amplitude-mm", "1e9")
     assert "--amplitude-mm" in line and "travel" in line and "diverged" not in line
     line = refused("simulate", "--reference", "sine", "--amplitude-mm", "100", "--frequency-hz", "400")
@@ -140,8 +155,9 @@ def test_case_13_huge_amplitude_blames_the_input_not_the_controller(refused) -> 
     assert "--radius-mm" in line and "travel" in line and "diverged" not in line
 
 
-def test_case_13_dbb_on_a_text_file_named_npz(tmp_path: Path, refused) -> None:
-    """case 13 (also): dbb on a text file named .npz says it is not an .npz file, not 'pickled data'"""
+@pytest.mark.fault("misleading message")
+def test_dbb_on_a_text_file_named_npz_says_it_is_not_one(tmp_path: Path, refused) -> None:
+    """dbb on a text file named .npz says it is not an .npz file, not 'pickled data'"""
     fake = tmp_path / "run.npz"
     fake.write_text("not an archive\n")
     line = refused("dbb", str(fake))

@@ -1,6 +1,6 @@
-"""Issue 25, case 8 (part): commands stop cleanly. One whose reader goes away (``bag info DIR | head -1``) stops
-quietly, as a shell tool does: exit 128 + SIGPIPE, no BrokenPipeError traceback (real processes, the reading end
-closed before they write); ``play`` stops on SIGTERM as on SIGINT."""
+"""Commands stop cleanly. One whose reader goes away (``bag info DIR | head -1``) stops quietly, as a shell tool
+does: exit 128 + SIGPIPE, no BrokenPipeError traceback (real processes, the reading end closed before they write);
+``play`` stops on SIGTERM as on SIGINT; ``sweep`` on Ctrl-C prints what finished. And ``--json`` output is JSON."""
 
 from __future__ import annotations
 
@@ -16,8 +16,16 @@ ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = str(ROOT / "bags" / "samples" / "step_1mm_smc")
 
 
+@pytest.mark.fault(
+    "signal or closed pipe to a command",
+    happens="a command whose reader goes away (`bag info`, `analyze` into a closed pipe), `play` on SIGINT or"
+    " SIGTERM (even in a long --delay), `sweep` on Ctrl-C: each stops cleanly, no traceback; sweep prints the"
+    " table of the runs finished",
+    counted="exit code 141 (closed pipe), 0 (play), 130 (sweep); sweep's runs finished",
+)
 @pytest.mark.parametrize("args", [["bag", "info", SAMPLE], ["analyze", SAMPLE]], ids=["bag info", "analyze"])
 def test_a_closed_pipe_ends_a_command_quietly(args: list[str]) -> None:
+    """The reader gone before the first line: exit 128 + SIGPIPE, no BrokenPipeError traceback."""
     proc = subprocess.Popen([sys.executable, "-m", "ballscrew_ros", *args], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, cwd=ROOT)  # fmt: skip
     assert proc.stdout is not None and proc.stderr is not None
@@ -28,9 +36,10 @@ def test_a_closed_pipe_ends_a_command_quietly(args: list[str]) -> None:
 
 
 @pytest.mark.ros
+@pytest.mark.fault("signal or closed pipe to a command")
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
 def test_play_stops_cleanly_on_a_signal_even_in_a_long_wait(ros_domain: int, sig: int) -> None:
-    """Issue 25, case 8 (part): ``play --delay 1e9`` stops on SIGTERM as on SIGINT, with exit 0 and no
+    """``play --delay 1e9`` stops on SIGTERM as on SIGINT, with exit 0 and no
     traceback (rclpy's own handlers used to shut its context under a publish: RCLError, exit 1)."""
     proc = subprocess.Popen([sys.executable, "-m", "ballscrew_ros", "play", SAMPLE, "--delay", "1e9"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)  # fmt: skip
@@ -52,8 +61,9 @@ def _line_within(stream: object, timeout: float) -> str:
     return stream.readline()  # type: ignore[attr-defined]
 
 
+@pytest.mark.fault("signal or closed pipe to a command")
 def test_ctrl_c_in_a_long_sweep_prints_what_finished_and_exits_130() -> None:
-    """Issue 25, case 8 (part): Ctrl-C (SIGINT to the process group, as a terminal sends it) in a long sweep:
+    """Ctrl-C (SIGINT to the process group, as a terminal sends it) in a long sweep:
     the runs not started are cancelled, those under way end, the table of the finished ones is printed, exit 130,
     no traceback (it used to wait for every queued run, then print a traceback and no table)."""
     import os
@@ -84,7 +94,7 @@ def _strict(text: str) -> object:
 @pytest.mark.parametrize("args", [["analyze", SAMPLE, "--json"], ["simulate", "--controller", "smc", "--json"]],
                          ids=["analyze", "simulate"])  # fmt: skip
 def test_json_output_is_json_with_null_for_a_missing_figure(args: list[str]) -> None:
-    """Issue 26, case 4 (part): ``--json`` is JSON: a figure that is not finite (no reversal in a step run) is
+    """``--json`` is JSON: a figure that is not finite (no reversal in a step run) is
     null, not NaN or Infinity, which JSON parsers reject."""
     run = subprocess.run([sys.executable, "-m", "ballscrew_ros", *args], capture_output=True, text=True, cwd=ROOT,
                          timeout=120)  # fmt: skip

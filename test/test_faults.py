@@ -1,4 +1,6 @@
-"""Fault-injection matrix (issue 7). Each case states what must survive and checks that nothing is lost.
+"""Faults injected into running graphs: a controller killed or stalled, malformed commands, invalid parameters,
+recorders signalled, a plant restarted, another domain. Each test states what must survive and checks that nothing
+is lost; its ``fault`` marker is its row of the README's fault matrix (test/fault_matrix.py).
 
 Real processes over real DDS (conftest fixtures), real bags. Lockstep where determinism lets a case compare bit
 for bit against the offline simulator, realtime where the case is about wall-clock behaviour (the watchdog).
@@ -151,6 +153,13 @@ def step_band(delay: float) -> float:
 COMMAND_TIMEOUT = 0.02  # s: 20 samples
 
 
+@pytest.mark.fault(
+    "controller killed",
+    happens="SIGKILL to the controller mid-run (realtime): the plant holds the last torque, then applies exactly 0"
+    " from command_timeout on until a new controller answers and closes the loop again; the bag holds the whole"
+    " episode",
+    counted="samples from the last command to zero torque (≤ ⌊command_timeout/T⌋ + 1); the recorder's missing (0)",
+)
 def test_killed_controller_watchdog_restart_and_the_bag_keeps_the_whole_episode(
     start_node, ros_node, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -314,6 +323,13 @@ def _stalled_answers(start_graph, ros_node, controller: dict) -> tuple[set[int],
     return answered, resumed, _final_stats(diagnostics, "controller")
 
 
+@pytest.mark.fault(
+    "controller stalled",
+    happens="a controller stopped (SIGSTOP) for longer than max_gap answers none of the states sent meanwhile and"
+    " resynchronises bumplessly at the live edge (the axis is not thrown; with the check off it answers the whole"
+    " backlog)",
+    counted="stalls, resyncs, skipped (controller's /diagnostics)",
+)
 def test_stalled_controller_skips_its_backlog_and_resynchronises_at_the_live_edge(start_graph, ros_node) -> None:
     """Must survive: the controller process stopped while states keep coming (a stalled CPU, a debugger, a
     swap-out). It finds, on resuming, that it did not run for longer than max_gap: it answers none of the states
@@ -333,6 +349,12 @@ def test_stalled_controller_skips_its_backlog_and_resynchronises_at_the_live_edg
 # ------------------------------------------------------------------------------------ malformed commands
 
 
+@pytest.mark.fault(
+    "malformed commands",
+    happens="commands with no or two efforts, stamped for an older sample, or of NaN, +inf, −1e12 N·m never reach"
+    " the physics: θ equals an offline plant given the good answers (NaN/inf as 0, −1e12 saturated)",
+    counted="nonfinite, saturated, malformed, stale (plant's /diagnostics), each logged",
+)
 def test_malformed_commands_never_reach_the_physics(start_graph, ros_node, tmp_path: Path) -> None:
     """Must survive: a controller process that sends, for every sample, an empty effort, a two-element effort
     and a command stamped for the previous sample before its answer, and answers some samples with NaN, +inf
@@ -395,6 +417,7 @@ BAD_START = [
 ]
 
 
+@pytest.mark.fault("bad start-up parameters")
 def test_invalid_start_up_parameters_refuse_to_start_with_the_reason(start_node, tmp_path: Path) -> None:
     """Must survive: a YAML parameter file (``--params-file``) with λ = −1, an unknown controller, NaN.
 
@@ -418,6 +441,12 @@ def test_invalid_start_up_parameters_refuse_to_start_with_the_reason(start_node,
 
 
 @pytest.mark.wallclock  # the test acts mid-run of a flat-out lockstep loop: the run must outlast its calls
+@pytest.mark.fault(
+    "invalid parameters mid-run",
+    happens="invalid values set mid-run over the parameter service (λ = −1, controller pid, NaN, mode realtime)"
+    " are refused with a reason naming them; the old values stay and the run equals the offline loop bit for bit",
+    counted="nothing, each refused",
+)
 def test_invalid_runtime_parameters_are_rejected_and_the_run_is_untouched(start_node, ros_node) -> None:
     """Must survive: invalid values set over the parameter service mid-run (lockstep) on controller and plant.
 
@@ -458,6 +487,12 @@ def test_invalid_runtime_parameters_are_rejected_and_the_run_is_untouched(start_
 
 
 @pytest.mark.wallclock  # the test signals mid-run of a flat-out lockstep loop, after each recorder's flush
+@pytest.mark.fault(
+    "recorder signalled mid-run",
+    happens="a recorder stopped mid-run by SIGINT or SIGTERM exits 0 with a finalized bag, one SIGKILLed is"
+    " recovered by `bag recover`; each bag holds a gap-free prefix from k = 0 equal to the offline run",
+    counted="drops = the samples the bag lacks; recover's gaps (0)",
+)
 def test_recorder_stopped_mid_run_by_sigint_sigterm_sigkill(start_node, ros_node, tmp_path: Path) -> None:
     """Must survive: three recorders of one running lockstep graph, stopped mid-run by SIGINT, SIGTERM and SIGKILL
     (test_recorder covers the same signals on a synthetic publisher and after a run has ended).
@@ -574,6 +609,13 @@ def load_counts(path: Path) -> dict[str, int]:
 # ------------------------------------------------------------------------------------ plant restarted
 
 
+@pytest.mark.fault(
+    "plant restarted",
+    happens="the plant SIGKILLed mid-run and a new one started while the controller runs (lockstep): the"
+    " controller resets as time goes back to 0, and the new run equals a fresh controller's offline run bit for"
+    " bit (no wind-up)",
+    counted="nothing, the new run is whole from k = 0",
+)
 def test_plant_restarted_while_the_controller_runs_gets_a_fresh_controller(start_node, ros_node) -> None:
     """Must survive: the plant SIGKILLed mid-transient (lockstep) and a new plant started while the controller
     and reference keep running.
@@ -620,6 +662,12 @@ def test_plant_restarted_while_the_controller_runs_gets_a_fresh_controller(start
 # ------------------------------------------------------------------------------------ domain isolation
 
 
+@pytest.mark.fault(
+    "graph in another domain",
+    happens="a graph on another ROS_DOMAIN_ID of the same machine is not seen: none of its joint_states reach this"
+    " domain, while this domain's plant is seen at once",
+    counted="its publishers and messages seen here (0)",
+)
 def test_two_domains_on_one_machine_do_not_see_each_other(start_node, ros_node, ros_domain: int) -> None:
     """Must survive: a graph in another ROS_DOMAIN_ID on the same machine. Its plant publishes joint_states
     for ever (lockstep, unanswered, resending), and this domain must receive none of it, while a plant in this

@@ -1,5 +1,6 @@
-"""Issue-14 cases 5-10: malformed or implausible messages on every stream a node takes in (the validation layer,
-:mod:`ballscrew_ros.wire.validate`) and the supervisor's processes under signals — over real nodes and DDS."""
+"""Malformed or implausible messages on every stream a node takes in (the validation layer,
+:mod:`ballscrew_ros.wire.validate`) and the supervisor's processes under signals — over real nodes and DDS. Each
+test's ``fault`` marker is its row of the README's fault matrix (test/fault_matrix.py)."""
 
 from __future__ import annotations
 
@@ -76,9 +77,15 @@ def _rejected(log: str, who: str) -> tuple[int, int, int]:
 
 
 @pytest.mark.ros
-def test_case_05_bad_states_are_rejected_by_kind_and_never_reach_the_law(start_graph, ros_node) -> None:
-    """case 5: joint_states with no position, a NaN position or a stamp before t = 0 never reach the law; the run
-    equals the offline loop. Counted: malformed, non_finite_input, out_of_window (controller's /diagnostics)."""
+@pytest.mark.fault(
+    "malformed states",
+    happens="joint_states with no position, a NaN position or a stamp before t = 0 never reach the law; the run"
+    " equals the offline loop",
+    counted="malformed, non_finite_input, out_of_window (controller's /diagnostics)",
+)
+def test_bad_states_are_rejected_by_kind_and_never_reach_the_law(start_graph, ros_node) -> None:
+    """Three bad states injected mid-run (lockstep): each counted by its kind, and θ bit-equal to the offline
+    loop."""
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
 
@@ -117,9 +124,9 @@ def test_case_05_bad_states_are_rejected_by_kind_and_never_reach_the_law(start_g
 
 @pytest.fixture(scope="module")
 def malformed_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, dict[str, int]]:
-    """(log, copies sent per counting node) of one 30 s lockstep bringup run (≈ 7 s of wall time) into which the
-    messages of cases 6 and 8 are injected mid-run, each until the node that must count it does: the summary is
-    not out yet by then."""
+    """(log, copies sent per counting node) of one 30 s lockstep bringup run (≈ 7 s of wall time) into which a
+    malformed reference point and torque_command are injected mid-run, each until the node that must count it
+    does: the summary is not out yet by then."""
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -127,8 +134,8 @@ def malformed_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, dict[s
     empty = JointTrajectory(joint_names=["screw"], points=[JointTrajectoryPoint(), JointTrajectoryPoint()])
     empty.header.stamp.sec = 1
     cases = (
-        ("/controller", JointTrajectory, "/reference", empty),  # case 6: a reference point without positions
-        ("/plant", JointState, "/torque_command", _joint_state(0, effort=[1.0, 2.0, 3.0])),  # case 8: 3 efforts
+        ("/controller", JointTrajectory, "/reference", empty),  # a reference point without positions
+        ("/plant", JointState, "/torque_command", _joint_state(0, effort=[1.0, 2.0, 3.0])),  # 3 efforts
     )
     log_path = tmp_path_factory.mktemp("malformed") / "bringup.log"
     with domain_environment() as domain, spun_node(domain) as node:
@@ -151,9 +158,14 @@ def malformed_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, dict[s
 
 
 @pytest.mark.ros
-def test_case_06_a_reference_point_without_positions_is_counted_in_the_summary(malformed_run) -> None:
-    """case 6: a reference point without positions leaves the loop running (all 30,001 samples). Counted:
-    malformed, by the controller, in bringup's summary (its monitor follows no stream: no "monitor" counts)."""
+@pytest.mark.fault(
+    "reference without positions",
+    happens="a reference point without positions leaves the loop running (all 30,001 samples)",
+    counted="malformed, by the controller, in bringup's summary (its monitor follows no stream: no `monitor`"
+    " counts)",
+)
+def test_a_reference_point_without_positions_is_counted_in_the_summary(malformed_run) -> None:
+    """The controller's malformed count in bringup's summary: at least 1, at most the copies sent."""
     log, sent = malformed_run
     assert not re.search(r"monitor \d+ / \d+ / \d+", log), log
     for who in ("controller",):
@@ -162,18 +174,25 @@ def test_case_06_a_reference_point_without_positions_is_counted_in_the_summary(m
 
 
 @pytest.mark.ros
-def test_case_08_a_command_of_three_efforts_is_counted_in_the_summary(malformed_run) -> None:
-    """case 8: a torque_command of 3 efforts is ignored and the run goes on (all 30,001 samples). Counted:
-    malformed, by the plant, in bringup's summary."""
+@pytest.mark.fault(
+    "command of 3 efforts",
+    happens="a torque_command of 3 efforts is ignored and the run goes on (all 30,001 samples)",
+    counted="malformed, by the plant, in bringup's summary",
+)
+def test_a_command_of_three_efforts_is_counted_in_the_summary(malformed_run) -> None:
+    """The plant's malformed count in bringup's summary: at least 1, at most the copies sent."""
     log, sent = malformed_run
     malformed, *others = _rejected(log, "plant")
     assert 1 <= malformed <= sent["/plant"] and others == [0, 0], (sent, log)
 
 
 @pytest.mark.ros
-def test_cases_06_and_08_leave_the_whole_run_each_sample_seen_or_said(malformed_run) -> None:
-    """Cases 6 and 8 (also): the run they were injected into went on to its end, each k (30,000 steps, none
-    missed or late), and the summary counts every sample: answered by the controller, or said not seen."""
+@pytest.mark.fault("reference without positions")
+@pytest.mark.fault("command of 3 efforts")
+def test_malformed_messages_leave_the_whole_run_each_sample_seen_or_said(malformed_run) -> None:
+    """The run the malformed reference point and command were injected into went on to its end, each k (30,000
+    steps, none missed or late), and the summary counts every sample: answered by the controller, or said not
+    seen."""
     log, _ = malformed_run
     assert re.search(r"plant +30000 samples", log) and "missed 0  late 0" in log, log
     seen = re.search(r"\((\d+) samples(?:, (\d+) not seen)?\)", log)
@@ -182,9 +201,14 @@ def test_cases_06_and_08_leave_the_whole_run_each_sample_seen_or_said(malformed_
 
 @pytest.mark.ros
 @pytest.mark.parametrize("mode", ["realtime", "lockstep"])
-def test_case_07_a_command_for_a_sample_not_yet_published_is_never_applied(start_node, ros_node, mode) -> None:
-    """case 7: a torque_command stamped 10⁶ s ahead is never applied, in realtime or lockstep (the axis stays at
-    rest). Counted: out_of_window (plant's /diagnostics, bringup's summary)."""
+@pytest.mark.fault(
+    "command from the future",
+    happens="a torque_command stamped 10⁶ s ahead is never applied, in realtime or lockstep (the axis stays at"
+    " rest)",
+    counted="out_of_window (plant's /diagnostics)",
+)
+def test_a_command_for_a_sample_not_yet_published_is_never_applied(start_node, ros_node, mode) -> None:
+    """Ten commands for a sample 10⁶ s ahead: each counted out of window by the plant, and θ stays 0."""
     from conftest import ros_args
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
@@ -222,9 +246,14 @@ def _children(pid: int) -> list[int]:
 
 
 @pytest.mark.ros
-def test_case_09_sigkill_to_bringup_leaves_no_orphans(start_node) -> None:
-    """case 9: SIGKILL to bringup mid-run: its plant, controller, reference and manager exit within seconds
-    (they die with their parent). Counted: no process is left running."""
+@pytest.mark.fault(
+    "SIGKILL to bringup",
+    happens="SIGKILL to bringup mid-run: its plant, controller, reference and manager exit within seconds (they"
+    " die with their parent)",
+    counted="no process is left running",
+)
+def test_sigkill_to_bringup_leaves_no_orphans(start_node) -> None:
+    """Bringup's four children are gone within 20 s of its SIGKILL."""
     proc = start_node("bringup", "--duration", "60", "--thread-priority", "0")
     assert wait_until(lambda: "plant: starting" in proc.log(), 60), proc.log()
     children = _children(proc.pid)
@@ -234,9 +263,14 @@ def test_case_09_sigkill_to_bringup_leaves_no_orphans(start_node) -> None:
 
 
 @pytest.mark.ros
-def test_case_10_a_run_cut_short_by_a_signal_exits_non_zero(start_node) -> None:
-    """case 10: SIGINT to bringup before the run's end: every node stops cleanly and bringup says the run was
-    cut short. Counted: exit code 128 + 2, not 0."""
+@pytest.mark.fault(
+    "SIGINT to bringup",
+    happens="SIGINT to bringup before the run's end: every node stops cleanly and bringup says the run was cut"
+    " short",
+    counted="exit code 128 + 2, not 0",
+)
+def test_a_run_cut_short_by_a_signal_exits_non_zero(start_node) -> None:
+    """SIGINT mid-run: bringup exits 130 and says STOPPED, its nodes exit 0."""
     proc = start_node("bringup", "--duration", "60", "--thread-priority", "0")
     assert wait_until(lambda: "plant: starting" in proc.log(), 60), proc.log()
     time.sleep(0.2)  # mid-run

@@ -93,7 +93,9 @@ def builds(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Build
     """``pip install --prefix`` and ``colcon build`` of the package, both started at once, once per session."""
     pip_root = tmp_path_factory.mktemp("pip")
     src = _copy_source(pip_root / "src")
-    pip = [sys.executable, "-m", "pip", "install", "--no-deps", "--quiet", "--prefix", str(pip_root / "prefix")]
+    # --ignore-installed: pip would otherwise uninstall the venv's own (editable) ballscrew_ros, pypa/pip#7355
+    pip = [sys.executable, "-m", "pip", "install", "--no-deps", "--ignore-installed", "--quiet", "--prefix",
+           str(pip_root / "prefix")]  # fmt: skip
     colcon_root = tmp_path_factory.mktemp("colcon")
     ws = colcon_root / "ws"
     _copy_source(ws / "src" / "ballscrew_ros")

@@ -36,6 +36,12 @@ def trajectory(k: int, joints: list[str], positions: list[float]) -> bytes:
     return serialization.serialize_message(msg)
 
 
+@pytest.mark.fault(
+    "joint by name",
+    happens="joints are read by name, not place: a JointState or JointTrajectory listing another joint first still"
+    " gives the screw's values (in the nodes' validation, a bag, `analyze`); one without `screw` is malformed",
+    counted="malformed (the nodes' kind, the bag's count per topic), left out of the run",
+)
 def test_states_references_and_commands_are_read_by_joint_name() -> None:
     assert validate.state(joint_state(3, ["other", "screw"], [9.0, 1.5], [8.0, 2.5]), T_NS) == (3, 1.5, 2.5)
     assert validate.state(joint_state(3, ["screw", "table"], [1.5, 7.0], [2.5, 6.0]), T_NS, "table") == (
@@ -56,6 +62,7 @@ def test_states_references_and_commands_are_read_by_joint_name() -> None:
         assert exc.value.kind == "malformed"
 
 
+@pytest.mark.fault("joint by name")
 def test_a_bag_and_analyze_read_the_screw_whatever_its_place(tmp_path: Path, capsys) -> None:
     from ballscrew_ros.bag import BagWriter, load
     from ballscrew_ros.cli.analyze import main

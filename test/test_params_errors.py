@@ -1,4 +1,4 @@
-"""Issue 14, case 11: start-up parameters a node would ignore (a misspelt name, a wrong node key, ``-p`` of an
+"""Start-up parameters a node would ignore (a misspelt name, a wrong node key, ``-p`` of an
 undeclared name) and params files rcl cannot read are refused with one ``error:`` line, exit 2, before the run.
 
 Real node processes (``python -m ballscrew_ros <node> --ros-args ...``) in the test's DDS domain; the shipped
@@ -40,9 +40,15 @@ def _shipped_graph(extra: tuple[str, ...] = ()) -> GraphSpec:
     return GraphSpec(tuple(nodes))
 
 
-def test_case_11_misspelt_parameter_in_a_params_file(start_graph, tmp_path: Path) -> None:
-    """case 11: a misspelt name (comand_timeout), wrong node key, unknown -p or unreadable params file stops the
-    node at start: exit 2, one error line naming it and the closest known name. Counted: nothing, it never runs."""
+@pytest.mark.fault(
+    "bad start-up parameters",
+    happens="a misspelt name (comand_timeout), wrong node key, unknown -p, invalid value (λ = −1, NaN, an unknown"
+    " controller) or unreadable params file stops the node at start (bringup: before any node starts): exit 2, one"
+    " error line naming it and the closest known name or the reason",
+    counted="nothing, it never runs",
+)
+def test_a_misspelt_parameter_in_a_params_file_stops_the_node(start_graph, tmp_path: Path) -> None:
+    """comand_timeout in a params file stops the plant, naming command_timeout; the shipped files alone run."""
     typo = tmp_path / "typo.yaml"
     typo.write_text("/**/plant:\n  ros__parameters:\n    comand_timeout: 0.01\n")
     procs = start_graph(_shipped_graph())  # the shipped files alone: the run ends normally
@@ -52,8 +58,9 @@ def test_case_11_misspelt_parameter_in_a_params_file(start_graph, tmp_path: Path
     _refused(procs["plant"], "'comand_timeout'", "'command_timeout'", "/plant")
 
 
-def test_case_11_wrong_node_key_in_a_params_file(start_node, tmp_path: Path) -> None:
-    """case 11 (also): a params file whose node key names no node (plnat) or not this one stops the node, exit 2"""
+@pytest.mark.fault("bad start-up parameters")
+def test_a_wrong_node_key_in_a_params_file_stops_the_node(start_node, tmp_path: Path) -> None:
+    """A params file whose node key names no node (plnat) or not this one stops the node, exit 2"""
     wrong = tmp_path / "wrong.yaml"
     wrong.write_text("/**/plnat:\n  ros__parameters:\n    duration: 0.5\n")
     other = tmp_path / "other.yaml"
@@ -64,8 +71,9 @@ def test_case_11_wrong_node_key_in_a_params_file(start_node, tmp_path: Path) -> 
     _refused(b, "sets nothing for node /x/plant", "'/y/plant'")
 
 
-def test_case_11_unknown_minus_p_parameter_of_a_node(start_node) -> None:
-    """case 11 (also): -p bogus:=1 (global or node-prefixed) stops the plant, exit 2, naming it"""
+@pytest.mark.fault("bad start-up parameters")
+def test_an_unknown_minus_p_parameter_stops_the_node(start_node) -> None:
+    """-p bogus:=1 (global or node-prefixed) stops the plant, exit 2, naming it"""
     a = start_node("plant", "--ros-args", "-p", "bogus:=1", "-p", "mode:=lockstep")
     b = start_node("plant", "--ros-args", "-p", "plant:comand_timeout:=0.1", "-p", "mode:=lockstep")
     _refused(a, "unknown parameter 'bogus'")
@@ -83,9 +91,10 @@ BRINGUP_REFUSED = [
 ]
 
 
+@pytest.mark.fault("bad start-up parameters")
 @pytest.mark.parametrize(("args", "line"), BRINGUP_REFUSED, ids=[" ".join(a) for a, _ in BRINGUP_REFUSED])
-def test_case_11_bringup_refuses_bad_arguments_before_any_node_starts(args: list[str], line: str) -> None:
-    """Issue 25, case 5-6: bringup checks every node's parameters against the node's own table (and the
+def test_bringup_refuses_bad_arguments_before_any_node_starts(args: list[str], line: str) -> None:
+    """Bringup checks every node's parameters against the node's own table (and the
     amplitude against the axis' travel, a --record folder by writing in it) before it starts a process: one
     error line, exit 2, no node's output, no traceback."""
     argv = [sys.executable, "-m", "ballscrew_ros", "bringup", "--mode", "lockstep", "--duration", "0.2", *args]
@@ -96,8 +105,9 @@ def test_case_11_bringup_refuses_bad_arguments_before_any_node_starts(args: list
     assert "Traceback" not in out and "[INFO]" not in out and "configured" not in out, out  # no node started
 
 
-def test_case_11_missing_or_malformed_params_file(start_node, tmp_path: Path) -> None:
-    """case 11 (also): a missing, malformed or folder params file is one error line, exit 2, no RCLError trace"""
+@pytest.mark.fault("bad start-up parameters")
+def test_a_missing_or_malformed_params_file_stops_the_node(start_node, tmp_path: Path) -> None:
+    """A missing, malformed or folder params file is one error line, exit 2, no RCLError trace"""
     bad = tmp_path / "bad.yaml"
     bad.write_text("/**/plant:\n  ros__parameters: [1, \n    mode: }\n")
     cases = {
@@ -110,8 +120,9 @@ def test_case_11_missing_or_malformed_params_file(start_node, tmp_path: Path) ->
         _refused(proc, words)
 
 
-def test_case_11_recorder_with_an_unknown_parameter_leaves_no_bag(start_node, tmp_path: Path) -> None:
-    """case 11 (also): recorder -p bogus:=1 is refused before its bag folder exists"""
+@pytest.mark.fault("bad start-up parameters")
+def test_a_recorder_with_an_unknown_parameter_leaves_no_bag(start_node, tmp_path: Path) -> None:
+    """recorder -p bogus:=1 is refused before its bag folder exists"""
     bag = tmp_path / "bag"
     _refused(start_node("recorder", "-o", str(bag), "--ros-args", "-p", "bogus:=1"), "'bogus'", "/recorder")
     assert not bag.exists()

@@ -21,9 +21,12 @@ def test_readme_python_examples_run(capsys):
 
 
 def test_the_fault_matrix_is_generated_from_the_tests():
-    """The README's fault matrix is what ``python test/fault_matrix.py`` prints from the test_case_NN tests, and
-    every numbered case of the hardening list (1-13) has its tests."""
-    from fault_matrix import cases, table
+    """The table of the README's "Bad input and faults" section is, unchanged, what ``python test/fault_matrix.py``
+    prints from the tests' ``fault`` markers (which also checks the markers: each fault's text given by exactly
+    one test)."""
+    from fault_matrix import faults, table
 
-    assert set(cases()) == set(range(1, 14))
-    assert table() in README.read_text(encoding="utf-8"), "regenerate: python test/fault_matrix.py"
+    assert faults(), "no test carries a fault marker"
+    section = README.read_text(encoding="utf-8").split("\n## Bad input and faults\n", 1)[1].split("\n## ", 1)[0]
+    in_readme = "\n".join(line for line in section.splitlines() if line.startswith("|"))
+    assert in_readme == table(), "regenerate: python test/fault_matrix.py"

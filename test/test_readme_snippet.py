@@ -13,7 +13,6 @@ import sys
 import time
 from pathlib import Path
 
-import pytest
 from conftest import ROOT
 
 README = ROOT / "README.md"
@@ -67,8 +66,9 @@ def test_bootstrap_is_a_quick_no_op_once_done_and_the_readme_names_it() -> None:
     assert "./scripts/bootstrap.sh" in README.read_text(encoding="utf-8")
     venv = Path(os.environ.get("BALLSCREW_VENV", ".venv"))
     venv = venv if venv.is_absolute() else ROOT / venv
-    if Path(sys.prefix).resolve() != venv.resolve():
-        pytest.skip(f"the tests run on {sys.prefix}, not on bootstrap's venv {venv}")
+    assert Path(sys.prefix).resolve() == venv.resolve(), (
+        f"the tests run on {sys.prefix}, not on bootstrap's {venv}"
+    )
     bootstrap = [str(ROOT / "scripts" / "bootstrap.sh")]
     first = subprocess.run(bootstrap, capture_output=True, text=True, timeout=900)  # up to date, or made so
     assert first.returncode == 0, first.stderr

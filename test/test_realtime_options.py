@@ -104,6 +104,12 @@ COMBINATIONS = {
 
 
 @pytest.mark.ros
+@pytest.mark.fault(
+    "real-time options",
+    happens="each documented real-time option set of bringup (--lock-memory, --cpu-affinity, --idle-poll,"
+    " --thread-priority; with --live, --record) runs to its end by itself, exit 0, under a SCHED_FIFO 99 watchdog",
+    counted="SCHED_FIFO threads busy over 90 % of a second (0; the watchdog demotes them)",
+)
 @pytest.mark.parametrize("options", COMBINATIONS.values(), ids=COMBINATIONS.keys())
 def test_a_realtime_option_set_ends_by_itself_with_no_spinning_thread(
     options: list[str], ros_domain: int, tmp_path: Path
@@ -132,6 +138,7 @@ print("policy", os.sched_getscheduler(0))
 """
 
 
+@pytest.mark.fault("real-time options")
 def test_the_watchdog_demotes_and_reports_a_spinning_thread() -> None:
     """The check can fail: a thread spinning at SCHED_FIFO 50 on CPU 1 for 3 s is reported and demoted."""
     got = run_watched([sys.executable, "-c", SPINNER], dict(os.environ))

@@ -1,4 +1,4 @@
-"""Issue 25, case 3: the recorder of ``bringup --record`` killed mid-run is named as what died, and the rest of
+"""The recorder of ``bringup --record`` killed mid-run is named as what died, and the rest of
 the graph stops cleanly: the plant waits for the dead reader's acknowledgements once, within its limit (not once
 per stream until it is killed), and exits 0. Real processes: bringup as a user runs it, the recorder SIGKILLed."""
 
@@ -26,6 +26,12 @@ def _recorder_pid(parent: int) -> int | None:
     return None
 
 
+@pytest.mark.fault(
+    "recorder of bringup killed",
+    happens="the recorder of `bringup --record` SIGKILLed mid-run is named as what failed, and the rest stops"
+    " cleanly within a minute, no traceback (the plant is not blamed)",
+    counted="exit 1, `FAILED: recorder` alone; plant and controller exit 0",
+)
 def test_a_killed_recorder_is_what_failed_and_the_plant_ends_cleanly(ros_domain: int, tmp_path: Path) -> None:
     bag = tmp_path / "bag"
     argv = [sys.executable, "-m", "ballscrew_ros", "bringup", "--mode", "lockstep", "--duration", "120",

@@ -63,6 +63,7 @@ def _run(law: str, stall_seen: bool) -> tuple[np.ndarray, ControlLoop]:
     return error, loop
 
 
+@pytest.mark.fault("controller stalled")
 @pytest.mark.parametrize("law", ["smc", "csmc", "fsmc"])
 def test_a_stalled_law_resynchronises_at_the_live_edge_and_does_not_throw_the_axis(law: str) -> None:
     error, loop = _run(law, stall_seen=True)
@@ -77,6 +78,7 @@ def test_a_stalled_law_resynchronises_at_the_live_edge_and_does_not_throw_the_ax
     assert np.abs(error[RESUME:]).max() > 3 * during, (during, np.abs(error[RESUME:]).max())
 
 
+@pytest.mark.fault("controller stalled")
 def test_resync_puts_the_law_on_its_sliding_surface() -> None:
     """ξ chosen so that s = 0 (eq 8) at the resynchronising sample, ẑ at eq (1)'s steady state."""
     law = make_controller("smc", config_from_params(VALUES))
@@ -89,6 +91,7 @@ def test_resync_puts_the_law_on_its_sliding_surface() -> None:
     assert fsmc.z_hat == 0.0  # at rest: no deflection
 
 
+@pytest.mark.fault("controller stalled")
 def test_a_lockstep_plant_asking_again_gets_the_law_as_it_was() -> None:
     """After a stall a lockstep plant resends its pending state: it is answered with the law untouched (no time
     passed), exactly as without the stall."""

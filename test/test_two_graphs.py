@@ -1,4 +1,4 @@
-"""Issue 25, case 1: a second graph on the same domain and namespace is refused, in one line naming the first,
+"""A second graph on the same domain and namespace is refused, in one line naming the first,
 before any of its nodes starts; the first runs to its end undisturbed. Real processes in the test's DDS domain:
 a bringup beside a running bringup and beside a lone plant (found by its latched run description: pid and host,
 as a graph of another host is), and two bringups started at the same moment (found by the host's graph lock)."""
@@ -27,6 +27,13 @@ def _whole(out: str, samples: int) -> bool:
     return f"{samples} samples" in out and "plant: exit 0" in out
 
 
+@pytest.mark.fault(
+    "second graph",
+    happens="a second graph on the same domain and namespace (beside a bringup, a lone plant, or started at the"
+    " same moment) is refused in one line naming the first (pid, host), before any of its nodes starts; the first"
+    " runs to its end",
+    counted="nothing, none of its nodes runs (exit 2)",
+)
 def test_a_second_graph_is_refused_and_the_first_runs_to_its_end(ros_domain: int) -> None:
     first = _bringup(30.0)
     try:
@@ -47,6 +54,7 @@ def test_a_second_graph_is_refused_and_the_first_runs_to_its_end(ros_domain: int
     assert first.returncode == 0 and _whole(out, 30000), out + err
 
 
+@pytest.mark.fault("second graph")
 def test_a_plant_running_in_the_domain_is_found_and_named(start_node) -> None:
     plant = start_node("plant", "--ros-args", "-p", "mode:=lockstep", "-p", "thread_priority:=0")
     deadline = time.monotonic() + 30
@@ -59,6 +67,7 @@ def test_a_plant_running_in_the_domain_is_found_and_named(start_node) -> None:
     assert f"pid {plant.pid} on " in errors[0], errors[0]  # the plant's own pid and host
 
 
+@pytest.mark.fault("second graph")
 def test_two_graphs_started_at_once_one_runs_one_is_refused(ros_domain: int) -> None:
     a, b = _bringup(2.0), _bringup(2.0)
     (out_a, err_a), (out_b, err_b) = a.communicate(timeout=120), b.communicate(timeout=120)
