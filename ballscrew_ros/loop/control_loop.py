@@ -224,22 +224,27 @@ class ControlLoop:
 
 
 class StallWatch:
-    """A daemon thread that wakes every ``period`` s and calls ``stalled()`` when it finds that the process did
-    not run for longer than ``limit()`` s (its wake-up came that late): a SIGSTOP, a swap-out, a starved CPU."""
+    """Finds stalls of the process: a daemon thread beats (:meth:`beat`) every ``period`` s, and so does the owner
+    on each input; a beat that comes over ``limit()`` s after the one before calls ``stalled()`` (a SIGSTOP, a
+    swap-out, a starved CPU). Whichever runs first after the stall sees it, so an input taken before the watch's
+    thread is scheduled again is already judged stale."""
 
     def __init__(self, stalled: Callable[[], None], limit: Callable[[], float], period: float = 0.02) -> None:
         self.stalled, self.limit, self.period = stalled, limit, period
+        self.last = time.monotonic_ns()
         self.stop = threading.Event()
         self.thread = threading.Thread(target=self._run, name="stall watch", daemon=True)
         self.thread.start()
 
+    def beat(self, now_ns: int) -> None:
+        """A sign of life at ``now_ns`` (monotonic ns)."""
+        gap, self.last = now_ns - self.last, now_ns
+        if gap > self.limit() * 1e9:
+            self.stalled()
+
     def _run(self) -> None:
-        last = time.monotonic()
         while not self.stop.wait(self.period):
-            now = time.monotonic()
-            if now - last > self.limit():
-                self.stalled()
-            last = now
+            self.beat(time.monotonic_ns())
 
     def close(self) -> None:
         self.stop.set()

@@ -149,6 +149,7 @@ class ControllerNode(LoopNode):
             return
         self.destroy_timer(self._gate)
         self._gate = None
+        self.stall_watch.beat(time.monotonic_ns())
         self.ctl.stall_pending = False  # a start-up stall is no backlog
         self.diag_listened.refresh()
         self.sub_state = self.create_subscription(
@@ -189,8 +190,9 @@ class ControllerNode(LoopNode):
             k, position, velocity = validate.state(data, self.T_ns, self.ctl.joint)
         except validate.Rejected as exc:
             return self._rejected("joint_states", exc)
-        ctl = self.ctl
-        if not ctl.admit(k, time.monotonic_ns()):
+        ctl, now = self.ctl, time.monotonic_ns()
+        self.stall_watch.beat(now)
+        if not ctl.admit(k, now):
             return  # the backlog of a stall: skipped until the live edge
         theta, omega = ctl.measured(position, velocity)
         out = ctl.pairing.state(k, theta, omega)
