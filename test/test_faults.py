@@ -542,8 +542,10 @@ def test_recorder_stopped_mid_run_by_sigint_sigterm_sigkill(start_node, ros_node
     assert recorders["SIGINT"].wait(40) == 0, recorders["SIGINT"].log()
     assert recorders["SIGTERM"].wait(40) == 0, recorders["SIGTERM"].log()
     assert recorders["SIGKILL"].wait(10) == -signal.SIGKILL
-    assert plant.wait(60) == 0, plant.log()
     assert k_signals < duration / T - 100, "the run had ended before the recorders were stopped: not mid-run"
+    # the rest of the run is not needed (and a writer crawls while its killed reader is still matched): stop it
+    plant.signal(signal.SIGINT)
+    assert plant.wait(60) == 0, plant.log()
 
     out = subprocess.run([sys.executable, "-m", "ballscrew_ros", "bag", "recover", str(bags["SIGKILL"])],
                          capture_output=True, text=True, cwd=ROOT, check=False)  # fmt: skip

@@ -74,19 +74,6 @@ def test_log_times_descriptions_and_the_bag(tmp_path: Path) -> None:
     assert len(load(tmp_path / "bag").theta) == 5
 
 
-def test_drain_spins_until_quiet() -> None:
-    plan = RecordingPlan(None, "/", None, True)  # type: ignore[arg-type]
-    spins = []
-
-    def spin_once() -> None:
-        spins.append(1)
-        if len(spins) < 3:
-            plan.received[0] += 1
-
-    plan.drain(spin_once, quiet=0.05, limit=5.0)
-    assert len(spins) >= 3 and plan.received == [2]
-
-
 def test_command_line(tmp_path: Path) -> None:
     args = parse_args(["-o", str(tmp_path / "b"), "--axes", "x", "y", "--gate"], "recorder")
     assert args.axes == ["x", "y"] and args.gate and args.executor == "events" and args.chunk_kib == 256

@@ -28,16 +28,6 @@ def test_a_node_spec_passes_its_log_levels_after_its_ros_args() -> None:
     assert "--log-level" not in NodeSpec("plant").command()
 
 
-@pytest.mark.ros
-@pytest.mark.parametrize("quiet", [["--quiet"], ["--ros-args", "--log-level", "warn"]], ids=["quiet", "ros-args"])
-def test_a_quiet_bringup_prints_only_the_summary(ros_domain: int, quiet: list[str]) -> None:
-    run = subprocess.run([*BRINGUP, *quiet], capture_output=True, text=True, timeout=120, cwd=ROOT,
-                         env=dict(os.environ))  # fmt: skip
-    out = run.stdout + run.stderr
-    assert run.returncode == 0 and run.stdout.startswith("ballscrew_ros bringup: smc on step 1 mm"), out
-    assert "[INFO]" not in out and "nodes            plant: exit 0" in run.stdout, out
-
-
 REFUSED = [
     (["--ros-args", "-p", "rate_hz:=500"], "after --ros-args bringup takes only --log-level LEVEL, got '-p'"),
     (["--ros-args", "--log-level", "loud"], "--log-level: expected LEVEL or NAME:=LEVEL"),

@@ -95,12 +95,11 @@ def run_watched(argv: list[str], env: dict[str, str]) -> Watched:
     return result
 
 
-COMBINATIONS = {
+COMBINATIONS = {  # the command first seen to spin, then every other documented option at once
     "lock-memory and one CPU": ["--lock-memory", "--cpu-affinity", "1"],
-    "one CPU, idle pollers": ["--cpu-affinity", "0", "--idle-poll"],
-    "priority 10, both, live": ["--thread-priority", "10", "--lock-memory", "--cpu-affinity", "1", "--live"],
-    "both, recording": ["--lock-memory", "--cpu-affinity", "1", "--record", "{tmp}/bag"],
-}
+    "all the others": ["--thread-priority", "10", "--lock-memory", "--cpu-affinity", "0", "--idle-poll", "--live",
+                       "--record", "{tmp}/bag"],
+}  # fmt: skip
 
 
 @pytest.mark.ros

@@ -28,18 +28,17 @@ def _stats(bag: Path) -> dict:
 
 
 @pytest.mark.ros
-@pytest.mark.parametrize("quiet", [["--quiet"], ["--ros-args", "--log-level", "warn"]], ids=["quiet", "ros-args"])
-def test_a_quiet_bringup_records_and_prints_only_the_summary(
-    ros_domain: int, tmp_path: Path, quiet: list[str]
-) -> None:
+def test_a_quiet_bringup_records_and_prints_only_the_summary(ros_domain: int, tmp_path: Path) -> None:
     """The bag and its drop report in the metadata as always; on the terminal only the summary, unless the
     recorder lost samples (a lockstep run does not wait for it: on a busy host it may), then its report (WARN)."""
     bag = tmp_path / "run"
-    run = subprocess.run([*BRINGUP, "--record", str(bag), *quiet], capture_output=True, text=True, timeout=120,
+    # --quiet is --ros-args --log-level warn to every node (test_quiet checks the command lines)
+    run = subprocess.run([*BRINGUP, "--record", str(bag), "--quiet"], capture_output=True, text=True, timeout=120,
                          cwd=ROOT, env=dict(os.environ))  # fmt: skip
     out = run.stdout + run.stderr
     assert run.returncode == 0 and run.stdout.startswith("ballscrew_ros bringup: smc on step 1 mm"), out
-    assert "recorder: exit 0" in run.stdout and "[INFO]" not in out and "Traceback" not in out, out
+    assert "recorder: exit 0" in run.stdout and "nodes            plant: exit 0" in run.stdout, out
+    assert "[INFO]" not in out and "Traceback" not in out, out
     stats = _stats(bag)
     assert stats["topics"]["/joint_states"]["received"] >= 1, stats
     if stats["drops"] == 0:

@@ -213,16 +213,6 @@ class RecordingPlan:
                         self.writer.set_period(reader.handle, round(1e9 / clock_rate))
         return True
 
-    def drain(self, spin_once: Callable[[], None], quiet: float, limit: float) -> None:
-        """``spin_once`` until ``quiet`` s pass without a message taken (at most ``limit`` s)."""
-        received = self.received
-        last, t_end = received[0], time.monotonic() + limit
-        t_quiet = time.monotonic() + quiet
-        while time.monotonic() < min(t_end, t_quiet):
-            spin_once()
-            if received[0] != last:
-                last, t_quiet = received[0], time.monotonic() + quiet
-
     def finish(self) -> None:
         """Before closing the bag: the run descriptions into its ``custom_data``."""
         if self.descriptions:

@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -178,19 +179,32 @@ class RecorderNode(Node):
             self.stop.set()
 
     def drain(self, quiet: float = 0.25, limit: float = 30.0) -> None:
-        """Take what DDS still holds for us after the stop request: spin until ``quiet`` s pass without a
-        message (at most ``limit`` s), so a recorder that lagged behind under CPU load loses nothing."""
-        from rclpy.executors import SingleThreadedExecutor
-
+        """Take what DDS still holds for us after the stop request, from each subscription until it gives a
+        message published after the stop (what came before is all in: a writer's samples arrive in order) or has
+        had nothing for ``quiet`` s, at most ``limit`` s: a recorder that lagged behind under CPU load loses
+        nothing, and one stopped in a running graph ends at once (not when the graph goes quiet)."""
         if not self.context.ok():
             return
-        executor = SingleThreadedExecutor(context=self.context)
-        executor.add_node(self)
-        try:
-            self.plan.drain(lambda: executor.spin_once(timeout_sec=0.02), quiet, limit)
-        finally:
-            executor.remove_node(self)
-            executor.shutdown(timeout_sec=1.0)
+        stop_ns = time.time_ns()  # a message's source timestamp is its writer's system clock
+        pending = {topic: sub for topic, sub in self._subs.items() if sub is not None}
+        last = dict.fromkeys(pending, time.monotonic())
+        t_end = time.monotonic() + limit
+        while pending and time.monotonic() < t_end:
+            took = False
+            for topic, sub in list(pending.items()):
+                with sub.handle:
+                    got = sub.handle.take_message(sub.msg_type, sub.raw)
+                now = time.monotonic()
+                if got is None:
+                    if now - last[topic] > quiet:
+                        del pending[topic]
+                    continue
+                took, last[topic] = True, now
+                self._route[topic](got[0])
+                if got[1]["source_timestamp"] > stop_ns:
+                    del pending[topic]
+            if not took:
+                time.sleep(0.005)
 
     def _take_pending(self) -> None:
         """Take what the subscriptions hold now into the current bag (a session's run boundary: every writer
