@@ -103,6 +103,7 @@ def test_the_run_starts_at_activate_pauses_at_deactivate_and_equals_the_offline_
 ECHO = textwrap.dedent(
     """
     import sys, rclpy
+    from rclpy._rclpy_pybind11 import RCLError
     from rclpy.executors import ExternalShutdownException
     from rclpy.qos import QoSProfile, DurabilityPolicy, ReliabilityPolicy
     from sensor_msgs.msg import JointState
@@ -118,8 +119,8 @@ ECHO = textwrap.dedent(
         while rclpy.ok():
             rclpy.spin_once(node, timeout_sec=0.05)
             matched = max(matched, sub.get_publisher_count())
-    except (KeyboardInterrupt, ExternalShutdownException):  # SIGINT, raised here or as rclpy's shutdown
-        pass
+    except (KeyboardInterrupt, ExternalShutdownException, RCLError):  # SIGINT: raised here, as rclpy's shutdown,
+        pass  # or as a call on the context its handler has just shut
     print("received", len(set(stamps)), "first", min(stamps) if stamps else -1, "matched", matched, flush=True)
     """
 )
@@ -154,6 +155,7 @@ def test_subscribers_from_outside_the_graph_leave_the_run_unchanged(start_node, 
         proc.wait(20)
         log.close()
     volatile = (tmp_path / "echo_volatile.log").read_text()
+    assert "received " in volatile, volatile
     assert int(volatile.split("received ")[1].split()[0]) > 0, volatile  # it saw the run, and changed nothing
     assert "received 0" in (tmp_path / "echo_latched.log").read_text()  # incompatible: never matched
 
