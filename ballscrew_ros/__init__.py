@@ -1,7 +1,7 @@
 """ballscrew_ros: a networked ball-screw servo axis with LuGre friction and sliding-mode controllers.
 
-The numeric core (``physics``, ``control``, ``reference``, ``sim``, ``metrics``, ``analysis``) is pure
-Python + numpy and never imports rclpy; the ROS 2 executables in ``nodes`` are thin shells over it.
+The numeric core (``physics``, ``control``, ``loop``, ``analysis``, ``wire``, ``bag``) is pure Python + numpy
+and never imports rclpy; the ROS 2 executables in ``nodes`` are thin shells over it, ``graph`` starts them.
 
 Oldest supported libraries: those of a ROS 2 Jazzy install (Ubuntu 24.04): numpy 1.26, numba 0.59 (checked
 here, at import) and scipy 1.11 (checked by :func:`require` where scipy is imported: the LSODA ground truth

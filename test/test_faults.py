@@ -123,7 +123,7 @@ def _get_params(node, target: str, *names: str) -> list:
     return [parameter_value_to_python(v) for v in future.result().values]
 
 
-# Sampling-aware SMC: the law that is stable at 1 kHz in realtime (numerics.md; test_nodes_realtime).
+# Sampling-aware SMC: sub-µm at 1 kHz with up to 0.8 ms of dead time (doc/measurements.md, dead_time.py).
 RT_CONFIG = {"sampling_aware": True}
 SETTLE = 0.5  # s after the (re)start of the loop from which the error is in its band
 RUN = 1.0  # s of loop before the fault and after the restart
@@ -179,8 +179,8 @@ def test_killed_controller_watchdog_restart_and_the_bag_keeps_the_whole_episode(
 
     from ballscrew_ros.bag import load
 
-    # the nodes at the package's default real-time priority: the §6 SMC survives less than 0.5 ms of dead time
-    # (numerics.md), and at normal priority the transport's tail came near that for the restarted controller
+    # the nodes at the package's default real-time priority: the §6 SMC turns into a µm limit cycle from 0.5 ms of
+    # dead time (doc/measurements.md), and at normal priority the transport's tail came near that
     monkeypatch.setenv(realtime.PRIORITY_ENV, str(realtime.DEFAULT_PRIORITY))
 
     bag = tmp_path / "episode"
@@ -253,7 +253,8 @@ def test_killed_controller_watchdog_restart_and_the_bag_keeps_the_whole_episode(
     assert e[k_new] > 0.5e-3, "the reference did not move while the controller was dead"
     # resumed: from the 1 mm it was off at the restart back to within 2 % of that move. Not "within the band
     # before": at 1 kHz SMC is a relay whose limit cycle is anywhere from the sub-µm hunting to ±9 µm depending on
-    # the realtime timing (numerics.md; measured here 0.4-9 µm after restarts), so the first band bounds nothing.
+    # the realtime timing (doc/measurements.md, dead_time.py; here 0.4-9 µm after restarts), so the first band
+    # bounds nothing.
     # A restarted controller reads joint_states with queue depth 1, so it answers the newest state, never a backlog
     # of late ones (dead time the §6 SMC does not survive: offline, unstable from 0.5 ms), and it loads the
     # compiled laws before it subscribes.

@@ -102,7 +102,7 @@ def test_non_finite_commands_never_reach_the_physics(start_graph, ros_node) -> N
     assert plant.poll() is None, plant.log()
 
 
-# Sampling-aware SMC: the law that is stable at 1 kHz (numerics.md: step steady state 0.29 µm offline).
+# Sampling-aware SMC: sub-µm at 1 kHz with up to 0.8 ms of dead time (doc/measurements.md, dead_time.py).
 STEP_CONFIG = {"sampling_aware": True}
 STEP_DURATION = 1.5
 SETTLED_AFTER = 0.5  # s: the band is taken over [SETTLED_AFTER, STEP_DURATION]

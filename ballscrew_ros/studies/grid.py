@@ -17,7 +17,6 @@ controllers keep their ``nominal`` (f̂) and ``bound`` (F̃) presets — the rob
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import os
 import time
@@ -330,10 +329,3 @@ def summarize(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
             "cells": cells,
         }
     return out
-
-
-def spec_dict(spec: RunSpec) -> dict[str, Any]:
-    """A JSON-able view of a spec."""
-    d = dataclasses.asdict(spec)
-    d["overrides"] = dict(spec.overrides)
-    return d
