@@ -1,17 +1,24 @@
 """``bag info``: a table a person reads (topics with type, count and rate; duration, start, size; the run
-description as key/value lines; gaps counted in points for the reference) and ``--json``, strict JSON."""
+description as key/value lines; gaps counted in points for the reference) and ``--json``, strict JSON.
+
+Every run goes through ``python -m ballscrew_ros``'s own ``main(argv)`` in this process (cwd the repository),
+its output captured: the same command-line path without a fresh interpreter's imports.
+"""
 
 from __future__ import annotations
 
 import json
 import re
 import shutil
-import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import pytest
 import yaml
+
+from ballscrew_ros.__main__ import main
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = ROOT / "bags" / "samples" / "step_1mm_smc"
@@ -26,11 +33,24 @@ def _strict(text: str) -> Any:
     return json.loads(text, parse_constant=refuse)
 
 
-def _info(bag: Path, *args: str) -> subprocess.CompletedProcess[str]:
-    done = subprocess.run([sys.executable, "-m", "ballscrew_ros", "bag", "info", str(bag), *args], cwd=ROOT,
-                          capture_output=True, text=True, timeout=120)  # fmt: skip
-    assert done.returncode == 0, done.stderr
-    return done
+@pytest.fixture
+def _info(capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> Callable[..., Any]:
+    """``_info(bag, *args)``: the captured output (``.out``, ``.err``) of ``python -m ballscrew_ros bag info BAG
+    *args``, which must exit 0."""
+    monkeypatch.chdir(ROOT)
+
+    def run(bag: Path, *args: str) -> Any:
+        monkeypatch.setattr(sys, "argv", list(sys.argv))  # main() names the command in sys.argv
+        capsys.readouterr()
+        try:
+            code = main(["bag", "info", str(bag), *args])
+        except SystemExit as exc:
+            code = exc.code
+        out = capsys.readouterr()
+        assert code in (0, None), out.err
+        return out
+
+    return run
 
 
 def _edited(tmp_path: Path, edit: Any) -> Path:
@@ -44,8 +64,8 @@ def _edited(tmp_path: Path, edit: Any) -> Path:
     return bag
 
 
-def test_text_is_a_table_with_duration_start_size_and_a_readable_description() -> None:
-    out = _info(SAMPLE).stdout
+def test_text_is_a_table_with_duration_start_size_and_a_readable_description(_info: Callable[..., Any]) -> None:
+    out = _info(SAMPLE).out
     lines = out.splitlines()
     assert max(map(len, lines)) < 130, max(lines, key=len)  # no one-line JSON blob
     assert '{"node"' not in out
@@ -67,8 +87,8 @@ def test_text_is_a_table_with_duration_start_size_and_a_readable_description() -
     assert "drops: 0" in out and "expected 5050" not in out
 
 
-def test_json_is_one_strict_object_with_the_same_figures() -> None:
-    info = _strict(_info(SAMPLE, "--json").stdout)
+def test_json_is_one_strict_object_with_the_same_figures(_info: Callable[..., Any]) -> None:
+    info = _strict(_info(SAMPLE, "--json").out)
     assert info["duration_s"] == 2.0 and info["start_ns"] == 0 and info["simulated_time"] is True
     assert info["size_bytes"] == sum(p.stat().st_size for p in SAMPLE.iterdir())
     ref = info["topics"]["/reference"]
@@ -82,7 +102,9 @@ def test_json_is_one_strict_object_with_the_same_figures() -> None:
     assert nodes["controller"]["controller"] == "smc" and nodes["plant"]["mode"] == "lockstep"
 
 
-def test_missing_reference_points_are_drops_in_points_and_nan_is_null(tmp_path: Path) -> None:
+def test_missing_reference_points_are_drops_in_points_and_nan_is_null(
+    tmp_path: Path, _info: Callable[..., Any]
+) -> None:
     def edit(custom: dict[str, str]) -> None:
         stats = json.loads(custom[STATS_KEY])
         stats["topics"]["/reference"]["distinct_stamps"] = 2000  # 50 of the 2050 points never arrived
@@ -92,13 +114,13 @@ def test_missing_reference_points_are_drops_in_points_and_nan_is_null(tmp_path: 
         custom[DESCRIPTION_KEY] = json.dumps(desc)
 
     bag = _edited(tmp_path, edit)
-    out = _info(bag).stdout
+    out = _info(bag).out
     drop = next(
         line.split() for line in out.splitlines() if line.strip().startswith("/reference ") and "points" in line
     )
     assert drop[:5] == ["/reference", "points", "2050", "2000", "50"], drop
     assert "drops: 50 " in out, out
-    text = _info(bag, "--json").stdout
+    text = _info(bag, "--json").out
     info = _strict(text)
     assert info["recording"]["drops"] == 50 and info["recording"]["topics"]["/reference"]["missing"] == 50
     ref = next(d for d in info["run_description"] if d["node"] == "reference")

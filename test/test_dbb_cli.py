@@ -1,17 +1,23 @@
 """``dbb --simulate``: ``--plot`` writes exactly the file named (one row of panels per feed), one progress line
-per circle on stderr, stdout the result table only; ``--json`` is one strict JSON object."""
+per circle on stderr, stdout the result table only; ``--json`` is one strict JSON object.
+
+Every run goes through ``python -m ballscrew_ros``'s own ``main(argv)`` in this process, its cwd a tmp folder
+(where ``--plot`` writes) and its output captured: the same command-line path without a fresh interpreter's
+imports.
+"""
 
 from __future__ import annotations
 
 import json
-import os
 import struct
-import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import pytest
+
+from ballscrew_ros.__main__ import main
 
 pytestmark = pytest.mark.numeric
 
@@ -28,12 +34,24 @@ def _strict(text: str) -> Any:
     return json.loads(text, parse_constant=refuse)
 
 
-def _dbb(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}  # run in cwd (a tmp folder), where --plot writes
-    done = subprocess.run([sys.executable, "-m", "ballscrew_ros", *ARGS, *args], cwd=cwd, capture_output=True,
-                          text=True, timeout=300, env=env)  # fmt: skip
-    assert done.returncode == 0, done.stderr
-    return done
+@pytest.fixture
+def _dbb(capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> Callable[..., Any]:
+    """``_dbb(*args, cwd=folder)``: the captured output (``.out``, ``.err``) of ``python -m ballscrew_ros dbb
+    --simulate ... *args`` run in ``folder`` (where --plot writes), which must exit 0."""
+
+    def run(*args: str, cwd: Path) -> Any:
+        monkeypatch.chdir(cwd)
+        monkeypatch.setattr(sys, "argv", list(sys.argv))  # main() names the command in sys.argv
+        capsys.readouterr()
+        try:
+            code = main([*ARGS, *args])
+        except SystemExit as exc:
+            code = exc.code
+        out = capsys.readouterr()
+        assert code in (0, None), out.err
+        return out
+
+    return run
 
 
 def _png_size(path: Path) -> tuple[int, int]:
@@ -42,25 +60,27 @@ def _png_size(path: Path) -> tuple[int, int]:
     return struct.unpack(">II", data[16:24])
 
 
-def test_plot_is_the_file_named_with_a_row_per_feed_and_progress_on_stderr(tmp_path: Path) -> None:
+def test_plot_is_the_file_named_with_a_row_per_feed_and_progress_on_stderr(
+    tmp_path: Path, _dbb: Callable[..., Any]
+) -> None:
     done = _dbb("--plot", "circles.png", cwd=tmp_path)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["circles.png"]  # no circles_R1mm_1Hz.png & co
     width, height = _png_size(tmp_path / "circles.png")
     assert height > 1.6 * width / 2  # 2 feeds × 2 controllers: two rows of two panels, not one row
-    progress = [line for line in done.stderr.splitlines() if line.startswith("circle ")]
-    assert len(progress) == 2 * 2 * len(FREQS), done.stderr  # controllers × directions × feeds
+    progress = [line for line in done.err.splitlines() if line.startswith("circle ")]
+    assert len(progress) == 2 * 2 * len(FREQS), done.err  # controllers × directions × feeds
     assert progress[0].startswith("circle 1/8: fsmc R 1 mm 1 Hz CW") and progress[-1].startswith("circle 8/8:")
-    assert "wrote circles.png" in done.stderr
-    out = done.stdout.splitlines()
-    assert "circle" not in done.stdout and "wrote" not in done.stdout
+    assert "wrote circles.png" in done.err
+    out = done.out.splitlines()
+    assert "circle" not in done.out and "wrote" not in done.out
     assert out[0].split()[:3] == ["controller", "R", "mm"]
     rows = [line.split() for line in out[1 : out.index("")]]  # the table, then the radius shrink
     assert [(r[0], r[2]) for r in rows] == [("fsmc", "1"), ("fsmc", "2"), ("smc", "1"), ("smc", "2")], out
-    assert len(out) < 15 and "radius shrink with feed" in done.stdout, done.stdout  # not ~18 lines per test
+    assert len(out) < 15 and "radius shrink with feed" in done.out, done.out  # not ~18 lines per test
 
 
-def test_json_is_one_strict_object_matching_the_detail_tables(tmp_path: Path) -> None:
-    doc = _strict(_dbb("--json", cwd=tmp_path).stdout)
+def test_json_is_one_strict_object_matching_the_detail_tables(tmp_path: Path, _dbb: Callable[..., Any]) -> None:
+    doc = _strict(_dbb("--json", cwd=tmp_path).out)
     tests = doc["tests"]
     assert [(t["controller"], t["frequency_hz"]) for t in tests] == [("fsmc", 1.0), ("fsmc", 2.0), ("smc", 1.0),
                                                                     ("smc", 2.0)]  # fmt: skip
@@ -70,6 +90,6 @@ def test_json_is_one_strict_object_matching_the_detail_tables(tmp_path: Path) ->
     assert {(s["controller"], s["direction"]) for s in doc["radius_shrink"]} == {
         ("fsmc", "cw"), ("fsmc", "ccw"), ("smc", "cw"), ("smc", "ccw")}  # fmt: skip
     assert doc["plot"] is None
-    detail = _dbb("--detail", cwd=tmp_path).stdout  # the whole ISO 230-4 tables agree with the JSON
+    detail = _dbb("--detail", cwd=tmp_path).out  # the whole ISO 230-4 tables agree with the JSON
     for t in tests:
         assert f"bidirectional G(b) = {t['g_bidirectional_um']:.3f} µm" in detail
