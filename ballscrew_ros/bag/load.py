@@ -20,7 +20,7 @@ from rosbags.highlevel import AnyReader, AnyReaderError
 from rosbags.rosbag2 import ReaderError
 
 from ballscrew_ros.bag.errors import BagError
-from ballscrew_ros.bag.writer import RUN_DESCRIPTION_KEY
+from ballscrew_ros.bag.writer import RECORDER_STATS_KEY, RUN_DESCRIPTION_KEY
 from ballscrew_ros.physics.params import MECHANICS, travel
 from ballscrew_ros.wire.topics import (
     CONTROLLER_STATE,
@@ -31,9 +31,7 @@ from ballscrew_ros.wire.topics import (
     TABLE_JOINT,
     TORQUE_COMMAND,
 )
-
-CONTROLLER_STATE_FIELDS = ("s", "s_c", "u_eq", "u_switch", "torque")
-"""Names in ``controller_state.position`` (README contract), loaded as arrays of the same names."""
+from ballscrew_ros.wire.topics import CONTROLLER_STATE_FIELDS as CONTROLLER_STATE_FIELDS  # loaded as arrays
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -311,7 +309,7 @@ def load(path: str | Path, namespace: str | None = None) -> Run:
         name: _aligned(stamps, {k: (v.get(name, math.nan),) for k, v in ctl.items()}, 1)[:, 0]
         for name in CONTROLLER_STATE_FIELDS
     }
-    stats = extra.get("ballscrew_ros.recorder_stats")
+    stats = extra.get(RECORDER_STATS_KEY)
     table_arr = _aligned(stamps, table, 3) if table else np.empty((0, 3))
     return Run(
         path=folder,

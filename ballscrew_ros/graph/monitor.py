@@ -13,6 +13,7 @@ from typing import Any
 from ballscrew_ros.graph.spec import MONITOR
 from ballscrew_ros.physics.params import MECHANICS
 from ballscrew_ros.wire import validate
+from ballscrew_ros.wire.topics import DIAGNOSTICS, JOINT_STATES, REFERENCE, RUN_DESCRIPTION
 from ballscrew_ros.wire.tracking import TrackingError, TrackingPairs
 from ballscrew_ros.wire.validate import KINDS
 
@@ -49,11 +50,11 @@ class Monitor:
         self.plant_stats: dict[str, str] = {}
         self.last_diag = self.last_sample = 0.0  # time.monotonic() of the newest /diagnostics, state or setpoint
         self.lock = threading.Lock()
-        q = stream_qos(qos, depth=1000)
+        q = stream_qos(qos)
         if track:
-            self.node.create_subscription(JointTrajectory, "reference", self._on_ref, q, raw=True)
-            self.node.create_subscription(JointState, "joint_states", self._on_state, q, raw=True)
-        self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diag, 10)
+            self.node.create_subscription(JointTrajectory, REFERENCE.name, self._on_ref, q, raw=True)
+            self.node.create_subscription(JointState, JOINT_STATES.name, self._on_state, q, raw=True)
+        self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diag, DIAGNOSTICS.depth)
         self.executor = make_executor(self.context)
         self.executor.add_node(self.node)
         self.stop = threading.Event()
@@ -134,7 +135,7 @@ class Monitor:
 
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)  # fmt: skip
-        sub = self.node.create_subscription(String, "run_description", on_description, qos)
+        sub = self.node.create_subscription(String, RUN_DESCRIPTION.name, on_description, qos)
         ns = self.node.get_namespace()
         try:
             deadline, seen = time.monotonic() + wait, False

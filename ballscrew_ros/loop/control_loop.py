@@ -31,11 +31,11 @@ from ballscrew_ros.loop.feedback import table_angle
 from ballscrew_ros.loop.pairing import Pair, SamplePairing
 from ballscrew_ros.loop.plant_loop import level
 from ballscrew_ros.physics.params import MECHANICS
-from ballscrew_ros.wire.topics import SCREW_JOINT, TABLE_JOINT
+from ballscrew_ros.wire.topics import CONTROLLER_STATE_FIELDS, SCREW_JOINT, TABLE_JOINT
 from ballscrew_ros.wire.tracking import TrackingError
 from ballscrew_ros.wire.validate import KINDS
 
-STATE_NAMES = ("s", "s_c", "u_eq", "u_switch", "torque")
+STATE_NAMES = CONTROLLER_STATE_FIELDS
 """Order of the values of an answer (``controller_state.position``)."""
 COUNTS = ("samples", "resets", "switches", "resends", "nonfinite", "unanswered", "skipped", "stalls", "resyncs",
           *KINDS)  # fmt: skip

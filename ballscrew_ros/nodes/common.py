@@ -24,6 +24,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from ballscrew_ros.loop import realtime
 from ballscrew_ros.nodes.parameters import QOS_CHOICES
+from ballscrew_ros.wire import topics
 from ballscrew_ros.wire.topics import SCREW_JOINT
 
 __all__ = [
@@ -36,14 +37,14 @@ JOINT = SCREW_JOINT
 """The joint of reference and torque_command, the first of joint_states (the contract's, :mod:`~ballscrew_ros.wire.
 topics`)."""
 
-CONTROLLER_STATE_NAMES = ("s", "s_c", "u_eq", "u_switch", "torque")
+CONTROLLER_STATE_NAMES = topics.CONTROLLER_STATE_FIELDS
 """Order of the values in ``controller_state.position``."""
 
 CLOCK_RATE_HZ = 100.0
 """Default rate of the plant's ``/clock`` (simulated time). gazebo_ros publishes 10 Hz; the graph's sim-time
 nodes only need it to follow the run, and a 1 kHz clock cost each of them a delivery per sample
 (doc/measurements.md)."""
-STREAM_DEPTH = 1000  # 1 s at 1 kHz: a process stalled for up to a second loses no sample
+STREAM_DEPTH = topics.STREAM_DEPTH
 
 
 def stream_qos(reliability: str = "reliable", depth: int = STREAM_DEPTH) -> QoSProfile:
@@ -145,7 +146,7 @@ def sim_time_by_default(node: Node) -> None:
 
 # ---------------------------------------------------------------------------------------- diagnostics
 
-DIAGNOSTICS_TOPIC = "/diagnostics"
+DIAGNOSTICS_TOPIC = topics.DIAGNOSTICS.name
 """Absolute, as rqt_robot_monitor and diagnostic_aggregator read it; ``hardware_id`` tells the axes apart."""
 
 
@@ -158,7 +159,7 @@ class Diagnostics:
 
         self._array, self._status, self._kv = DiagnosticArray, DiagnosticStatus, KeyValue
         self.name, self.hardware_id = node.get_fully_qualified_name(), node.get_namespace()
-        self.pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
+        self.pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, topics.DIAGNOSTICS.depth)
 
     def publish(
         self, level: int, message: str, values: dict[str, Any], stamp_ns: int, fmt: Callable[[Any], str] = str

@@ -51,6 +51,7 @@ from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param, config_params, wa
 from ballscrew_ros.nodes.spin import StopFlag, run_node
 from ballscrew_ros.wire import validate
 from ballscrew_ros.wire.cdr import JointStateWriter
+from ballscrew_ros.wire.topics import CONTROLLER_STATE, JOINT_STATES, REFERENCE, RUN_DESCRIPTION, TORQUE_COMMAND
 
 PARAMS = (
     Param("controller", "smc", "active law; switch at run time, bumpless", choices=tuple(CONTROLLERS)),
@@ -67,8 +68,8 @@ PARAMS = (
     wait_for_subscribers(0, "subscribe to joint_states only when torque_command has this many subscribers"),
     Param("wait_for_diag_subscribers", 0, "... and controller_state has this many", lo=0, hi=1000,
           read_only=True),
-    wait_for_nodes(topic="torque_command"),
-    wait_for_nodes("wait_for_diag_nodes", "controller_state"),
+    wait_for_nodes(topic=TORQUE_COMMAND.name),
+    wait_for_nodes("wait_for_diag_nodes", CONTROLLER_STATE.name),
     *LOOP_PARAMS,
 )  # fmt: skip
 
@@ -102,11 +103,11 @@ class ControllerNode(LoopNode):
         self.diag: dict[str, JointStateWriter] = {}  # per law: frame_id names it
         self.qos = c.stream_qos(self.p["qos"])
         self.state_qos = c.stream_qos(self.p["qos"], depth=self.p["state_depth"])
-        self.pub_cmd = self.create_publisher(JointState, "torque_command", self.qos)
-        self.pub_diag = self.create_publisher(JointState, "controller_state", self.qos)
-        self.pub_desc = self.create_publisher(String, "run_description", c.LATCHED_QOS)
+        self.pub_cmd = self.create_publisher(JointState, TORQUE_COMMAND.name, self.qos)
+        self.pub_diag = self.create_publisher(JointState, CONTROLLER_STATE.name, self.qos)
+        self.pub_desc = self.create_publisher(String, RUN_DESCRIPTION.name, c.LATCHED_QOS)
         self.diagnostics, self.reported = c.Diagnostics(self), {}  # reported: the counts of the last report
-        self.create_subscription(JointTrajectory, "reference", self._on_reference, self.qos, raw=True)
+        self.create_subscription(JointTrajectory, REFERENCE.name, self._on_reference, self.qos, raw=True)
         self.steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0, self._publish_status, clock=self.steady)
         self.diag_listened = c.Listened(self, self.pub_diag)  # controller_state is serialized only if listened to
@@ -153,7 +154,7 @@ class ControllerNode(LoopNode):
         self.ctl.stall_pending = False  # a start-up stall is no backlog
         self.diag_listened.refresh()
         self.sub_state = self.create_subscription(
-            JointState, "joint_states", self._on_state, self.state_qos, raw=True
+            JointState, JOINT_STATES.name, self._on_state, self.state_qos, raw=True
         )
         self.get_logger().info("controller: ready, listening on joint_states")
 

@@ -42,6 +42,7 @@ from ballscrew_ros.nodes.lifecycle import LoopNode
 from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param, wait_for_nodes, wait_for_subscribers
 from ballscrew_ros.nodes.spin import StopFlag, run_node
 from ballscrew_ros.physics.params import PRESETS, BacklashParams
+from ballscrew_ros.wire.topics import CLOCK, JOINT_STATES, RUN_DESCRIPTION, TORQUE_COMMAND
 
 _BL = BacklashParams()  # the coupling's defaults (physics/params.py cites their sources)
 
@@ -73,7 +74,7 @@ PARAMS = (
     Param("on_finish", "exit", "after duration: exit the process, or deactivate (paused at the end; ~/reset, then "
           "activate, starts the next run: a session's plant)", choices=("exit", "deactivate"), read_only=True),
     wait_for_subscribers(2, "start only when joint_states has this many subscribers (controller, reference, ...)"),
-    wait_for_nodes(topic="joint_states"),
+    wait_for_nodes(topic=JOINT_STATES.name),
     Param("hold", "arrival", "realtime: apply a command when it arrives, or from the next tick",
           choices=("arrival", "tick")),
     Param("scheduler", "thread", "realtime: tick from a dedicated sleeping thread or from an executor timer "
@@ -120,16 +121,16 @@ class PlantNode(LoopNode):
 
     def configure(self) -> None:
         qos = c.stream_qos(self.p["qos"])
-        self.pub_state = self.create_publisher(JointState, "joint_states", qos)
+        self.pub_state = self.create_publisher(JointState, JOINT_STATES.name, qos)
         self.pub_clock = (
-            self.create_publisher(Clock, "/clock", clock_qos(self.clock_every)) if self.clock_every else None
+            self.create_publisher(Clock, CLOCK.name, clock_qos(self.clock_every)) if self.clock_every else None
         )
-        self.pub_desc = self.create_publisher(String, "run_description", c.LATCHED_QOS)
+        self.pub_desc = self.create_publisher(String, RUN_DESCRIPTION.name, c.LATCHED_QOS)
         self.diagnostics, self.reported = c.Diagnostics(self), {}  # reported: the counts of the last report
         for name, action in (("pause", lambda now: self.run.pause(now)), ("unpause", self._unpause)):
             self.create_service(Trigger, f"~/{name}", self._service(name, action))
         # the hot path is raw CDR (ballscrew_ros.wire.cdr): no message objects built or converted per sample
-        self.sub_cmd = self.create_subscription(JointState, "torque_command", self._on_command, qos, raw=True)
+        self.sub_cmd = self.create_subscription(JointState, TORQUE_COMMAND.name, self._on_command, qos, raw=True)
         self.clock_msg = Clock()
         # the plant is the clock source of sim time: its own timers run on the steady wall clock
         self.steady = steady = RclpyClock(clock_type=ClockType.STEADY_TIME)

@@ -42,6 +42,7 @@ from ballscrew_ros.nodes.spin import StopFlag, run_node
 from ballscrew_ros.physics.params import TRAVEL
 from ballscrew_ros.wire import validate
 from ballscrew_ros.wire.cdr import TrajectoryWriter
+from ballscrew_ros.wire.topics import CLOCK, JOINT_STATES, REFERENCE, RUN_DESCRIPTION
 
 CHUNK = 50
 """Default setpoints per ``reference`` message: one delivery every 50 ms instead of one per sample (each
@@ -84,7 +85,7 @@ PARAMS = (
         read_only=True,
     ),
     wait_for_subscribers(0, "subscribe to joint_states only when reference has this many subscribers"),
-    wait_for_nodes(topic="reference"),
+    wait_for_nodes(topic=REFERENCE.name),
     *LOOP_PARAMS,
 )
 
@@ -126,8 +127,8 @@ class ReferenceNode(LoopNode):
 
     def configure(self) -> None:
         self.qos = c.stream_qos(self.p["qos"])
-        self.pub = self.create_publisher(JointTrajectory, "reference", self.qos)
-        self.pub_desc = self.create_publisher(String, "run_description", c.LATCHED_QOS)
+        self.pub = self.create_publisher(JointTrajectory, REFERENCE.name, self.qos)
+        self.pub_desc = self.create_publisher(String, RUN_DESCRIPTION.name, c.LATCHED_QOS)
         self.steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
         self.loop = c.LoopProcess(self, self.p.values)
         self._describe()
@@ -164,10 +165,10 @@ class ReferenceNode(LoopNode):
             self._gate = None
             if self.p["follow"] == "clock":  # latched: a tick sent before this match arrives still
                 qos = c.latched_qos(10)
-                self.sub_state = self.create_subscription(Clock, "/clock", self._on_clock, qos, raw=True)
+                self.sub_state = self.create_subscription(Clock, CLOCK.name, self._on_clock, qos, raw=True)
             else:
                 self.sub_state = self.create_subscription(
-                    JointState, "joint_states", self._on_state, self.qos, raw=True
+                    JointState, JOINT_STATES.name, self._on_state, self.qos, raw=True
                 )
 
     def _rebuild(self, values: dict[str, Any]) -> None:

@@ -47,6 +47,7 @@ from ballscrew_ros.nodes.lifecycle import LoopNode
 from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param
 from ballscrew_ros.nodes.spin import StopFlag, run_node
 from ballscrew_ros.wire.cdr import stamp_ns as cdr_stamp_ns
+from ballscrew_ros.wire.topics import IMPAIRED, JOINT_STATES, TORQUE_COMMAND
 
 PARAMS = (
     Param("mode", "lockstep", "the plant's mode: lockstep (answer each sample from the seeded link, sim time) or "
@@ -81,8 +82,8 @@ class RelayNode(LoopNode):
         if self.realtime and getattr(self, "relay", None) is not None:
             raise ValueError("a realtime relay is configured once: restart the process")
         qos = c.stream_qos(self.p["qos"])
-        self.to_plant = self.create_publisher(JointState, "torque_command", qos)
-        self.to_ctrl = self.create_publisher(JointState, "impaired/joint_states", qos)
+        self.to_plant = self.create_publisher(JointState, TORQUE_COMMAND.name, qos)
+        self.to_ctrl = self.create_publisher(JointState, IMPAIRED + JOINT_STATES.name, qos)
         self.diagnostics, self.reported = c.Diagnostics(self), {}  # reported: the counts of the last report
         if self.realtime:
             outputs = {"states": self.to_ctrl.publish, "commands": self.to_plant.publish}
@@ -94,7 +95,7 @@ class RelayNode(LoopNode):
                                        self.get_logger().info)  # fmt: skip
         # realtime: the relay forwards the serialized messages untouched (raw), reading only their stamps
         on_command = self._rt_on_command if self.realtime else self._on_command
-        self.create_subscription(JointState, "impaired/torque_command", on_command, qos, raw=self.realtime)
+        self.create_subscription(JointState, IMPAIRED + TORQUE_COMMAND.name, on_command, qos, raw=self.realtime)
         self._qos = qos
         steady = RclpyClock(clock_type=ClockType.STEADY_TIME)  # sim time runs only once the plant has started
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
@@ -112,12 +113,13 @@ class RelayNode(LoopNode):
         self._gate = self._sub_state = None
 
     def _connect(self) -> None:
-        if self.to_ctrl.get_subscription_count() >= 1 and self.count_publishers("impaired/torque_command") >= 1:
+        commands = self.count_publishers(IMPAIRED + TORQUE_COMMAND.name)
+        if self.to_ctrl.get_subscription_count() >= 1 and commands >= 1:
             self.destroy_timer(self._gate)
             self._gate = None
             on_state = self._rt_on_state if self.realtime else self._on_state
             self._sub_state = self.create_subscription(
-                JointState, "joint_states", on_state, self._qos, raw=self.realtime
+                JointState, JOINT_STATES.name, on_state, self._qos, raw=self.realtime
             )
             self.get_logger().info("relay: controller connected, relaying")
 

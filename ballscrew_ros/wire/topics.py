@@ -11,6 +11,13 @@ from dataclasses import dataclass
 
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 
+STREAM_DEPTH = 1000
+"""History depth of the 1 kHz streams: 1 s, so a process stalled for up to a second loses no sample."""
+
+IMPAIRED = "impaired/"
+"""Prefix of the relay's controller side: it reads ``impaired/torque_command`` and writes ``impaired/joint_states``
+(the controller remapped onto them), the plant's own topics on the other side."""
+
 
 @dataclass(frozen=True, slots=True)
 class TopicSpec:
@@ -20,7 +27,7 @@ class TopicSpec:
     msgtype: str
     reliable: bool = True
     transient_local: bool = False
-    depth: int = 1000
+    depth: int = STREAM_DEPTH
     stamped: bool = True  # the CDR payload starts with a builtin_interfaces/Time (Header.stamp or Clock.clock)
     trajectory: bool = False  # a JointTrajectory of one point per sample: its points' times are the stamps
 
@@ -50,6 +57,8 @@ JOINT_STATES = TopicSpec("joint_states", "sensor_msgs/msg/JointState")
 REFERENCE = TopicSpec("reference", "trajectory_msgs/msg/JointTrajectory", trajectory=True)
 TORQUE_COMMAND = TopicSpec("torque_command", "sensor_msgs/msg/JointState")
 CONTROLLER_STATE = TopicSpec("controller_state", "sensor_msgs/msg/JointState")
+CONTROLLER_STATE_FIELDS = ("s", "s_c", "u_eq", "u_switch", "torque")
+"""The values of ``controller_state.position``, in order (the law's answer: sliding variables, u_eq, u_sw, u)."""
 # Reliable like the other streams (the plant's /clock is); the recorder falls back to best effort when a clock
 # publisher offers only that.
 CLOCK = TopicSpec("/clock", "rosgraph_msgs/msg/Clock")
