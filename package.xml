@@ -11,8 +11,6 @@
   <maintainer email="maintainers@ballscrew-ros.invalid">ballscrew_ros maintainers</maintainer>
   <license>Apache-2.0</license>
 
-  <buildtool_depend>ament_python</buildtool_depend>
-
   <!-- ROS packages imported by ballscrew_ros/ and launch/ (test/test_package_xml.py checks this list) -->
   <exec_depend>rclpy</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>

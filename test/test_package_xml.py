@@ -59,7 +59,7 @@ TEST_TOOLS = {
     "python3-rosdep": "this file runs rosdep keys",
     "python3-networkx": "skfuzzy.control (the fuzzy test oracle) needs it",
 }
-BUILD_TOOLS = {"ament_python"}
+BUILD_TOOLS: set[str] = set()  # ament_python has none: its build type is the <export>
 LOCAL = {"ballscrew_ros"} | {p.stem for p in (ROOT / "test").glob("*.py")}  # this package, the test modules
 CUSTOM = yaml.safe_load((ROOT / "rosdep" / "ballscrew_ros.yaml").read_text())
 # the PyPI distributions behind the pip keys (for their minimum versions, stated in package.xml and setup.py)
@@ -123,8 +123,8 @@ def test_every_runtime_import_is_an_exec_depend_and_nothing_more() -> None:
     exec_ = set(deps["exec_depend"])
     assert needed - exec_ == set(), "imported but not in package.xml"
     assert exec_ - needed == set(), "in package.xml but imported by nothing"
-    assert set(deps["buildtool_depend"]) == BUILD_TOOLS
-    assert set(deps) == {"buildtool_depend", "exec_depend", "test_depend"}
+    assert set(deps.get("buildtool_depend", {})) == BUILD_TOOLS
+    assert set(deps) == {"exec_depend", "test_depend"}
 
 
 def test_every_test_import_is_declared() -> None:
