@@ -469,15 +469,18 @@ def test_invalid_runtime_parameters_are_rejected_and_the_run_is_untouched(start_
     bad_plant = _set_params(ros_node, "plant", max_torque=math.nan, command_timeout=-1.0, mode="realtime")
     kept = _get_params(ros_node, "plant", "max_torque", "command_timeout", "mode")
     k_asked = _last_k(states)
+    # the run goes on after the requests (500 samples more), then is stopped: what follows changes nothing here
+    assert states.wait_for_stamp((k_asked + 500) * T_NS, 30), plant.log()
+    plant.signal(signal.SIGINT)
     assert plant.wait(60) == 0, plant.log()
     for name, result in {**bad_controller, **bad_plant}.items():
         assert not result.successful, f"{name} was accepted"
         assert name in result.reason, (name, result.reason)  # the reason names what was refused
     assert _get_params(ros_node, "controller", "controller", "lam", "eta", "phi") == ["smc", None, None, None]
     assert kept == [100.0, 0.005, "lockstep"]
-    assert k_asked < n - 50, f"the run was at sample {k_asked} of {n} when the values were set: not mid-run"
-    assert states.wait_for_stamp(n * T_NS, 10), len(states)  # the run's last state reached this test
-    k, got = observed(states.messages, n)  # every state this test saw, at least half of them
+    assert k_asked < n - 600, f"the run was at sample {k_asked} of {n} when the values were set: not mid-run"
+    last = _last_k(states)
+    k, got = observed(states.messages, last)  # every state this test saw up to the stop, at least half of them
     offline = sim.run("smc", Step(amplitude_mm=1.0), duration)
     inside, applied = k < n, k > 0  # the effort of state k is the torque of step k - 1
     np.testing.assert_array_equal(np.array([m.position[0] for m in got])[inside], offline.theta[k[inside]])

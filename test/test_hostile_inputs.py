@@ -22,6 +22,7 @@ from conftest import (
     numeric_values,
     observed,
     spun_node,
+    stamp_ns,
     wait_until,
 )
 
@@ -108,12 +109,16 @@ def test_bad_states_are_rejected_by_kind_and_never_reach_the_law(start_graph, ro
         return tuple(int(status.get(kind, 0)) for kind in ("malformed", "non_finite_input", "out_of_window"))
 
     sent = _inject(ros_node, JointState, f"/{ns}/joint_states", bad, lambda: min(counts()) >= 1)
-    assert procs[f"{ns}.plant"].poll() is None, "the run ended before the bad states came"
-    assert procs[f"{ns}.plant"].wait(120) == 0, procs[f"{ns}.plant"].log()
-    assert f"done after {round(duration * 1000)} samples" in procs[f"{ns}.plant"].log()
+    plant = procs[f"{ns}.plant"]
+    assert plant.poll() is None, "the run ended before the bad states came"
+    # the run goes on after them (500 samples more), then is stopped: what follows changes nothing here
+    assert states.wait_for_stamp(stamp_ns(states.messages[-1]) + 500 * MS, 30), plant.log()
+    plant.signal(signal.SIGINT)
+    assert plant.wait(60) == 0, plant.log()
     for label in (f"{ns}.controller", f"{ns}.reference"):
         assert procs[label].poll() is None, procs[label].log()
-    steps = round(duration * 1000)
+    steps = round(stamp_ns(states.messages[-1]) / MS)  # the last state published
+    assert steps < duration * 1000, "not stopped mid-run"
     assert wait_until(lambda: _status(diagnostics, f"/{ns}/controller").get("samples", 0) >= steps, 10)
     assert all(1 <= n <= sent for n in counts()), (counts(), sent)  # each kind counted, once per copy at most
     k, got = observed(states.messages, steps)  # every state this test saw, at least half of them
