@@ -24,6 +24,8 @@ from ballscrew_ros.cli.output import to_json
 from ballscrew_ros.loop import sim
 from ballscrew_ros.loop.trajectory import SCENARIOS
 from ballscrew_ros.reporting import content
+from ballscrew_ros.reporting.document import Document
+from ballscrew_ros.reporting.provenance import revision_text
 from ballscrew_ros.reporting.renderers import to_html, to_markdown
 from ballscrew_ros.studies.scenarios import run_scenarios
 
@@ -148,8 +150,16 @@ def short_report() -> rp.Report:
                      revision={"commit": "0" * 40, "dirty": True})  # fmt: skip
 
 
+def _claims_document(report: rp.Report) -> rp.document.Document:
+    """The report's document as :func:`content.build_document` assembles it, with the claims section alone (the
+    figures are what costs: test_report renders the whole report once)."""
+    revision = f"Code: ballscrew_ros {revision_text(report.revision)}"
+    return Document(content.TITLE, content.subtitle(report), [content.claims_section(report)],
+                    content.shortened(report.near), revision)  # fmt: skip
+
+
 def test_report_shows_not_evaluated_the_banner_and_the_commit(short_report: rp.Report) -> None:
-    doc = content.build_document(short_report)
+    doc = _claims_document(short_report)
     md, page = to_markdown(doc), to_html(doc)
     assert doc.banner.startswith("Shortened runs (×0.05 the full length: step_1mm 1 s, sine_0.01mm 6.5 s")
     assert md.startswith(f"# {content.TITLE}\n\n> **Shortened runs (×0.05")
