@@ -27,7 +27,7 @@ import pytest
 import yaml
 from conftest import ROOT, ros_args
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 
 def _executables() -> list[str]:

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow
 ROOT = Path(__file__).resolve().parents[1]
 SPIN_SHARE = 0.9  # of one second on one CPU
 DEADLINE_S = 90.0

@@ -16,7 +16,7 @@ import pytest
 from ballscrew_ros import reporting as rp
 from ballscrew_ros.loop.trajectory import SCENARIOS
 
-pytestmark = pytest.mark.numeric
+pytestmark = [pytest.mark.numeric, pytest.mark.slow]
 
 ROOT = Path(__file__).resolve().parents[1]
 SCALE = "0.05"  # step 50 ms, sines 325 ms / 100 ms of simulated time

@@ -20,7 +20,7 @@ from ballscrew_ros.graph.axes import Axis, circle_axes
 from ballscrew_ros.graph.run import run_graph
 from ballscrew_ros.studies.circle import bidirectional, simulate_circle
 
-pytestmark = [pytest.mark.ros, pytest.mark.numeric]
+pytestmark = [pytest.mark.ros, pytest.mark.numeric, pytest.mark.slow]
 
 CONTROLLER = "fsmc"
 RADIUS_MM = 1.0

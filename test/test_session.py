@@ -19,7 +19,7 @@ from ballscrew_ros.graph.axes import Axis, session_graph
 from ballscrew_ros.loop import sim
 from ballscrew_ros.loop.trajectory import SCENARIOS
 
-pytestmark = [pytest.mark.ros, pytest.mark.numeric]
+pytestmark = [pytest.mark.ros, pytest.mark.numeric, pytest.mark.slow]
 
 RUNS = (("fsmc", "sine_5mm", 0.3), ("smc", "step_1mm", 0.2), ("csmc", "sine_1mm_1hz", 0.25))
 """(law, scenario, duration) of each run: sines start on the reference (θ0, ω0, z0, ẑ0 set), the step at rest."""
