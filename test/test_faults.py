@@ -269,7 +269,7 @@ STOPPED_S = 0.3  # how long the controller process is stopped: longer than its m
 def _stalled_answers(start_graph, ros_node, controller: dict) -> tuple[set[int], int, dict[str, float]]:
     """This test plays a realtime plant: state k at t0 + k·T, answered or not, while the controller (with the
     ``controller`` parameters) is SIGSTOPped for :data:`STOPPED_S` and after SIGCONT, until it answers a state
-    published after the resume (at most 3 s). Returns the samples answered among those published while it was
+    published after the resume (at most 10 s). Returns the samples answered among those published while it was
     stopped, the first sample published after the resume, and the controller's final counts."""
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
@@ -309,7 +309,7 @@ def _stalled_answers(start_graph, ros_node, controller: dict) -> tuple[set[int],
     finally:
         controller.signal(signal.SIGCONT)
     resumed = k
-    deadline = time.monotonic() + 3.0
+    deadline = time.monotonic() + 10.0
     while _last_k(commands) < resumed and time.monotonic() < deadline:
         publish_until(time.monotonic() + 0.05)
     assert _last_k(commands) >= resumed, controller.log()

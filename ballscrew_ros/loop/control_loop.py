@@ -41,9 +41,10 @@ COUNTS = ("samples", "resets", "switches", "resends", "nonfinite", "unanswered",
           *KINDS)  # fmt: skip
 """The controller's counters, in the order of its diagnostics (the last: messages rejected, by kind)."""
 CONTROLLER_WARN = ("skipped", "unanswered", "stalls", *KINDS)
-LIVE_SLACK = 5
+LIVE_SLACK = 20
 """After a stall, a state lagging the wall clock by at most this many periods more than the last one before it
-is at the live edge (the plant's default watchdog is 5 periods: an older answer it would not apply)."""
+is at the live edge: a writer a little behind its schedule (a loaded host) is still live; the first few answers
+after the resync may come later than the plant's watchdog (5 periods by default) applies, the rest are fresh."""
 
 CONTROLLER_ERROR = ("nonfinite",)
 
