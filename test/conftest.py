@@ -399,3 +399,35 @@ def wait_until(predicate: Callable[[], bool], timeout: float, interval: float = 
             return True
         time.sleep(interval)
     return predicate()
+
+
+def strict_json(text: str) -> Any:
+    """JSON as RFC 8259 has it: NaN and Infinity are refused (Python's json takes them by default)."""
+    import json
+
+    def refuse(constant: str) -> None:
+        raise AssertionError(f"not JSON: {constant}")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+@pytest.fixture
+def run_cli(capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> Callable[..., Any]:
+    """``run_cli(*argv, cwd=ROOT)``: the captured output (``.out``, ``.err``) of ``python -m ballscrew_ros ARGV``
+    run in this process from ``cwd``, which must exit 0 (the command's own entry point, without a new
+    interpreter's start-up)."""
+    from ballscrew_ros.__main__ import main
+
+    def run(*argv: str, cwd: Path = ROOT) -> Any:
+        monkeypatch.chdir(cwd)
+        monkeypatch.setattr(sys, "argv", list(sys.argv))  # main() names the command in sys.argv
+        capsys.readouterr()
+        try:
+            code = main(list(argv))
+        except SystemExit as exc:  # argparse's --help and refusals
+            code = exc.code
+        out = capsys.readouterr()
+        assert code in (0, None), out.err
+        return out
+
+    return run

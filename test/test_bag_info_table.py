@@ -10,47 +10,17 @@ from __future__ import annotations
 import json
 import re
 import shutil
-import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import pytest
 import yaml
+from conftest import strict_json
 
-from ballscrew_ros.__main__ import main
+from ballscrew_ros.bag.writer import RECORDER_STATS_KEY, RUN_DESCRIPTION_KEY
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = ROOT / "bags" / "samples" / "step_1mm_smc"
-STATS_KEY = "ballscrew_ros.recorder_stats"
-DESCRIPTION_KEY = "ballscrew_ros.run_description"
-
-
-def _strict(text: str) -> Any:
-    def refuse(constant: str) -> None:
-        raise AssertionError(f"not JSON: {constant}")
-
-    return json.loads(text, parse_constant=refuse)
-
-
-@pytest.fixture
-def _info(capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> Callable[..., Any]:
-    """``_info(bag, *args)``: the captured output (``.out``, ``.err``) of ``python -m ballscrew_ros bag info BAG
-    *args``, which must exit 0."""
-    monkeypatch.chdir(ROOT)
-
-    def run(bag: Path, *args: str) -> Any:
-        monkeypatch.setattr(sys, "argv", list(sys.argv))  # main() names the command in sys.argv
-        capsys.readouterr()
-        try:
-            code = main(["bag", "info", str(bag), *args])
-        except SystemExit as exc:
-            code = exc.code
-        out = capsys.readouterr()
-        assert code in (0, None), out.err
-        return out
-
-    return run
 
 
 def _edited(tmp_path: Path, edit: Any) -> Path:
@@ -64,8 +34,8 @@ def _edited(tmp_path: Path, edit: Any) -> Path:
     return bag
 
 
-def test_text_is_a_table_with_duration_start_size_and_a_readable_description(_info: Callable[..., Any]) -> None:
-    out = _info(SAMPLE).out
+def test_text_is_a_table_with_duration_start_size_and_a_readable_description(run_cli: Callable[..., Any]) -> None:
+    out = run_cli("bag", "info", str(SAMPLE)).out
     lines = out.splitlines()
     assert max(map(len, lines)) < 130, max(lines, key=len)  # no one-line JSON blob
     assert '{"node"' not in out
@@ -87,8 +57,8 @@ def test_text_is_a_table_with_duration_start_size_and_a_readable_description(_in
     assert "drops: 0" in out and "expected 5050" not in out
 
 
-def test_json_is_one_strict_object_with_the_same_figures(_info: Callable[..., Any]) -> None:
-    info = _strict(_info(SAMPLE, "--json").out)
+def test_json_is_one_strict_object_with_the_same_figures(run_cli: Callable[..., Any]) -> None:
+    info = strict_json(run_cli("bag", "info", str(SAMPLE), "--json").out)
     assert info["duration_s"] == 2.0 and info["start_ns"] == 0 and info["simulated_time"] is True
     assert info["size_bytes"] == sum(p.stat().st_size for p in SAMPLE.iterdir())
     ref = info["topics"]["/reference"]
@@ -103,25 +73,25 @@ def test_json_is_one_strict_object_with_the_same_figures(_info: Callable[..., An
 
 
 def test_missing_reference_points_are_drops_in_points_and_nan_is_null(
-    tmp_path: Path, _info: Callable[..., Any]
+    tmp_path: Path, run_cli: Callable[..., Any]
 ) -> None:
     def edit(custom: dict[str, str]) -> None:
-        stats = json.loads(custom[STATS_KEY])
+        stats = json.loads(custom[RECORDER_STATS_KEY])
         stats["topics"]["/reference"]["distinct_stamps"] = 2000  # 50 of the 2050 points never arrived
-        custom[STATS_KEY] = json.dumps(stats)
-        desc = json.loads(custom[DESCRIPTION_KEY])
+        custom[RECORDER_STATS_KEY] = json.dumps(stats)
+        desc = json.loads(custom[RUN_DESCRIPTION_KEY])
         desc[0]["reference"]["start_time"] = float("nan")  # a non-finite figure: null in --json
-        custom[DESCRIPTION_KEY] = json.dumps(desc)
+        custom[RUN_DESCRIPTION_KEY] = json.dumps(desc)
 
     bag = _edited(tmp_path, edit)
-    out = _info(bag).out
+    out = run_cli("bag", "info", str(bag)).out
     drop = next(
         line.split() for line in out.splitlines() if line.strip().startswith("/reference ") and "points" in line
     )
     assert drop[:5] == ["/reference", "points", "2050", "2000", "50"], drop
     assert "drops: 50 " in out, out
-    text = _info(bag, "--json").out
-    info = _strict(text)
+    text = run_cli("bag", "info", str(bag), "--json").out
+    info = strict_json(text)
     assert info["recording"]["drops"] == 50 and info["recording"]["topics"]["/reference"]["missing"] == 50
     ref = next(d for d in info["run_description"] if d["node"] == "reference")
     assert ref["reference"]["start_time"] is None and "NaN" not in text

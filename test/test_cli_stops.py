@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import strict_json
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = str(ROOT / "bags" / "samples" / "step_1mm_smc")
@@ -81,16 +82,6 @@ def test_ctrl_c_in_a_long_sweep_prints_what_finished_and_exits_130() -> None:
     assert 0 < finished < 72 and "delay ms" in out, out + err  # the partial table
 
 
-def _strict(text: str) -> object:
-    """JSON as RFC 8259 has it: NaN, Infinity are refused (Python's json takes them by default)."""
-    import json
-
-    def refuse(constant: str) -> None:
-        raise AssertionError(f"not JSON: {constant}")
-
-    return json.loads(text, parse_constant=refuse)
-
-
 @pytest.mark.parametrize("args", [["analyze", SAMPLE, "--json"], ["simulate", "--controller", "smc", "--json"]],
                          ids=["analyze", "simulate"])  # fmt: skip
 def test_json_output_is_json_with_null_for_a_missing_figure(args: list[str]) -> None:
@@ -99,7 +90,7 @@ def test_json_output_is_json_with_null_for_a_missing_figure(args: list[str]) -> 
     run = subprocess.run([sys.executable, "-m", "ballscrew_ros", *args], capture_output=True, text=True, cwd=ROOT,
                          timeout=120)  # fmt: skip
     assert run.returncode == 0, run.stderr
-    data = _strict(run.stdout)
+    data = strict_json(run.stdout)
     text = run.stdout
     assert "NaN" not in text and "Infinity" not in text and "null" in text, text[:500]
     assert data

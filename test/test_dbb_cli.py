@@ -8,16 +8,13 @@ imports.
 
 from __future__ import annotations
 
-import json
 import struct
-import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import pytest
-
-from ballscrew_ros.__main__ import main
+from conftest import strict_json
 
 pytestmark = pytest.mark.numeric
 
@@ -27,31 +24,11 @@ ARGS = ["dbb", "--simulate", "--controllers", "fsmc", "smc", "--radius-mm", "1",
         "--settle", "0.25"]  # fmt: skip
 
 
-def _strict(text: str) -> Any:
-    def refuse(constant: str) -> None:
-        raise AssertionError(f"not JSON: {constant}")
-
-    return json.loads(text, parse_constant=refuse)
-
-
 @pytest.fixture
-def _dbb(capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> Callable[..., Any]:
-    """``_dbb(*args, cwd=folder)``: the captured output (``.out``, ``.err``) of ``python -m ballscrew_ros dbb
-    --simulate ... *args`` run in ``folder`` (where --plot writes), which must exit 0."""
-
-    def run(*args: str, cwd: Path) -> Any:
-        monkeypatch.chdir(cwd)
-        monkeypatch.setattr(sys, "argv", list(sys.argv))  # main() names the command in sys.argv
-        capsys.readouterr()
-        try:
-            code = main([*ARGS, *args])
-        except SystemExit as exc:
-            code = exc.code
-        out = capsys.readouterr()
-        assert code in (0, None), out.err
-        return out
-
-    return run
+def _dbb(run_cli: Callable[..., Any]) -> Callable[..., Any]:
+    """``_dbb(*args, cwd=folder)``: :func:`conftest.run_cli` of ``dbb --simulate ... *args`` in ``folder`` (where
+    --plot writes)."""
+    return lambda *args, cwd: run_cli(*ARGS, *args, cwd=cwd)
 
 
 def _png_size(path: Path) -> tuple[int, int]:
@@ -80,7 +57,7 @@ def test_plot_is_the_file_named_with_a_row_per_feed_and_progress_on_stderr(
 
 
 def test_json_is_one_strict_object_matching_the_detail_tables(tmp_path: Path, _dbb: Callable[..., Any]) -> None:
-    doc = _strict(_dbb("--json", cwd=tmp_path).out)
+    doc = strict_json(_dbb("--json", cwd=tmp_path).out)
     tests = doc["tests"]
     assert [(t["controller"], t["frequency_hz"]) for t in tests] == [("fsmc", 1.0), ("fsmc", 2.0), ("smc", 1.0),
                                                                     ("smc", 2.0)]  # fmt: skip
