@@ -431,3 +431,15 @@ def run_cli(capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch)
         return out
 
     return run
+
+
+def call_idempotent(client: Any, request: Any, tries: int = 3, wait: float = 5.0) -> Any:
+    """The response to ``request`` (one whose repeat changes nothing: get/set parameters, pause) through a service
+    ``client``, sent again when no response came within ``wait`` s: a new client's first request or its response
+    can be lost while the server has not yet matched the client's topics on its own side (``wait_for_service``
+    sees only this side)."""
+    for _ in range(tries):
+        future = client.call_async(request)
+        if wait_until(future.done, wait):
+            return future.result()
+    raise AssertionError(f"no response from {client.srv_name} after {tries} requests of {wait:g} s")

@@ -25,6 +25,7 @@ from conftest import (
     ROOT,
     Collector,
     NodeProcess,
+    call_idempotent,
     numeric_values,
     observed,
     ros_args,
@@ -101,14 +102,7 @@ def _set_params(node, target: str, **values):
     results = {}
     for name, value in values.items():
         request = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
-        # a new client's first request or its response can be lost while the server has not matched the client's
-        # topics on its own side (wait_for_service sees only this side): the same (idempotent) request once more
-        for _ in range(3):
-            future = client.call_async(request)
-            if wait_until(future.done, 5):
-                break
-        assert future.done(), "set_parameters timed out"
-        (results[name],) = future.result().results
+        (results[name],) = call_idempotent(client, request).results
     return results
 
 
@@ -118,9 +112,8 @@ def _get_params(node, target: str, *names: str) -> list:
 
     client = node.create_client(GetParameters, f"/{target}/get_parameters")
     assert client.wait_for_service(timeout_sec=30)
-    future = client.call_async(GetParameters.Request(names=list(names)))
-    assert wait_until(future.done, 10)
-    return [parameter_value_to_python(v) for v in future.result().values]
+    response = call_idempotent(client, GetParameters.Request(names=list(names)))
+    return [parameter_value_to_python(v) for v in response.values]
 
 
 # Sampling-aware SMC: sub-µm at 1 kHz with up to 0.8 ms of dead time (doc/measurements.md, dead_time.py).

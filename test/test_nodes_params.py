@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import Collector, ros_args, stamp_ns, unique_by_stamp, wait_until
+from conftest import Collector, call_idempotent, ros_args, stamp_ns, unique_by_stamp, wait_until
 
 from ballscrew_ros.control import ControllerConfig, make_controller, switch_controller
 from ballscrew_ros.graph.spec import GraphSpec, NodeSpec
@@ -29,10 +29,8 @@ def _client(node, name: str, srv_type):
     return _CLIENTS[key]
 
 
-def _call(client, request, timeout: float = 10.0):
-    future = client.call_async(request)
-    assert wait_until(future.done, timeout), "service call timed out"
-    return future.result()
+def _call(client, request):
+    return call_idempotent(client, request)  # get/set parameters: a repeat changes nothing
 
 
 def set_params(node, target: str, **values):

@@ -9,7 +9,7 @@ import time
 
 import numpy as np
 import pytest
-from conftest import Collector, unique_by_stamp, wait_until
+from conftest import Collector, call_idempotent, unique_by_stamp, wait_until
 from test_plant_loop import MS, Run
 
 from ballscrew_ros.graph.spec import GraphSpec, NodeSpec
@@ -71,13 +71,30 @@ def _call(node, ns: str, name: str):
     """Call the plant's ``~/<name>`` (std_srvs/Trigger) and return its response."""
     from std_srvs.srv import Trigger
 
-    client = node.create_client(Trigger, f"{ns}/plant/{name}")
+    key = (node, f"{ns}/plant/{name}")
+    if key not in _CLIENTS:  # made once, ahead of the call where the test can (see _prepare)
+        _CLIENTS[key] = node.create_client(Trigger, key[1])
+    client = _CLIENTS[key]
     assert client.wait_for_service(timeout_sec=10), name
-    future = client.call_async(Trigger.Request())
-    assert wait_until(future.done, 10), name
-    node.destroy_client(client)
-    assert future.result().success, future.result().message
-    return future.result()
+    if name == "reset":  # a repeat would restart the run again: sent once, on a client discovered beforehand
+        future = client.call_async(Trigger.Request())
+        assert wait_until(future.done, 10), name
+        response = future.result()
+    else:  # pause and unpause: a repeat changes nothing
+        response = call_idempotent(client, Trigger.Request())
+    assert response.success, response.message
+    return response
+
+
+_CLIENTS: dict = {}
+
+
+def _prepare(node, ns: str) -> None:
+    """The plant service clients of ``node``, made now: by their first call the server has matched them."""
+    from std_srvs.srv import Trigger
+
+    for name in ("pause", "unpause", "reset"):
+        _CLIENTS.setdefault((node, f"{ns}/plant/{name}"), node.create_client(Trigger, f"{ns}/plant/{name}"))
 
 
 def _quiet(states: Collector, seconds: float = 0.2) -> int:
@@ -106,6 +123,7 @@ def test_pause_reset_unpause_in_lockstep_then_equal_the_offline_loop(start_graph
         NodeSpec("reference", {"type": "step", "amplitude_mm": 1.0, "use_sim_time": True}, "svc"),
         NodeSpec("plant", {"mode": "lockstep", "duration": duration, "theta0": 0.0}, "svc"),
     )
+    _prepare(ros_node, "/svc")
     procs = start_graph(GraphSpec(nodes, listeners=tuple(("svc", t) for t in topics)))
     plant = procs["svc.plant"]
     assert states.wait_for(20, 30), plant.log()
@@ -144,6 +162,7 @@ def test_realtime_pause_unpause_and_reset_mid_run(start_graph, ros_node) -> None
         NodeSpec("reference", {"type": "step", "amplitude_mm": 1.0}, "rt"),
         NodeSpec("plant", {"theta0": 0.125, "command_timeout": 0.05}, "rt"),
     )
+    _prepare(ros_node, "/rt")
     procs = start_graph(GraphSpec(nodes, listeners=(("rt", "joint_states"),)))
     plant = procs["rt.plant"]
     assert states.wait_for(300, 30), plant.log()
