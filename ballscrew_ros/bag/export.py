@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ballscrew_ros.bag.load import CONTROLLER_STATE_FIELDS
-from ballscrew_ros.bag.writer import BagWriter, RecordingStats, typestore
+from ballscrew_ros.bag.writer import CHUNK_BYTES, BagWriter, RecordingStats, typestore
 from ballscrew_ros.wire.topics import (
     CONTROLLER_STATE,
     JOINT_STATES,
@@ -45,7 +45,7 @@ def write_run(
     namespace: str = "/",
     t0_ns: int = 1_700_000_000_000_000_000,
     compress: bool = True,
-    chunk_bytes: int = 256 * 1024,
+    chunk_bytes: int = CHUNK_BYTES,
 ) -> RecordingStats:
     """Write ``joint_states``, ``reference``, ``torque_command`` (and ``controller_state``, ``run_description``)
     for samples at times ``t`` (s, rounded to ns) to a new bag at ``path``. Arrays are SI (rad, rad/s, N·m)."""

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ballscrew_ros.bag.writer import RUN_DESCRIPTION_KEY, BagWriter
+from ballscrew_ros.bag.writer import CHUNK_BYTES, RUN_DESCRIPTION_KEY, BagWriter
 from ballscrew_ros.loop import realtime
 from ballscrew_ros.wire.cdr import stamp_ns as cdr_stamp_ns
 from ballscrew_ros.wire.topics import (
@@ -247,7 +247,9 @@ def parse_args(argv: list[str], description: str = "") -> argparse.Namespace:
                         help="bag folder to create (must not exist); several: one per run of a session, each "
                         "~/split closes one and opens the next")  # fmt: skip
     parser.add_argument("--no-compress", action="store_true", help="no zstd chunk compression")
-    parser.add_argument("--chunk-kib", type=int, default=256, help="close a chunk at this size (KiB)")
+    parser.add_argument(
+        "--chunk-kib", type=int, default=CHUNK_BYTES // 1024, help="close a chunk at this size (KiB)"
+    )
     parser.add_argument(
         "--chunk-seconds", type=float, default=0.5, help="…or after this long (s): the crash-loss bound"
     )

@@ -47,6 +47,9 @@ RUN_DESCRIPTION_KEY = "ballscrew_ros.run_description"
 RECORDER_STATS_KEY = "ballscrew_ros.recorder_stats"
 """``custom_data`` keys of ``metadata.yaml`` (and the MCAP ``rosbag2`` metadata record) written on close."""
 
+CHUNK_BYTES = 256 * 1024
+"""Bytes at which a chunk of a bag is closed and flushed (``--chunk-kib``): what a crash can lose at most."""
+
 DISK_RESERVE = 256 * 1024
 """Bytes of the disk-full reserve (a recorder's): what closing the bag needs after a write failed for lack of
 space — schemas, channels, the metadata record, ``metadata.yaml`` — plus :data:`RESERVE_PER_CHUNK` per chunk."""
@@ -74,7 +77,7 @@ def describe_error(exc: BaseException, path: Path) -> str:
 class _ChunkedMcap(McapWriter):
     """rosbags' MCAP storage with a smaller chunk bound and a flush after every chunk (crash-safe chunks)."""
 
-    chunk_bytes = 256 * 1024
+    chunk_bytes = CHUNK_BYTES
 
     def write(self, connection: Connection, timestamp: int, data: bytes | memoryview) -> None:
         super().write(connection, timestamp, data)
@@ -128,7 +131,7 @@ class BagWriter:
         path: str | Path,
         *,
         compress: bool = True,
-        chunk_bytes: int = 256 * 1024,
+        chunk_bytes: int = CHUNK_BYTES,
         chunk_seconds: float = 0.5,
         threaded: bool = True,
         reserve: bool = False,

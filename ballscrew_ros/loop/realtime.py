@@ -67,7 +67,7 @@ class Policy:
     """What a loop process asks for: SCHED_FIFO ``priority`` (1-99; 0 = normal), ``cpus`` (empty = any),
     ``lock_memory`` (mlockall of current and future pages)."""
 
-    priority: int = 50
+    priority: int = DEFAULT_PRIORITY
     cpus: tuple[int, ...] = ()
     lock_memory: bool = False
 
