@@ -433,6 +433,18 @@ def run_cli(capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch)
     return run
 
 
+_SERVICE_CLIENTS: dict[tuple[Any, str], Any] = {}
+
+
+def service_client(node: Any, srv_type: Any, name: str) -> Any:
+    """The client of ``node`` for service ``name``, made on the first call and reused: made ahead of its first
+    request, it is matched on the server's side by then (see :func:`call_idempotent`)."""
+    key = (node, name)
+    if key not in _SERVICE_CLIENTS:
+        _SERVICE_CLIENTS[key] = node.create_client(srv_type, name)
+    return _SERVICE_CLIENTS[key]
+
+
 def call_idempotent(client: Any, request: Any, tries: int = 3, wait: float = 5.0) -> Any:
     """The response to ``request`` (one whose repeat changes nothing: get/set parameters, pause) through a service
     ``client``, sent again when no response came within ``wait`` s: a new client's first request or its response

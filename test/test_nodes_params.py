@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import Collector, call_idempotent, ros_args, stamp_ns, unique_by_stamp, wait_until
+from conftest import Collector, call_idempotent, ros_args, service_client, stamp_ns, unique_by_stamp, wait_until
 
 from ballscrew_ros.control import ControllerConfig, make_controller, switch_controller
 from ballscrew_ros.graph.spec import GraphSpec, NodeSpec
@@ -16,17 +16,11 @@ from ballscrew_ros.physics.axis import BallScrewPlant
 pytestmark = pytest.mark.ros
 
 
-_CLIENTS: dict[tuple[object, str], object] = {}
-
-
 def _client(node, name: str, srv_type):
-    """A service client of ``node`` for ``name``, discovered once and reused (a call is then one round trip)."""
-    key = (node, name)
-    if key not in _CLIENTS:
-        client = node.create_client(srv_type, name)
-        assert client.wait_for_service(timeout_sec=30), f"{name} not available"
-        _CLIENTS[key] = client
-    return _CLIENTS[key]
+    """The service client of ``node`` for ``name`` (:func:`conftest.service_client`), its service discovered."""
+    client = service_client(node, srv_type, name)
+    assert client.wait_for_service(timeout_sec=30), f"{name} not available"
+    return client
 
 
 def _call(client, request):

@@ -9,7 +9,7 @@ import time
 
 import numpy as np
 import pytest
-from conftest import Collector, call_idempotent, unique_by_stamp, wait_until
+from conftest import Collector, call_idempotent, service_client, unique_by_stamp, wait_until
 from test_plant_loop import MS, Run
 
 from ballscrew_ros.graph.spec import GraphSpec, NodeSpec
@@ -71,10 +71,7 @@ def _call(node, ns: str, name: str):
     """Call the plant's ``~/<name>`` (std_srvs/Trigger) and return its response."""
     from std_srvs.srv import Trigger
 
-    key = (node, f"{ns}/plant/{name}")
-    if key not in _CLIENTS:  # made once, ahead of the call where the test can (see _prepare)
-        _CLIENTS[key] = node.create_client(Trigger, key[1])
-    client = _CLIENTS[key]
+    client = service_client(node, Trigger, f"{ns}/plant/{name}")  # made ahead of the call where it can (_prepare)
     assert client.wait_for_service(timeout_sec=10), name
     if name == "reset":  # a repeat would restart the run again: sent once, on a client discovered beforehand
         future = client.call_async(Trigger.Request())
@@ -86,15 +83,12 @@ def _call(node, ns: str, name: str):
     return response
 
 
-_CLIENTS: dict = {}
-
-
 def _prepare(node, ns: str) -> None:
     """The plant service clients of ``node``, made now: by their first call the server has matched them."""
     from std_srvs.srv import Trigger
 
     for name in ("pause", "unpause", "reset"):
-        _CLIENTS.setdefault((node, f"{ns}/plant/{name}"), node.create_client(Trigger, f"{ns}/plant/{name}"))
+        service_client(node, Trigger, f"{ns}/plant/{name}")
 
 
 def _quiet(states: Collector, seconds: float = 0.2) -> int:

@@ -97,7 +97,7 @@ class ControlLoop:
         self.pairing = SamplePairing(round(values["max_gap"] / self.T), backlog, self.counts, warn)
         self.switch_sample = -1
         self.error, self.switched = error, switched
-        self.T_ns = round(self.T * 1e9)
+        self.T_ns = round(1e9 / values["rate_hz"])  # as nodes.common.period_ns
         self.resync_limit_ns = backlog * self.T_ns  # the writers' history: what they can still repair
         self.stall_pending = False  # set by the stall watch's thread, taken by admit()
         self.resyncing = False

@@ -226,6 +226,7 @@ class ControllerNode(LoopNode):
         self.diagnostics.publish(level, message, values, max(values["last_sample"], 0) * self.T_ns)
 
     def finish(self) -> None:
+        self.stall_watch.close()
         self._publish_status()
         self.diagnostics.flush()  # the last status reaches bringup's summary before the process ends
         self.get_logger().info(self.ctl.summary(self.loop.gc_summary()))
