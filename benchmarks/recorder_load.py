@@ -84,7 +84,7 @@ def main() -> int:
     args = ap.parse_args()
     from ballscrew_ros.analysis.bag_figures import run_figures
     from ballscrew_ros.bag import iter_messages, load
-    from ballscrew_ros.bag.writer import cdr_stamp_ns
+    from ballscrew_ros.wire.cdr import stamp_ns as cdr_stamp_ns
 
     domain = str(random.randint(201, 230))  # outside test/conftest.py's locked 1..200
     env = {

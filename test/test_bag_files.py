@@ -18,7 +18,9 @@ from rosbags.highlevel import AnyReader
 
 from ballscrew_ros.bag import BagError, load, recover
 from ballscrew_ros.bag.export import write_run
-from ballscrew_ros.bag.writer import RECORDER_STATS_KEY, BagWriter, StampCounter, cdr_stamp_ns, typestore
+from ballscrew_ros.bag.stats import StampCounter
+from ballscrew_ros.bag.writer import RECORDER_STATS_KEY, BagWriter, typestore
+from ballscrew_ros.wire.cdr import stamp_ns as cdr_stamp_ns
 
 pytestmark = pytest.mark.numeric
 

@@ -21,10 +21,10 @@ from ballscrew_ros.analysis.bag_figures import run_figures
 from ballscrew_ros.bag import load
 from ballscrew_ros.bag.load import Run
 from ballscrew_ros.bag.stats import drops_of
-from ballscrew_ros.bag.writer import cdr_stamp_ns
 from ballscrew_ros.loop import sim
 from ballscrew_ros.loop.trajectory import SCENARIOS
 from ballscrew_ros.nodes.common import CLOCK_RATE_HZ
+from ballscrew_ros.wire.cdr import stamp_ns as cdr_stamp_ns
 
 CONTROLLER, DURATION, STEPS = "csmc", 2.0, 2000
 CONTRACT = {"/joint_states", "/reference", "/torque_command", "/controller_state", "/clock"}

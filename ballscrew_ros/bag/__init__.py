@@ -6,7 +6,8 @@ Pure Python over rosbags / mcap; the ROS recorder node lives in ``ballscrew_ros.
 from ballscrew_ros.bag.errors import BagError
 from ballscrew_ros.bag.load import Run, iter_messages, load, namespaces
 from ballscrew_ros.bag.recover import RecoveryReport, recover
-from ballscrew_ros.bag.writer import BagWriter, RecordingStats
+from ballscrew_ros.bag.stats import RecordingStats
+from ballscrew_ros.bag.writer import BagWriter
 
 __all__ = [
     "BagError",

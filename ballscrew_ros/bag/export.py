@@ -15,7 +15,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ballscrew_ros.bag.load import CONTROLLER_STATE_FIELDS
-from ballscrew_ros.bag.writer import CHUNK_BYTES, BagWriter, RecordingStats, typestore
+from ballscrew_ros.bag.stats import RecordingStats
+from ballscrew_ros.bag.writer import CHUNK_BYTES, BagWriter, typestore
 from ballscrew_ros.wire.topics import (
     CONTROLLER_STATE,
     JOINT_STATES,

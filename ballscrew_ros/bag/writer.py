@@ -37,8 +37,7 @@ from rosbags.typesys.store import Typestore
 
 from ballscrew_ros.bag.errors import BagError
 from ballscrew_ros.bag.lock import BagLock
-from ballscrew_ros.bag.stats import ANSWER_TOPICS, RecordingStats, StampCounter, TopicStats  # noqa: F401
-from ballscrew_ros.wire.cdr import stamp_ns as cdr_stamp_ns  # noqa: F401 - tests read stamps from here
+from ballscrew_ros.bag.stats import RecordingStats, StampCounter, TopicStats
 
 ROSBAG2_VERSION = 9
 """rosbag2 metadata version written: Jazzy's (8 is Iron's; Jazzy reads both)."""

@@ -119,10 +119,17 @@ class Impairment:
 
 
 class _Draws:
+    """The random draws of one path, block by block from one generator seeded by (seed, stream)."""
+
     def __init__(self, path: PathImpairment, seed: int, stream: int) -> None:
         self.path = path
         self._delay_ns, self._jitter_ns = round(path.delay * NS), round(path.jitter * NS)
         self._rng = np.random.default_rng([seed, stream])
+
+    def _block(self) -> tuple[np.ndarray, np.ndarray]:
+        """The next :data:`_BLOCK` messages: lost (bool) and extra latency U(0, jitter) (ns, int64)."""
+        u = self._rng.random((2, _BLOCK))
+        return u[0] < self.path.loss, np.rint(u[1] * self._jitter_ns).astype(np.int64)
 
 
 class DelayLine(_Draws):
@@ -136,9 +143,9 @@ class DelayLine(_Draws):
 
     def _fill(self, k: int) -> None:
         while k >= len(self._lost):
-            u = self._rng.random((2, _BLOCK))
-            self._lost = np.concatenate([self._lost, u[0] < self.path.loss])
-            self._extra_ns = np.concatenate([self._extra_ns, np.rint(u[1] * self._jitter_ns).astype(np.int64)])
+            lost, extra_ns = self._block()
+            self._lost = np.concatenate([self._lost, lost])
+            self._extra_ns = np.concatenate([self._extra_ns, extra_ns])
 
     def lost(self, k: int) -> bool:
         if k < 0:
@@ -176,9 +183,8 @@ class MessageDraws(_Draws):
 
     def next(self) -> int:
         if self._i == _BLOCK:
-            u = self._rng.random((2, _BLOCK))
-            self._lost = (u[0] < self.path.loss).tolist()
-            self._extra_ns = np.rint(u[1] * self._jitter_ns).astype(np.int64).tolist()
+            lost, extra_ns = self._block()
+            self._lost, self._extra_ns = lost.tolist(), extra_ns.tolist()
             self._i = 0
         i = self._i
         self._i += 1

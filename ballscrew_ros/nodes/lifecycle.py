@@ -59,6 +59,9 @@ class LoopNode(LifecycleNode):
     ROS entities), :meth:`activate`, :meth:`deactivate` and :meth:`finish` (the process ends).
     """
 
+    BUILT_IN_PARAMS: tuple[Param, ...] = (AUTOSTART,)
+    """Declared by every lifecycle node beside its own table (a node's ``--help`` lists them too)."""
+
     def __init__(
         self,
         name: str,
@@ -71,7 +74,7 @@ class LoopNode(LifecycleNode):
         if sim_time:
             sim_time_by_default(self)
         self.stop, self.exit_code = stop, 0
-        self.p = Params(self, (*params, AUTOSTART), on_change=on_change, active=lambda: self.active)
+        self.p = Params(self, (*params, *self.BUILT_IN_PARAMS), on_change=on_change, active=lambda: self.active)
         self.configured = self.active = False
         self._made: list[tuple[str, Any]] = []  # what configure() created, destroyed by cleanup
         self._steady = RclpyClock(clock_type=ClockType.STEADY_TIME)

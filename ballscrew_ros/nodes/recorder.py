@@ -38,7 +38,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.utilities import remove_ros_args
 
 from ballscrew_ros.bag.plan import RecordingPlan, contract_topics, parse_args, reader_depth
-from ballscrew_ros.bag.writer import BagWriter, RecordingStats, describe_error
+from ballscrew_ros.bag.stats import RecordingStats
+from ballscrew_ros.bag.writer import BagWriter, describe_error
 from ballscrew_ros.loop import realtime
 from ballscrew_ros.nodes.common import LoopProcess, sim_time_by_default
 from ballscrew_ros.nodes.parameters import check_overrides

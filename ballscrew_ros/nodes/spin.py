@@ -22,15 +22,8 @@ from rclpy.clock import Clock as RclpyClock
 from rclpy.clock import ClockType
 from rclpy.node import Node
 
-from ballscrew_ros.nodes.parameters import (
-    Param,
-    check_node_keys,
-    check_overrides,
-    help_text,
-    node_params,
-    params_files,
-    read_params_file,
-)
+from ballscrew_ros.nodes.parameters import Param, check_overrides, help_text, node_params
+from ballscrew_ros.nodes.params_file import check_node_keys, params_files, read_params_file
 from ballscrew_ros.wire.dds import use_profile
 
 
