@@ -14,7 +14,8 @@ from ballscrew_ros.bag.plan import hardware_id
 from ballscrew_ros.graph.spec import GraphSpec, NodeSpec
 from ballscrew_ros.loop.control_loop import COUNTS as CONTROLLER_COUNTS
 from ballscrew_ros.loop.control_loop import controller_level
-from ballscrew_ros.loop.plant_loop import ERROR, OK, STALL_S, WARN, level, plant_level
+from ballscrew_ros.loop.health import ERROR, OK, WARN, verdict
+from ballscrew_ros.loop.plant_loop import STALL_S, plant_level
 from ballscrew_ros.loop.relay_link import relay_level
 
 # ------------------------------------------------------------------------------------- level functions
@@ -23,13 +24,13 @@ from ballscrew_ros.loop.relay_link import relay_level
 def test_level_warns_while_counts_rise_and_errors_for_error_counts_or_a_stall() -> None:
     before: dict[str, int] = {}
     counts = {"missed": 0, "nonfinite": 0}
-    assert level(counts, before, ("missed",), ("nonfinite",)) == (OK, "")
+    assert verdict(counts, before, ("missed",), ("nonfinite",)) == (OK, "")
     counts["missed"] = 3
-    assert level(counts, before, ("missed",), ("nonfinite",)) == (WARN, "missed +3")
-    assert level(counts, before, ("missed",), ("nonfinite",)) == (OK, "")  # no longer rising
+    assert verdict(counts, before, ("missed",), ("nonfinite",)) == (WARN, "missed +3")
+    assert verdict(counts, before, ("missed",), ("nonfinite",)) == (OK, "")  # no longer rising
     counts["missed"], counts["nonfinite"] = 4, 1
-    assert level(counts, before, ("missed",), ("nonfinite",)) == (ERROR, "nonfinite +1")
-    assert level(counts, before, ("missed",), ("nonfinite",), "stalled") == (ERROR, "stalled")
+    assert verdict(counts, before, ("missed",), ("nonfinite",)) == (ERROR, "nonfinite +1")
+    assert verdict(counts, before, ("missed",), ("nonfinite",), "stalled") == (ERROR, "stalled")
 
 
 def test_plant_level_watchdog_nonfinite_and_stall() -> None:

@@ -8,7 +8,8 @@ import time
 
 import pytest
 
-from ballscrew_ros.loop.plant_loop import COUNTS, PlantLoop, clock_depth, clock_period, describe, throttled
+from ballscrew_ros.loop.health import throttled
+from ballscrew_ros.loop.plant_loop import COUNTS, PlantLoop, clock_depth, clock_period, describe
 from ballscrew_ros.physics.axis import BallScrewPlant
 from ballscrew_ros.physics.params import MECHANICS, get_preset
 from ballscrew_ros.wire.cdr import encode_joint_state, read_joint_state

@@ -28,8 +28,8 @@ from ballscrew_ros import __version__
 from ballscrew_ros.control import ControllerConfig, make_controller, switch_controller
 from ballscrew_ros.control.config import overrides_from
 from ballscrew_ros.loop.feedback import table_angle
+from ballscrew_ros.loop.health import verdict
 from ballscrew_ros.loop.pairing import Pair, SamplePairing
-from ballscrew_ros.loop.plant_loop import level
 from ballscrew_ros.physics.params import MECHANICS
 from ballscrew_ros.wire.topics import CONTROLLER_STATE_FIELDS, SCREW_JOINT, TABLE_JOINT
 from ballscrew_ros.wire.tracking import TrackingError
@@ -52,7 +52,7 @@ CONTROLLER_ERROR = ("nonfinite",)
 def controller_level(counts: dict[str, int], before: dict[str, int]) -> tuple[int, str]:
     """The controller's (level, message): ERROR for non-finite inputs, WARN while skipped / unanswered /
     malformed counts rose since ``before`` (updated), else OK. It never stalls on its own: it answers states."""
-    return level(counts, before, CONTROLLER_WARN, CONTROLLER_ERROR)
+    return verdict(counts, before, CONTROLLER_WARN, CONTROLLER_ERROR)
 
 
 def config_from_params(values: dict[str, Any]) -> ControllerConfig:

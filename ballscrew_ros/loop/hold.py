@@ -22,8 +22,8 @@ from typing import Any
 
 import numpy as np
 
-Warn = Callable[[str, str], None]
-"""``warn(kind, message)``: kind is ``stale``, ``nonfinite``, ``saturated`` or ``timeout``."""
+from ballscrew_ros.loop.health import Warn
+
 Arrival = tuple[int, int, float]
 """(receive time ns, sample index answered, torque)."""
 

@@ -17,7 +17,7 @@ from __future__ import annotations
 import collections
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from typing import Any, Protocol
 
 import numpy as np
@@ -25,7 +25,8 @@ import numpy as np
 from ballscrew_ros import __version__
 from ballscrew_ros.loop import realtime
 from ballscrew_ros.loop.feedback import coupling_from, joints, readings
-from ballscrew_ros.loop.hold import CommandHold, Warn
+from ballscrew_ros.loop.health import Warn, verdict
+from ballscrew_ros.loop.hold import CommandHold
 from ballscrew_ros.physics.backlash import make_plant
 from ballscrew_ros.physics.params import MECHANICS, get_preset
 from ballscrew_ros.wire import validate
@@ -37,8 +38,6 @@ COUNTS = ("ticks", "missed", "late", "overruns", "timeouts", "nonfinite", "satur
           "stale")  # fmt: skip
 """The plant's counters, in the order of its diagnostics: missed = a sample not answered within its period,
 overruns = wall-clock ticks skipped."""
-OK, WARN, ERROR = 0, 1, 2
-"""Diagnostic levels (the values of ``diagnostic_msgs/DiagnosticStatus``)."""
 STALL_S = 1.0  # a running loop with no step (tick or answer) for longer than this (s) is stalled
 PLANT_WARN = ("timeouts", "missed", "late", "stale", *KINDS)
 PLANT_ERROR = ("nonfinite",)
@@ -74,44 +73,13 @@ def describe(values: dict[str, Any], policy: dict[str, Any]) -> dict[str, Any]:
             "coupling": None if coupling is None else coupling.as_dict()}  # fmt: skip
 
 
-def level(
-    counts: dict[str, int], before: dict[str, int], warn: Sequence[str], error: Sequence[str], stalled: str = ""
-) -> tuple[int, str]:
-    """(level, message) of a report: ERROR if ``stalled`` (why) or a count of ``error`` rose since ``before``,
-    WARN if one of ``warn`` rose, else OK; the message names what rose and by how much. ``before`` is updated."""
-
-    def rose(keys: Sequence[str]) -> list[str]:
-        return [f"{k} +{counts[k] - before.get(k, 0)}" for k in keys if counts[k] > before.get(k, 0)]
-
-    errors, warnings = rose(error), rose(warn)
-    before.update({k: counts[k] for k in (*warn, *error)})
-    if stalled or errors:
-        return ERROR, ", ".join([stalled, *errors] if stalled else errors)
-    return (WARN, ", ".join(warnings)) if warnings else (OK, "")
-
-
 def plant_level(run: PlantLoop, before: dict[str, int], now: float) -> tuple[int, str]:
     """The plant's level at monotonic ``now`` (s): ERROR for non-finite commands or a running loop with no step
     for over :data:`STALL_S`, WARN while watchdog / missed / late / stale counts rose, else OK."""
     idle = now - run.progress_at
     running = run.started and not run.finished and not run.paused
     stalled = f"stalled: no step for {idle:.1f} s" if running and idle > STALL_S else ""
-    return level(run.counts, before, PLANT_WARN, PLANT_ERROR, stalled)
-
-
-def throttled(log: Callable[[str], None], period: float = 1.0, periods: dict[str, float] | None = None) -> Warn:
-    """A ``warn(kind, message)`` that passes at most one message per ``period`` (s; ``periods[kind]`` if given)
-    of each kind to ``log``."""
-    warned: dict[str, float] = {}  # kind -> last warning (monotonic s)
-    periods = periods or {}
-
-    def warn(kind: str, message: str) -> None:
-        now = time.monotonic()
-        if now - warned.get(kind, float("-inf")) >= periods.get(kind, period):
-            warned[kind] = now
-            log(message)
-
-    return warn
+    return verdict(run.counts, before, PLANT_WARN, PLANT_ERROR, stalled)
 
 
 class PlantLoop:

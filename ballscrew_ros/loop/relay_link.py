@@ -21,8 +21,8 @@ from collections.abc import Callable
 from typing import Any
 
 from ballscrew_ros.loop import realtime
+from ballscrew_ros.loop.health import verdict
 from ballscrew_ros.loop.impairment import LOST, DelayQueue, Impairment, Link
-from ballscrew_ros.loop.plant_loop import level
 
 PATHS = ("states", "commands")
 """The relay's paths: plant → controller (``state`` impairment), controller → plant (``command``)."""
@@ -34,7 +34,7 @@ def relay_level(counts: dict[str, Any], before: dict[str, int]) -> tuple[int, st
     """The relay's (level, message): WARN while stale / watchdog / reordered counts of either mode rose since
     ``before`` (updated), else OK."""
     present = tuple(key for key in RELAY_WARN if key in counts)
-    return level(counts, before, present, ())
+    return verdict(counts, before, present, ())
 
 
 def impairment_from_params(values: dict[str, Any]) -> Impairment:

@@ -36,7 +36,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
-from ballscrew_ros.loop.plant_loop import PlantLoop, clock_depth, clock_period, describe, plant_level, throttled
+from ballscrew_ros.loop.health import throttled
+from ballscrew_ros.loop.plant_loop import PlantLoop, clock_depth, clock_period, describe, plant_level
 from ballscrew_ros.nodes import common as c
 from ballscrew_ros.nodes.lifecycle import LoopNode
 from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param, wait_for_nodes, wait_for_subscribers

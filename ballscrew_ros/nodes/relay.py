@@ -40,7 +40,7 @@ from rclpy.clock import Clock as RclpyClock
 from rclpy.clock import ClockType
 from sensor_msgs.msg import JointState
 
-from ballscrew_ros.loop.plant_loop import throttled
+from ballscrew_ros.loop.health import throttled
 from ballscrew_ros.loop.relay_link import DelayLineRelay, LockstepRelay, impairment_from_params, relay_level
 from ballscrew_ros.nodes import common as c
 from ballscrew_ros.nodes.lifecycle import LoopNode
