@@ -31,7 +31,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
-from ballscrew_ros.loop import realtime
+from ballscrew_ros.loop import memory, realtime
 from ballscrew_ros.wire import cdr
 
 
@@ -103,7 +103,7 @@ def ping(duration: float, qos_name: str, priority: int = 50, typed: bool = False
     executor = make_executor(context)
     spinning = threading.Event()
     spinner: threading.Thread | None = None
-    gc_watch = realtime.GcWatch()
+    gc_watch = memory.GcWatch()
     try:
         qos = stream_qos(qos_name)
         pub = node.create_publisher(JointState, "floor_ping", qos)

@@ -35,7 +35,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _live
 import dds_floor
 
-from ballscrew_ros.loop import realtime
+from ballscrew_ros.loop import idle_poll
 
 TICK = os.sysconf("SC_CLK_TCK")
 ROOT = Path(__file__).resolve().parents[1]
@@ -168,7 +168,7 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
     print(f"ballscrew_ros loop benchmark: bringup as the README runs it, {os.cpu_count()} cores, "
           f"load {os.getloadavg()[0]:.2f}, hogs {args.hogs}")  # fmt: skip
-    with realtime.busy_loops(args.hogs, "OTHER"):
+    with idle_poll.busy_loops(args.hogs, "OTHER"):
         for _ in range(args.rounds):
             if args.duration > 0:
                 for live in (False, True) if args.live else (False,):

@@ -13,7 +13,7 @@ import textwrap
 import pytest
 from conftest import PYTHON, ROOT, Collector, NodeProcess, description_qos, ros_args, wait_until
 
-from ballscrew_ros.loop import realtime
+from ballscrew_ros.loop import idle_poll, realtime, timing
 
 # started at normal priority without CAP_SYS_NICE (and root's RLIMIT_RTPRIO is 0): what an unprivileged user has
 NO_SYS_NICE = ["chrt", "--other", "0", "setpriv", "--bounding-set=-sys_nice", "--inh-caps=-sys_nice"]
@@ -41,7 +41,7 @@ def test_durations_percentiles_match_numpy_to_the_microsecond() -> None:
 
     rng = np.random.default_rng(7)
     ns = np.concatenate([rng.gamma(2.0, 60_000.0, 20_000), rng.uniform(20e6, 90e6, 40)]).astype(np.int64)
-    d = realtime.Durations()
+    d = timing.Durations()
     for v in ns:
         d.add(int(v))
     assert len(d) == len(ns)
@@ -49,7 +49,7 @@ def test_durations_percentiles_match_numpy_to_the_microsecond() -> None:
         exact = np.percentile(ns, q, method="nearest") / 1e3
         assert abs(d.percentile_us(q) - exact) <= 1.0, q
     assert d.percentiles_us()["max"] == ns.max() / 1e3
-    assert np.isnan(realtime.Durations().percentiles_us()["p99"])
+    assert np.isnan(timing.Durations().percentiles_us()["p99"])
 
 
 APPLY = """
@@ -180,7 +180,7 @@ def test_recorder_rejects_an_invalid_priority(tmp_path) -> None:
 
 
 def _pollers_of(parent: int) -> list[int]:
-    """Live SCHED_IDLE busy loops (:func:`realtime.busy_loops`) whose parent is ``parent``."""
+    """Live SCHED_IDLE busy loops (:func:`~ballscrew_ros.loop.idle_poll.busy_loops`) whose parent is ``parent``."""
     out = []
     for entry in os.listdir("/proc"):
         if not entry.isdigit():
@@ -198,11 +198,12 @@ def _pollers_of(parent: int) -> list[int]:
 
 
 def test_idle_pollers_run_below_everything_and_die_with_their_parent() -> None:
-    with realtime.busy_loops(2) as procs:
+    with idle_poll.busy_loops(2) as procs:
         assert wait_until(lambda: all(os.sched_getscheduler(p.pid) == os.SCHED_IDLE for p in procs), 10)
     assert all(p.poll() is not None for p in procs)
     # a parent killed outright takes its pollers with it (PR_SET_PDEATHSIG)
-    code = "from ballscrew_ros.loop import realtime; import time\nwith realtime.busy_loops(1):\n    time.sleep(60)"
+    code = "import time\nfrom ballscrew_ros.loop import idle_poll\n"
+    code += "with idle_poll.busy_loops(1):\n    time.sleep(60)"
     parent = subprocess.Popen([PYTHON, "-c", code], cwd=ROOT)
     assert wait_until(lambda: len(_pollers_of(parent.pid)) == 1, 10)
     (poller,) = _pollers_of(parent.pid)

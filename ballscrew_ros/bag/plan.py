@@ -275,10 +275,10 @@ def parse_args(argv: list[str], description: str = "") -> argparse.Namespace:
         "joint_states subscriber per axis (plants with wait_for_subscribers one higher then start only when "
         "nothing of the run can be missed)",
     )
-    realtime.add_arguments(parser, "the receiving threads (default 50 or $BALLSCREW_THREAD_PRIORITY; the disk "
-                           "writer stays normal)")  # fmt: skip
+    realtime.Policy.add_arguments(parser, "the receiving threads (default 50 or $BALLSCREW_THREAD_PRIORITY; "
+                                  "the disk writer stays normal)")  # fmt: skip
     args = parser.parse_args(argv)
-    realtime.policy_from_arguments(parser, args, realtime.default_priority())
+    realtime.Policy.from_arguments(parser, args, realtime.default_priority())
     args.outputs = args.output or [Path(time.strftime("bags/run_%Y%m%d_%H%M%S"))]
     if len(set(args.outputs)) != len(args.outputs):
         parser.error("-o: the bag folders of a session must be distinct")

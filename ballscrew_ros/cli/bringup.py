@@ -26,7 +26,7 @@ from ballscrew_ros.bag.plan import unwritable
 from ballscrew_ros.cli import checks
 from ballscrew_ros.cli.output import to_json
 from ballscrew_ros.graph.spec import GraphSpec, NodeSpec
-from ballscrew_ros.loop import realtime
+from ballscrew_ros.loop import idle_poll, realtime
 from ballscrew_ros.wire.dds import use_profile
 
 PARAM_HELP = "a ROS parameter of one node, e.g. controller:sampling_aware=true (repeatable)"
@@ -88,14 +88,14 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--record", type=Path, metavar="DIR", help="record the run from its first sample to this bag")
     ap.add_argument("--live", action="store_true", help="serve the run on a Foxglove WebSocket (doc/live.md)")
     ap.add_argument("-p", "--param", action="append", default=[], metavar="NODE:NAME=VALUE", help=PARAM_HELP)
-    realtime.add_arguments(ap, "every node; default 50 in realtime, 0 in lockstep")
+    realtime.Policy.add_arguments(ap, "every node; default 50 in realtime, 0 in lockstep")
     ap.add_argument("--idle-poll", action="store_true", help=IDLE_POLL_HELP)
     ap.add_argument("--json", action="store_true", help="print the summary as one JSON object (null: no figure)")
     ap.add_argument("-q", "--quiet", action="store_true", help=QUIET_HELP)
     own, levels = split_ros_args(ap, list(sys.argv[1:] if argv is None else argv))
     args = ap.parse_args(own)
     args.log_levels = ("warn", *levels) if args.quiet else levels  # a --log-level given too has the last word
-    args.policy = realtime.policy_from_arguments(
+    args.policy = realtime.Policy.from_arguments(
         ap, args, realtime.default_priority() if args.mode == "realtime" else 0
     )
     if not (math.isfinite(args.duration) and args.duration > 0):
@@ -216,7 +216,7 @@ def run(args: argparse.Namespace) -> int:
 
 def main(args: list[str] | None = None) -> int:
     ns = parse_args(sys.argv[1:] if args is None else args)
-    with realtime.busy_loops((os.cpu_count() or 1) if ns.idle_poll else 0):
+    with idle_poll.busy_loops((os.cpu_count() or 1) if ns.idle_poll else 0):
         return run(ns)
 
 

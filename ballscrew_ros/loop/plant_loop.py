@@ -23,7 +23,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from ballscrew_ros import __version__
-from ballscrew_ros.loop import realtime
+from ballscrew_ros.loop import timing
 from ballscrew_ros.loop.feedback import coupling_from, joints, readings
 from ballscrew_ros.loop.health import Warn, verdict
 from ballscrew_ros.loop.hold import CommandHold
@@ -119,7 +119,7 @@ class PlantLoop:
         self.writer = JointStateWriter(names, n, n, n)
         self.k = 0
         self.applied = 0.0  # torque held over the last interval (effort of the state message)
-        self.jitter, self.latency = realtime.Durations(), realtime.Durations()
+        self.jitter, self.latency = timing.Durations(), timing.Durations()
         self.published_at = np.zeros(RING, dtype=np.int64)
         self.answered = np.zeros(RING, dtype=bool)
         self.t_start_wall = self.t_end_wall = 0

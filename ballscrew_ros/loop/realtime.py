@@ -1,4 +1,4 @@
-"""Real-time scheduling of a loop process, as ros2_control's controller_manager does it, and its GC pauses.
+"""Real-time scheduling of a loop process, as ros2_control's controller_manager does it.
 
 No ROS import: the nodes call :func:`apply` once their start-up work is done (integrator compiled, laws warmed
 up, DDS participant created) and before they spin. Every thread the process has then (the Python main thread
@@ -6,10 +6,6 @@ and the DDS threads) gets ``SCHED_FIFO`` at ``priority``; threads created later 
 creator. ``priority`` 0 keeps the normal policy (``SCHED_OTHER``). Where the kernel refuses (no CAP_SYS_NICE,
 RLIMIT_RTPRIO below the priority) the process keeps running at normal priority and :attr:`Applied.warning` says
 how to grant it. A SCHED_FIFO thread must never spin: the loops here only sleep or wait.
-
-:class:`GcWatch` times every cyclic-GC collection (``gc.callbacks``) and :func:`freeze_heap` moves the objects of
-start-up into the permanent generation (``gc.freeze``), so the collections of the loop scan only what the loop
-allocates. :class:`Durations` keeps a loop's timing figures at a constant cost per read.
 """
 
 from __future__ import annotations
@@ -17,17 +13,10 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import ctypes.util
-import gc
-import math
 import os
-import subprocess
-import sys
-import time
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
-
-import numpy as np
 
 GRANT_HINT = (
     "to grant it, add the user to a group 'realtime' with '@realtime - rtprio 98' and '@realtime - memlock "
@@ -86,30 +75,32 @@ class Policy:
         if bad:
             raise ValueError(f"cpu_affinity {list(self.cpus)}: CPUs {bad} not allowed {sorted(allowed)}")
 
+    @staticmethod
+    def add_arguments(parser: Any, what: str) -> None:
+        """``--thread-priority`` / ``--cpu-affinity`` / ``--lock-memory`` on an argparse parser (the command-line
+        form of the nodes' real-time parameters); ``what`` says whose threads the priority is for."""
+        parser.add_argument(
+            "--thread-priority",
+            type=int,
+            default=None,
+            help=f"SCHED_FIFO priority of {what} (1-99; 0 = normal)",
+        )
+        parser.add_argument(
+            "--cpu-affinity", type=int, nargs="+", default=[], metavar="CPU", help="CPUs to run on"
+        )
+        parser.add_argument("--lock-memory", action="store_true", help="lock the process's memory (mlockall)")
 
-def add_arguments(parser: Any, what: str) -> None:
-    """``--thread-priority`` / ``--cpu-affinity`` / ``--lock-memory`` on an argparse parser (the command-line form
-    of the nodes' real-time parameters); ``what`` says whose threads the priority is for."""
-    parser.add_argument(
-        "--thread-priority",
-        type=int,
-        default=None,
-        help=f"SCHED_FIFO priority of {what} (1-99; 0 = normal)",
-    )
-    parser.add_argument("--cpu-affinity", type=int, nargs="+", default=[], metavar="CPU", help="CPUs to run on")
-    parser.add_argument("--lock-memory", action="store_true", help="lock the process's memory (mlockall)")
-
-
-def policy_from_arguments(parser: Any, args: Any, priority: int) -> Policy:
-    """The :class:`Policy` of :func:`add_arguments`' options (``priority`` if none was given); a bad value is the
-    parser's one-line error. ``args.thread_priority`` is set to the priority used."""
-    if args.thread_priority is None:
-        args.thread_priority = priority
-    try:
-        return Policy(args.thread_priority, tuple(args.cpu_affinity), args.lock_memory)
-    except ValueError as exc:
-        parser.error(str(exc))
-        raise  # parser.error exits
+    @classmethod
+    def from_arguments(cls, parser: Any, args: Any, priority: int) -> Policy:
+        """The policy of :meth:`add_arguments`' options (``priority`` if none was given); a bad value is the
+        parser's one-line error. ``args.thread_priority`` is set to the priority used."""
+        if args.thread_priority is None:
+            args.thread_priority = priority
+        try:
+            return cls(args.thread_priority, tuple(args.cpu_affinity), args.lock_memory)
+        except ValueError as exc:
+            parser.error(str(exc))
+            raise  # parser.error exits
 
 
 @dataclass
@@ -221,144 +212,3 @@ def thread_policies(pid: int | None = None) -> dict[int, tuple[str, int]]:
             tid = int(t)
             out[tid] = (names.get(os.sched_getscheduler(tid), "?"), os.sched_getparam(tid).sched_priority)
     return out
-
-
-# ------------------------------------------------------------------------------------------------- GC
-
-
-class GcWatch:
-    """Times every cyclic-GC collection of this process (``gc.callbacks``): count and longest, per generation."""
-
-    def __init__(self) -> None:
-        self.count = [0, 0, 0]
-        self.longest_ns = [0, 0, 0]
-        self._t0 = 0
-        gc.callbacks.append(self._callback)
-
-    def _callback(self, phase: str, info: dict[str, int]) -> None:
-        if phase == "start":
-            self._t0 = time.perf_counter_ns()
-            return
-        gen = info["generation"]
-        dt = time.perf_counter_ns() - self._t0
-        self.count[gen] += 1
-        if dt > self.longest_ns[gen]:
-            self.longest_ns[gen] = dt
-
-    def stats(self) -> dict[str, float]:
-        """``gc_collections`` and ``gc_longest_us`` (all generations) and the same per generation."""
-        out: dict[str, float] = {
-            "gc_collections": float(sum(self.count)),
-            "gc_longest_us": max(self.longest_ns) / 1e3,
-        }
-        for g in range(3):
-            out[f"gc{g}_collections"] = float(self.count[g])
-            out[f"gc{g}_longest_us"] = self.longest_ns[g] / 1e3
-        return out
-
-    def close(self) -> None:
-        if self._callback in gc.callbacks:
-            gc.callbacks.remove(self._callback)
-
-
-def freeze_heap() -> int:
-    """Collect once, then move every surviving object to the permanent generation (``gc.freeze``): the loop's
-    collections no longer traverse start-up's objects (modules, message classes, numba dispatchers). Returns the
-    number of objects frozen."""
-    gc.collect()
-    gc.freeze()
-    return gc.get_freeze_count()
-
-
-# ---------------------------------------------------------------------------------------------- timings
-
-
-class Durations:
-    """Loop timings (jitter, latency, lateness; ns in) kept as a histogram of 1 µs bins up to ``span_us`` and the
-    longer ones exactly: :meth:`add` is one increment and :meth:`percentiles_us` costs the same after a minute as
-    after a second. A once-a-second diagnostics that sorted the growing list instead held the GIL for
-    milliseconds and stalled the 1 kHz loop thread beside it. Percentiles are exact to the µs (the midpoint of
-    the bin the rank falls in); the maximum is exact. One thread adds, any other may read."""
-
-    def __init__(self, span_us: int = 20_000) -> None:
-        self.bins = np.zeros(span_us, dtype=np.int64)
-        self.long_ns: list[int] = []
-        self.n = 0
-        self.max_ns = 0
-
-    def add(self, ns: int) -> None:
-        ns = max(int(ns), 0)
-        self.n += 1
-        if ns > self.max_ns:
-            self.max_ns = ns
-        us = ns // 1000
-        if us < len(self.bins):
-            self.bins[us] += 1
-        else:
-            self.long_ns.append(ns)
-
-    def __len__(self) -> int:
-        return self.n
-
-    def percentile_us(self, q: float) -> float:
-        """The value (µs) at rank ``q``/100·(n-1) of the sorted durations; NaN when empty."""
-        return self._values_us(q)[0]
-
-    def _values_us(self, *qs: float) -> list[float]:
-        """:meth:`percentile_us` of each of ``qs`` from one snapshot of the bins."""
-        cumulative = np.cumsum(self.bins)  # snapshots: another thread may add meanwhile
-        short = int(cumulative[-1])
-        long_ns = sorted(self.long_ns)
-        n = short + len(long_ns)
-        out = []
-        for q in qs:
-            rank = round(q / 100.0 * (n - 1))
-            if n == 0:
-                out.append(math.nan)
-            elif rank < short:
-                out.append(float(np.searchsorted(cumulative, rank + 1)) + 0.5)
-            else:
-                out.append(long_ns[rank - short] / 1e3)
-        return out
-
-    def percentiles_us(self) -> dict[str, float]:
-        """p50 / p99 / max in µs (NaN when empty)."""
-        if self.n == 0:
-            return {"p50": math.nan, "p99": math.nan, "max": math.nan}
-        p50, p99 = self._values_us(50, 99)
-        return {"p50": p50, "p99": p99, "max": self.max_ns / 1e3}
-
-
-# ------------------------------------------------------------------------------------------ idle polling
-
-_BUSY_LOOP = (  # PR_SET_PDEATHSIG first, and gone at once if the parent died before it was set
-    "import ctypes, os, signal; ctypes.CDLL(None).prctl(1, signal.SIGKILL)\n"
-    "if os.getppid() != {parent}: os._exit(0)\n"
-    "os.sched_setscheduler(0, os.SCHED_{policy}, os.sched_param(0))\nwhile True: pass"
-)
-
-
-@contextlib.contextmanager
-def busy_loops(n: int, policy: str = "IDLE") -> Iterator[list[subprocess.Popen[bytes]]]:
-    """``n`` busy-looping processes for the block, killed at its end, and by the kernel if this process dies
-    first (``PR_SET_PDEATHSIG``). ``policy`` ``IDLE`` (SCHED_IDLE, below every normal process): idle pollers, so
-    the CPUs never halt, as the kernel's ``idle=poll`` does — on a virtual machine a halted vCPU is woken by the
-    host for each message, the tail of a loop's latency; ``OTHER``: CPU hogs at normal priority (benchmarks)."""
-    procs: list[subprocess.Popen[bytes]] = []
-    try:
-        for _ in range(n):
-            procs.append(
-                subprocess.Popen(
-                    [sys.executable, "-c", _BUSY_LOOP.format(policy=policy, parent=os.getpid())],
-                    start_new_session=True,
-                    stdin=subprocess.DEVNULL,
-                    stdout=subprocess.DEVNULL,
-                )
-            )
-        yield procs
-    finally:
-        for p in procs:
-            p.kill()
-        for p in procs:
-            with contextlib.suppress(subprocess.TimeoutExpired):
-                p.wait(5)

@@ -20,7 +20,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from ballscrew_ros.loop import realtime
+from ballscrew_ros.loop import timing
 from ballscrew_ros.loop.health import verdict
 from ballscrew_ros.loop.impairment import LOST, DelayQueue, Impairment, Link
 
@@ -123,7 +123,7 @@ class DelayLineRelay:
         }
         self.outputs = outputs
         self.forwarded = dict.fromkeys(PATHS, 0)  # unimpaired path: messages forwarded at once
-        self.lateness = realtime.Durations()  # wake-up past the due time
+        self.lateness = timing.Durations()  # wake-up past the due time
         self._cv = threading.Condition()
         self._closing = False
         self.thread: threading.Thread | None = None

@@ -22,7 +22,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ballscrew_ros.loop import realtime
+from ballscrew_ros.loop import memory, realtime
 from ballscrew_ros.nodes.parameters import QOS_CHOICES
 from ballscrew_ros.wire import topics
 from ballscrew_ros.wire.topics import SCREW_JOINT
@@ -100,7 +100,7 @@ def sample_index(ns: int, period: int) -> int:
 
 class LoopProcess:
     """The real-time state of a loop node's process: the policy applied (:func:`realtime.apply`) and the GC
-    pauses since start-up (:class:`realtime.GcWatch`, after :func:`realtime.freeze_heap`).
+    pauses since start-up (:class:`memory.GcWatch`, after :func:`memory.freeze_heap`).
 
     Built at the end of a node's ``__init__``, once its start-up work is done: what start-up allocated is frozen
     out of the collections, and the DDS threads rclpy created with the node get the policy with the main thread.
@@ -113,8 +113,8 @@ class LoopProcess:
             cpus=tuple(values["cpu_affinity"] or ()),
             lock_memory=values["lock_memory"],
         )
-        self.frozen = realtime.freeze_heap()
-        self.gc = realtime.GcWatch()
+        self.frozen = memory.freeze_heap()
+        self.gc = memory.GcWatch()
         self.applied = realtime.apply(policy, exclude)
         if self.applied.warning:
             node.get_logger().warning(self.applied.warning)
