@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from ballscrew_ros.analysis.dbb_run import analyse_run
+from ballscrew_ros.analysis.dbb.run import analyse_run
 from ballscrew_ros.physics import MECHANICS
 from ballscrew_ros.studies.circle import (
     analyse_circle,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from ballscrew_ros.analysis import circle_claims as cc
-from ballscrew_ros.analysis.iso230_4 import radius_shrink
+from ballscrew_ros.analysis.dbb import radius_shrink
 from ballscrew_ros.studies.circle import bidirectional, simulate_circle
 
 pytestmark = pytest.mark.numeric

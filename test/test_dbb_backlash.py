@@ -14,8 +14,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from ballscrew_ros.analysis.dbb_backlash import lateral_play, lost_motion, play_shapes
-from ballscrew_ros.analysis.dbb_format import format_report
+from ballscrew_ros.analysis.dbb.backlash import lateral_play, lost_motion, play_shapes
+from ballscrew_ros.analysis.dbb.format import format_report
 from ballscrew_ros.physics.params import BacklashParams
 from ballscrew_ros.studies.circle import analyse_circle, bidirectional, simulate_circle
 

@@ -5,11 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from ballscrew_ros.analysis.dbb_bidirectional import analyse_bidirectional, radius_shrink
-from ballscrew_ros.analysis.dbb_fit import fit_circle
-from ballscrew_ros.analysis.dbb_format import format_report, format_shrink
-from ballscrew_ros.analysis.dbb_run import analyse_run, find_reversal_spikes, resample_deviation
-from ballscrew_ros.analysis.dbb_types import GRID_POINTS
+from ballscrew_ros.analysis.dbb.bidirectional import analyse_bidirectional, radius_shrink
+from ballscrew_ros.analysis.dbb.fit import fit_circle
+from ballscrew_ros.analysis.dbb.format import format_report, format_shrink
+from ballscrew_ros.analysis.dbb.run import analyse_run, find_reversal_spikes, resample_deviation
+from ballscrew_ros.analysis.dbb.types import GRID_POINTS
 
 pytestmark = pytest.mark.numeric
 
@@ -283,7 +283,7 @@ def test_dbb_polar_plot_has_one_panel_per_controller_and_overlays_directions(tmp
 
     import matplotlib.image as mpimg
 
-    from ballscrew_ros.analysis.dbb_plot import dbb_figure, dbb_png
+    from ballscrew_ros.analysis.dbb.plot import dbb_figure, dbb_png
 
     panels = {"smc": bidirectional(lag=1e-3), "fsmc": bidirectional(spikes=(3e-6,) * 4), "one": run("cw")[0]}
     fig = dbb_figure(panels)

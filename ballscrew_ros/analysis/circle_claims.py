@@ -1,7 +1,7 @@
 """The chapter's §7 statements on the two-axis circular test as verdicts computed from ISO 230-4 results.
 
-Input: ``tests[controller]`` = one :class:`~ballscrew_ros.analysis.iso230_4.BidirectionalTest` per feed and the
-shrink of the mean radius with feed (:func:`~ballscrew_ros.analysis.iso230_4.radius_shrink`) per controller and
+Input: ``tests[controller]`` = one :class:`~ballscrew_ros.analysis.dbb.BidirectionalTest` per feed and the
+shrink of the mean radius with feed (:func:`~ballscrew_ros.analysis.dbb.radius_shrink`) per controller and
 direction. Output: one :class:`CircleVerdict` per statement. A spike counts when it reaches the double ball bar's
 resolution (:data:`ballscrew_ros.analysis.claims.ZERO_ERROR_UM`, §7.1); a peak is at a reversal when it lies
 within :data:`REVERSAL_ZONE_DEG` of an axis reversal. A statement without the data to judge it (the radius
@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from ballscrew_ros.analysis.claims import CONFIRMED, NOT_EVALUATED, PARTLY, REFUTED, ZERO_ERROR_UM
-from ballscrew_ros.analysis.iso230_4 import BidirectionalTest, RadiusShrink
+from ballscrew_ros.analysis.dbb import BidirectionalTest, RadiusShrink
 from ballscrew_ros.analysis.metrics import UM
 
 REVERSAL_ZONE_DEG = 10.0

@@ -16,14 +16,14 @@ import time
 from collections import defaultdict
 from typing import Any
 
-from ballscrew_ros.analysis.dbb_bidirectional import radius_shrink
-from ballscrew_ros.analysis.dbb_format import (
+from ballscrew_ros.analysis.dbb.bidirectional import radius_shrink
+from ballscrew_ros.analysis.dbb.format import (
     format_shrink_line,
     format_summary,
     shrink_record,
     summary_record,
 )
-from ballscrew_ros.analysis.dbb_types import DIRECTIONS, BidirectionalTest, CircularRun
+from ballscrew_ros.analysis.dbb.types import DIRECTIONS, BidirectionalTest, CircularRun
 from ballscrew_ros.bag.errors import BagError
 from ballscrew_ros.cli import checks
 from ballscrew_ros.cli.output import to_json
@@ -129,7 +129,7 @@ def shrink_records(results: dict[RunKey, Result]) -> list[dict[str, Any]]:
 
 def plot_results(results: dict[RunKey, Result], path: Any) -> None:
     """The polar ΔR plot of every test to ``path``: one row per (radius, frequency), one panel per controller."""
-    from ballscrew_ros.analysis.dbb_plot import dbb_grid_png
+    from ballscrew_ros.analysis.dbb.plot import dbb_grid_png
 
     rows: dict[str, dict[str, Result]] = defaultdict(dict)
     for (ctl, _, freq), res in sorted(results.items(), key=lambda kv: (kv[0][1], kv[0][2], kv[0][0])):

@@ -92,7 +92,7 @@ def backlash_block(sec: BacklashSection) -> Section:
             f"The §7 circle, R = {bl.CIRCLE_RADIUS_MM:g} mm at {bl.CIRCLE_HZ:g} Hz, CW and CCW, "
             f"{bl.CIRCLE_LAW.upper()} at {bl.CIRCLE_RATE_HZ / 1e3:g} kHz, backlash on x only, table guides "
             f"c_t = {bl.GUIDES:g} N·s/m; backlash and lateral play per axis by "
-            "ballscrew_ros.analysis.dbb_backlash."
+            "ballscrew_ros.analysis.dbb.backlash."
         ))  # fmt: skip
         keys = list(next(iter(sec.circle.values())))
         rows = [[case, *(v[k] for k in keys)] for case, v in sec.circle.items()]

@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 
 from ballscrew_ros.analysis.circle_claims import MM_PER_MIN
-from ballscrew_ros.analysis.iso230_4 import GRID_POINTS
+from ballscrew_ros.analysis.dbb import GRID_POINTS
 from ballscrew_ros.reporting.cells import format_figures
 from ballscrew_ros.reporting.circle_summary import CircleSection
 from ballscrew_ros.reporting.document import Image, Paragraph, Section, Table

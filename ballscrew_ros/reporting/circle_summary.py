@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ballscrew_ros.analysis.circle_claims import CircleVerdict, by_feed, circle_verdicts
-from ballscrew_ros.analysis.iso230_4 import BidirectionalTest, RadiusShrink, radius_shrink
+from ballscrew_ros.analysis.dbb import BidirectionalTest, RadiusShrink, radius_shrink
 from ballscrew_ros.reporting.drawing import polar_tasks, render_polar
 
 

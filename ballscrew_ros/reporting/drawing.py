@@ -13,7 +13,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from ballscrew_ros.analysis.circle_claims import by_feed, feed_label
-from ballscrew_ros.analysis.iso230_4 import BidirectionalTest
+from ballscrew_ros.analysis.dbb import BidirectionalTest
 from ballscrew_ros.reporting.records import CONTROLLERS, RunRecord, paired_figures
 
 
@@ -125,7 +125,7 @@ def polar_tasks(
 
 def render_polar(task: PolarTask) -> bytes:
     """PNG of one :func:`polar_tasks` entry (module-level, so worker processes can run it)."""
-    from ballscrew_ros.analysis.dbb_plot import dbb_png
+    from ballscrew_ros.analysis.dbb.plot import dbb_png
 
     panels, title, scale_um = task
     return dbb_png(panels, title=title, scale_um=scale_um)

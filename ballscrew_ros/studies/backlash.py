@@ -5,7 +5,7 @@ The runs are the offline 1 kHz loop (``sim.run(..., coupling=..., feedback=...)`
 bit for bit in lockstep (``test/test_backlash_ros.py``); their figures are those of the table's travel, what the
 work sees: :func:`ballscrew_ros.analysis.metrics.summarize` of x_t − x_r. The circle runs SMC at
 :data:`CIRCLE_RATE_HZ` (at 1 kHz the laws' chatter is several µm, doc/backlash.md) and is analysed by
-:func:`ballscrew_ros.analysis.dbb_backlash.bidirectional_lost_motion` (through ``studies.circle.bidirectional``).
+:func:`ballscrew_ros.analysis.dbb.backlash.bidirectional_lost_motion` (through ``studies.circle.bidirectional``).
 """
 
 from __future__ import annotations

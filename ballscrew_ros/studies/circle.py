@@ -4,7 +4,7 @@ A circle x = R cos ωt, y = ±R sin ωt (+ counter-clockwise, − clockwise) is 
 per axis (:func:`circle_references`). :func:`simulate_circle` runs each axis as its own closed loop — its own
 plant (Table 2 true friction) and its own controller — with :func:`ballscrew_ros.loop.sim.run`, and returns the
 planar path (:class:`CirclePath`, m); :func:`analyse_circle` and :func:`circular_test` hand the settled whole
-turns to the ISO 230-4 analysis of :mod:`ballscrew_ros.analysis.iso230_4`. The path starts on the reference
+turns to the ISO 230-4 analysis of :mod:`ballscrew_ros.analysis.dbb`. The path starts on the reference
 (axes on the circle with the reference speed), so only the friction transients remain before the settled turns.
 A graph that runs several circles at once gives each its two axes under one prefix, :func:`circle_namespace`
 (``<dir>_<f>hz/x`` and ``/y``), read back by :func:`parse_circle_namespace` and :func:`circle_namespaces`.
@@ -21,9 +21,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ballscrew_ros.analysis.dbb_bidirectional import analyse_bidirectional
-from ballscrew_ros.analysis.dbb_run import analyse_run
-from ballscrew_ros.analysis.dbb_types import DIRECTIONS, BidirectionalTest, CircularRun, Direction, as_direction
+from ballscrew_ros.analysis.dbb.bidirectional import analyse_bidirectional
+from ballscrew_ros.analysis.dbb.run import analyse_run
+from ballscrew_ros.analysis.dbb.types import DIRECTIONS, BidirectionalTest, CircularRun, Direction, as_direction
 from ballscrew_ros.loop.trajectory import Sine
 
 if TYPE_CHECKING:
@@ -189,7 +189,7 @@ def circle_from_axes(
     off the reference path (LSQ circle about the origin, mean angular rate); ``settle`` defaults to one turn, or
     to the last whole turn (closed by one extra sample) when the run is shorter than two turns.
     """
-    from ballscrew_ros.analysis.dbb_fit import fit_circle
+    from ballscrew_ros.analysis.dbb.fit import fit_circle
 
     t_x, t_y = np.asarray(t_x, dtype=float), np.asarray(t_y, dtype=float)
     common, ix, iy = np.intersect1d(np.round(t_x, 9), np.round(t_y, 9), return_indices=True)

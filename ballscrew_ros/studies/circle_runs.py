@@ -13,9 +13,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ballscrew_ros.analysis.dbb_bidirectional import radius_shrink
-from ballscrew_ros.analysis.dbb_format import format_report, format_shrink, format_single
-from ballscrew_ros.analysis.dbb_types import DIRECTIONS, BidirectionalTest, CircularRun
+from ballscrew_ros.analysis.dbb.bidirectional import radius_shrink
+from ballscrew_ros.analysis.dbb.format import format_report, format_shrink, format_single
+from ballscrew_ros.analysis.dbb.types import DIRECTIONS, BidirectionalTest, CircularRun
 from ballscrew_ros.studies.circle import (
     CirclePath,
     analyse_circle,
@@ -135,7 +135,7 @@ def report_runs(results: dict[RunKey, Result]) -> str:
 def plot_runs(results: dict[RunKey, Result], out: Path) -> list[Path]:
     """Polar ΔR plots: one PNG per (radius, frequency), one panel per controller; returns the written paths
     (``out`` itself for one circle, else ``out`` with ``_R<r>mm_<f>Hz`` added to its stem)."""
-    from ballscrew_ros.analysis.dbb_plot import dbb_png
+    from ballscrew_ros.analysis.dbb.plot import dbb_png
 
     by_feed: dict[tuple[float, float], dict[str, Result]] = defaultdict(dict)
     for (ctl, radius, freq), res in sorted(results.items()):

@@ -18,17 +18,19 @@ ellipse whose major axis flips between 45° and 135° with the direction; τ fol
 conic and the feedrate), and the *radius shrink with feedrate* (Fig 21: the amplitude of each axis drops as the
 feed rises). Everything is SI (m, rad, s); :func:`format_report` prints µm.
 
-This module gathers the public names of the analysis; they live in :mod:`~ballscrew_ros.analysis.dbb_types`
-(result types, grid constants), :mod:`~ballscrew_ros.analysis.dbb_fit` (LSQ circle and conic),
-:mod:`~ballscrew_ros.analysis.dbb_run` (one direction), :mod:`~ballscrew_ros.analysis.dbb_bidirectional`
-(CW + CCW, radius shrink) and :mod:`~ballscrew_ros.analysis.dbb_format` (text tables).
+The package gathers the public names of the analysis; they live in :mod:`~ballscrew_ros.analysis.dbb.types`
+(result types, grid constants), :mod:`~ballscrew_ros.analysis.dbb.fit` (LSQ circle and conic),
+:mod:`~ballscrew_ros.analysis.dbb.run` (one direction), :mod:`~ballscrew_ros.analysis.dbb.bidirectional`
+(CW + CCW, radius shrink) and :mod:`~ballscrew_ros.analysis.dbb.format` (text tables); the figure
+(:mod:`~ballscrew_ros.analysis.dbb.plot`) and the backlash reading of a path
+(:mod:`~ballscrew_ros.analysis.dbb.backlash`) are imported where they are used.
 """
 
-from ballscrew_ros.analysis.dbb_bidirectional import analyse_bidirectional, radius_shrink
-from ballscrew_ros.analysis.dbb_fit import fit_circle, fit_ellipse
-from ballscrew_ros.analysis.dbb_format import format_report, format_shrink, format_single
-from ballscrew_ros.analysis.dbb_run import analyse_run, find_reversal_spikes, resample_deviation
-from ballscrew_ros.analysis.dbb_types import (
+from ballscrew_ros.analysis.dbb.bidirectional import analyse_bidirectional, radius_shrink
+from ballscrew_ros.analysis.dbb.fit import fit_circle, fit_ellipse
+from ballscrew_ros.analysis.dbb.format import format_report, format_shrink, format_single
+from ballscrew_ros.analysis.dbb.run import analyse_run, find_reversal_spikes, resample_deviation
+from ballscrew_ros.analysis.dbb.types import (
     DIRECTIONS,
     GRID_POINTS,
     MAX_CLOSING_GAP,

@@ -10,10 +10,10 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ballscrew_ros.analysis.dbb_backlash import bidirectional_lost_motion
-from ballscrew_ros.analysis.dbb_fit import fit_circle
-from ballscrew_ros.analysis.dbb_run import resample_deviation
-from ballscrew_ros.analysis.dbb_types import BidirectionalTest, CircularRun, RadiusShrink, as_path
+from ballscrew_ros.analysis.dbb.backlash import bidirectional_lost_motion
+from ballscrew_ros.analysis.dbb.fit import fit_circle
+from ballscrew_ros.analysis.dbb.run import resample_deviation
+from ballscrew_ros.analysis.dbb.types import BidirectionalTest, CircularRun, RadiusShrink, as_path
 
 
 def analyse_bidirectional(

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from ballscrew_ros.analysis.dbb_types import BidirectionalTest, CircularRun
+from ballscrew_ros.analysis.dbb.types import BidirectionalTest, CircularRun
 
 COLOURS = {"cw": "tab:blue", "ccw": "tab:red"}
 

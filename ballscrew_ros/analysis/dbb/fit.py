@@ -7,7 +7,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ballscrew_ros.analysis.dbb_types import CircleFit, EllipseFit, as_path
+from ballscrew_ros.analysis.dbb.types import CircleFit, EllipseFit, as_path
 
 
 def fit_circle(x: ArrayLike, y: ArrayLike) -> CircleFit:

@@ -1,6 +1,6 @@
 """ISO 230-4 analysis of one direction of a circular test (§7.1-7.2): radial deviation ΔR(φ) on the 0.2° grid,
 circular deviation G, F_max/F_min, the reversal spikes of stick motion (Figs 17-19), the axis lag and each axis'
-backlash (:mod:`ballscrew_ros.analysis.dbb_backlash`)."""
+backlash (:mod:`ballscrew_ros.analysis.dbb.backlash`)."""
 
 from __future__ import annotations
 
@@ -10,9 +10,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ballscrew_ros import require
-from ballscrew_ros.analysis.dbb_backlash import MIN_PLAY_POINTS, lost_motion
-from ballscrew_ros.analysis.dbb_fit import fit_circle, fit_ellipse
-from ballscrew_ros.analysis.dbb_types import (
+from ballscrew_ros.analysis.dbb.backlash import MIN_PLAY_POINTS, lost_motion
+from ballscrew_ros.analysis.dbb.fit import fit_circle, fit_ellipse
+from ballscrew_ros.analysis.dbb.types import (
     GRID_POINTS,
     MAX_CLOSING_GAP,
     MAX_RADIAL_FRACTION,

@@ -1,8 +1,8 @@
 """Result types, grid constants and input checks of the ISO 230-4 circular test analysis (the chapter's §7).
 
-The figures themselves are computed in :mod:`ballscrew_ros.analysis.dbb_fit` (LSQ circle and conic),
-:mod:`ballscrew_ros.analysis.dbb_run` (one direction: ΔR(φ), G, F, reversal spikes, axis lag) and
-:mod:`ballscrew_ros.analysis.dbb_bidirectional` (CW + CCW: G(b), H, servo-mismatch lag; radius shrink, Fig 21).
+The figures themselves are computed in :mod:`ballscrew_ros.analysis.dbb.fit` (LSQ circle and conic),
+:mod:`ballscrew_ros.analysis.dbb.run` (one direction: ΔR(φ), G, F, reversal spikes, axis lag) and
+:mod:`ballscrew_ros.analysis.dbb.bidirectional` (CW + CCW: G(b), H, servo-mismatch lag; radius shrink, Fig 21).
 Everything is SI (m, rad, s).
 """
 
@@ -88,7 +88,7 @@ class ReversalSpike:
 
 @dataclass(frozen=True, slots=True)
 class AxisPlay:
-    """Lost motion of one axis (m; :mod:`ballscrew_ros.analysis.dbb_backlash`): ``backlash`` b (> 0: the table
+    """Lost motion of one axis (m; :mod:`ballscrew_ros.analysis.dbb.backlash`): ``backlash`` b (> 0: the table
     trails its drive, an outward step of ΔR at the axis' own reversals) and ``lateral_play`` p (the axis' own
     position jumping where the other axis reverses, > 0 against that axis' travel; NaN from one direction alone,
     where it cannot be told from stick motion)."""
@@ -104,7 +104,7 @@ class CircularRun:
 
     ``angles`` is the uniform polar grid (rad, CCW from +x, 0.2° apart) and ``deviation`` the radial deviation
     ΔR(φ) about the LSQ centre from the nominal radius (m) on it, averaged over the turns recorded.
-    ``lost_motion`` is the (x, y) backlash of :func:`ballscrew_ros.analysis.dbb_backlash.lost_motion`.
+    ``lost_motion`` is the (x, y) backlash of :func:`ballscrew_ros.analysis.dbb.backlash.lost_motion`.
     ``axis_lag`` (s, > 0: y behind x) and ``axis_gain_ratio`` (y amplitude / x amplitude) compare the first
     harmonics of x(t) and y(t) — a time-domain view of the servo mismatch that needs only one direction.
     """

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from ballscrew_ros.analysis.dbb_types import AxisPlay, BidirectionalTest, CircularRun, RadiusShrink
+from ballscrew_ros.analysis.dbb.types import AxisPlay, BidirectionalTest, CircularRun, RadiusShrink
 
 
 def format_report(test: BidirectionalTest, title: str = "") -> str:

@@ -26,7 +26,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ballscrew_ros.analysis.dbb_types import (
+from ballscrew_ros.analysis.dbb.types import (
     REVERSAL_ANGLES,
     AxisPlay,
     Direction,
