@@ -20,10 +20,10 @@ import time
 
 from _cases import SCENARIO_NAMES, SHORT, case, cell
 
-from ballscrew_ros.control import ControllerConfig
+from ballscrew_ros.control import CONTROLLERS, ControllerConfig
 from ballscrew_ros.control.config import FRICTION_ESTIMATES, READINGS
 
-LAWS = ("smc", "csmc", "fsmc")
+LAWS = tuple(CONTROLLERS)
 ESTIMATES = tuple(e for e in FRICTION_ESTIMATES if e != "auto")  # auto is one of them per law
 
 

@@ -23,12 +23,12 @@ from _cases import SCENARIO_NAMES, SHORT, save_json  # also puts the repo root o
 
 from ballscrew_ros.analysis.claims import evaluate
 from ballscrew_ros.analysis.metrics import scenario_figures
-from ballscrew_ros.control import ControllerConfig
+from ballscrew_ros.control import CONTROLLERS, ControllerConfig
 from ballscrew_ros.control.config import FRICTION_ESTIMATES, READINGS
 from ballscrew_ros.loop.sim import SCENARIO_DURATIONS, SimulationDiverged, run
 from ballscrew_ros.loop.trajectory import SCENARIOS
 
-LAWS = ("smc", "csmc", "fsmc")
+LAWS = tuple(CONTROLLERS)
 FIGS = (("rms_error_um", "RMS e"), ("max", "max e"), ("chatter", "TV(u)/s"), ("reversal_decay_s", "rev.decay s"))
 
 

@@ -10,7 +10,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from ballscrew_ros.control import make_controller
+from ballscrew_ros.control import CONTROLLERS, make_controller
 from ballscrew_ros.control.config import ControllerConfig
 from ballscrew_ros.loop import sim
 from ballscrew_ros.loop.trajectory import SCENARIOS, Sine, Step
@@ -20,7 +20,7 @@ from ballscrew_ros.physics.params import BacklashParams
 
 pytestmark = pytest.mark.numeric
 
-LAWS = ("smc", "csmc", "fsmc")
+LAWS = tuple(CONTROLLERS)
 BACKLASH = BacklashParams(backlash=5e-6, asymmetry=0.2)
 
 

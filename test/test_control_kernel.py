@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 from law_oracle import OracleLaw
 
-from ballscrew_ros.control import ControllerConfig, make_controller
+from ballscrew_ros.control import CONTROLLERS, ControllerConfig, make_controller
 from ballscrew_ros.control.samples import ReferenceSample
 
 pytestmark = pytest.mark.numeric
 
-LAWS = ("smc", "csmc", "fsmc")
+LAWS = tuple(CONTROLLERS)
 OPTIONS = [
     {},
     {"sampling_aware": True},

@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 
 from ballscrew_ros import reporting as rp
+from ballscrew_ros.control import CONTROLLERS
 from ballscrew_ros.loop.trajectory import SCENARIOS
 
 pytestmark = [pytest.mark.numeric, pytest.mark.slow]
@@ -59,8 +60,8 @@ def test_report_has_every_section_from_ros_bags(report_dir: Path) -> None:
     # one real bag per controller × scenario and per controller × circle (direction, feed: both axes), recorded
     # by recorder processes
     bags = sorted(p.name for p in (report_dir / "bags").iterdir() if (p / "metadata.yaml").is_file())
-    circles = [f"{c}_{d}_{f}hz" for c in rp.CONTROLLERS for d in ("cw", "ccw") for f in (1, 2)]
-    assert bags == sorted([f"{c}_{s}" for c in rp.CONTROLLERS for s in SCENARIOS] + circles)
+    circles = [f"{c}_{d}_{f}hz" for c in CONTROLLERS for d in ("cw", "ccw") for f in (1, 2)]
+    assert bags == sorted([f"{c}_{s}" for c in CONTROLLERS for s in SCENARIOS] + circles)
     # the recorded circles equal the offline circles sample for sample, and so do their ISO 230-4 figures
     assert "12 of 12 recorded circles equal the offline loop exactly." in md
     assert md.count(" | yes |") == 12
@@ -91,7 +92,7 @@ def test_report_has_every_section_from_ros_bags(report_dir: Path) -> None:
         assert f"](figures/{name})" in md
     # the lockstep graph reproduces the offline 1 kHz loop bit for bit (sines: plant and ẑ start on the reference)
     expected = {"step_1mm": 50, "sine_0.01mm": 325, "sine_5mm": 325, "sine_1mm_1hz": 100}
-    for c in rp.CONTROLLERS:
+    for c in CONTROLLERS:
         for s, n in expected.items():
             row = re.search(rf"\| {c} \| {s} \| (\d+) \| {n} \| (\S+) \| (\S+) \| (\S+) \|", md)
             assert row is not None, f"no ROS-vs-offline check row for {c} {s}"

@@ -8,6 +8,7 @@ import dataclasses
 import pytest
 
 from ballscrew_ros import reporting as rp
+from ballscrew_ros.control import CONTROLLERS
 from ballscrew_ros.loop import sim
 from ballscrew_ros.loop.trajectory import SCENARIOS
 from ballscrew_ros.reporting import backlash_content as bc
@@ -25,7 +26,7 @@ CIRCLE = {"semi-closed": {"G(b)": 13.4, "x backlash": 4.84, "x lateral play": 0.
 
 @pytest.fixture(scope="module")
 def section() -> bc.BacklashSection:
-    runs = [r for law in rp.CONTROLLERS for r in bl.law_runs(law, duration_scale=0.1)]
+    runs = [r for law in CONTROLLERS for r in bl.law_runs(law, duration_scale=0.1)]
     return bc.BacklashSection(runs, CIRCLE)
 
 
@@ -54,7 +55,7 @@ def test_findings_follow_the_figures(section: bc.BacklashSection) -> None:
 
 
 def test_the_report_builds_the_section_after_the_metrics(section: bc.BacklashSection) -> None:
-    runs = [rp.record_from_sim(sim.run(c, SCENARIOS[s], 0.01), s) for c in rp.CONTROLLERS for s in SCENARIOS]
+    runs = [rp.record_from_sim(sim.run(c, SCENARIOS[s], 0.01), s) for c in CONTROLLERS for s in SCENARIOS]
     report = rp.Report(near=runs, networked=runs, near_label="A", networked_label="B", backlash=section)
     anchors = [s.anchor for s in content.build_document(report).sections]
     assert anchors == ["claims", "contrast", "figures", "metrics", "backlash", "parameters"]

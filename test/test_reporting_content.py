@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from ballscrew_ros import reporting as rp
+from ballscrew_ros.control import CONTROLLERS
 from ballscrew_ros.loop import sim
 from ballscrew_ros.loop.trajectory import SCENARIOS
 from ballscrew_ros.reporting import content
@@ -20,7 +21,7 @@ pytestmark = pytest.mark.numeric
 
 @pytest.fixture(scope="module")
 def report() -> rp.Report:
-    runs = [rp.record_from_sim(sim.run(c, SCENARIOS[s], 0.01), s) for c in rp.CONTROLLERS for s in SCENARIOS]
+    runs = [rp.record_from_sim(sim.run(c, SCENARIOS[s], 0.01), s) for c in CONTROLLERS for s in SCENARIOS]
     net = [dataclasses.replace(r, checks={"samples": 9, "expected": 10, "max_dx_um": 0.0, "max_du": 0.0,
                                           "first_du": 0.0}) for r in runs]  # fmt: skip
     return rp.Report(near=runs, networked=net, near_label="A", networked_label="B", settings={"scale": 0.01},

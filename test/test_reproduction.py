@@ -10,10 +10,11 @@ import pytest
 from ballscrew_ros import reporting as rp
 from ballscrew_ros.bag import BagError
 from ballscrew_ros.cli import report as cli
+from ballscrew_ros.control import CONTROLLERS
 from ballscrew_ros.loop import sim
 from ballscrew_ros.loop.trajectory import SCENARIOS
 from ballscrew_ros.reproduction import checks, driver
-from ballscrew_ros.reproduction.jobs import CIRCLE_FREQUENCIES_HZ, CONTROLLERS, Settings, jobs_for
+from ballscrew_ros.reproduction.jobs import CIRCLE_FREQUENCIES_HZ, Settings, jobs_for
 
 pytestmark = pytest.mark.numeric
 
@@ -35,7 +36,7 @@ def test_figures_are_ready_once_every_controllers_run_is_in() -> None:
 def test_jobs_alternate_graphs_with_offline_runs_longest_first(tmp_path: Path) -> None:
     jobs = jobs_for(Settings(out=tmp_path))
     assert [j.graph for j in jobs[:4]] == [True, False] * 2  # two graphs (§6, §7), every law through each
-    assert [j.controllers for j in jobs if j.graph] == [CONTROLLERS] * 2
+    assert [j.controllers for j in jobs if j.graph] == [tuple(CONTROLLERS)] * 2
     graphs = [j.cost for j in jobs if j.graph]
     assert graphs == sorted(graphs, reverse=True)
     assert {j.kind for j in jobs} == {"near", "ros", "circle", "backlash"}

@@ -21,6 +21,7 @@ from ballscrew_ros.analysis import claims, plots
 from ballscrew_ros.cli import compare
 from ballscrew_ros.cli import report as report_cli
 from ballscrew_ros.cli.output import to_json
+from ballscrew_ros.control import CONTROLLERS
 from ballscrew_ros.loop import sim
 from ballscrew_ros.loop.trajectory import SCENARIOS
 from ballscrew_ros.reporting import content
@@ -46,7 +47,7 @@ def _values(figs: Any) -> list[Any]:
 
 def _synthetic() -> dict[str, dict[str, dict[str, Any]]]:
     """A complete table of finite figures (every claim can be judged)."""
-    return {c: {s: dict.fromkeys(FIGURES, 1.0) for s in SCENARIOS} for c in claims.LAWS}
+    return {c: {s: dict.fromkeys(FIGURES, 1.0) for s in SCENARIOS} for c in CONTROLLERS}
 
 
 @pytest.fixture(scope="module")
@@ -144,7 +145,7 @@ def test_full_length_runs_judge_every_claim(capsys: pytest.CaptureFixture[str]) 
 def short_report() -> rp.Report:
     """×0.05 runs at 1 kHz in both columns, the networked ones checked against an offline loop (3 columns)."""
     near = [rp.record_from_sim(sim.run(c, SCENARIOS[s], sim.SCENARIO_DURATIONS[s] * SCALE), s)
-            for c in rp.CONTROLLERS for s in SCENARIOS]  # fmt: skip
+            for c in CONTROLLERS for s in SCENARIOS]  # fmt: skip
     net = [dataclasses.replace(r, checks={"offline_figures": r.figures}) for r in near]
     return rp.Report(near=near, networked=net, near_label="A", networked_label="B",
                      revision={"commit": "0" * 40, "dirty": True})  # fmt: skip

@@ -22,7 +22,6 @@ from typing import Any, NamedTuple
 from ballscrew_ros.analysis import metrics
 from ballscrew_ros.control.registry import CONTROLLERS
 
-LAWS = tuple(CONTROLLERS)
 """The chapter's three laws, in its order."""
 
 ZERO_ERROR_UM = 0.1
@@ -125,27 +124,27 @@ class _Figures:
 def evaluate(table: Table) -> list[Verdict]:
     """Verdicts on the §6 claims from the measured table (see the module docstring for the inputs and for
     :data:`NOT_EVALUATED`). Raises ValueError if the table lacks a run."""
-    missing = [(c, s) for c in LAWS for s in (STEP, *SINES) if s not in table.get(c, {})]
+    missing = [(c, s) for c in CONTROLLERS for s in (STEP, *SINES) if s not in table.get(c, {})]
     if missing:
         raise ValueError(f"table lacks runs {missing}")
     out: list[Verdict] = []
     fig = _Figures(table)
 
     # 1. Step: SMC has the maximum positioning error, FSMC the minimum.
-    pe = {c: fig(c, STEP, "settled_max_error_um") for c in LAWS}
+    pe = {c: fig(c, STEP, "settled_max_error_um") for c in CONTROLLERS}
     held = int(pe["smc"] >= max(pe["csmc"], pe["fsmc"])) + int(pe["fsmc"] <= min(pe["smc"], pe["csmc"]))
     out.append(fig.verdict("step_ranking", "step: SMC has the largest positioning error, FSMC the smallest",
                            held, 2, {"settled_max_error_um": pe}))  # fmt: skip
 
     # 2. Step: SMC keeps a steady-state error; CSMC and FSMC remove it.
-    ss = {c: fig(c, STEP, "steady_state_abs_error_um") for c in LAWS}
+    ss = {c: fig(c, STEP, "steady_state_abs_error_um") for c in CONTROLLERS}
     held = int(ss["smc"] > ZERO_ERROR_UM) + sum(ss[c] <= ZERO_ERROR_UM for c in ("csmc", "fsmc"))
     out.append(fig.verdict("step_steady_state", "step: steady-state error with SMC, none with CSMC and FSMC",
                            held, 3, {"steady_state_abs_error_um": ss,
                                      "zero_below_um": ZERO_ERROR_UM}))  # fmt: skip
 
     # 3. Step: torque at rest non-zero for SMC and CSMC, about zero (with oscillation) for FSMC.
-    rest = {c: fig(c, STEP, "rest_torque_mean") for c in LAWS}
+    rest = {c: fig(c, STEP, "rest_torque_mean") for c in CONTROLLERS}
     osc = table["fsmc"][STEP].get("rest_torque_std", math.nan)  # shown, not judged
     held = sum(abs(rest[c]) > ZERO_TORQUE for c in ("smc", "csmc")) + int(abs(rest["fsmc"]) <= ZERO_TORQUE)
     out.append(fig.verdict("rest_torque", "step: input stays non-zero at rest for SMC/CSMC, ≈ 0 for FSMC",
@@ -153,13 +152,13 @@ def evaluate(table: Table) -> list[Verdict]:
                                      "zero_below": ZERO_TORQUE}))  # fmt: skip
 
     # 4. Tracking error ranking SMC > CSMC > FSMC on every sine.
-    rms = {s: {c: fig(c, s, "rms_error_um") for c in LAWS} for s in SINES}
+    rms = {s: {c: fig(c, s, "rms_error_um") for c in CONTROLLERS} for s in SINES}
     held = sum(r["smc"] > r["csmc"] > r["fsmc"] for r in rms.values())
     out.append(fig.verdict("tracking_ranking", "sines: tracking error SMC > CSMC > FSMC",
                            held, len(SINES), {"rms_error_um": rms}))  # fmt: skip
 
     # 5. Chatter ranking: SMC and CSMC chatter, FSMC's input is the smoothest.
-    tv = {s: {c: fig(c, s, "chatter") for c in LAWS} for s in SINES}
+    tv = {s: {c: fig(c, s, "chatter") for c in CONTROLLERS} for s in SINES}
     held = sum(r["fsmc"] < min(r["smc"], r["csmc"]) for r in tv.values())
     out.append(fig.verdict("fsmc_smoothest", "sines: FSMC's input is the smoothest (least total variation)",
                            held, len(SINES), {"chatter_N_m_per_s": tv}))  # fmt: skip
@@ -183,7 +182,7 @@ def evaluate(table: Table) -> list[Verdict]:
     # 8. The high-frequency sine is the hardest for every controller, and its amplitude shrinks.
     figs = {}
     held = 0
-    for c in LAWS:
+    for c in CONTROLLERS:
         hf = fig(c, HIGH_FREQUENCY, "rms_error_um")
         others = max(fig(c, s, "rms_error_um") for s in SINES if s != HIGH_FREQUENCY)
         ratio = fig(c, HIGH_FREQUENCY, "amplitude_ratio")

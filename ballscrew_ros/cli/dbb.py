@@ -27,6 +27,7 @@ from ballscrew_ros.analysis.dbb.types import DIRECTIONS, BidirectionalTest, Circ
 from ballscrew_ros.bag.errors import BagError
 from ballscrew_ros.cli import checks
 from ballscrew_ros.cli.output import to_json
+from ballscrew_ros.control.registry import CONTROLLERS
 from ballscrew_ros.loop.sim import SimulationDiverged
 from ballscrew_ros.studies.circle import CirclePath, circle_frequency, simulate_circle
 from ballscrew_ros.studies.circle_runs import Result, RunKey, analyse_runs, load_runs, report_runs
@@ -36,7 +37,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="ballscrew_ros dbb", description=__doc__.split("\n\n")[0])
     parser.add_argument("runs", nargs="*", metavar="RUN", help="two-axis bag folder or circle .npz")
     parser.add_argument("--simulate", action="store_true", help="run the circles offline instead of reading RUNs")
-    parser.add_argument("--controllers", nargs="+", default=["smc", "csmc", "fsmc"], metavar="NAME")
+    parser.add_argument("--controllers", nargs="+", default=list(CONTROLLERS), metavar="NAME")
     parser.add_argument("--radius-mm", type=checks.travel_mm, default=5.0)
     parser.add_argument("--frequency-hz", type=checks.positive, nargs="+", default=None, metavar="F",
                         help="turns per s (default 0.5)")  # fmt: skip

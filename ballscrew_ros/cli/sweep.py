@@ -80,7 +80,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--loss", type=_floats, default=[0.0, 0.01, 0.05], help="loss probabilities per message")
     p.add_argument("--jitter-ms", type=float, default=0.0, help="uniform extra delay in [0, jitter] (ms)")
     p.add_argument("--paths", choices=("state", "command", "both"), default="both", help="impaired direction(s)")
-    p.add_argument("--controller", type=_names, default=["smc", "csmc", "fsmc"], help="comma-separated laws")
+    p.add_argument("--controller", type=_names, default=list(CONTROLLERS), help="comma-separated laws")
     p.add_argument("--mismatch", type=int, default=0, metavar="N", help="N plant friction draws around Table 2")
     p.add_argument("--mismatch-spread", type=float, default=0.3, help="log-normal σ of the draws (default 0.3)")
     p.add_argument("--scenario", choices=sorted(SCENARIOS), default=DEFAULT_SCENARIO)

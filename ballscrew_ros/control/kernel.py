@@ -20,7 +20,8 @@ from ballscrew_ros.physics.params import FrictionParams
 
 SMC, CSMC, FSMC = 0, 1, 2
 """Law codes (``P[P_LAW]``)."""
-LAWS = {"smc": SMC, "csmc": CSMC, "fsmc": FSMC}
+LAW_CODES = {"smc": SMC, "csmc": CSMC, "fsmc": FSMC}
+"""The law code of each name of :data:`~ballscrew_ros.control.registry.CONTROLLERS` (checked there)."""
 NONE, FEEDFORWARD, OBSERVER = 0, 1, 2
 """Friction-estimate modes (``P[P_MODE]``)."""
 MODES = {"none": NONE, "feedforward": FEEDFORWARD, "observer": OBSERVER}
@@ -166,7 +167,7 @@ def pack(law: str, config: ControllerConfig, default_c: float) -> np.ndarray:
     P = np.zeros(N_P)
     c = config.sampling_c if config.sampling_c is not None else default_c
     J = config.law_inertia
-    P[P_LAW], P[P_MODE] = LAWS[law], MODES[config.friction_estimate_for(law)]
+    P[P_LAW], P[P_MODE] = LAW_CODES[law], MODES[config.friction_estimate_for(law)]
     P[P_DT], P[P_LAM], P[P_J], P[P_MAX_TORQUE] = config.dt, config.lam, J, config.max_torque
     P[P_ETA], P[P_PHI], P[P_C] = config.eta_torque, config.phi, c
     P[P_SAMPLING_AWARE], P[P_BOUND_ON_REF] = (

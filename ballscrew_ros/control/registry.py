@@ -6,11 +6,13 @@ from ballscrew_ros.control.base import Controller
 from ballscrew_ros.control.config import ControllerConfig
 from ballscrew_ros.control.csmc import CSMC
 from ballscrew_ros.control.fsmc import FSMC
+from ballscrew_ros.control.kernel import LAW_CODES
 from ballscrew_ros.control.samples import ReferenceSample
 from ballscrew_ros.control.smc import SMC
 
 CONTROLLERS: dict[str, type[Controller]] = {cls.name: cls for cls in (SMC, CSMC, FSMC)}
-"""``smc``, ``csmc``, ``fsmc``."""
+"""``smc``, ``csmc``, ``fsmc``: the one list of the laws, in the chapter's order."""
+assert list(CONTROLLERS) == list(LAW_CODES), "every law needs its kernel code"
 
 
 def make_controller(name: str, config: ControllerConfig | None = None) -> Controller:

@@ -30,7 +30,6 @@ from ballscrew_ros.reporting.drawing import (
 from ballscrew_ros.reporting.provenance import code_revision, parameters, revision_text, software_versions
 from ballscrew_ros.reporting.publish import metadata, write_report
 from ballscrew_ros.reporting.records import (
-    CONTROLLERS,
     UM,
     RunRecord,
     figures_table,
@@ -39,7 +38,6 @@ from ballscrew_ros.reporting.records import (
 )
 
 __all__ = [
-    "CONTROLLERS",
     "METRIC_COLUMNS",
     "SCENARIO_TITLES",
     "UM",

@@ -9,6 +9,7 @@ import math
 from collections.abc import Sequence
 
 from ballscrew_ros.analysis import claims, metrics
+from ballscrew_ros.control.registry import CONTROLLERS
 from ballscrew_ros.loop.trajectory import SCENARIOS
 from ballscrew_ros.reporting.assembly import Report
 from ballscrew_ros.reporting.backlash_content import backlash_block
@@ -17,7 +18,7 @@ from ballscrew_ros.reporting.circle_content import circle_block
 from ballscrew_ros.reporting.document import Document, Heading, Image, Note, Paragraph, Section, Table
 from ballscrew_ros.reporting.drawing import contrast_png, figure_tasks, scenario_png
 from ballscrew_ros.reporting.provenance import code_revision, parameters_section, revision_text
-from ballscrew_ros.reporting.records import CONTROLLERS, UM, RunRecord, paired_figures, run_order
+from ballscrew_ros.reporting.records import UM, RunRecord, paired_figures, run_order
 
 TITLE = "ballscrew_ros — reproduction report"
 NETWORKED_RATE_HZ = 1000.0

@@ -14,7 +14,7 @@ import numpy as np
 
 from ballscrew_ros.analysis.circle_claims import by_feed, feed_label
 from ballscrew_ros.analysis.dbb import BidirectionalTest
-from ballscrew_ros.reporting.records import CONTROLLERS, RunRecord, paired_figures
+from ballscrew_ros.reporting.records import RunRecord, paired_figures, run_order
 
 
 class Report(Protocol):
@@ -50,7 +50,7 @@ def scenario_png(records: Sequence[RunRecord], title: str) -> bytes:
     """Figs 11–14 layout (:func:`ballscrew_ros.analysis.plots.plot_runs`) of one scenario's runs, as PNG bytes."""
     from ballscrew_ros.analysis.plots import plot_runs
 
-    ordered = sorted(records, key=lambda r: CONTROLLERS.index(r.controller) if r.controller in CONTROLLERS else 9)
+    ordered = sorted(records, key=run_order)  # one scenario: by controller
     with tempfile.TemporaryDirectory() as tmp:
         path = plot_runs(ordered, Path(tmp) / "fig.png", width_px=1100, height_px=230 * len(ordered), title=title)  # type: ignore[arg-type]
         return path.read_bytes()

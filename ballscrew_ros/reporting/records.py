@@ -10,12 +10,11 @@ from typing import Any
 
 import numpy as np
 
-from ballscrew_ros.analysis.claims import LAWS
 from ballscrew_ros.analysis.metrics import UM
+from ballscrew_ros.control.registry import CONTROLLERS
 from ballscrew_ros.loop.trajectory import SCENARIOS
 
 __all__ = [
-    "CONTROLLERS",
     "UM",
     "FiguresTable",
     "RunRecord",
@@ -26,7 +25,6 @@ __all__ = [
     "run_order",
 ]
 
-CONTROLLERS = LAWS
 FiguresTable = dict[str, dict[str, dict[str, Any]]]
 """``table[controller][scenario]`` = figures of merit."""
 SIM_ARRAYS = {"t": "t", "error_m": "error_travel", "torque": "torque", "x": "x", "x_r": "x_reference",
@@ -105,7 +103,7 @@ def figures_table(records: Iterable[RunRecord]) -> FiguresTable:
 
 def run_order(r: RunRecord) -> tuple[int, int]:
     """Sort key: controller (:data:`CONTROLLERS`), then scenario (``SCENARIOS``); unknown ones last."""
-    c = CONTROLLERS.index(r.controller) if r.controller in CONTROLLERS else 9
+    c = list(CONTROLLERS).index(r.controller) if r.controller in CONTROLLERS else 9
     s = list(SCENARIOS).index(r.scenario) if r.scenario in SCENARIOS else 9
     return c, s
 

@@ -11,7 +11,8 @@ from collections.abc import Sequence
 from typing import Any
 
 from ballscrew_ros import reporting as rp
-from ballscrew_ros.reproduction.jobs import CONTROLLERS, WORK_KINDS, Job, Settings, jobs_for
+from ballscrew_ros.control.registry import CONTROLLERS
+from ballscrew_ros.reproduction.jobs import WORK_KINDS, Job, Settings, jobs_for
 from ballscrew_ros.reproduction.work import render_polars, run_job
 
 

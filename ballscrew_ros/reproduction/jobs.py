@@ -5,11 +5,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from ballscrew_ros.analysis.claims import LAWS
+from ballscrew_ros.control.registry import CONTROLLERS
 from ballscrew_ros.loop.sim import SCENARIO_DURATIONS
 from ballscrew_ros.loop.trajectory import SCENARIOS
 
-CONTROLLERS = tuple(LAWS)
 """The laws of the report, in its order (smc, csmc, fsmc)."""
 CIRCLE_RADIUS_MM = 1.0
 CIRCLE_FREQUENCIES_HZ = (0.5, 1.0, 2.0)
@@ -109,11 +108,12 @@ def jobs_for(settings: Settings) -> list[Job]:
                 jobs.append(Job("offline", c, s, d, 1000.0))
         if settings.circle and settings.no_ros:
             jobs.append(Job("circle", c, rate_hz=1000.0, frequencies_hz=settings.circle_hz))
+    laws = tuple(CONTROLLERS)
     if not settings.no_ros:  # one graph for every law, one session each; duration = the scale of the scenarios'
-        jobs.append(Job("ros", "", "", settings.duration_scale, 1000.0, settings.realtime, bags, laws=CONTROLLERS))
+        jobs.append(Job("ros", "", "", settings.duration_scale, 1000.0, settings.realtime, bags, laws=laws))
         if settings.circle:
             jobs.append(Job("circle", "", rate_hz=1000.0, frequencies_hz=settings.circle_hz, out_dir=bags,
-                            realtime=settings.realtime, laws=CONTROLLERS))  # fmt: skip
+                            realtime=settings.realtime, laws=laws))  # fmt: skip
     jobs += [Job("backlash", c, duration=settings.duration_scale) for c in CONTROLLERS]
     if settings.circle:
         jobs.append(Job("backlash", "smc", "circle"))
