@@ -80,7 +80,7 @@ class ControllerNode(LoopNode):
     def __init__(self, stop: StopFlag) -> None:
         super().__init__("controller", stop, PARAMS, on_change=lambda values: self.ctl.reconfigure(values))
         self.T_ns = c.period_ns(self.p["rate_hz"])
-        self.sub_state = self._gate = None
+        self.sub_state = None
         self.cleanup()
         warm_up(self.ctl.T)  # the first sample and a run-time switch must not stall the loop (numba cache load)
         self.stall_watch = StallWatch(lambda: self.ctl.stalled(), lambda: self.p["max_gap"])
@@ -120,18 +120,16 @@ class ControllerNode(LoopNode):
         if self.sub_state is not None:
             return
         p = self.p
-        self._gates = (
+        gates = (
             c.Gate(self, self.pub_cmd, p["wait_for_subscribers"], p["wait_for_nodes"]),
             c.Gate(self, self.pub_diag, p["wait_for_diag_subscribers"], p["wait_for_diag_nodes"]),
         )
-        self._gate = self.create_timer(0.01, self._subscribe_when_ready, clock=self.steady)
-        self._subscribe_when_ready()
+        self.arm(lambda: all([gate.open() for gate in gates]), self._subscribe)  # both: each keeps its grace
 
     def deactivate(self) -> None:
         """Stop answering, once every reliable reader has what was sent. The joint_states subscription stays
         (states are ignored meanwhile), so a reactivated controller needs no new match."""
-        self.drop(self._gate)
-        self._gate = None
+        self.disarm()
         c.wait_acked(self.pub_cmd, self.pub_diag)
 
     def reset_run(self) -> str:
@@ -143,13 +141,7 @@ class ControllerNode(LoopNode):
         self._describe()
         return f"reset: a fresh {self.ctl.law.name} {self.ctl.gains()}"
 
-    def _subscribe_when_ready(self) -> None:
-        if self.sub_state is not None or self._gate is None:
-            return
-        if not all([gate.open() for gate in self._gates]):  # both checked: each keeps its own grace time
-            return
-        self.destroy_timer(self._gate)
-        self._gate = None
+    def _subscribe(self) -> None:
         self.stall_watch.beat(time.monotonic_ns())
         self.ctl.stall_pending = False  # a start-up stall is no backlog
         self.diag_listened.refresh()

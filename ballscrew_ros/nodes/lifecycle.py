@@ -46,6 +46,8 @@ AUTOSTART = Param(
     "executable, ros2 lifecycle set) drives the transitions",
     read_only=True,
 )
+ARM_PERIOD = 0.01
+"""How often (s, steady clock) an armed node checks whether its listeners are matched."""
 SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
 _KINDS = ("publisher", "subscription", "timer", "service", "client")
 
@@ -78,6 +80,7 @@ class LoopNode(LifecycleNode):
         self.configured = self.active = False
         self._made: list[tuple[str, Any]] = []  # what configure() created, destroyed by cleanup
         self._steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
+        self._arming: Any = None  # the timer of arm(), until its condition holds
         self._autostart = self.create_timer(0.001, self._start_by_itself, clock=self._steady) if (
             self.p["autostart"]
         ) else None  # fmt: skip
@@ -185,6 +188,26 @@ class LoopNode(LifecycleNode):
         for kind, entity in reversed(self._made):
             getattr(self, f"destroy_{kind}")(entity)
         self._made = []
+
+    def arm(self, ready: Callable[[], bool], armed: Callable[[], None]) -> None:
+        """Call ``armed`` once ``ready()`` holds, checked now and every :data:`ARM_PERIOD` until it does or
+        :meth:`disarm` is called: how :meth:`activate` starts streaming only when the graph's listeners of the
+        node's streams are matched (its ``wait_for_*`` gates)."""
+        self.disarm()
+
+        def check() -> None:
+            if self._arming is not None and ready():
+                self.disarm()
+                armed()
+
+        self._arming = self.create_timer(ARM_PERIOD, check, clock=self._steady)
+        check()
+
+    def disarm(self) -> None:
+        """Stop waiting for :meth:`arm`'s condition (deactivated before it held)."""
+        if self._arming is not None:
+            self.destroy_timer(self._arming)
+            self._arming = None
 
     def drop(self, *entities: Any) -> None:
         """Destroy each timer or subscription given (None: nothing), as deactivate drops what activate made."""

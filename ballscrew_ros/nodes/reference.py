@@ -26,8 +26,6 @@ import json
 import math
 from typing import Any
 
-from rclpy.clock import Clock as RclpyClock
-from rclpy.clock import ClockType
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -112,7 +110,7 @@ class ReferenceNode(LoopNode):
         self.T = 1.0 / self.p["rate_hz"]
         self.lookahead = self.p["lookahead"]
         self.writers: dict[int, TrajectoryWriter] = {}  # raw CDR by point count, re-filled in place
-        self.sub_state = self._gate = None
+        self.sub_state = None
         self.rejected = dict.fromkeys(validate.KINDS, 0)  # joint_states messages that failed validation
         self.cleanup()
 
@@ -129,7 +127,6 @@ class ReferenceNode(LoopNode):
         self.qos = c.stream_qos(self.p["qos"])
         self.pub = self.create_publisher(JointTrajectory, REFERENCE.name, self.qos)
         self.pub_desc = self.create_publisher(String, RUN_DESCRIPTION.name, c.LATCHED_QOS)
-        self.steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
         self.loop = c.LoopProcess(self, self.p.values)
         self._describe()
 
@@ -137,15 +134,14 @@ class ReferenceNode(LoopNode):
         """Arm: follow joint_states once ``reference`` has its listeners (again at once, if subscribed)."""
         if self.sub_state is not None:
             return
-        self._listeners = c.Gate(self, self.pub, self.p["wait_for_subscribers"], self.p["wait_for_nodes"])
-        self._gate = self.create_timer(0.01, self._subscribe_when_ready, clock=self.steady)
-        self._subscribe_when_ready()
+        self.arm(
+            c.Gate(self, self.pub, self.p["wait_for_subscribers"], self.p["wait_for_nodes"]).open, self._listen
+        )
 
     def deactivate(self) -> None:
         """Stop streaming (the stream restarts from the next state seen), once every reliable reader has what was
         sent; the joint_states subscription stays (states are ignored meanwhile)."""
-        self.drop(self._gate)
-        self._gate = None
+        self.disarm()
         self.last_state = None
         c.wait_acked(self.pub)
 
@@ -159,17 +155,14 @@ class ReferenceNode(LoopNode):
         self._describe()
         return f"reset: {self.ref.describe()}"
 
-    def _subscribe_when_ready(self) -> None:
-        if self.sub_state is None and self._gate is not None and self._listeners.open():
-            self.destroy_timer(self._gate)
-            self._gate = None
-            if self.p["follow"] == "clock":  # latched: a tick sent before this match arrives still
-                qos = c.latched_qos(10)
-                self.sub_state = self.create_subscription(Clock, CLOCK.name, self._on_clock, qos, raw=True)
-            else:
-                self.sub_state = self.create_subscription(
-                    JointState, JOINT_STATES.name, self._on_state, self.qos, raw=True
-                )
+    def _listen(self) -> None:
+        if self.p["follow"] == "clock":  # latched: a tick sent before this match arrives still
+            qos = c.latched_qos(10)
+            self.sub_state = self.create_subscription(Clock, CLOCK.name, self._on_clock, qos, raw=True)
+        else:
+            self.sub_state = self.create_subscription(
+                JointState, JOINT_STATES.name, self._on_state, self.qos, raw=True
+            )
 
     def _rebuild(self, values: dict[str, Any]) -> None:
         self.ref = build_reference(values)  # raises ValueError → the change is rejected, old reference stays

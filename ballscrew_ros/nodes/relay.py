@@ -76,7 +76,7 @@ class RelayNode(LoopNode):
         self.impairment = impairment_from_params(self.p.values)
         self.realtime = self.p["mode"] == "realtime"
         self.k = -1  # last plant sample seen (realtime) or handled (lockstep)
-        self._gate = self._sub_state = None
+        self._sub_state = None
 
     def configure(self) -> None:
         if self.realtime and getattr(self, "relay", None) is not None:
@@ -99,29 +99,29 @@ class RelayNode(LoopNode):
         self._qos = qos
         steady = RclpyClock(clock_type=ClockType.STEADY_TIME)  # sim time runs only once the plant has started
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
-        self._steady = steady
         self.loop = c.LoopProcess(self, self.p.values)
         self.get_logger().info(f"relay: mode={self.p['mode']} {self.impairment.as_dict()}")
 
     def activate(self) -> None:
         # subscribe to the plant only once the controller is connected: the plant starts when it has its
         # subscribers, and a state forwarded to no one would stall the lockstep until the plant's resend
-        self._gate = self.create_timer(0.01, self._connect, clock=self._steady)
+        self.arm(self._controller_connected, self._connect)
 
     def deactivate(self) -> None:
-        self.drop(self._gate, self._sub_state)
-        self._gate = self._sub_state = None
+        self.disarm()
+        self.drop(self._sub_state)
+        self._sub_state = None
+
+    def _controller_connected(self) -> bool:
+        commands = self.count_publishers(IMPAIRED + TORQUE_COMMAND.name)
+        return self.to_ctrl.get_subscription_count() >= 1 and commands >= 1
 
     def _connect(self) -> None:
-        commands = self.count_publishers(IMPAIRED + TORQUE_COMMAND.name)
-        if self.to_ctrl.get_subscription_count() >= 1 and commands >= 1:
-            self.destroy_timer(self._gate)
-            self._gate = None
-            on_state = self._rt_on_state if self.realtime else self._on_state
-            self._sub_state = self.create_subscription(
-                JointState, JOINT_STATES.name, on_state, self._qos, raw=self.realtime
-            )
-            self.get_logger().info("relay: controller connected, relaying")
+        on_state = self._rt_on_state if self.realtime else self._on_state
+        self._sub_state = self.create_subscription(
+            JointState, JOINT_STATES.name, on_state, self._qos, raw=self.realtime
+        )
+        self.get_logger().info("relay: controller connected, relaying")
 
     def _failed(self, exc: Exception) -> None:
         self.get_logger().error(f"relay: delay line failed: {exc!r}")
