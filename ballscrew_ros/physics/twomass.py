@@ -15,7 +15,8 @@ the event landing, the error verdict, rejections). What is new is the coupling, 
   v = 0 or a gap edge is shortened to land on it (Illinois regula falsi on the step size, on the first of the two
   event functions to cross), where v is set to 0 or δ to the edge exactly and the new modes are picked: at an
   edge, contact if δ̇ points out of the gap (if δ̇ = 0, if the gap's relative acceleration does).
-* Error norm on θ (tol, rad), v (tol·v_weight), δ (DELTA_WEIGHT·tol·l_p, m) and w (tol·v_weight·l_p); z left out.
+* Error norm on θ (tol, rad), v (tol·v_weight), δ (DELTA_WEIGHT·tol·l_p, m) and w (tol·l_p/TABLE_SPEED_TIME, m/s:
+  a tenth of l_p·tol·v_weight, as the free table keeps its speed error); z left out.
 * After a contact event the first step is sized as after a torque jump of l_p·c_a·δ̇ (the damper's force
   switching on or off).
 
@@ -31,7 +32,7 @@ import numpy as np
 from ballscrew_ros.physics import stepping
 from ballscrew_ros.physics.integrator import H_JUMP_FACTOR, _mode, _rhs, jump_step
 from ballscrew_ros.physics.jit import njit
-from ballscrew_ros.physics.twomass_stage import _contact, _error, _radau_step
+from ballscrew_ros.physics.twomass_stage import TABLE_SPEED_TIME, _contact, _error, _radau_step
 
 CONTACTS = 5
 """Index in the stats array of the contact events (gap edges); 0-4 are those of :mod:`integrator`."""
@@ -95,7 +96,7 @@ def advance(theta, y, u, dt, p, q, tol, vw, h, s, c, h_jump, stats, log):
     T = np.empty((4, 3, 3))
     e4 = np.empty(4)
     zth = np.empty(3)
-    sc = np.array([tol * vw, tol, tol * q[0], tol * vw * q[0]])
+    sc = np.array([tol * vw, tol, tol * q[0], tol * q[0] / TABLE_SPEED_TIME])
     v_eps = _EPS * sc[0]
     d_eps = _EPS * sc[2]
     t = 0.0

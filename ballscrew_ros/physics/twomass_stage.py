@@ -14,6 +14,10 @@ from ballscrew_ros.physics.jit import njit
 
 DELTA_WEIGHT = 100.0
 """δ's error tolerance = DELTA_WEIGHT·tol·l_p (m): δ stays far smaller than θ's travel, and its error with it."""
+TABLE_SPEED_TIME = 1e-4
+"""The table speed's error tolerance is tol·l_p/TABLE_SPEED_TIME (m/s; 1.6e-10 m/s at the default tol), a tenth
+of the screw's l_p·tol·v_weight: a free table (c_t = 0, in the gap) keeps the speed error an impact leaves, which
+turns into travel error for as long as it coasts (test/test_backlash_coasting.py)."""
 
 
 @njit
