@@ -1,14 +1,17 @@
 """numba set-up of the plant's compiled kernels (:mod:`ballscrew_ros.physics.integrator`, eqs (1)-(5)).
 
 :data:`njit` compiles nopython, strict IEEE (``fastmath=False``), GIL-free kernels and caches their machine code
-(``cache=True``) where it can: next to the package, else numba's own fallback (``NUMBA_CACHE_DIR`` or the
-user-wide cache), else a temporary directory; if no location is writable the kernels are still compiled, just
-not cached (:data:`CACHE` is False).
+(``cache=True``) in a folder named by a digest of the kernels' sources (:func:`source_key`): next to the package,
+else under ``NUMBA_CACHE_DIR``, the user cache or a temporary directory; if no location is writable the kernels
+are still compiled, just not cached (:data:`CACHE` is False).
 """
 
 from __future__ import annotations
 
+import glob
+import hashlib
 import os
+import shutil
 import tempfile
 
 try:
@@ -21,28 +24,60 @@ except ImportError as exc:  # pragma: no cover - exercised only on broken instal
     ) from exc
 
 
+PACKAGE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+KERNEL_SOURCES = ("physics", "control", os.path.join("loop", "compiled.py"))
+"""The package's files whose code or constants compiled kernels hold (relative to the package)."""
+
+
+def source_key(package: str = PACKAGE) -> str:
+    """A digest of :data:`KERNEL_SOURCES`: the kernels' cache lives in a folder of that name. numba checks only
+    the time stamp of the file that defines a kernel, so a kernel that inlines a function of another file (the
+    two-mass ``advance`` and ``twomass_stage._error``) was loaded stale from its cache after that file changed."""
+    digest = hashlib.sha256()
+    for entry in KERNEL_SOURCES:
+        path = os.path.join(package, entry)
+        names = [path] if path.endswith(".py") else sorted(glob.glob(os.path.join(path, "*.py")))
+        for name in names:
+            digest.update(os.path.relpath(name, package).encode())
+            with open(name, "rb") as f:
+                digest.update(f.read())
+    return digest.hexdigest()[:16]
+
+
+def _writable(path: str) -> bool:
+    probe = path
+    while not os.path.exists(probe):
+        parent = os.path.dirname(probe)
+        if parent == probe:
+            break
+        probe = parent
+    return os.access(probe, os.W_OK)
+
+
 def _cache_usable() -> bool:
-    """True if numba can write its cache next to this file, to NUMBA_CACHE_DIR, or to the user cache."""
-    candidates = [os.path.join(os.path.dirname(os.path.abspath(__file__)), "__pycache__")]
+    """Point numba's cache at ``<base>/<source_key()>``, the base next to the package (older keys there are
+    removed), else in NUMBA_CACHE_DIR, the user cache or a temporary directory; False if none is writable."""
+    key = source_key()
+    own = os.path.join(PACKAGE, "__pycache__", "numba")
+    bases = [own]
     if os.environ.get("NUMBA_CACHE_DIR"):
-        candidates.append(os.environ["NUMBA_CACHE_DIR"])
-    candidates.append(os.path.join(os.path.expanduser("~"), ".cache", "numba"))
-    for path in candidates:
-        probe = path
-        while not os.path.exists(probe):
-            parent = os.path.dirname(probe)
-            if parent == probe:
-                break
-            probe = parent
-        if os.access(probe, os.W_OK):
-            return True
-    try:  # last resort: a temporary directory (only if numba's config can still take it)
-        fallback = os.path.join(tempfile.gettempdir(), "ballscrew_ros_numba_cache")
-        os.makedirs(fallback, exist_ok=True)
-        numba.config.CACHE_DIR = fallback
+        bases.append(os.environ["NUMBA_CACHE_DIR"])
+    bases += [os.path.join(os.path.expanduser("~"), ".cache", "ballscrew_ros", "numba"),
+              os.path.join(tempfile.gettempdir(), "ballscrew_ros_numba_cache")]  # fmt: skip
+    for base in bases:
+        if not _writable(base):
+            continue
+        try:
+            os.makedirs(os.path.join(base, key), exist_ok=True)
+        except OSError:
+            continue
+        numba.config.CACHE_DIR = os.path.join(base, key)
+        if base == own:  # this checkout's older kernels: never loaded again
+            for old in os.listdir(base):
+                if old != key:
+                    shutil.rmtree(os.path.join(base, old), ignore_errors=True)
         return True
-    except OSError:
-        return False
+    return False
 
 
 CACHE = _cache_usable()
