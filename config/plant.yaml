@@ -5,6 +5,7 @@
     mode: realtime            # realtime (1 kHz wall clock) | lockstep (steps when answered, publishes /clock)
     rate_hz: 1000.0
     preset: "true"            # Table 2 friction of the simulated axis: true | nominal | bound
+    axis: ""                  # axis description YAML (doc/axis.md) instead of preset; "" = preset
     theta0: 0.0               # initial state θ (rad), ω (rad/s), z (rad)
     omega0: 0.0
     z0: 0.0

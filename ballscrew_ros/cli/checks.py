@@ -64,6 +64,19 @@ def travel_mm(text: str) -> float:
     return value
 
 
+def axis_file(text: str) -> Path:
+    """An axis description that loads (:func:`~ballscrew_ros.physics.axis_file.load_axis`: a path, or a shipped
+    axis's name), as an absolute path; its one-line error otherwise."""
+    from ballscrew_ros.physics.axis_file import load_axis, resolve_axis
+
+    path = resolve_axis(text).absolute()
+    try:
+        load_axis(path)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return path
+
+
 def _probe(folder: Path) -> None:
     """ArgumentTypeError unless a file can be created in ``folder`` (bag.plan.cannot_write)."""
     from ballscrew_ros.bag.plan import cannot_write

@@ -33,6 +33,17 @@ def add_config_arguments(p: argparse.ArgumentParser) -> None:
             p.add_argument(flag, type=checks.within(opt.lo, opt.hi, opt.lo_open), help=opt.text + shown)
 
 
+AXIS_HELP = (
+    "axis description YAML (doc/axis.md; or a shipped one: true, nominal, bound) of the simulated plant: "
+    "mechanics, friction, backlash, encoder, torque limit (default: Table 1, true friction)"
+)
+
+
+def add_axis_argument(p: argparse.ArgumentParser) -> None:
+    """``--axis FILE`` of ``simulate``, ``compare`` and ``bringup``: the plant's axis file, checked at parsing."""
+    p.add_argument("--axis", type=checks.axis_file, metavar="FILE", help=AXIS_HELP)
+
+
 def config_overrides(args: argparse.Namespace) -> dict[str, object]:
     """The ControllerConfig overrides the options given on the command line set."""
     return overrides_from(vars(args))
@@ -76,8 +87,9 @@ def _duration_help() -> str:
 
 def main(argv: list[str] | None = None) -> int:
     from ballscrew_ros.analysis.metrics import scenario_figures
-    from ballscrew_ros.loop.sim import SimulationDiverged, run
+    from ballscrew_ros.loop.sim import SimulationDiverged, axis_arguments, run
     from ballscrew_ros.loop.trajectory import make_reference
+    from ballscrew_ros.physics.axis_file import load_axis
 
     p = argparse.ArgumentParser(prog="python -m ballscrew_ros simulate", description=__doc__)
     p.add_argument("--controller", choices=sorted(CONTROLLERS), default="smc")
@@ -92,8 +104,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--encoder-counts", type=checks.positive, help="quantize the measured θ to 2π/counts rad (default ideal)"
     )
+    add_axis_argument(p)
     add_config_arguments(p)
     args = p.parse_args(argv)
+    if args.axis is not None and args.encoder_counts is not None:
+        p.error("--encoder-counts: the axis file sets the encoder (encoder.counts_per_rev); give one of them")
     if args.reference == "sine":
         checks.check_sine(p.error, args.amplitude_mm, args.frequency_hz, args.rate_hz)
     params: dict[str, float] = {"amplitude_mm": args.amplitude_mm}
@@ -112,8 +127,12 @@ def main(argv: list[str] | None = None) -> int:
         checks.check_samples(p.error, "--duration", duration, args.rate_hz)
     try:
         cfg = ControllerConfig.for_controller(args.controller, **config_overrides(args))
-        q = None if args.encoder_counts is None else resolution(args.encoder_counts)
-        res = run(args.controller, ref, duration, args.rate_hz, cfg, encoder_resolution=q,
+        plant: dict[str, Any] = {"encoder_resolution": None if args.encoder_counts is None
+                                 else resolution(args.encoder_counts)}  # fmt: skip
+        axis = None if args.axis is None else load_axis(args.axis)
+        if axis is not None:
+            cfg, plant = axis_arguments(axis, cfg)
+        res = run(args.controller, ref, duration, args.rate_hz, cfg, **plant,
                   start_on_reference=args.reference == "sine" and not args.from_rest)  # fmt: skip
     except (ValueError, SimulationDiverged) as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -124,12 +143,15 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(to_json({"controller": args.controller, "reference": ref.describe(), "rate_hz": args.rate_hz,
                        "duration_s": duration, "duration_source": source, "config": cfg.as_dict(),
+                       "axis": None if axis is None else {"file": str(args.axis), **axis.as_dict()},
                        "figures": figs}, indent=2))  # fmt: skip
     else:
         f_hat = cfg.friction_estimate_for(args.controller)
         print(f"{args.controller} on {ref.describe()} at {args.rate_hz:g} Hz, reading={cfg.reading}, "
               f"f_hat={f_hat}, sampling_aware={cfg.sampling_aware}")  # fmt: skip
         print(f"  {'duration_s':28s} {duration:.4g} ({source})")
+        if axis is not None:
+            print(f"  {'axis':28s} {args.axis}")
         for k, v in figs.items():
             print(f"  {k:28s} {v:.4g}")
     return 0

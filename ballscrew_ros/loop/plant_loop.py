@@ -24,9 +24,10 @@ import numpy as np
 
 from ballscrew_ros import __version__
 from ballscrew_ros.loop import timing
-from ballscrew_ros.loop.feedback import coupling_from, joints, readings
+from ballscrew_ros.loop.feedback import COUPLING_PARAMS, coupling_from, joints, readings
 from ballscrew_ros.loop.health import Warn, verdict
 from ballscrew_ros.loop.hold import CommandHold
+from ballscrew_ros.physics.axis_file import AxisDescription, load_axis, resolve_axis
 from ballscrew_ros.physics.backlash import make_plant
 from ballscrew_ros.physics.params import MECHANICS, get_preset
 from ballscrew_ros.wire import validate
@@ -64,13 +65,39 @@ def clock_depth(clock_every: int, stream_depth: int) -> int:
     return max(10, stream_depth // clock_every)
 
 
-def describe(values: dict[str, Any], policy: dict[str, Any]) -> dict[str, Any]:
-    """The plant's ``run_description``: its parameters that define the run and the real-time ``policy``."""
-    coupling = coupling_from(values)
-    return {"node": "plant", **{k: values[k] for k in ("mode", "rate_hz", "preset", "clock_rate_hz", "duration")},
-            "realtime": policy, "version": __version__,
-            "initial_state": {k: values[k] for k in ("theta0", "omega0", "z0")},
-            "coupling": None if coupling is None else coupling.as_dict()}  # fmt: skip
+AXIS_COVERS = ("preset", "encoder_resolution", *COUPLING_PARAMS)
+"""The plant node's parameters an ``axis`` file replaces (and ``max_torque`` when the file has a torque limit)."""
+
+
+def axis_of(values: dict[str, Any], defaults: dict[str, Any]) -> AxisDescription | None:
+    """The axis file of parameter ``axis`` (a path or a shipped axis's name; '' = none: ``preset`` and the
+    coupling parameters); ValueError (one line) if it is invalid or a parameter it replaces is given too (not
+    at its ``defaults`` value): the file's values or the parameters', never a silent mix."""
+    if not values.get("axis"):
+        return None
+    axis = load_axis(resolve_axis(values["axis"]))
+    covers = (*AXIS_COVERS, "max_torque") if axis.torque_limit is not None else AXIS_COVERS
+    given = [f"{k}:={values[k]}" for k in covers if values[k] != defaults[k]]
+    if given:
+        raise ValueError(f"axis:={values['axis']} describes the axis; leave out {', '.join(given)} (or edit the "
+                         f"file)")  # fmt: skip
+    return axis
+
+
+def describe(
+    values: dict[str, Any], policy: dict[str, Any], axis: AxisDescription | None = None
+) -> dict[str, Any]:
+    """The plant's ``run_description``: its parameters that define the run and the real-time ``policy``; with an
+    ``axis`` file, its path and values (mechanics, torque limit, friction, backlash, encoder) and l_p."""
+    coupling = coupling_from(values) if axis is None else axis.backlash
+    out = {"node": "plant", **{k: values[k] for k in ("mode", "rate_hz", "preset", "clock_rate_hz", "duration")},
+           "realtime": policy, "version": __version__,
+           "initial_state": {k: values[k] for k in ("theta0", "omega0", "z0")},
+           "coupling": None if coupling is None else coupling.as_dict()}  # fmt: skip
+    if axis is not None:
+        path = str(resolve_axis(values["axis"]).resolve())
+        out.update(preset=None, l_p=axis.mechanics.l_p, axis={"file": path, **axis.as_dict()})
+    return out
 
 
 def plant_level(run: PlantLoop, before: dict[str, int], now: float) -> tuple[int, str]:
@@ -84,7 +111,9 @@ def plant_level(run: PlantLoop, before: dict[str, int], now: float) -> tuple[int
 
 class PlantLoop:
     """The loop of one plant run from the node's parameter ``values`` (mode, preset, initial state, hold,
-    watchdog, saturation, encoder, duration, wait_for_answer, timing_log), sample period ``period_ns``.
+    watchdog, saturation, encoder, duration, wait_for_answer, timing_log), sample period ``period_ns``; an
+    ``axis`` (:func:`axis_of`) replaces preset, mechanics, coupling and encoder (its torque limit is the owner's
+    to put in ``max_torque``, which stays settable at run time).
 
     ``emit(data)`` publishes a state, ``finish()`` ends the run, ``warn(kind, message)`` reports stale,
     non-finite and saturated commands and watchdog timeouts. ``counts`` are the counters of :data:`COUNTS`.
@@ -97,18 +126,21 @@ class PlantLoop:
         emit: Callable[[bytes], None],
         finish: Callable[[], None],
         warn: Warn,
+        axis: AxisDescription | None = None,
     ) -> None:
         self.T_ns = period_ns
         self.T = 1.0 / values["rate_hz"]  # the dt of sim.simulate, so lockstep makes the same step() calls
         self.initial = (values["theta0"], values["omega0"], values["z0"])
-        self.coupling = coupling_from(values)
-        self.plant = make_plant(get_preset(values["preset"]), MECHANICS, self.coupling, self.initial)
-        scratch = make_plant(self.plant.friction, MECHANICS, self.coupling)
+        self.coupling = coupling_from(values) if axis is None else axis.backlash
+        self.friction = get_preset(values["preset"]) if axis is None else axis.friction  # before make_plant's c_t
+        self.mechanics = MECHANICS if axis is None else axis.mechanics
+        self.plant = make_plant(self.friction, self.mechanics, self.coupling, self.initial)
+        scratch = make_plant(self.friction, self.mechanics, self.coupling)
         for u in (0.0, 12.0):  # load / compile the integrator now, not on the first 1 ms tick
             scratch.step(u, self.T)
         self.lockstep = values["mode"] == "lockstep"
         self.wait_for_answer = values["wait_for_answer"]
-        self.resolution = values["encoder_resolution"]
+        self.resolution = values["encoder_resolution"] if axis is None else axis.encoder.resolution
         self.n_steps = round(values["duration"] / self.T) if values["duration"] > 0 else -1
         self.emit, self.finish, self.warn = emit, finish, warn
         self.counts = collections.Counter(dict.fromkeys(COUNTS, 0))
@@ -299,7 +331,7 @@ class PlantLoop:
         """State and simulated time back to their initial values at ``now`` (ns), as a restarted plant: state 0
         is emitted (the controller and reference follow the stamp going back); realtime: period 0 starts now."""
         with self.lock:
-            self.plant = make_plant(self.plant.friction, MECHANICS, self.coupling, self.initial)
+            self.plant = make_plant(self.friction, self.mechanics, self.coupling, self.initial)
             self.k = self.k_wall = 0
             self.applied = self.hold.held = 0.0
             self.hold.last_valid_recv = -1

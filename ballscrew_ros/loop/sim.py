@@ -22,6 +22,7 @@ from ballscrew_ros.loop.feedback import FEEDBACKS, scale_reading, table_angle
 from ballscrew_ros.loop.trajectory import Reference
 from ballscrew_ros.physics import lugre
 from ballscrew_ros.physics.axis import BallScrewPlant
+from ballscrew_ros.physics.axis_file import AxisDescription
 from ballscrew_ros.physics.backlash import Plant, TwoMassPlant, make_plant, screw_angle_for_table
 from ballscrew_ros.physics.encoder import quantize
 from ballscrew_ros.physics.params import NOMINAL, TRUE, BacklashParams, FrictionParams, travel
@@ -278,6 +279,17 @@ def run(name: str, reference: Reference, duration: float, rate_hz: float = 1000.
     """Build controller ``name`` (§6 gains or ``config``) at dt = 1/rate_hz and :func:`simulate` it."""
     base = ControllerConfig.for_controller(name) if config is None else config
     return simulate(make_controller(name, base.replace(dt=1.0 / rate_hz)), reference, duration, rate_hz, **kwargs)
+
+
+def axis_arguments(axis: AxisDescription, config: ControllerConfig) -> tuple[ControllerConfig, dict[str, Any]]:
+    """How :func:`run` simulates an axis file (:mod:`~ballscrew_ros.physics.axis_file`): ``config`` with the
+    axis's torque limit as the law's saturation (the smaller of both), and the keyword arguments ``plant`` (a new
+    one at rest) and ``encoder_resolution``. The offline loop has no actuator of its own; the law's state does
+    not depend on its output, so the clipped law gives the plant the torques the plant node's ``max_torque``
+    applies. The controller's model (Ĵ, the nominal and bound presets) stays ``config``'s."""
+    if axis.torque_limit is not None:
+        config = config.replace(max_torque=min(config.max_torque, axis.torque_limit))
+    return config, {"plant": axis.plant(), "encoder_resolution": axis.encoder.resolution}
 
 
 SCENARIO_DURATIONS: dict[str, float] = {"step_1mm": 1.0, "sine_0.01mm": 6.5, "sine_5mm": 6.5, "sine_1mm_1hz": 2.0}

@@ -17,6 +17,7 @@ one period per answer, the calls of ``sim.simulate``; ``mode:=realtime`` publish
 is answered, starts the wall-clock schedule at that answer (``wait_for_answer``; not with
 ``wait_for_subscribers:=0``) and ticks on a dedicated thread or an executor timer (``scheduler``), the torque of
 each period from the command hold (:mod:`ballscrew_ros.loop.hold`: ``hold``, ``command_timeout``, ``max_torque``).
+``axis:=FILE`` (:mod:`ballscrew_ros.physics.axis_file`, doc/axis.md) describes the axis instead of ``preset``.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from typing import Any
 
 from rclpy.clock import Clock as RclpyClock
 from rclpy.clock import ClockType
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -37,7 +39,7 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from ballscrew_ros.loop.health import throttled
-from ballscrew_ros.loop.plant_loop import PlantLoop, clock_depth, clock_period, describe, plant_level
+from ballscrew_ros.loop.plant_loop import PlantLoop, axis_of, clock_depth, clock_period, describe, plant_level
 from ballscrew_ros.nodes import common as c
 from ballscrew_ros.nodes.lifecycle import LoopNode
 from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param, wait_for_nodes, wait_for_subscribers
@@ -52,6 +54,9 @@ PARAMS = (
           choices=("realtime", "lockstep"), read_only=True),
     Param("preset", "true", "Table 2 friction preset of the simulated axis", choices=tuple(PRESETS),
           read_only=True),
+    Param("axis", "", "axis description YAML (doc/axis.md; a path, or a shipped axis: true, nominal, bound): its "
+          "mechanics, friction, backlash and encoder replace preset and the coupling and encoder parameters (then "
+          "left out), its torque limit sets max_torque; empty = preset and those parameters", read_only=True),
     Param("theta0", 0.0, "initial screw angle θ (rad)", per_run=True),
     Param("omega0", 0.0, "initial speed ω (rad/s)", per_run=True),
     Param("z0", 0.0, "initial bristle deflection z (rad)", per_run=True),
@@ -103,7 +108,12 @@ class PlantNode(LoopNode):
     """The ROS side of a :class:`PlantLoop`: its start gate, streams, timers and diagnostics."""
 
     def __init__(self, stop: StopFlag) -> None:
-        super().__init__("plant", stop, PARAMS, on_change=lambda values: self.run.retune(values), sim_time=False)
+        super().__init__("plant", stop, PARAMS, on_change=lambda values: self._retune(values), sim_time=False)
+        self.axis = axis_of(self.p.values, {p.name: p.default for p in PARAMS})
+        if self.axis is not None and self.axis.torque_limit is not None:  # the file's limit, shown as max_torque
+            result = self.set_parameters([Parameter("max_torque", value=self.axis.torque_limit)])[0]
+            if not result.successful:
+                raise ValueError(f"axis:={self.p['axis']}: mechanics.torque_limit: {result.reason}")
         self.T_ns = c.period_ns(self.p["rate_hz"])
         self.clock_every = clock_period(self.p["rate_hz"], self.p["clock_rate_hz"])
         self._start_timer = None
@@ -118,7 +128,12 @@ class PlantNode(LoopNode):
 
     def _new_run(self) -> None:
         """A :class:`PlantLoop` from the current parameters."""
-        self.run = PlantLoop(self.p.values, self.T_ns, self._emit, self._finish, throttled(self.get_logger().warn))
+        self.run = PlantLoop(self.p.values, self.T_ns, self._emit, self._finish, throttled(self.get_logger().warn),
+                             self.axis)  # fmt: skip
+
+    def _retune(self, values: dict[str, Any]) -> None:
+        if getattr(self, "run", None) is not None:  # not before the first run (the axis file's max_torque)
+            self.run.retune(values)
 
     def configure(self) -> None:
         qos = c.stream_qos(self.p["qos"])
@@ -142,7 +157,8 @@ class PlantNode(LoopNode):
 
     def _describe(self) -> None:
         """The latched run description, with the process (pid, host) that runs this plant."""
-        desc = {**describe(self.p.values, self.loop.describe()), "pid": os.getpid(), "host": socket.gethostname()}
+        desc = {**describe(self.p.values, self.loop.describe(), self.axis), "pid": os.getpid(),
+                "host": socket.gethostname()}  # fmt: skip
         self.pub_desc.publish(String(data=json.dumps(desc)))
 
     def activate(self) -> None:
@@ -152,8 +168,9 @@ class PlantNode(LoopNode):
             return
         self._gate = c.Gate(self, self.pub_state, self.p["wait_for_subscribers"], self.p["wait_for_nodes"])
         self._start_timer = self.create_timer(0.01, self._try_start, clock=self.steady)
+        plant = f"axis={self.p['axis']}" if self.axis else f"preset={self.p['preset']}"
         self.get_logger().info(
-            f"plant: mode={self.p['mode']} rate={self.p['rate_hz']:g} Hz preset={self.p['preset']} "
+            f"plant: mode={self.p['mode']} rate={self.p['rate_hz']:g} Hz {plant} "
             f"waiting for {self.p['wait_for_subscribers']} subscriber(s) of joint_states"
         )
 

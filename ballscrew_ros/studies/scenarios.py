@@ -6,8 +6,9 @@ from typing import Any
 
 from ballscrew_ros.analysis.metrics import scenario_figures
 from ballscrew_ros.control import CONTROLLERS, ControllerConfig
-from ballscrew_ros.loop.sim import SCENARIO_DURATIONS, run, starts_on_reference
+from ballscrew_ros.loop.sim import SCENARIO_DURATIONS, axis_arguments, run, starts_on_reference
 from ballscrew_ros.loop.trajectory import SCENARIOS
+from ballscrew_ros.physics.axis_file import AxisDescription
 
 
 def run_scenarios(
@@ -16,22 +17,25 @@ def run_scenarios(
     durations: dict[str, float] | None = None,
     time_scale: float = 1.0,
     scenarios: tuple[str, ...] | None = None,
+    axis: AxisDescription | None = None,
     **overrides: Any,
 ) -> dict[str, dict[str, dict[str, Any]]]:
     """The chapter's controllers × scenarios table of figures: ``table[controller][scenario]``.
 
     Sines start on the reference (no start-up transient), the step from rest. ``overrides`` go to every
     controller's :meth:`ControllerConfig.for_controller`; ``time_scale`` shortens all durations (tests).
-    A diverging run raises :class:`SimulationDiverged`.
+    A diverging run raises :class:`SimulationDiverged`. ``axis`` (an axis file) is the plant of every run
+    (:func:`~ballscrew_ros.loop.sim.axis_arguments`; default: Table 1 with the true friction).
     """
     durations = {**SCENARIO_DURATIONS, **(durations or {})}
     table: dict[str, dict[str, dict[str, Any]]] = {}
     for name in controllers:
-        cfg = ControllerConfig.for_controller(name, **overrides)
+        base = ControllerConfig.for_controller(name, **overrides)
         table[name] = {}
         for scenario, ref in SCENARIOS.items():
             if scenarios is not None and scenario not in scenarios:
                 continue
+            cfg, plant = (base, {}) if axis is None else axis_arguments(axis, base)
             res = run(
                 name,
                 ref,
@@ -39,6 +43,7 @@ def run_scenarios(
                 rate_hz,
                 cfg,
                 start_on_reference=starts_on_reference(ref),
+                **plant,
             )
             table[name][scenario] = scenario_figures(res)
     return table
