@@ -47,6 +47,7 @@ EXTRAS_REQUIRE = {
     # a plain venv has no /opt/ros: the ROS 2 Jazzy wheels of requirements.txt (rclpy + Fast DDS, the messages)
     "venv": ["ros-jazzy-rclpy[fastrtps]>=7.1.6", "ros-jazzy-common-interfaces>=5.3.6"],
     "dask": ["dask[distributed]"],  # sweep --scheduler ADDR
+    "tune": ["optuna>=5.0"],  # tune: Bayesian optimisation of the gains (trial.set_constraint)
 }
 
 setup(
@@ -58,6 +59,7 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+        (f"share/{PACKAGE}/config/axes", glob("config/axes/*.yaml")),  # the presets as axis files (doc/axis.md)
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
         (f"share/{PACKAGE}/layouts", glob("layouts/*")),  # Foxglove and PlotJuggler (doc/live.md)
     ],

@@ -27,6 +27,7 @@ recorder   nodes ROS node: record every topic of the graph to a rosbag2 MCAP bag
 relay      nodes ROS node: seeded delay/jitter/loss between plant and controller
 manager    nodes ROS node: configures, then activates, a graph's lifecycle nodes
 sweep      cli   delay x loss x controller (x friction mismatch) grid, tabulated
+tune       cli   best gains of a law by constrained Bayesian optimisation (optuna) of the offline loop
 bag        cli   bag recover DIR (rebuild a killed recording), bag info DIR
 play       cli   republish a bag with its original timing (--rate, --topics, --loop)
 analyze    cli   metrics of recorded bags, one row per bag (--json, --csv)

@@ -25,6 +25,7 @@ from typing import Any
 from ballscrew_ros.bag.plan import unwritable
 from ballscrew_ros.cli import checks
 from ballscrew_ros.cli.output import to_json
+from ballscrew_ros.cli.simulate import AXIS_HELP
 from ballscrew_ros.graph.spec import GraphSpec, NodeSpec
 from ballscrew_ros.loop import idle_poll, realtime
 from ballscrew_ros.wire.dds import use_profile
@@ -88,6 +89,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--record", type=Path, metavar="DIR", help="record the run from its first sample to this bag")
     ap.add_argument("--live", action="store_true", help="serve the run on a Foxglove WebSocket (doc/live.md)")
     ap.add_argument("-p", "--param", action="append", default=[], metavar="NODE:NAME=VALUE", help=PARAM_HELP)
+    ap.add_argument("--params-file", action="append", default=[], type=Path, metavar="FILE",
+                    help="a ROS 2 params YAML (NODE: {ros__parameters: {...}}, e.g. tune's) for the nodes "
+                         "it names; -p has the last word")  # fmt: skip
+    ap.add_argument("--axis", type=checks.axis_file, metavar="FILE", help=AXIS_HELP + "; the plant's axis:=FILE")
     realtime.Policy.add_arguments(ap, "every node; default 50 in realtime, 0 in lockstep")
     ap.add_argument("--idle-poll", action="store_true", help=IDLE_POLL_HELP)
     ap.add_argument("--json", action="store_true", help="print the summary as one JSON object (null: no figure)")
@@ -112,8 +117,9 @@ def graph(args: argparse.Namespace) -> GraphSpec:
     common = {"qos": args.qos, **args.policy.parameters()}
     sine = {"frequency_hz": args.frequency_hz} if args.reference == "sine" else {}
     ref = {"type": args.reference, "amplitude_mm": args.amplitude_mm, **sine}
+    axis = {} if args.axis is None else {"axis": str(args.axis)}  # the plant's axis file (checked at parsing)
     nodes = [
-        NodeSpec("plant", {"mode": args.mode, "duration": args.duration, "hold": args.hold, **common}),
+        NodeSpec("plant", {"mode": args.mode, "duration": args.duration, "hold": args.hold, **common, **axis}),
         NodeSpec("controller", {"controller": args.controller, **common}),
         NodeSpec("reference", {**ref, **common}),
     ]
@@ -123,6 +129,26 @@ def graph(args: argparse.Namespace) -> GraphSpec:
         priority = ("--thread-priority", str(args.thread_priority))
         nodes.append(NodeSpec("recorder", args=("-o", str(args.record), "--gate", *priority), gate=True))
     return GraphSpec(tuple(nodes))
+
+
+def file_params(spec: GraphSpec, files: list[Path]) -> GraphSpec:
+    """``spec`` with the parameters of params ``files`` applied to the nodes whose name their node keys give
+    (``controller``, ``/controller``, ``/**``); ValueError (one line) for a file that cannot be read."""
+    import yaml
+
+    from ballscrew_ros.nodes.params_file import read_params_file
+
+    nodes = list(spec.nodes)
+    for path in files:
+        read_params_file(path)  # its one-line refusals
+        for key, value in yaml.safe_load(path.read_text(encoding="utf-8")).items():
+            values = value.get("ros__parameters") if isinstance(value, dict) else None
+            if not isinstance(values, dict):
+                continue
+            name = str(key).strip("/")
+            nodes = [replace(n, params={**n.params, **values}) if name in (n.executable, "**") else n
+                     for n in nodes]  # fmt: skip
+    return replace(spec, nodes=tuple(nodes))
 
 
 def overrides(spec: GraphSpec, items: list[str]) -> tuple[NodeSpec, ...]:
@@ -149,7 +175,12 @@ def run(args: argparse.Namespace) -> int:
     from ballscrew_ros.nodes.parameters import check_graph
     from ballscrew_ros.nodes.spin import StopFlag
 
-    nodes = tuple(replace(n, log_levels=args.log_levels) for n in overrides(graph(args), args.param))
+    try:
+        spec = file_params(graph(args), args.params_file)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    nodes = tuple(replace(n, log_levels=args.log_levels) for n in overrides(spec, args.param))
     why = check_graph(nodes)  # before any process starts: one line, nothing half started
     if why is not None:
         print(f"error: {why}", file=sys.stderr)
