@@ -1,14 +1,40 @@
-# Parameters of the reference node (mm of table travel at the edge; θ_r in rad on the wire).
+# Parameters of the reference node with their defaults:
+#   ros2 run ballscrew_ros reference --ros-args --params-file config/reference.yaml
+# Written from the node's parameter table by python -m ballscrew_ros.nodes.params_yaml (reference --help
+# says the same).
 /**/reference:
   ros__parameters:
-    type: step                # step | sine
+    # reference shape; one of step, sine
+    type: "step"
+    # amplitude in mm of table travel, within the axis' travel; [-100, 100]
     amplitude_mm: 1.0
-    frequency_hz: 0.15915494309189535   # sine: 1/(2π) Hz is the chapter's "sin t"
+    # sine frequency (Hz); (0, 1000]
+    frequency_hz: 0.15915494309189535
+    # sine phase (rad); [-1000, 1000]
     phase: 0.0
+    # time the step / sine starts (s); [0, 1e+06]
     start_time: 0.0
+    # what the stream follows: the plant's /clock ticks, or every joint_states (a plant with clock_rate_hz:=0 has
+    #   no /clock); one of clock, joint_states; start-up only
+    follow: "clock"
+    # samples sent ahead of the latest tick or state (more than a clock period); [0, 1000]; start-up only
+    lookahead: 100
+    # setpoints per reference message (a JointTrajectory of that many points, one per sample); [1, 1000]; start-up
+    #   only
+    chunk: 50
+    # subscribe to joint_states only when reference has this many subscribers; [0, 1000]; start-up only
+    wait_for_subscribers: 0
+    # comma-separated nodes (/ns/name) that must subscribe to reference first; start-up only
+    wait_for_nodes: ""
+    # sample rate (Hz); every loop node must use the plant's; [1, 100000]; start-up only
     rate_hz: 1000.0
-    lookahead: 1              # setpoints sent ahead of the latest state
-    qos: reliable
-    use_sim_time: true        # the plant's /clock (the default of every node but the plant)
-    thread_priority: 50       # SCHED_FIFO priority of every thread (1-99); 0 = normal. Needs CAP_SYS_NICE or rtprio
-    lock_memory: false        # mlockall; cpu_affinity: [0, 1] pins the process (default: any CPU)
+    # reliability of the 1 kHz streams; one of reliable, best_effort; start-up only
+    qos: "reliable"
+    # SCHED_FIFO priority of the process's threads (1-99, as ros2_control's controller_manager); 0 = normal
+    #   scheduling. Refused without CAP_SYS_NICE or an rtprio limit: then a warning and normal priority; [0, 99];
+    #   start-up only
+    thread_priority: 50
+    # CPUs the process may run on; empty = any; start-up only
+    # cpu_affinity: (unset)
+    # lock the process's memory (mlockall) against page faults; start-up only
+    lock_memory: false
