@@ -80,7 +80,7 @@ def test_a_zero_rate_of_simulate_and_compare_is_refused(refused) -> None:
     """simulate and compare refuse --rate-hz 0 in one line naming the option"""
     for command in ("simulate", "compare"):
         line = refused(command, "--rate-hz", "0")
-        assert "--rate-hz" in line and "must be > 0" in line
+        assert "--rate-hz" in line and "must be finite and > 0" in line
 
 
 @pytest.mark.fault("hostile command-line value")
@@ -123,7 +123,7 @@ def test_hostile_values_of_the_other_commands_are_refused(tmp_path: Path, read_o
         (("play", str(SAMPLE_BAG), "--delay", "nan"), "--delay"),
         (("simulate", "--duration", "0.01", "--out", str(tmp_path)), "is a folder"),
         (("simulate", "--rate-hz", "1e-3"), "at least 2"),
-        (("simulate", "--lam", "1e300"), "--lam: must be <= 1e+06"),  # the node parameter's bound
+        (("simulate", "--lam", "1e300"), "--lam: must be finite and in (0, 1e+06]"),  # the node parameter's bound
     ]
     failures = []
     for args, words in cases:

@@ -35,7 +35,7 @@ def test_simulate_rejects_bad_input_with_the_reason(capsys):
     for flag in ("--duration", "--encoder-counts"):  # refused by argparse before any work (exit 2)
         with pytest.raises(SystemExit) as exc:
             simulate.main([flag, "-1" if flag == "--duration" else "0"])
-        assert exc.value.code == 2 and f"argument {flag}: must be > 0" in capsys.readouterr().err
+        assert exc.value.code == 2 and f"argument {flag}: must be finite and > 0" in capsys.readouterr().err
     assert simulate.main(["--controller", "smc", "--reading", "literal", "--duration", "0.1"]) == 1
     assert "smc (reading=literal" in capsys.readouterr().err  # diverged, named
 

@@ -83,9 +83,9 @@ def test_an_unknown_minus_p_parameter_stops_the_node(start_node) -> None:
 BRINGUP_REFUSED = [
     (["-p", "plant:bogus=1"], "error: plant: unknown parameter 'bogus'"),
     (["--controller", "pid"], "error: controller: controller must be one of ['smc', 'csmc', 'fsmc'], got 'pid'"),
-    (["--duration", "1e9"], "error: plant: duration must be <= 1e+06, got 1000000000.0"),
-    (["-p", "controller:lam=-3"], "error: controller: lam must be > 0, got -3.0"),
-    (["--reference", "bogus"], "error: reference: type must be one of ['step', 'sine'], got 'bogus'"),
+    (["--duration", "1e9"], "error: plant: duration must be finite and in [0, 1e+06], got 1000000000.0"),
+    (["-p", "controller:lam=-3"], "error: controller: lam must be finite and in (0, 1e+06], got -3"),
+    (["--reference", "bogus"], "error: reference: type must be one of ['step', 'sine'"),
     (["--amplitude-mm", "500"], "500 mm is beyond the axis' travel of ±100 mm"),
     (["--record", "/proc/no/bag"], "--record /proc/no/bag: cannot write in /proc"),
 ]

@@ -11,6 +11,7 @@ import os
 from collections.abc import Callable
 from pathlib import Path
 
+from ballscrew_ros import bounds
 from ballscrew_ros.physics.params import TOP_SPEED, TRAVEL
 
 Error = Callable[[str], object]  # where a combined check reports: parser.error
@@ -31,12 +32,10 @@ def within(lo: float | None = None, hi: float | None = None, lo_open: bool = Fal
     """A ``type=`` function: a finite number in [lo, hi] ((lo, hi] with ``lo_open``; None: unbounded)."""
 
     def check(text: str) -> float:
-        value = number(text)
-        if lo is not None and (value <= lo if lo_open else value < lo):
-            raise argparse.ArgumentTypeError(f"must be {'>' if lo_open else '>='} {lo:g}, got {text!r}")
-        if hi is not None and value > hi:
-            raise argparse.ArgumentTypeError(f"must be <= {hi:g}, got {text!r}")
-        return value
+        why = bounds.violation("", number(text), lo, hi, lo_open)
+        if why:
+            raise argparse.ArgumentTypeError(f"{why.rsplit(', got ', 1)[0]}, got {text!r}")
+        return float(text)
 
     return check
 

@@ -17,6 +17,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
+from ballscrew_ros import bounds
 from ballscrew_ros.physics.params import MECHANICS, PRESETS, FrictionParams, get_preset
 
 READINGS: tuple[str, ...] = ("consistent", "eta_torque", "literal")
@@ -156,15 +157,12 @@ class ControllerConfig:
             return value
 
         for name in ("lam", "phi", "fuzzy_s_scale", "fuzzy_sc_scale", "fuzzy_out_scale", "inertia", "dt"):
-            value = number(name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"{name} must be finite and > 0, got {value!r}")
-        if not (math.isfinite(number("eta")) and self.eta >= 0.0):
-            raise ValueError(f"eta must be finite and >= 0, got {self.eta!r}")
+            bounds.positive(name, number(name))
+        bounds.non_negative("eta", number("eta"))
         if not number("max_torque") > 0.0:
             raise ValueError(f"max_torque must be > 0 (inf = no saturation), got {self.max_torque!r}")
-        if self.sampling_c is not None and not (math.isfinite(number("sampling_c")) and self.sampling_c > 0.0):
-            raise ValueError(f"sampling_c must be finite and > 0 (or None), got {self.sampling_c!r}")
+        if self.sampling_c is not None:
+            bounds.positive("sampling_c", number("sampling_c"), note=" (or None)")
         if not isinstance(self.sampling_aware, bool):
             raise ValueError(f"sampling_aware must be a bool, got {self.sampling_aware!r}")
         if self.reading not in READINGS:

@@ -11,12 +11,12 @@ loop's (with ``feedback`` = table, the screw placed so that the table is on the 
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+from ballscrew_ros import bounds
 from ballscrew_ros.graph.spec import GraphSpec, NodeSpec, check_namespace
 from ballscrew_ros.loop.feedback import FEEDBACKS, coupling_params
 from ballscrew_ros.loop.sim import initial_state, starts_on_reference
@@ -56,8 +56,7 @@ class Axis:
         if not self.ns:
             raise ValueError("an axis of a recorded graph needs a namespace")
         check_namespace(self.ns)
-        if not (math.isfinite(self.duration) and self.duration > 0.0):
-            raise ValueError(f"duration must be finite and > 0, got {self.duration!r}")
+        bounds.positive("duration", self.duration)
         if self.feedback not in FEEDBACKS:
             raise ValueError(f"feedback must be one of {', '.join(FEEDBACKS)}, got {self.feedback!r}")
         coupling_params(self.coupling)  # a coupling the plant node can take
@@ -110,8 +109,7 @@ def recorded_graph(
     ``domain_per_bag`` each bag's nodes form a group of their own (its own DDS domain)."""
     if not axes:
         raise ValueError("a graph needs at least one axis")
-    if not (math.isfinite(margin) and margin >= 0.0):
-        raise ValueError(f"margin must be finite and >= 0, got {margin!r}")
+    bounds.non_negative("margin", margin)
     names = [a.ns for a in axes]
     if len(set(names)) != len(names):
         raise ValueError(f"axis namespaces must be distinct, got {names}")
@@ -202,8 +200,7 @@ def circle_axes(
     axes."""
     from ballscrew_ros.studies.circle import circle_namespace, circle_references
 
-    if not (math.isfinite(settle_turns) and settle_turns >= 0.0):
-        raise ValueError(f"settle_turns must be finite and >= 0, got {settle_turns!r}")
+    bounds.non_negative("settle_turns", settle_turns)
     out = []
     for f in frequencies_hz:
         for d in directions:

@@ -28,12 +28,12 @@ from __future__ import annotations
 
 import dataclasses
 import heapq
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from ballscrew_ros import bounds
 from ballscrew_ros.physics.axis import BallScrewPlant
 
 NS = 1_000_000_000
@@ -56,10 +56,7 @@ class PathImpairment:
     def __post_init__(self) -> None:
         for name in ("delay", "jitter", "loss"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ValueError(f"{name} must be a number, got {value!r}")
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
+            bounds.non_negative(name, value)
             object.__setattr__(self, name, float(value))
         if self.delay > 60.0 or self.jitter > 60.0:
             raise ValueError(f"delay and jitter must be <= 60 s, got delay={self.delay}, jitter={self.jitter}")
@@ -90,8 +87,7 @@ class Impairment:
         object.__setattr__(self, "seed", int(self.seed))
         if self.command_timeout is not None:
             t = self.command_timeout
-            if isinstance(t, bool) or not isinstance(t, (int, float)) or not (math.isfinite(t) and t > 0.0):
-                raise ValueError(f"command_timeout must be finite and > 0 (or None), got {t!r}")
+            bounds.positive("command_timeout", t, note=" (or None)")
             object.__setattr__(self, "command_timeout", float(t))
 
     @classmethod

@@ -17,6 +17,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from ballscrew_ros import bounds
 from ballscrew_ros.control import Controller, ControllerConfig, make_controller
 from ballscrew_ros.loop.feedback import FEEDBACKS, scale_reading, table_angle
 from ballscrew_ros.loop.trajectory import Reference
@@ -143,16 +144,14 @@ def simulate(
     ``compiled`` runs the loop as one compiled call when the law is a kernel law (the default; the same arrays as
     the Python loop, which ``compiled=False`` and any other :class:`Controller` subclass run).
     """
-    if not (math.isfinite(rate_hz) and rate_hz > 0.0):
-        raise ValueError(f"rate_hz must be finite and > 0, got {rate_hz!r}")
-    if not (math.isfinite(duration) and duration > 0.0):
-        raise ValueError(f"duration must be finite and > 0, got {duration!r}")
+    bounds.positive("rate_hz", rate_hz)
+    bounds.positive("duration", duration)
     if feedback not in FEEDBACKS:
         raise ValueError(f"feedback must be one of {', '.join(FEEDBACKS)}, got {feedback!r}")
     if plant is not None and coupling is not None:
         raise ValueError("give a plant or a coupling, not both (the coupling builds the plant)")
-    if encoder_resolution is not None and not (math.isfinite(encoder_resolution) and encoder_resolution >= 0.0):
-        raise ValueError(f"encoder_resolution must be finite and >= 0 rad (or None), got {encoder_resolution!r}")
+    if encoder_resolution is not None:
+        bounds.non_negative("encoder_resolution", encoder_resolution, note=" rad (or None)")
     dt = 1.0 / rate_hz
     cfg = controller.config
     if abs(cfg.dt - dt) > 1e-9 * dt:

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import contextlib
 import difflib
-import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from types import ModuleType
@@ -25,6 +24,7 @@ from rcl_interfaces.msg import (
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from ballscrew_ros import bounds
 from ballscrew_ros.control.config import options
 from ballscrew_ros.loop import realtime
 
@@ -63,9 +63,7 @@ class Param:
         say them."""
         constraints = []
         if self.lo is not None or self.hi is not None:
-            lo = "-inf" if self.lo is None else f"{self.lo:g}"
-            hi = "inf" if self.hi is None else f"{self.hi:g}"
-            constraints.append(f"{'(' if self.lo_open else '['}{lo}, {hi}{')' if self.hi_open else ']'}")
+            constraints.append(bounds.rule(self.lo, self.hi, self.lo_open, self.hi_open))
         if self.choices:
             constraints.append("one of " + ", ".join(self.choices))
         if self.extra:
@@ -99,23 +97,14 @@ class Param:
             if not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
                 return f"{self.name} must be a list of integers, got {value!r}"
             return None
-        if self.kind is float:
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                return f"{self.name} must be a number, got {value!r}"
-            value = float(value)
-            if not math.isfinite(value):
-                return f"{self.name} must be finite, got {value!r}"
-        elif self.kind is int:
-            if isinstance(value, bool) or not isinstance(value, int):
+        if self.kind in (float, int):
+            if self.kind is int and (isinstance(value, bool) or not isinstance(value, int)):
                 return f"{self.name} must be an integer, got {value!r}"
-        elif not isinstance(value, self.kind):
+            return bounds.violation(self.name, value, self.lo, self.hi, self.lo_open, self.hi_open)
+        if not isinstance(value, self.kind):
             return f"{self.name} must be of type {self.kind.__name__}, got {value!r}"
         if self.choices and value not in self.choices:
             return f"{self.name} must be one of {list(self.choices)}, got {value!r}"
-        if self.lo is not None and (value <= self.lo if self.lo_open else value < self.lo):
-            return f"{self.name} must be {'>' if self.lo_open else '>='} {self.lo:g}, got {value!r}"
-        if self.hi is not None and (value >= self.hi if self.hi_open else value > self.hi):
-            return f"{self.name} must be {'<' if self.hi_open else '<='} {self.hi:g}, got {value!r}"
         return None
 
 

@@ -13,6 +13,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ballscrew_ros import bounds
 from ballscrew_ros.physics import integrator, lugre
 from ballscrew_ros.physics.params import MECHANICS, TRUE, FrictionParams, MechanicalParams
 
@@ -34,8 +35,7 @@ def step_inputs(u: float, dt: float) -> tuple[float, float]:
         raise ValueError(f"torque and dt must be real numbers, got u={u!r}, dt={dt!r}") from None
     if not math.isfinite(u):
         raise ValueError(f"torque command must be finite, got {u!r}")
-    if not (math.isfinite(dt) and dt > 0.0):
-        raise ValueError(f"dt must be finite and > 0, got {dt!r}")
+    bounds.positive("dt", dt)
     return u, dt
 
 
@@ -54,8 +54,7 @@ class BallScrewPlant:
         state: tuple[float, float, float] = (0.0, 0.0, 0.0),
         tol: float = integrator.DEFAULT_TOL,
     ) -> None:
-        if not (math.isfinite(tol) and tol > 0.0):
-            raise ValueError(f"tol must be finite and > 0, got {tol!r}")
+        bounds.positive("tol", tol)
         self.friction = friction
         self.mechanics = mechanics
         self.J = mechanics.J

@@ -22,6 +22,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ballscrew_ros import bounds
 from ballscrew_ros.physics import integrator, twomass
 from ballscrew_ros.physics.axis import BallScrewPlant, PlantState, step_inputs
 from ballscrew_ros.physics.params import MECHANICS, TRUE, BacklashParams, FrictionParams, MechanicalParams
@@ -71,8 +72,7 @@ class TwoMassPlant:
         state: tuple[float, ...] = (0.0, 0.0, 0.0),
         tol: float = integrator.DEFAULT_TOL,
     ) -> None:
-        if not (math.isfinite(tol) and tol > 0.0):
-            raise ValueError(f"tol must be finite and > 0, got {tol!r}")
+        bounds.positive("tol", tol)
         if coupling.rigid:
             raise ValueError("TwoMassPlant needs a finite stiffness; a rigid axis is BallScrewPlant (make_plant)")
         self.coupling = coupling

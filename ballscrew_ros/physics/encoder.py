@@ -9,11 +9,12 @@ from __future__ import annotations
 
 import math
 
+from ballscrew_ros import bounds
+
 
 def resolution(counts_per_rev: float) -> float:
     """Angle per count q = 2π / counts_per_rev (rad); ValueError unless counts_per_rev is finite and > 0."""
-    if not (math.isfinite(counts_per_rev) and counts_per_rev > 0.0):
-        raise ValueError(f"counts_per_rev must be finite and > 0, got {counts_per_rev!r}")
+    bounds.positive("counts_per_rev", counts_per_rev)
     return 2.0 * math.pi / counts_per_rev
 
 
@@ -21,6 +22,5 @@ def quantize(theta: float, q: float | None) -> float:
     """θ rounded to the nearest multiple of ``q`` (rad); ``None`` or 0 = ideal (unquantized) measurement."""
     if q is None or q == 0.0:
         return float(theta)
-    if not (math.isfinite(q) and q > 0.0):
-        raise ValueError(f"encoder resolution must be finite and >= 0, got {q!r}")
+    bounds.positive("encoder resolution", q)
     return q * round(theta / q)

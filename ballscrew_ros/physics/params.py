@@ -9,6 +9,8 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, fields
 
+from ballscrew_ros import bounds
+
 
 @dataclass(frozen=True, slots=True)
 class MechanicalParams:
@@ -20,9 +22,7 @@ class MechanicalParams:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            value = getattr(self, f.name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"MechanicalParams.{f.name} must be finite and > 0, got {value!r}")
+            bounds.positive(f"MechanicalParams.{f.name}", getattr(self, f.name))
 
     @property
     def J(self) -> float:
@@ -138,9 +138,7 @@ class BacklashParams:
             if not (isinstance(value, (int, float)) and not math.isnan(value)):
                 raise ValueError(f"BacklashParams.{f.name} must be a real number, got {value!r}")
         for name in ("backlash", "damping", "table_viscous"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"BacklashParams.{name} must be finite and >= 0, got {value!r}")
+            bounds.non_negative(f"BacklashParams.{name}", getattr(self, name))
         if not -1.0 < self.asymmetry < 1.0:
             raise ValueError(f"BacklashParams.asymmetry must be in (-1, 1), got {self.asymmetry!r}")
         if not self.stiffness > 0.0:

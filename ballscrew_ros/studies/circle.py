@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ballscrew_ros import bounds
 from ballscrew_ros.analysis.dbb.bidirectional import analyse_bidirectional
 from ballscrew_ros.analysis.dbb.run import analyse_run
 from ballscrew_ros.analysis.dbb.types import DIRECTIONS, BidirectionalTest, CircularRun, Direction, as_direction
@@ -70,10 +71,8 @@ def circle_namespaces(spaces: list[str]) -> list[str]:
 def circle_frequency(radius_mm: float, feed_mm_per_min: float) -> float:
     """Revolutions per second of a circle of ``radius_mm`` traversed at ``feed_mm_per_min``: f = v / (2πR)."""
     radius_mm, feed_mm_per_min = float(radius_mm), float(feed_mm_per_min)
-    if not (math.isfinite(radius_mm) and radius_mm > 0.0):
-        raise ValueError(f"radius_mm must be finite and > 0, got {radius_mm!r}")
-    if not (math.isfinite(feed_mm_per_min) and feed_mm_per_min > 0.0):
-        raise ValueError(f"feed_mm_per_min must be finite and > 0, got {feed_mm_per_min!r}")
+    bounds.positive("radius_mm", radius_mm)
+    bounds.positive("feed_mm_per_min", feed_mm_per_min)
     return feed_mm_per_min / 60.0 / (2.0 * math.pi * radius_mm)
 
 
@@ -260,8 +259,7 @@ def simulate_circle(
     x_ref, y_ref = circle_references(radius_mm, frequency_hz=frequency_hz, direction=direction)
     period = 1.0 / x_ref.frequency_hz
     settle = period if settle is None else float(settle)
-    if not (math.isfinite(settle) and settle >= 0.0):
-        raise ValueError(f"settle must be finite and >= 0, got {settle!r}")
+    bounds.non_negative("settle", settle)
     duration = settle + period if duration is None else float(duration)
     if not (math.isfinite(duration) and duration >= settle + period):
         raise ValueError(f"duration must cover settle + one turn = {settle + period:g} s, got {duration!r}")

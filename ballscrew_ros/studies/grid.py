@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from ballscrew_ros import bounds
 from ballscrew_ros.physics.params import TRUE, FrictionParams
 
 DEFAULT_SCENARIO = "sine_5mm"
@@ -64,11 +65,9 @@ class RunSpec:
 
         if self.scenario not in SCENARIOS:
             raise ValueError(f"unknown scenario {self.scenario!r}; choose one of {sorted(SCENARIOS)}")
-        if not (math.isfinite(self.duration) and self.duration > 0.0):
-            raise ValueError(f"duration must be finite and > 0, got {self.duration!r}")
+        bounds.positive("duration", self.duration)
         for name in ("stable_um", "limit_um"):
-            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0.0):
-                raise ValueError(f"{name} must be finite and > 0, got {getattr(self, name)!r}")
+            bounds.positive(name, getattr(self, name))
         if not 0.0 < self.tail <= 1.0:
             raise ValueError(f"tail must be in (0, 1], got {self.tail!r}")
         ControllerConfig.for_controller(self.controller, **dict(self.overrides))  # ValueError with the reason
@@ -96,8 +95,7 @@ def mismatch_draws(
     """``n`` friction sets around ``base``: every parameter times e^{N(0, spread²)}, F_S ≥ F_C (seeded)."""
     if isinstance(n, bool) or not isinstance(n, int) or n < 0:
         raise ValueError(f"n must be an integer >= 0, got {n!r}")
-    if not (math.isfinite(spread) and spread >= 0.0):
-        raise ValueError(f"spread must be finite and >= 0, got {spread!r}")
+    bounds.non_negative("spread", spread)
     rng = np.random.default_rng([seed, 0x6D69736D])  # "mism"
     factors = np.exp(rng.normal(0.0, spread, size=(n, len(FRICTION_FIELDS))))
     out = []

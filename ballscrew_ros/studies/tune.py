@@ -24,6 +24,7 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
+from ballscrew_ros import bounds
 from ballscrew_ros.control.config import CHAPTER_GAINS, ControllerConfig, options
 from ballscrew_ros.physics.params import MECHANICS
 
@@ -333,8 +334,7 @@ class Problem:
         durations = self.durations
         if len(durations) != len(self.scenarios) or not all(d > 0 and math.isfinite(d) for d in durations):
             raise ValueError(f"need one finite duration > 0 per scenario, got {self.durations!r}")
-        if not (math.isfinite(self.torque_limit) and self.torque_limit > 0):
-            raise ValueError(f"torque_limit must be finite and > 0, got {self.torque_limit!r}")
+        bounds.positive("torque_limit", self.torque_limit)
         ControllerConfig.for_controller(self.controller, **dict(self.fixed))
         if self.axis is not None and self.uses_circle:
             raise ValueError("circle_g with an axis file: the circle's two axes take no plant of their own yet")

@@ -15,6 +15,8 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ballscrew_ros import bounds
+
 Direction = Literal["cw", "ccw"]
 DIRECTIONS: tuple[Direction, Direction] = ("cw", "ccw")
 
@@ -193,8 +195,7 @@ def as_path(name: str, values: ArrayLike) -> FloatArray:
 def check_positive(name: str, value: float) -> float:
     """``value`` as a finite float > 0 (ValueError naming ``name``)."""
     value = float(value)
-    if not (math.isfinite(value) and value > 0.0):
-        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+    bounds.positive(name, value)
     return value
 
 
