@@ -52,7 +52,7 @@ def test_invalid_values_are_rejected_with_a_reason(start_node, ros_node) -> None
     assert get_params(ros_node, "controller", "controller", "phi") == ["smc", 0.2]
     bad = {
         "lam": (-1.0, "lam out of range"),  # rclpy checks the descriptor range first
-        "phi": (0.0, "phi must be > 0"),
+        "phi": (0.0, "phi must be finite and in (0, 1e+06]"),
         "controller": ("pid", "controller must be one of"),
         "eta": (math.nan, "eta out of range"),
         "sampling_c": (math.inf, "sampling_c out of range"),
@@ -115,10 +115,11 @@ def test_runtime_swap_is_bumpless_and_matches_offline_switch(start_node, ros_nod
     (result,) = set_params(ros_node, "controller", controller="fsmc")
     assert result.successful, result.reason
     assert plant.wait(60) == 0, plant.log()
-    assert diag.wait_for(n, 10)
+    T_NS = 1_000_000
+    # the plant's last states and the controller's last answers may still be on their way to this process
+    assert states.wait_for_stamp(n * T_NS, 30) and diag.wait_for_stamp(n * T_NS, 30)
     states.messages = unique_by_stamp(states.messages)  # lockstep resends repeat samples verbatim
     diag.messages = unique_by_stamp(diag.messages)
-    T_NS = 1_000_000
     for msgs in (states.messages, diag.messages):
         assert [stamp_ns(m) for m in msgs[: n + 1]] == list(range(0, (n + 1) * T_NS, T_NS)), "a sample is missing"
     laws = [m.header.frame_id for m in diag.messages[:n]]

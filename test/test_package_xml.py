@@ -52,6 +52,7 @@ MODULE_KEYS: dict[str, str | None] = {
     "skfuzzy": "python3-scikit-fuzzy-pip",
     "pytest": "python3-pytest",
     "distributed": None,  # sweep --scheduler only (extra "dask")
+    "optuna": None,  # tune only (extra "tune"; rosdistro has no key for it)
 }
 # test dependencies no test imports: tools the tests run, and a package a test dependency needs optionally
 TEST_TOOLS = {

@@ -296,6 +296,10 @@ def main(argv: list[str] | None = None) -> int:
 
     p = parser()
     args = p.parse_args(argv)
+    try:
+        import optuna  # noqa: F401
+    except ImportError:
+        p.error("tune needs optuna: pip install 'optuna>=5.0' (requirements.txt pins it; setup.py extra 'tune')")
     out = args.out or Path(f"tune_{args.controller}_{args.objective}")
     try:
         torque = args.torque_limit

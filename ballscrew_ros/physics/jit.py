@@ -44,16 +44,6 @@ def source_key(package: str = PACKAGE) -> str:
     return digest.hexdigest()[:16]
 
 
-def _writable(path: str) -> bool:
-    probe = path
-    while not os.path.exists(probe):
-        parent = os.path.dirname(probe)
-        if parent == probe:
-            break
-        probe = parent
-    return os.access(probe, os.W_OK)
-
-
 def _cache_usable() -> bool:
     """Point numba's cache at ``<base>/<source_key()>``, the base next to the package (older keys there are
     removed), else in NUMBA_CACHE_DIR, the user cache or a temporary directory; False if none is writable."""
@@ -65,10 +55,9 @@ def _cache_usable() -> bool:
     bases += [os.path.join(os.path.expanduser("~"), ".cache", "ballscrew_ros", "numba"),
               os.path.join(tempfile.gettempdir(), "ballscrew_ros_numba_cache")]  # fmt: skip
     for base in bases:
-        if not _writable(base):
-            continue
-        try:
+        try:  # tried, since mode bits do not stop root (os.access says yes on a read-only mount)
             os.makedirs(os.path.join(base, key), exist_ok=True)
+            tempfile.TemporaryFile(dir=os.path.join(base, key)).close()
         except OSError:
             continue
         numba.config.CACHE_DIR = os.path.join(base, key)
