@@ -11,6 +11,8 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from ballscrew_ros import yaml_file
+
 
 def params_files(argv: Sequence[str]) -> list[Path]:
     """The ``--params-file`` paths of the ``--ros-args`` sections of ``argv`` (what rcl reads)."""
@@ -40,21 +42,7 @@ def _node_keys(tree: Mapping[Any, Any], prefix: str = "") -> list[str]:
 def read_params_file(path: Path) -> list[str]:
     """The node keys of the params file ``path``; ValueError with a one-line reason if it cannot be read or is
     not YAML of node keys (rcl would end in an RCLError traceback)."""
-    import yaml
-
-    try:
-        tree = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ValueError(f"--params-file {path}: no such file") from None
-    except IsADirectoryError:
-        raise ValueError(f"--params-file {path}: is a folder, not a YAML file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ValueError(f"--params-file {path}: cannot be read ({exc})") from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        what = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise ValueError(f"--params-file {path}: not valid YAML{where}: {what}") from None
+    tree = yaml_file.load(path, "--params-file")
     keys = _node_keys(tree) if isinstance(tree, Mapping) else []
     if not keys:
         raise ValueError(f"--params-file {path}: no node key with ros__parameters (expected 'NODE: "

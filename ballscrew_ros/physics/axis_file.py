@@ -20,6 +20,7 @@ from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+from ballscrew_ros import yaml_file
 from ballscrew_ros.physics import encoder
 from ballscrew_ros.physics.backlash import Plant, make_plant
 from ballscrew_ros.physics.params import (
@@ -241,24 +242,8 @@ def axis_from_dict(data: Any, source: str = "<dict>") -> AxisDescription:
 def load_axis(path: str | os.PathLike[str]) -> AxisDescription:
     """The axis described by the YAML file ``path``; :class:`AxisFileError` (one line) if it cannot be read or
     is not a valid description."""
-    import yaml
-
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise AxisFileError(f"axis file {path}: no such file") from None
-    except IsADirectoryError:
-        raise AxisFileError(f"axis file {path}: is a folder, not a YAML file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise AxisFileError(f"axis file {path}: cannot be read ({exc})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        what = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise AxisFileError(f"axis file {path}: not valid YAML{at}: {what}") from None
+    data = yaml_file.load(path, "axis file", AxisFileError)
     return axis_from_dict(data, str(path))
 
 
