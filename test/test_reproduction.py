@@ -13,7 +13,7 @@ from ballscrew_ros.cli import report as cli
 from ballscrew_ros.control import CONTROLLERS
 from ballscrew_ros.loop import sim
 from ballscrew_ros.loop.trajectory import SCENARIOS
-from ballscrew_ros.reproduction import checks, driver
+from ballscrew_ros.reproduction import checks, driver, retry
 from ballscrew_ros.reproduction.jobs import CIRCLE_FREQUENCIES_HZ, Settings, jobs_for
 
 pytestmark = pytest.mark.numeric
@@ -68,11 +68,11 @@ def test_an_incomplete_bag_is_run_once_more_and_twice_incomplete_raises(tmp_path
         return u.upper()
 
     with pytest.raises(BagError):
-        checks.with_retry(["a", "b", "c"], run, record, lambda u: tmp_path / u, tmp_path / "logs" / "smc")
+        retry.with_retry(["a", "b", "c"], run, record, lambda u: tmp_path / u, tmp_path / "logs" / "smc")
     failures.update(b=1, c=0)
     runs.clear()
     (tmp_path / "b").mkdir()
-    out, reruns = checks.with_retry(["a", "b"], run, record, lambda u: tmp_path / u, tmp_path / "logs" / "smc")
+    out, reruns = retry.with_retry(["a", "b"], run, record, lambda u: tmp_path / u, tmp_path / "logs" / "smc")
     assert runs == [["a", "b", "smc"], ["b", "smc.rerun"]]
     assert out == {"a": "A", "b": "B"} and reruns == {"b": "3 of 5 samples recorded"}
     assert (tmp_path / "logs" / "smc" / "b.incomplete").is_dir()  # the first bag is kept beside its logs

@@ -14,7 +14,7 @@ from ballscrew_ros import reporting as rp
 from ballscrew_ros.graph.axes import Axis, circle_axes
 from ballscrew_ros.loop.sim import SCENARIO_DURATIONS
 from ballscrew_ros.loop.trajectory import SCENARIOS
-from ballscrew_ros.reproduction import checks
+from ballscrew_ros.reproduction import checks, retry
 from ballscrew_ros.reproduction.jobs import CIRCLE_RADIUS_MM, CIRCLE_SETTLE_TURNS, Job
 
 PLOT_POINTS = 20_000
@@ -84,7 +84,7 @@ def ros(job: Job) -> list[rp.RunRecord]:
     """The §6 runs of every law: the four scenarios as four namespaced axes run together, each in a graph of its
     own (plant, controller, reference, recorder in a DDS domain of their own), one law after the other through
     the same processes (a session); one bag each, each checked against the offline loop
-    (:func:`.checks.with_retry` repeats a run whose bag lacks samples)."""
+    (:func:`.retry.with_retry` repeats a run whose bag lacks samples)."""
     bags = Path(job.out_dir)
     units = [(c, s) for c in job.controllers for s in SCENARIOS]
     axes = {(c, s): Axis(s.replace(".", "p"), c, SCENARIOS[s], SCENARIO_DURATIONS[s] * job.duration,
@@ -108,11 +108,11 @@ def ros(job: Job) -> list[rp.RunRecord]:
         checks.require_commands(axis.bag, [run], n)
         return envelope(replace(rec, checks=checks.cross_check(rec, c, s, axis.duration)))
 
-    out, reruns = checks.with_retry(
+    out, reruns = retry.with_retry(
         units, lambda todo, logs: run_units(units, todo, runs, logs, job.realtime), record,
         lambda u: axes[u].bag, bags / "logs" / "ros",
     )  # fmt: skip
-    return checks.with_reruns(units, out, reruns)
+    return retry.with_reruns(units, out, reruns)
 
 
 def circle(job: Job) -> list[tuple[str, list[Any] | str, list[dict[str, Any]]]]:
@@ -189,7 +189,7 @@ def circle_ros(
             "max_dy_um": checks.max_um(np.abs(run.y[ok] - off.y[k[ok]])), "same_figures": False,
         }  # fmt: skip
 
-    out, reruns = checks.with_retry(
+    out, reruns = retry.with_retry(
         circles, lambda todo, logs: run_units(circles, todo, lambda t: [axes[u] for u in t], logs, job.realtime),
         record, lambda u: axes[u][0].bag, bags / "logs" / "circle",
     )  # fmt: skip
