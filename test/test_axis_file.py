@@ -55,7 +55,10 @@ def valid() -> dict[str, Any]:
 def test_dump_then_load_gives_the_same_axis(tmp_path: Path) -> None:
     rigid_viscous = AxisDescription(MINE.mechanics, MINE.friction, BacklashParams(stiffness=math.inf,
                                     table_viscous=2.5), Encoder(), 1e-5)  # fmt: skip
-    for i, axis in enumerate((MINE, rigid_viscous, *map(preset_axis, PRESETS))):
+    long_numbers = AxisDescription(
+        MINE.mechanics, MINE.friction, None, Encoder(5026548.245743669), 12.345678901234567
+    )
+    for i, axis in enumerate((MINE, rigid_viscous, long_numbers, *map(preset_axis, PRESETS))):
         dump_axis(axis, tmp_path / f"{i}.yaml", "a comment\n\nof two paragraphs")
         assert load_axis(tmp_path / f"{i}.yaml") == axis
     text = (tmp_path / "1.yaml").read_text()

@@ -278,7 +278,7 @@ def axis_text(axis: AxisDescription, comment: str = "") -> str:
         lines.append(f"{block}:")
         for k, key in keys.items():
             entry = f"  {k}: {_float(values[block][k])}"
-            lines.append(f"{entry:<34s}# {key.unit}: {key.text}")
+            lines.append(f"{entry:<34s} # {key.unit}: {key.text}")
     return "\n".join(lines) + "\n"
 
 
