@@ -34,6 +34,7 @@ analyze    cli   metrics of recorded bags, one row per bag (--json, --csv)
 plot       cli   error (um) and control input (N·m) per controller, Figs 11-14 layout
 report     cli   reproduction report: §6 claims, Figs 11-14, metrics, §7 DBB
 dbb        cli   ISO 230-4 circular test (DBB) of two-axis bags/npz or --simulate
+replay     cli   a bag against an axis model: open-loop torque replay or closed-loop rerun, residuals
 """
 COMMANDS: dict[str, tuple[str, str]] = {
     name: (f"ballscrew_ros.{package}.{name}", help_.strip())
