@@ -6,11 +6,11 @@
   ros__parameters:
     # active law; switch at run time, bumpless; one of smc, csmc, fsmc
     controller: "smc"
-    # λ of eqs (8), (14); unset = §6 value (150) (1/s); (0, 1e+06]
+    # λ of eqs (8), (14); unset = §6 value (150) (1/s); in (0, 1e+06]
     # lam: (unset)
-    # η of eq (11): rad/s² (consistent) or N·m; unset = §6 value of the law; [0, 1e+09]
+    # η of eq (11): rad/s² (consistent) or N·m; unset = §6 value of the law; in [0, 1e+09]
     # eta: (unset)
-    # boundary layer φ; unset = §6 value (0.1) (rad/s); (0, 1e+06]
+    # boundary layer φ; unset = §6 value (0.1) (rad/s); in (0, 1e+06]
     # phi: (unset)
     # how the unit-gain law becomes torque; one of consistent, eta_torque, literal
     reading: "consistent"
@@ -20,46 +20,46 @@
     bound_velocity: "reference"
     # widen φ to c·T·K/Ĵ so the sampled loop is no relay
     sampling_aware: false
-    # c of the sampling-aware layer; 0 = law default; [0, 1000]
+    # c of the sampling-aware layer; 0 = law default; in [0, 1000]
     sampling_c: 0.0
-    # FSMC input scale of s (rad/s); (0, 1e+06]
+    # FSMC input scale of s (rad/s); in (0, 1e+06]
     fuzzy_s_scale: 4.0
-    # FSMC input scale of s_c (rad/s); (0, 1e+06]
+    # FSMC input scale of s_c (rad/s); in (0, 1e+06]
     fuzzy_sc_scale: 4.0
-    # FSMC output scale (N·m); (0, 1e+06]
+    # FSMC output scale (N·m); in (0, 1e+06]
     fuzzy_out_scale: 20.0
     # Table 2 preset of f̂ (hat values); one of true, nominal, bound
     nominal: "nominal"
     # Table 2 preset of F̃ (tilde values); one of true, nominal, bound
     bound: "bound"
-    # saturation in the law; 0 = none (N·m); [0, 1e+09]
+    # saturation in the law; 0 = none (N·m); in [0, 1e+09]
     max_torque: 0.0
     # what the law is fed back from: the screw's encoder (motor, semi-closed loop) or the table's scale (table:
     #   joint table of joint_states as x/l_p, full-closed); one of motor, table; start-up only
     feedback: "motor"
-    # initial friction-estimate state ẑ (rad), e.g. the steady deflection on a moving reference; [-1, 1]
+    # initial friction-estimate state ẑ (rad), e.g. the steady deflection on a moving reference; in [-1, 1]
     z_hat0: 0.0
     # a forward jump of the state stamps by more than this (s) resets the law, like a restart; a stall of this
-    #   process for longer resynchronises it; (0, 1e+06]
+    #   process for longer resynchronises it; in (0, 1e+06]
     max_gap: 0.1
-    # joint_states queue depth; 1 = answer the newest state only (a backlog is skipped, never answered late); [1,
-    #   1000]; start-up only
+    # joint_states queue depth; 1 = answer the newest state only (a backlog is skipped, never answered late); in
+    #   [1, 1000]; start-up only
     state_depth: 1
-    # subscribe to joint_states only when torque_command has this many subscribers; [0, 1000]; start-up only
+    # subscribe to joint_states only when torque_command has this many subscribers; in [0, 1000]; start-up only
     wait_for_subscribers: 0
-    # ... and controller_state has this many; [0, 1000]; start-up only
+    # ... and controller_state has this many; in [0, 1000]; start-up only
     wait_for_diag_subscribers: 0
     # comma-separated nodes (/ns/name) that must subscribe to torque_command first; start-up only
     wait_for_nodes: ""
     # comma-separated nodes (/ns/name) that must subscribe to controller_state first; start-up only
     wait_for_diag_nodes: ""
-    # sample rate (Hz); every loop node must use the plant's; [1, 100000]; start-up only
+    # sample rate (Hz); every loop node must use the plant's; in [1, 100000]; start-up only
     rate_hz: 1000.0
     # reliability of the 1 kHz streams; one of reliable, best_effort; start-up only
     qos: "reliable"
     # SCHED_FIFO priority of the process's threads (1-99, as ros2_control's controller_manager); 0 = normal
-    #   scheduling. Refused without CAP_SYS_NICE or an rtprio limit: then a warning and normal priority; [0, 99];
-    #   start-up only
+    #   scheduling. Refused without CAP_SYS_NICE or an rtprio limit: then a warning and normal priority; in [0,
+    #   99]; start-up only
     thread_priority: 50
     # CPUs the process may run on; empty = any; start-up only
     # cpu_affinity: (unset)

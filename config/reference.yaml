@@ -6,33 +6,33 @@
   ros__parameters:
     # reference shape; one of step, sine
     type: "step"
-    # amplitude in mm of table travel, within the axis' travel; [-100, 100]
+    # amplitude in mm of table travel, within the axis' travel; in [-100, 100]
     amplitude_mm: 1.0
-    # sine frequency (Hz); (0, 1000]
+    # sine frequency (Hz); in (0, 1000]
     frequency_hz: 0.15915494309189535
-    # sine phase (rad); [-1000, 1000]
+    # sine phase (rad); in [-1000, 1000]
     phase: 0.0
-    # time the step / sine starts (s); [0, 1e+06]
+    # time the step / sine starts (s); in [0, 1e+06]
     start_time: 0.0
     # what the stream follows: the plant's /clock ticks, or every joint_states (a plant with clock_rate_hz:=0 has
     #   no /clock); one of clock, joint_states; start-up only
     follow: "clock"
-    # samples sent ahead of the latest tick or state (more than a clock period); [0, 1000]; start-up only
+    # samples sent ahead of the latest tick or state (more than a clock period); in [0, 1000]; start-up only
     lookahead: 100
-    # setpoints per reference message (a JointTrajectory of that many points, one per sample); [1, 1000]; start-up
-    #   only
+    # setpoints per reference message (a JointTrajectory of that many points, one per sample); in [1, 1000]; start-
+    #   up only
     chunk: 50
-    # subscribe to joint_states only when reference has this many subscribers; [0, 1000]; start-up only
+    # subscribe to joint_states only when reference has this many subscribers; in [0, 1000]; start-up only
     wait_for_subscribers: 0
     # comma-separated nodes (/ns/name) that must subscribe to reference first; start-up only
     wait_for_nodes: ""
-    # sample rate (Hz); every loop node must use the plant's; [1, 100000]; start-up only
+    # sample rate (Hz); every loop node must use the plant's; in [1, 100000]; start-up only
     rate_hz: 1000.0
     # reliability of the 1 kHz streams; one of reliable, best_effort; start-up only
     qos: "reliable"
     # SCHED_FIFO priority of the process's threads (1-99, as ros2_control's controller_manager); 0 = normal
-    #   scheduling. Refused without CAP_SYS_NICE or an rtprio limit: then a warning and normal priority; [0, 99];
-    #   start-up only
+    #   scheduling. Refused without CAP_SYS_NICE or an rtprio limit: then a warning and normal priority; in [0,
+    #   99]; start-up only
     thread_priority: 50
     # CPUs the process may run on; empty = any; start-up only
     # cpu_affinity: (unset)
