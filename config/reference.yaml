@@ -4,7 +4,7 @@
 # says the same).
 /**/reference:
   ros__parameters:
-    # reference shape; one of step, sine
+    # reference shape; one of step, sine, trapezoid
     type: "step"
     # amplitude in mm of table travel, within the axis' travel; in [-100, 100]
     amplitude_mm: 1.0
@@ -12,8 +12,22 @@
     frequency_hz: 0.15915494309189535
     # sine phase (rad); in [-1000, 1000]
     phase: 0.0
-    # time the step / sine starts (s); in [0, 1e+06]
+    # time the step / sine / trapezoid starts (s); in [0, 1e+06]
     start_time: 0.0
+    # trapezoid: the plateau speeds in turn (mm/s of table travel, signed; 0 = a dwell); list of >= 1 numbers, each
+    #   in [-1000, 1000]
+    plateau_speeds_mm_s: [1.0, -1.0]
+    # trapezoid: how long each plateau is held (s): one value for all, or one per plateau; list of >= 1 numbers,
+    #   each in [0, 1e+06]
+    plateau_durations: [1.0]
+    # trapezoid: shortest S-curve (cosine) speed change between plateaus (s); in [0, 1000]
+    ramp_time: 0.05
+    # trapezoid: peak acceleration of a speed change (m/s² of travel; a larger change takes longer than ramp_time);
+    #   0 = no limit; in [0, 10000]
+    max_acceleration: 0.0
+    # a JSON object added to the run description as 'experiment' (what this run is, e.g. a part of `experiment
+    #   friction`); empty = none; start-up only
+    experiment: ""
     # what the stream follows: the plant's /clock ticks, or every joint_states (a plant with clock_rate_hz:=0 has
     #   no /clock); one of clock, joint_states; start-up only
     follow: "clock"

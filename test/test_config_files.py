@@ -33,7 +33,8 @@ def test_every_value_in_a_shipped_file_is_declared_and_accepted() -> None:
         unset = {name for name, p in table.items() if p.default is None or p.default == []}
         assert set(given) == set(table) - unset - {"autostart"}, exe
         for name, value in given.items():
-            assert type(value) is table[name].kind and table[name].check(value) is None, (exe, name, value)
+            kind = list if table[name].kind is tuple else table[name].kind  # a YAML list is a list
+            assert type(value) is kind and table[name].check(value) is None, (exe, name, value)
 
 
 def test_a_changed_default_makes_the_check_fail(tmp_path, monkeypatch) -> None:

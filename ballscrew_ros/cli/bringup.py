@@ -79,9 +79,14 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         epilog=ROS_ARGS_HELP,
     )
     ap.add_argument("--controller", default="smc", help="smc | csmc | fsmc (default smc)")
-    ap.add_argument("--reference", default="step", help="reference type: step | sine (default step)")
+    ap.add_argument("--reference", default="step", help="reference type: step | sine | trapezoid (default step)")
     ap.add_argument("--amplitude-mm", type=checks.travel_mm, default=1.0, help="reference amplitude, mm of travel")
     ap.add_argument("--frequency-hz", type=float, default=1.0 / (2.0 * math.pi), help="sine frequency (Hz)")
+    ap.add_argument("--plateaus-mm-s", type=_numbers, default=(1.0, -1.0), metavar="V,V",
+                    help="trapezoid: plateau speeds, mm/s of travel, comma-separated (default 1,-1)")  # fmt: skip
+    ap.add_argument("--plateau-durations", type=_numbers, default=(1.0,), metavar="S,S",
+                    help="trapezoid: each plateau's hold (s; one for all, or one each; default 1)")  # fmt: skip
+    ap.add_argument("--ramp-time", type=float, default=0.05, help="trapezoid: S-curve ramp time (s, default 0.05)")
     ap.add_argument("--duration", type=float, default=5.0, help="simulated seconds (default 5)")
     ap.add_argument("--mode", default="realtime", choices=("realtime", "lockstep"))
     ap.add_argument("--qos", default="reliable", choices=("reliable", "best_effort"))
@@ -112,11 +117,30 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     return args
 
 
+def _numbers(text: str) -> tuple[float, ...]:
+    """A comma-separated list of finite numbers (argparse type)."""
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected numbers separated by commas, got {text!r}") from None
+    if not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"expected finite numbers, got {text!r}")
+    return values
+
+
+def _ros_list(values: tuple[float, ...]) -> str:
+    """``[1.0, 2.5e-05]``: a float list as ``-p NAME:=VALUE`` spells it for rcl (each float with a dot)."""
+    return "[" + ", ".join(f"{v:.17g}" if "." in f"{v:.17g}" else f"{v:.1f}" for v in values) + "]"
+
+
 def graph(args: argparse.Namespace) -> GraphSpec:
     """The processes of the run (this process's monitor reads only ``/diagnostics``; no start gate waits on it)."""
     common = {"qos": args.qos, **args.policy.parameters()}
     sine = {"frequency_hz": args.frequency_hz} if args.reference == "sine" else {}
     ref = {"type": args.reference, "amplitude_mm": args.amplitude_mm, **sine}
+    if args.reference == "trapezoid":  # -p lists as rcl reads them: floats with a dot
+        ref.update(plateau_speeds_mm_s=_ros_list(args.plateaus_mm_s), ramp_time=args.ramp_time,
+                   plateau_durations=_ros_list(args.plateau_durations))  # fmt: skip
     axis = {} if args.axis is None else {"axis": str(args.axis)}  # the plant's axis file (checked at parsing)
     nodes = [
         NodeSpec("plant", {"mode": args.mode, "duration": args.duration, "hold": args.hold, **common, **axis}),

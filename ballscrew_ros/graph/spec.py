@@ -24,6 +24,7 @@ LISTENS: Mapping[str, tuple[str, ...]] = {
     "plant": ("torque_command",),
     "controller": ("joint_states", "reference"),
     "reference": (),  # it follows the latched /clock (follow:=joint_states: joint_states, FOLLOWS)
+    "torque_source": ("joint_states",),
     "recorder": tuple(t.name for t in CONTRACT),
     "monitor": ("joint_states", "reference"),
 }
@@ -37,12 +38,13 @@ GATES: Mapping[str, Mapping[str, tuple[str, str]]] = {
     "controller": {"wait_for_subscribers": ("torque_command", "wait_for_nodes"),
                    "wait_for_diag_subscribers": ("controller_state", "wait_for_diag_nodes")},
     "reference": {"wait_for_subscribers": ("reference", "wait_for_nodes")},
+    "torque_source": {"wait_for_subscribers": ("torque_command", "wait_for_nodes")},
 }  # fmt: skip
 """Per executable, each start-gate parameter (how many subscribers), the topic it publishes whose subscribers
 it counts, and the parameter naming the nodes among them that must be there (a subscriber from outside the graph,
 ``ros2 topic echo`` or a second recorder, then never opens the gate in their place)."""
 
-MANAGED = ("relay", "controller", "reference", "plant")
+MANAGED = ("relay", "controller", "reference", "torque_source", "plant")
 """The lifecycle executables (:mod:`ballscrew_ros.nodes.lifecycle`), in the order a manager activates them: the
 plant, which starts the run, last."""
 

@@ -32,12 +32,13 @@ from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
 from ballscrew_ros import __version__
-from ballscrew_ros.loop.trajectory import REFERENCES, Reference, make_reference
+from ballscrew_ros.loop.trajectory import REFERENCES, Reference, Trapezoid, make_reference
 from ballscrew_ros.nodes import common as c
 from ballscrew_ros.nodes.lifecycle import LoopNode
+from ballscrew_ros.nodes.list_params import FloatList, floats
 from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param, wait_for_nodes, wait_for_subscribers
 from ballscrew_ros.nodes.spin import StopFlag, run_node
-from ballscrew_ros.physics.params import TRAVEL
+from ballscrew_ros.physics.params import TOP_SPEED, TRAVEL
 from ballscrew_ros.wire import validate
 from ballscrew_ros.wire.cdr import TrajectoryWriter
 from ballscrew_ros.wire.topics import CLOCK, JOINT_STATES, REFERENCE, RUN_DESCRIPTION
@@ -57,7 +58,39 @@ PARAMS = (
     ),
     Param("frequency_hz", 1.0 / (2.0 * math.pi), "sine frequency (Hz)", lo=0.0, hi=1000.0, lo_open=True),
     Param("phase", 0.0, "sine phase (rad)", lo=-1e3, hi=1e3),
-    Param("start_time", 0.0, "time the step / sine starts (s)", lo=0.0, hi=1e6),
+    Param("start_time", 0.0, "time the step / sine / trapezoid starts (s)", lo=0.0, hi=1e6),
+    FloatList(
+        "plateau_speeds_mm_s",
+        (1.0, -1.0),
+        "trapezoid: the plateau speeds in turn (mm/s of table travel, signed; 0 = a dwell)",
+        lo=-TOP_SPEED * 1e3,
+        hi=TOP_SPEED * 1e3,
+    ),
+    FloatList(
+        "plateau_durations",
+        (1.0,),
+        "trapezoid: how long each plateau is held (s): one value for all, or one per plateau",
+        lo=0.0,
+        hi=1e6,
+    ),
+    Param(
+        "ramp_time", 0.05, "trapezoid: shortest S-curve (cosine) speed change between plateaus (s)", lo=0.0, hi=1e3
+    ),
+    Param(
+        "max_acceleration",
+        0.0,
+        "trapezoid: peak acceleration of a speed change (m/s² of travel; a larger "
+        "change takes longer than ramp_time); 0 = no limit",
+        lo=0.0,
+        hi=1e4,
+    ),
+    Param(
+        "experiment",
+        "",
+        "a JSON object added to the run description as 'experiment' (what this run is, e.g. "
+        "a part of `experiment friction`); empty = none",
+        read_only=True,
+    ),
     Param(
         "follow",
         "clock",
@@ -88,9 +121,40 @@ PARAMS = (
 )
 
 
+def experiment_of(values: dict[str, Any]) -> dict[str, Any] | None:
+    """The ``experiment`` parameter as a dict (None if empty); ValueError (one line) unless a JSON object."""
+    text = values["experiment"].strip()
+    if not text:
+        return None
+    try:
+        out = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"experiment must be a JSON object, got {text[:60]!r} ({exc.msg})") from None
+    if not isinstance(out, dict):
+        raise ValueError(f"experiment must be a JSON object, got {text[:60]!r}")
+    return out
+
+
 def build_reference(values: dict[str, Any]) -> Reference:
-    """The :class:`Reference` the parameters describe (ValueError with the reason if they do not fit)."""
+    """The :class:`Reference` the parameters describe (ValueError with the reason if they do not fit): the step
+    and sine of ``amplitude_mm``..., the trapezoid of ``plateau_speeds_mm_s`` (mm/s → m/s), ``plateau_durations``,
+    ``ramp_time`` and ``max_acceleration``, within the axis' travel."""
     kind = values["type"]
+    if kind == "trapezoid":
+        ref = make_reference(
+            kind,
+            speeds=tuple(v * 1e-3 for v in floats(values["plateau_speeds_mm_s"])),
+            durations=floats(values["plateau_durations"]),
+            ramp_time=values["ramp_time"],
+            max_acceleration=values["max_acceleration"],
+            start_time=values["start_time"],
+        )
+        assert isinstance(ref, Trapezoid)
+        reach = ref.reach
+        if reach > TRAVEL:
+            raise ValueError(f"the trapezoid travels {reach * 1e3:.4g} mm from its start, beyond the axis' "
+                             f"±{TRAVEL * 1e3:g} mm")  # fmt: skip
+        return ref
     if kind == "step":
         return make_reference(kind, amplitude_mm=values["amplitude_mm"], start_time=values["start_time"])
     return make_reference(
@@ -106,6 +170,7 @@ class ReferenceNode(LoopNode):
     def __init__(self, stop: StopFlag) -> None:
         super().__init__("reference", stop, PARAMS, on_change=self._rebuild)
         self.ref = build_reference(self.p.values)
+        self.experiment = experiment_of(self.p.values)
         self.T_ns = c.period_ns(self.p["rate_hz"])
         self.T = 1.0 / self.p["rate_hz"]
         self.lookahead = self.p["lookahead"]
@@ -176,6 +241,8 @@ class ReferenceNode(LoopNode):
             "realtime": self.loop.describe(),
             "version": __version__,
         }
+        if self.experiment is not None:
+            desc["experiment"] = self.experiment
         self.pub_desc.publish(String(data=json.dumps(desc)))
 
     def _on_clock(self, data: bytes) -> None:
