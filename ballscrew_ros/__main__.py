@@ -20,7 +20,8 @@ compare    cli   the chapter's 3 controllers x 4 scenarios table and §6 verdict
 demo       cli   open-loop plant demo: stick, presliding, break-away, Stribeck curve
 plant      nodes ROS node: the simulated axis on joint_states (realtime or lockstep)
 controller nodes ROS node: SMC / CSMC / FSMC on joint_states + reference
-reference  nodes ROS node: step / sine setpoints on reference
+reference  nodes ROS node: step / sine / trapezoid setpoints on reference
+torque_source nodes ROS node: open-loop torque (ramp to break-away, presliding sines) on torque_command
 live       nodes ROS node: the graph on a Foxglove WebSocket (ws://127.0.0.1:8765), derived µm/mm channels
 bringup    cli   start plant, controller, reference as processes; print a summary
 recorder   nodes ROS node: record every topic of the graph to a rosbag2 MCAP bag
@@ -34,7 +35,9 @@ analyze    cli   metrics of recorded bags, one row per bag (--json, --csv)
 plot       cli   error (um) and control input (N·m) per controller, Figs 11-14 layout
 report     cli   reproduction report: §6 claims, Figs 11-14, metrics, §7 DBB
 dbb        cli   ISO 230-4 circular test (DBB) of two-axis bags/npz or --simulate
+experiment cli   identification experiments on the ROS graph, recorded: experiment friction --out DIR
 replay     cli   a bag against an axis model: open-loop torque replay or closed-loop rerun, residuals
+identify   cli   J and LuGre friction from experiment friction bags: estimates, stderr, 95 % intervals
 """
 COMMANDS: dict[str, tuple[str, str]] = {
     name: (f"ballscrew_ros.{package}.{name}", help_.strip())
