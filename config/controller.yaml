@@ -53,6 +53,9 @@
     wait_for_nodes: ""
     # comma-separated nodes (/ns/name) that must subscribe to controller_state first; start-up only
     wait_for_diag_nodes: ""
+    # axis description YAML (doc/axis.md; a path or a shipped axis's name): its lead l_p turns the table's reading
+    #   (feedback:=table) into screw angle and the tracking error into µm; '' = Table 1's l_p; start-up only
+    axis: ""
     # sample rate (Hz); every loop node must use the plant's; in [1, 100000]; start-up only
     rate_hz: 1000.0
     # reliability of the 1 kHz streams; one of reliable, best_effort; start-up only

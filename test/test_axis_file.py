@@ -34,7 +34,7 @@ from ballscrew_ros.physics.axis_file import (
 )
 from ballscrew_ros.physics.backlash import TwoMassPlant, make_plant
 from ballscrew_ros.physics.encoder import resolution
-from ballscrew_ros.physics.params import PRESETS, BacklashParams, FrictionParams, MechanicalParams
+from ballscrew_ros.physics.params import MECHANICS, PRESETS, BacklashParams, FrictionParams, MechanicalParams
 
 ROOT = Path(__file__).resolve().parents[1]
 MINE = AxisDescription(
@@ -212,13 +212,24 @@ def test_the_clis_refuse_a_conflict_or_a_bad_file_in_one_line(argv: tuple[str, .
     assert exc.value.code == 2 and error in capsys.readouterr().err
 
 
-def test_bringup_passes_the_axis_file_to_the_plant(tmp_path: Path) -> None:
+def test_bringup_passes_the_axis_file_to_the_plant_and_its_lead_to_the_others(tmp_path: Path) -> None:
+    """The plant takes the whole file; the reference turns mm into screw angle and the controller the table's
+    reading and its µm with the file's lead, not Table 1's."""
     from ballscrew_ros.cli.bringup import graph, parse_args
+    from ballscrew_ros.loop.control_loop import ControlLoop
+    from ballscrew_ros.nodes.controller import PARAMS as CONTROLLER
+    from ballscrew_ros.nodes.reference import PARAMS as REFERENCE
+    from ballscrew_ros.nodes.reference import build_reference
 
     dump_axis(MINE, tmp_path / "mine.yaml")
     args = parse_args(["--axis", str(tmp_path / "mine.yaml"), "--mode", "lockstep"])
-    plant = next(n for n in graph(args).nodes if n.executable == "plant")
-    assert plant.params["axis"] == str(tmp_path / "mine.yaml")
+    nodes = {n.executable: n for n in graph(args).nodes}
+    assert {nodes[e].params["axis"] for e in ("plant", "controller", "reference")} == {str(tmp_path / "mine.yaml")}
+    assert MINE.mechanics.l_p != MECHANICS.l_p
+    reference = {p.name: p.default for p in REFERENCE} | {"axis": str(tmp_path / "mine.yaml")}
+    assert build_reference(reference).sample(1.0).theta == pytest.approx(1e-3 / MINE.mechanics.l_p, rel=1e-15)
+    values = {p.name: p.default for p in CONTROLLER} | {"axis": str(tmp_path / "mine.yaml")}
+    assert ControlLoop(values, 1000, print, print, print).l_p == MINE.mechanics.l_p
 
 
 def test_the_plant_loop_takes_the_axis_and_refuses_a_conflicting_parameter(tmp_path: Path) -> None:

@@ -234,6 +234,7 @@ def loop_setup(
     sample spacing). ValueError (one line) for what is neither recorded nor given."""
     from ballscrew_ros.control import ControllerConfig
     from ballscrew_ros.loop.trajectory import make_reference
+    from ballscrew_ros.physics.params import MECHANICS
 
     ctl = _node(description, "controller")
     plant = _node(description, "plant")
@@ -253,10 +254,14 @@ def loop_setup(
         config = ControllerConfig.for_controller(name)
     config = config.replace(dt=1.0 / rate_hz)
     if reference is None:
-        ref = _node(description, "reference").get("reference")
+        node = _node(description, "reference")
+        ref = node.get("reference")
         if not isinstance(ref, dict) or "type" not in ref:
             raise ValueError("the bag's run description has no reference; give one (--reference)")
-        reference = make_reference(str(ref["type"]), **{k: v for k, v in ref.items() if k != "type"})
+        l_p = node.get("l_p") or MECHANICS.l_p  # the lead its mm were turned into screw angle with
+        reference = make_reference(
+            str(ref["type"]), l_p=float(l_p), **{k: v for k, v in ref.items() if k != "type"}
+        )
     return LoopSetup(
         controller=str(name),
         config=config,

@@ -97,7 +97,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--params-file", action="append", default=[], type=Path, metavar="FILE",
                     help="a ROS 2 params YAML (NODE: {ros__parameters: {...}}, e.g. tune's) for the nodes "
                          "it names; -p has the last word")  # fmt: skip
-    ap.add_argument("--axis", type=checks.axis_file, metavar="FILE", help=AXIS_HELP + "; the plant's axis:=FILE")
+    ap.add_argument("--axis", type=checks.axis_file, metavar="FILE",
+                    help=AXIS_HELP + "; the plant's axis:=FILE, the others' lead l_p")  # fmt: skip
     realtime.Policy.add_arguments(ap, "every node; default 50 in realtime, 0 in lockstep")
     ap.add_argument("--idle-poll", action="store_true", help=IDLE_POLL_HELP)
     ap.add_argument("--json", action="store_true", help="print the summary as one JSON object (null: no figure)")
@@ -141,11 +142,12 @@ def graph(args: argparse.Namespace) -> GraphSpec:
     if args.reference == "trapezoid":  # -p lists as rcl reads them: floats with a dot
         ref.update(plateau_speeds_mm_s=_ros_list(args.plateaus_mm_s), ramp_time=args.ramp_time,
                    plateau_durations=_ros_list(args.plateau_durations))  # fmt: skip
-    axis = {} if args.axis is None else {"axis": str(args.axis)}  # the plant's axis file (checked at parsing)
+    # the axis file (checked at parsing): the plant's axis, and its lead for the reference's mm and the law's µm
+    axis = {} if args.axis is None else {"axis": str(args.axis)}
     nodes = [
         NodeSpec("plant", {"mode": args.mode, "duration": args.duration, "hold": args.hold, **common, **axis}),
-        NodeSpec("controller", {"controller": args.controller, **common}),
-        NodeSpec("reference", {**ref, **common}),
+        NodeSpec("controller", {"controller": args.controller, **common, **axis}),
+        NodeSpec("reference", {**ref, **common, **axis}),
     ]
     if args.live:  # a viewer: it never gates the start (-p live:port=... to move it)
         nodes.append(NodeSpec("live"))

@@ -55,10 +55,16 @@ def part_graph(part: Part, bag: Path, realtime: bool, axis: Path | None) -> Grap
     plant: dict[str, Any] = {"mode": mode, "duration": part.duration, "max_torque": UNLIMITED_TORQUE, **common}
     if axis is not None:
         plant["axis"] = str(axis)  # its torque limit, if any, replaces max_torque
-    driver = {**part.params, "experiment": part.experiment, **common}
+    lead = {} if axis is None else {"axis": str(axis)}  # the reference's mm and the law's µm on the axis' lead
+    driver = {
+        **part.params,
+        "experiment": part.experiment,
+        **common,
+        **(lead if part.driver == "reference" else {}),
+    }
     nodes = [NodeSpec(part.driver, {k: ros_value(v) for k, v in driver.items()})]
     if part.controller is not None:
-        nodes.append(NodeSpec("controller", {**part.controller, **common}))
+        nodes.append(NodeSpec("controller", {**part.controller, **common, **lead}))
     nodes.append(NodeSpec("plant", {k: ros_value(v) for k, v in plant.items()}))
     normal = () if realtime else ("--thread-priority", "0")
     # the recorder's own start gate waits for a writer on every stamped stream of the contract (reference and

@@ -84,7 +84,9 @@ def replay(args: argparse.Namespace) -> tuple[dict[str, Any], Any]:
             from ballscrew_ros.loop.trajectory import make_reference
 
             sine = {"frequency_hz": args.frequency_hz} if args.reference == "sine" else {}
-            reference = make_reference(args.reference, amplitude_mm=args.amplitude_mm, **sine)
+            reference = make_reference(
+                args.reference, amplitude_mm=args.amplitude_mm, l_p=axis.mechanics.l_p, **sine
+            )  # mm of travel on the axis' lead
         result: Any = rp.closed_loop(series, axis, controller=args.controller, reference=reference)
     else:
         result = rp.open_loop(series, axis, effort_held=args.effort)

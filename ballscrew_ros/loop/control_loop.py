@@ -30,7 +30,7 @@ from ballscrew_ros.control.config import overrides_from
 from ballscrew_ros.loop.feedback import table_angle
 from ballscrew_ros.loop.health import verdict
 from ballscrew_ros.loop.pairing import Pair, SamplePairing
-from ballscrew_ros.physics.params import MECHANICS
+from ballscrew_ros.physics.axis_file import lead_of
 from ballscrew_ros.wire.topics import CONTROLLER_STATE_FIELDS, SCREW_JOINT, TABLE_JOINT
 from ballscrew_ros.wire.tracking import TrackingError
 from ballscrew_ros.wire.validate import KINDS
@@ -104,6 +104,8 @@ class ControlLoop:
         self._resync_k = -1  # the sample whose pair resynchronises the law
         self._lag: int | None = None  # recv − k·T (ns) of the last state admitted
         self._live_lag, self._since, self._seen = 0, 0, -1  # while resyncing: the lag before, since when, last k
+        self.l_p = lead_of(values.get("axis", ""))
+        """The axis' lead (m/rad): the table's reading as screw angle, the tracking error in µm."""
         self.feedback = values.get("feedback", "motor")
         self.joint = TABLE_JOINT if self.feedback == "table" else SCREW_JOINT
         """The ``joint_states`` joint the law is fed back from ('' = the first, the screw)."""
@@ -112,7 +114,7 @@ class ControlLoop:
         """The law's (θ, ω) from the fed-back joint's reading: the screw's as it is, the table's (m, m/s) as the
         equivalent screw angle (:func:`~ballscrew_ros.loop.feedback.table_angle`), as ``sim.simulate``."""
         if self.joint == TABLE_JOINT:
-            return table_angle(position, velocity, MECHANICS.l_p)
+            return table_angle(position, velocity, self.l_p)
         return position, velocity
 
     def reconfigure(self, values: dict[str, Any]) -> None:
@@ -217,7 +219,7 @@ class ControlLoop:
         """The diagnostics values: counters, last sample answered, switch sample, then ``process``."""
         last = self.pairing.last_k
         return {**self.counts, "last_sample": last, "switch_sample": self.switch_sample,
-                **self.tracking.values(MECHANICS.l_p), **process}  # fmt: skip
+                **self.tracking.values(self.l_p), **process}  # fmt: skip
 
     def summary(self, tail: str) -> str:
         n = self.counts

@@ -47,7 +47,14 @@ from ballscrew_ros.loop.feedback import FEEDBACKS
 from ballscrew_ros.loop.trajectory import ReferenceSample
 from ballscrew_ros.nodes import common as c
 from ballscrew_ros.nodes.lifecycle import LoopNode
-from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param, config_params, wait_for_nodes, wait_for_subscribers
+from ballscrew_ros.nodes.parameters import (
+    LOOP_PARAMS,
+    Param,
+    axis_lead,
+    config_params,
+    wait_for_nodes,
+    wait_for_subscribers,
+)
 from ballscrew_ros.nodes.spin import StopFlag, run_node
 from ballscrew_ros.wire import validate
 from ballscrew_ros.wire.cdr import JointStateWriter
@@ -70,6 +77,7 @@ PARAMS = (
           read_only=True),
     wait_for_nodes(topic=TORQUE_COMMAND.name),
     wait_for_nodes("wait_for_diag_nodes", CONTROLLER_STATE.name),
+    axis_lead("turns the table's reading (feedback:=table) into screw angle and the tracking error into µm"),
     *LOOP_PARAMS,
 )  # fmt: skip
 

@@ -219,6 +219,12 @@ def config_params() -> tuple[Param, ...]:
     )
 
 
+def axis_lead(what: str) -> Param:
+    """``axis``: the axis file whose lead l_p (m/rad) ``what`` (the plant's own ``axis`` takes the whole file)."""
+    return Param("axis", "", f"axis description YAML (doc/axis.md; a path or a shipped axis's name): its lead l_p "
+                 f"{what}; '' = Table 1's l_p", read_only=True)  # fmt: skip
+
+
 LOOP_PARAMS = (RATE_HZ, QOS, *REALTIME_PARAMS)
 """Declared by every loop node (plant, controller, reference, relay)."""
 

@@ -36,8 +36,9 @@ from ballscrew_ros.loop.trajectory import REFERENCES, Reference, Trapezoid, make
 from ballscrew_ros.nodes import common as c
 from ballscrew_ros.nodes.lifecycle import LoopNode
 from ballscrew_ros.nodes.list_params import FloatList, floats
-from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param, wait_for_nodes, wait_for_subscribers
+from ballscrew_ros.nodes.parameters import LOOP_PARAMS, Param, axis_lead, wait_for_nodes, wait_for_subscribers
 from ballscrew_ros.nodes.spin import StopFlag, run_node
+from ballscrew_ros.physics.axis_file import lead_of
 from ballscrew_ros.physics.params import TOP_SPEED, TRAVEL
 from ballscrew_ros.wire import validate
 from ballscrew_ros.wire.cdr import TrajectoryWriter
@@ -117,6 +118,7 @@ PARAMS = (
     ),
     wait_for_subscribers(0, "subscribe to joint_states only when reference has this many subscribers"),
     wait_for_nodes(topic=REFERENCE.name),
+    axis_lead("turns the mm of travel into screw angle"),
     *LOOP_PARAMS,
 )
 
@@ -139,10 +141,11 @@ def build_reference(values: dict[str, Any]) -> Reference:
     """The :class:`Reference` the parameters describe (ValueError with the reason if they do not fit): the step
     and sine of ``amplitude_mm``..., the trapezoid of ``plateau_speeds_mm_s`` (mm/s → m/s), ``plateau_durations``,
     ``ramp_time`` and ``max_acceleration``, within the axis' travel."""
-    kind = values["type"]
+    kind, l_p = values["type"], lead_of(values["axis"])
     if kind == "trapezoid":
         ref = make_reference(
             kind,
+            l_p=l_p,
             speeds=tuple(v * 1e-3 for v in floats(values["plateau_speeds_mm_s"])),
             durations=floats(values["plateau_durations"]),
             ramp_time=values["ramp_time"],
@@ -156,9 +159,10 @@ def build_reference(values: dict[str, Any]) -> Reference:
                              f"±{TRAVEL * 1e3:g} mm")  # fmt: skip
         return ref
     if kind == "step":
-        return make_reference(kind, amplitude_mm=values["amplitude_mm"], start_time=values["start_time"])
+        return make_reference(kind, amplitude_mm=values["amplitude_mm"], start_time=values["start_time"], l_p=l_p)
     return make_reference(
         kind,
+        l_p=l_p,
         amplitude_mm=values["amplitude_mm"],
         frequency_hz=values["frequency_hz"],
         phase=values["phase"],
@@ -238,6 +242,7 @@ class ReferenceNode(LoopNode):
         desc = {
             "node": "reference",
             "reference": self.ref.describe(),
+            "l_p": self.ref.l_p,  # the lead that turned its mm into screw angle
             "realtime": self.loop.describe(),
             "version": __version__,
         }

@@ -18,11 +18,10 @@ import sys
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ballscrew_ros import yaml_file
 from ballscrew_ros.physics import encoder
-from ballscrew_ros.physics.backlash import Plant, make_plant
 from ballscrew_ros.physics.params import (
     MECHANICS,
     PRESETS,
@@ -31,6 +30,9 @@ from ballscrew_ros.physics.params import (
     MechanicalParams,
     get_preset,
 )
+
+if TYPE_CHECKING:
+    from ballscrew_ros.physics.backlash import Plant
 
 
 @dataclass(frozen=True, slots=True)
@@ -69,7 +71,10 @@ class AxisDescription:
             raise ValueError(f"AxisDescription.torque_limit must be finite and > 0 (None = none), got {limit!r}")
 
     def plant(self, state: tuple[float, ...] = (0.0, 0.0, 0.0)) -> Plant:
-        """The plant of this axis (:func:`~ballscrew_ros.physics.backlash.make_plant`) at ``state``."""
+        """The plant of this axis (:func:`~ballscrew_ros.physics.backlash.make_plant`) at ``state``; the compiled
+        integrator is loaded here, so a node that only reads the file (the reference) never loads numba."""
+        from ballscrew_ros.physics.backlash import make_plant
+
         return make_plant(self.friction, self.mechanics, self.backlash, state)
 
     def as_dict(self) -> dict[str, Any]:
@@ -355,3 +360,9 @@ if __name__ == "__main__":  # regenerate the shipped files: python -m ballscrew_
     target = sys.argv[1] if len(sys.argv) > 1 else Path(__file__).resolve().parents[2] / "config" / "axes"
     for written in write_presets(target):
         print(written)
+
+
+def lead_of(spec: str) -> float:
+    """The lead l_p (m/rad, x = l_p·θ) of the axis file ``spec`` (a path or a shipped axis's name; '' = Table
+    1's): what turns mm of travel into screw angle for the reference, and the table's reading for the law."""
+    return load_axis(resolve_axis(spec)).mechanics.l_p if spec else MECHANICS.l_p
