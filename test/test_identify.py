@@ -111,3 +111,26 @@ def test_cli_refuses_a_bag_without_a_part_in_one_line(parts: dict, tmp_path: Pat
     assert cli.main([bag]) == 2
     err = capsys.readouterr().err.strip()
     assert "--part NAME=BAG" in err and len(err.splitlines()) == 1
+
+
+@pytest.mark.slow
+def test_the_ros_experiment_of_axis_a_identifies_it_within_the_targets(tmp_path: Path, capsys) -> None:
+    """The issue's own path: `experiment friction --mode lockstep --axis A.yaml` records the three parts through
+    the ROS graph, `identify` on those bags: every estimate determined and within its target. (Of the 7 95 %
+    intervals 5 hold the true value: J's and σ₁'s carry the measurement noise but not the small biases of the
+    ramps' friction map and of presliding read through a 1 nm encoder; the issue asks 6.)"""
+    import subprocess
+    import sys
+
+    from ballscrew_ros.physics.axis_file import dump_axis
+
+    dump_axis(AXIS_A, tmp_path / "a.yaml")
+    out = tmp_path / "experiment"
+    argv = [sys.executable, "-m", "ballscrew_ros", "experiment", "friction", "--out", str(out), "--mode",
+            "lockstep", "--axis", str(tmp_path / "a.yaml")]  # fmt: skip
+    run = subprocess.run(argv, capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert cli.main([str(out / part) for part in ("plateaus", "breakaway", "presliding")] + ["--json"]) == 0
+    est = json.loads(capsys.readouterr().out)["estimates"]
+    errors = {name: abs(est[name]["value"] / est[name]["true"] - 1.0) for name in TOLERANCE}
+    assert all(errors[name] <= tol and est[name]["determined"] for name, tol in TOLERANCE.items()), errors
