@@ -142,18 +142,25 @@ def test_subscribers_from_outside_the_graph_leave_the_run_unchanged(start_node, 
         log = open(tmp_path / f"echo_{kind}.log", "w")  # noqa: SIM115 - closed below
         echoes[kind] = (subprocess.Popen([sys.executable, "-c", ECHO, f"/{ns}/joint_states", kind], stdout=log,
                                          stderr=subprocess.STDOUT), log)  # fmt: skip
-    assert wait_until(lambda: all("subscribed" in (tmp_path / f"echo_{k}.log").read_text() for k in echoes), 60)
-    # started well before the run: both are on the network (discovered) before the graph's processes start
-    assert wait_until(lambda: ros_node.count_subscribers(f"/{ns}/joint_states") >= len(echoes), 30)
-    states = Collector(ros_node, JointState, f"/{ns}/joint_states")
-    procs = start_graph(_graph(ns, duration, ("joint_states",)))
-    assert procs[f"{ns}.plant"].wait(120) == 0, procs[f"{ns}.plant"].log()
-    assert states.wait_for(round(duration * 1000) + 1, 10)
-    _offline_equal(states, duration)
-    for proc, log in echoes.values():
-        proc.send_signal(2)
-        proc.wait(20)
-        log.close()
+    try:
+        assert wait_until(lambda: all("subscribed" in (tmp_path / f"echo_{k}.log").read_text() for k in echoes),
+                          60)  # fmt: skip
+        # started well before the run: both are on the network (discovered) before the graph's processes start
+        assert wait_until(lambda: ros_node.count_subscribers(f"/{ns}/joint_states") >= len(echoes), 30)
+        states = Collector(ros_node, JointState, f"/{ns}/joint_states")
+        procs = start_graph(_graph(ns, duration, ("joint_states",)))
+        assert procs[f"{ns}.plant"].wait(120) == 0, procs[f"{ns}.plant"].log()
+        assert states.wait_for(round(duration * 1000) + 1, 10)
+        _offline_equal(states, duration)
+        for proc, _ in echoes.values():
+            proc.send_signal(2)
+            proc.wait(20)
+    finally:  # a failure above leaves no echo behind
+        for proc, log in echoes.values():
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait(5)
+            log.close()
     volatile = (tmp_path / "echo_volatile.log").read_text()
     assert "received " in volatile, volatile
     assert int(volatile.split("received ")[1].split()[0]) > 0, volatile  # it saw the run, and changed nothing
