@@ -162,6 +162,7 @@ def test_a_file_that_is_no_description_is_one_line(tmp_path: Path, text: str, me
         load_axis(tmp_path / "missing.yaml")
 
 
+@pytest.mark.slow  # compiles the two-mass kernels: the long runs, ./scripts/test -m slow
 def test_simulate_with_an_axis_file_equals_the_plant_built_in_code(tmp_path: Path, run_cli) -> None:
     """``simulate --axis`` runs the file's plant, encoder and torque limit (as the law's saturation, the plant
     node's max_torque offline); numbers like 2e-3, which YAML 1.1 reads as text, are numbers."""

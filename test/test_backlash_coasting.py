@@ -18,7 +18,7 @@ from ballscrew_ros.physics.backlash import TwoMassPlant
 from ballscrew_ros.physics.ground_truth import replay_two_mass
 from ballscrew_ros.physics.params import MECHANICS, BacklashParams
 
-pytestmark = pytest.mark.numeric
+pytestmark = [pytest.mark.numeric, pytest.mark.slow]  # the long runs: ./scripts/test -m slow
 
 NM = 1e-9
 L_P = MECHANICS.l_p

@@ -24,6 +24,8 @@ from ballscrew_ros.studies.friction_experiment import PARTS, friction_parts
 ENCODER_1NM = 2.0 * math.pi * MECHANICS.l_p / 1e-9
 """Counts per revolution of a 1 nm-of-travel encoder on Table 1's screw."""
 
+pytestmark = pytest.mark.slow  # the long runs: ./scripts/test -m slow
+
 MADE_UP = {
     "mechanics": {"J_rot": MECHANICS.J_rot, "m": MECHANICS.m, "l_p": MECHANICS.l_p, "torque_limit": None},
     "friction": {"sigma0": 2e4, "sigma1": 30.0, "sigma2": 0.1, "Fc": 2.0, "Fs": 3.0, "vs": 0.02},

@@ -19,6 +19,8 @@ from ballscrew_ros.physics.axis_file import AxisDescription, Encoder, load_axis
 from ballscrew_ros.physics.params import FrictionParams, MechanicalParams
 from ballscrew_ros.studies import friction_offline
 
+pytestmark = pytest.mark.slow  # the long runs: ./scripts/test -m slow
+
 L_P = 8.0e-4
 AXIS_A = AxisDescription(
     MechanicalParams(J_rot=3.0e-4, m=40.0, l_p=L_P),
@@ -113,12 +115,13 @@ def test_cli_refuses_a_bag_without_a_part_in_one_line(parts: dict, tmp_path: Pat
     assert "--part NAME=BAG" in err and len(err.splitlines()) == 1
 
 
-@pytest.mark.slow
 def test_the_ros_experiment_of_axis_a_identifies_it_within_the_targets(tmp_path: Path, capsys) -> None:
     """The issue's own path: `experiment friction --mode lockstep --axis A.yaml` records the three parts through
-    the ROS graph, `identify` on those bags: every estimate determined and within its target. (Of the 7 95 %
+    the ROS graph, `identify -o` on those bags: every estimate determined and within its target. (Of the 7 95 %
     intervals 5 hold the true value: J's and σ₁'s carry the measurement noise but not the small biases of the
-    ramps' friction map and of presliding read through a 1 nm encoder; the issue asks 6.)"""
+    ramps' friction map and of presliding read through a 1 nm encoder; the issue asks 6.) Then a held-out run
+    on A, a sine not used for identification (FSMC, 1 mm at 1 Hz), replayed in closed loop on the identified
+    axis: the simulated tracking error within 10 % (RMS) of the recorded one."""
     import subprocess
     import sys
 
@@ -130,7 +133,21 @@ def test_the_ros_experiment_of_axis_a_identifies_it_within_the_targets(tmp_path:
             "lockstep", "--axis", str(tmp_path / "a.yaml")]  # fmt: skip
     run = subprocess.run(argv, capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stdout + run.stderr
-    assert cli.main([str(out / part) for part in ("plateaus", "breakaway", "presliding")] + ["--json"]) == 0
+    identified = tmp_path / "identified.yaml"
+    bags = [str(out / part) for part in ("plateaus", "breakaway", "presliding")]
+    assert cli.main([*bags, "-o", str(identified), "--json"]) == 0
     est = json.loads(capsys.readouterr().out)["estimates"]
     errors = {name: abs(est[name]["value"] / est[name]["true"] - 1.0) for name in TOLERANCE}
     assert all(errors[name] <= tol and est[name]["determined"] for name, tol in TOLERANCE.items()), errors
+
+    from ballscrew_ros.cli import replay
+
+    held_out = tmp_path / "held_out"
+    argv = [sys.executable, "-m", "ballscrew_ros", "bringup", "--mode", "lockstep", "--axis",
+            str(tmp_path / "a.yaml"), "--controller", "fsmc", "--reference", "sine", "--amplitude-mm", "1",
+            "--frequency-hz", "1", "--duration", "2", "--record", str(held_out), "--quiet"]  # fmt: skip
+    run = subprocess.run(argv, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert replay.main([str(held_out), "--axis", str(identified), "--closed-loop", "--json"]) == 0
+    figures = json.loads(capsys.readouterr().out)
+    assert figures["residual_ratio"] <= 0.10, figures

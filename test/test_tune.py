@@ -15,7 +15,7 @@ import yaml
 
 from ballscrew_ros.studies import tune
 
-pytestmark = pytest.mark.numeric
+pytestmark = [pytest.mark.numeric, pytest.mark.slow]  # the long runs: ./scripts/test -m slow
 
 SHORT = {"scenarios": ("step_1mm", "sine_5mm"), "durations": (0.3, 2.0)}
 BOUNDS = {"lam": (50.0, 1000.0), "eta": (10.0, 1000.0)}
