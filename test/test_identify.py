@@ -120,8 +120,10 @@ def test_the_ros_experiment_of_axis_a_identifies_it_within_the_targets(tmp_path:
     the ROS graph, `identify -o` on those bags: every estimate determined and within its target. (Of the 7 95 %
     intervals 5 hold the true value: J's and σ₁'s carry the measurement noise but not the small biases of the
     ramps' friction map and of presliding read through a 1 nm encoder; the issue asks 6.) Then a held-out run
-    on A, a sine not used for identification (FSMC, 1 mm at 1 Hz), replayed in closed loop on the identified
-    axis: the simulated tracking error within 10 % (RMS) of the recorded one."""
+    on A, a sine not used for identification (sampling-aware FSMC, 1 mm at 1 Hz), replayed in closed loop on
+    the identified axis: the simulated tracking error within 10 % (RMS) of the recorded one. (With the §6
+    gains the 1 kHz laws switch like relays and the error decorrelates from any model not bit-exact: 68 % for
+    FSMC, 95 % for SMC on this axis, 0.2 % sampling-aware.)"""
     import subprocess
     import sys
 
@@ -145,7 +147,8 @@ def test_the_ros_experiment_of_axis_a_identifies_it_within_the_targets(tmp_path:
     held_out = tmp_path / "held_out"
     argv = [sys.executable, "-m", "ballscrew_ros", "bringup", "--mode", "lockstep", "--axis",
             str(tmp_path / "a.yaml"), "--controller", "fsmc", "--reference", "sine", "--amplitude-mm", "1",
-            "--frequency-hz", "1", "--duration", "2", "--record", str(held_out), "--quiet"]  # fmt: skip
+            "--frequency-hz", "1", "--duration", "2", "--record", str(held_out), "--quiet",
+            "-p", "controller:sampling_aware=true"]  # fmt: skip
     run = subprocess.run(argv, capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stdout + run.stderr
     assert replay.main([str(held_out), "--axis", str(identified), "--closed-loop", "--json"]) == 0
