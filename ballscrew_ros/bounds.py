@@ -35,16 +35,15 @@ def violation(
 ) -> str | None:
     """Why ``value`` is not a finite real number within the bounds (``note``, e.g. `` (0 = ideal)``, follows the
     rule), or None. A bool is no number here."""
-    subject = f"{name} must" if name else "must"
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        return f"{subject} be a number, got {value!r}"
-    bounds = rule(lo, hi, lo_open, hi_open)
+        return f"{name + ' ' if name else ''}must be a number, got {value!r}"
     x = float(value)
     below = lo is not None and (x <= lo if lo_open else x < lo)
     above = hi is not None and (x >= hi if hi_open else x > hi)
-    if not math.isfinite(x) or below or above:
-        return f"{subject} be finite{' and ' + bounds if bounds else ''}{note}, got {value!r}"
-    return None
+    if math.isfinite(x) and not below and not above:
+        return None  # the common case, on the hot path of a plant's step: no text made
+    bounds = rule(lo, hi, lo_open, hi_open)
+    return f"{name + ' ' if name else ''}must be finite{' and ' + bounds if bounds else ''}{note}, got {value!r}"
 
 
 def check(

@@ -35,7 +35,8 @@ def step_inputs(u: float, dt: float) -> tuple[float, float]:
         raise ValueError(f"torque and dt must be real numbers, got u={u!r}, dt={dt!r}") from None
     if not math.isfinite(u):
         raise ValueError(f"torque command must be finite, got {u!r}")
-    bounds.positive("dt", dt)
+    if not (math.isfinite(dt) and dt > 0.0):  # inline: the hot path of every step
+        bounds.positive("dt", dt)  # raises, saying why
     return u, dt
 
 
