@@ -24,6 +24,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from typing import Any, ClassVar
 
+from ballscrew_ros.loop.trajectory import make_registered
+
 
 def _finite(name: str, value: float) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
@@ -156,15 +158,7 @@ PROFILES: dict[str, type[TorqueProfile]] = {Ramp.kind: Ramp, Presliding.kind: Pr
 
 def make_profile(kind: str, **params: Any) -> TorqueProfile:
     """Build a registered profile by name, e.g. ``make_profile("ramp", rate=5.0, cap=12.0)``."""
-    try:
-        cls = PROFILES[kind]
-    except KeyError:
-        raise ValueError(f"unknown torque profile {kind!r}; choose one of {sorted(PROFILES)}") from None
-    allowed = {f.name for f in fields(cls)}
-    unknown = set(params) - allowed
-    if unknown:
-        raise ValueError(f"profile {kind!r} takes {sorted(allowed)}, not {sorted(unknown)}")
-    return cls(**params)
+    return make_registered(PROFILES, "torque profile", kind, params)
 
 
 class TorqueSource:

@@ -280,17 +280,23 @@ REFERENCES: dict[str, type[Reference]] = {Step.kind: Step, Sine.kind: Sine, Trap
 """Registry of reference shapes by name."""
 
 
-def make_reference(kind: str, **params: Any) -> Reference:
-    """Build a registered reference by name, e.g. ``make_reference("sine", amplitude_mm=5, frequency_hz=1)``."""
+def make_registered(registry: dict[str, type[Any]], what: str, kind: str, params: dict[str, Any]) -> Any:
+    """An instance of the dataclass ``registry[kind]`` from ``params``; ValueError (one line) for an unknown kind
+    or a parameter it does not take. ``what`` names the registry in the message (``reference``)."""
     try:
-        cls = REFERENCES[kind]
+        cls = registry[kind]
     except KeyError:
-        raise ValueError(f"unknown reference type {kind!r}; choose one of {sorted(REFERENCES)}") from None
+        raise ValueError(f"unknown {what} type {kind!r}; choose one of {sorted(registry)}") from None
     allowed = {f.name for f in fields(cls)}
     unknown = set(params) - allowed
     if unknown:
-        raise ValueError(f"reference {kind!r} takes {sorted(allowed)}, not {sorted(unknown)}")
+        raise ValueError(f"{what} {kind!r} takes {sorted(allowed)}, not {sorted(unknown)}")
     return cls(**params)
+
+
+def make_reference(kind: str, **params: Any) -> Reference:
+    """Build a registered reference by name, e.g. ``make_reference("sine", amplitude_mm=5, frequency_hz=1)``."""
+    return make_registered(REFERENCES, "reference", kind, params)
 
 
 SCENARIOS: dict[str, Reference] = {
