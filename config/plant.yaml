@@ -22,6 +22,12 @@
     command_timeout: 0.005
     # saturation of the applied torque (N·m); in (0, 1e+06]
     max_torque: 100.0
+    # a torque disturbance inside the plant: white noise of this RMS (N·m), a new draw each sample period, added to
+    #   the applied torque but not to the effort published (an unmeasured disturbance); 0 = none; in [0, 1000];
+    #   start-up only
+    torque_noise: 0.0
+    # seed of torque_noise's draws; in [0, 2.14748e+09]; start-up only
+    noise_seed: 0
     # encoder quantum of θ (rad; the table's scale: l_p times it); 0 = ideal; in [0, 1]; start-up only
     encoder_resolution: 0.0
     # deadband between nut and table, total width (m of travel); > 0 makes the axis two masses (joint_states: screw

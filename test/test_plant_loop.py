@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import time
 
+import numpy as np
 import pytest
 
 from ballscrew_ros.loop.health import throttled
@@ -123,3 +124,24 @@ def test_throttled_warnings_pass_one_per_period_and_kind() -> None:
     for kind in ("a", "a", "b", "fast", "fast"):
         warn(kind, kind)
     assert seen == ["a", "b", "fast", "fast"]
+
+
+def test_a_torque_disturbance_is_seeded_unmeasured_and_recorded() -> None:
+    """``torque_noise`` (N·m RMS) adds one seeded draw per period to the torque the plant is stepped with, not
+    to the effort it publishes, and the run description records it; 0 (the default) leaves the plant alone."""
+    from ballscrew_ros.loop.plant_loop import TorqueDisturbance
+
+    a, b = TorqueDisturbance(0.04, 7), TorqueDisturbance(0.04, 7)
+    draws = [a.next() for _ in range(5000)]
+    assert draws == [b.next() for _ in range(5000)] and not TorqueDisturbance(0.0, 7)
+    assert abs(float(np.std(draws)) - 0.04) < 0.002 and abs(float(np.mean(draws))) < 0.002
+    desc = describe({**VALUES, "torque_noise": 0.04, "noise_seed": 7}, {"priority": 0})
+    assert desc["torque_noise"] == {"rms": 0.04, "seed": 7}
+    runs = {rms: Run(torque_noise=rms, noise_seed=7) for rms in (0.0, 0.5)}
+    for run in runs.values():
+        run.loop.start(2)
+        for k in range(50):
+            run.loop.receive(1, _command(k, 1.0))
+    quiet, shaken = runs[0.0].states, runs[0.5].states
+    assert [s[3] for s in quiet] == [s[3] for s in shaken]  # the same efforts published: u, not u + d
+    assert quiet[-1][1] != shaken[-1][1]  # but the axis moved otherwise

@@ -65,7 +65,8 @@ SINGULAR_TOL = 1e-7
 NULL_SHARE = 0.3
 """A parameter whose weight in a null direction exceeds this is not determined (it trades off with others)."""
 STEADY_SPREAD = 0.02
-"""A plateau window is steady when the std of its speed is below this share of its mean speed."""
+"""A plateau window is steady when the mean speeds of its two halves differ by less than this share of its mean
+speed, and its speed stays above half the mean (no stick)."""
 
 
 # ------------------------------------------------------------------------------------------------ results
@@ -327,7 +328,16 @@ def steady_windows(series: JointSeries) -> list[Window]:
             continue
         vm = (series.position[i[-1] + 1] - series.position[i[0]]) / (t[i[-1] + 1] - t[i[0]])
         vel = series.velocity[i] if series.velocity is not None and np.isfinite(series.velocity[i]).all() else v[i]
-        if vm == 0.0 or np.std(vel) > STEADY_SPREAD * abs(vm) or np.any(np.sign(vel) != np.sign(vm)):
+        half = vel.size // 2
+        drift = abs(float(np.mean(vel[half:]) - np.mean(vel[:half])))
+        # steady: no drift of the mean speed and no stick (a torque disturbance shakes the speed about a
+        # steady mean, which keeps the mean torque on F_ss(v); stick-slip falls towards 0 and reverses)
+        if (
+            vm == 0.0
+            or drift > STEADY_SPREAD * abs(vm)
+            or np.any(np.sign(vel) != np.sign(vm))
+            or (np.min(np.abs(vel)) < 0.5 * abs(vm))
+        ):
             continue
         span = float(t[i[-1] + 1] - t[i[0]])
         acc = (_speed_at(series, v, int(i[-1]) + 1, -1) - _speed_at(series, v, int(i[0]), 1)) / span

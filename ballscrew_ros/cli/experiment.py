@@ -48,13 +48,15 @@ def ros_value(value: Any) -> Any:
     return "'" + str(value).replace("'", "''") + "'"
 
 
-def part_graph(part: Part, bag: Path, realtime: bool, axis: Path | None) -> GraphSpec:
+def part_graph(part: Part, bag: Path, realtime: bool, axis: Path | None, noise: float = 0.0) -> GraphSpec:
     """The graph of one part: plant, its driver (and controller), a gated recorder into ``bag``."""
     mode = "realtime" if realtime else "lockstep"
     common: dict[str, Any] = {} if realtime else {"thread_priority": 0}
     plant: dict[str, Any] = {"mode": mode, "duration": part.duration, "max_torque": UNLIMITED_TORQUE, **common}
     if axis is not None:
         plant["axis"] = str(axis)  # its torque limit, if any, replaces max_torque
+    if noise > 0.0:  # a disturbance the identification does not see: its own draws in each part
+        plant.update(torque_noise=noise, noise_seed=part.experiment.get("index", 0))
     lead = {} if axis is None else {"axis": str(axis)}  # the reference's mm and the law's µm on the axis' lead
     driver = {
         **part.params,
@@ -74,11 +76,13 @@ def part_graph(part: Part, bag: Path, realtime: bool, axis: Path | None) -> Grap
     return GraphSpec(tuple(nodes))
 
 
-def run_part(part: Part, bag: Path, realtime: bool, axis: Path | None, logs: Path, fork: bool) -> float:
+def run_part(
+    part: Part, bag: Path, realtime: bool, axis: Path | None, logs: Path, fork: bool, noise: float = 0.0
+) -> float:
     """Run and record one part; its wall time (s). RuntimeError (with the log folder) if it fails."""
     from ballscrew_ros.graph.run import _run
 
-    spec = part_graph(part, bag, realtime, axis)
+    spec = part_graph(part, bag, realtime, axis, noise)
     t0 = time.monotonic()
     _run(spec.processes(), [bag], logs, realtime, None, part.duration, fork, "plant")
     return time.monotonic() - t0
@@ -96,6 +100,13 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
                     help=f"the parts to run, in order (default {','.join(PARTS)})")  # fmt: skip
     fr.add_argument("--per-decade", type=int, default=PER_DECADE, metavar="N",
                     help=f"plateau speeds per decade (default {PER_DECADE})")  # fmt: skip
+    fr.add_argument(
+        "--torque-noise",
+        type=checks.non_negative,
+        default=0.0,
+        metavar="NM",
+        help="a white-noise torque disturbance of this RMS (N·m) inside the plant (its torque_noise)",
+    )
     fr.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     args = fr.parse_args(argv[1:]) if argv[:1] == ["friction"] else ap.parse_args(argv)
     args.experiment = "friction"
@@ -150,7 +161,7 @@ def main(argv: list[str] | None = None) -> int:
             bag = args.out / part.name
             logs = Path(tmp) / part.name
             try:
-                wall = run_part(part, bag, realtime, args.axis, logs, fork)
+                wall = run_part(part, bag, realtime, args.axis, logs, fork, args.torque_noise)
             except RuntimeError as exc:
                 kept = args.out / f"{part.name}.logs"
                 import shutil

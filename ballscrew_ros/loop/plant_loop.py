@@ -44,6 +44,29 @@ PLANT_WARN = ("timeouts", "missed", "late", "stale", *KINDS)
 PLANT_ERROR = ("nonfinite",)
 
 
+class TorqueDisturbance:
+    """White noise of ``rms`` N·m, one draw per sample period (:meth:`next`, in blocks from one seeded
+    generator): a disturbance torque inside the plant, added to the applied one (eq 5: J·θ̈ = u + d − F).
+    ``rms`` 0: no draw at all, and the plant is stepped with u itself (lockstep stays the offline loop)."""
+
+    BLOCK = 4096
+
+    def __init__(self, rms: float, seed: int) -> None:
+        self.rms = float(rms)
+        self._rng = np.random.default_rng(seed)
+        self._block: list[float] = []
+        self._i = 0
+
+    def __bool__(self) -> bool:
+        return self.rms > 0.0
+
+    def next(self) -> float:
+        if self._i == len(self._block):
+            self._block, self._i = (self.rms * self._rng.standard_normal(self.BLOCK)).tolist(), 0
+        self._i += 1
+        return self._block[self._i - 1]
+
+
 class Stop(Protocol):
     def is_set(self) -> bool: ...
 
@@ -93,7 +116,9 @@ def describe(
     out = {"node": "plant", **{k: values[k] for k in ("mode", "rate_hz", "preset", "clock_rate_hz", "duration")},
            "realtime": policy, "version": __version__,
            "initial_state": {k: values[k] for k in ("theta0", "omega0", "z0")},
-           "coupling": None if coupling is None else coupling.as_dict()}  # fmt: skip
+           "coupling": None if coupling is None else coupling.as_dict(),
+           "torque_noise": {"rms": values.get("torque_noise", 0.0),
+                            "seed": values.get("noise_seed", 0)}}  # fmt: skip
     if axis is not None:
         path = str(resolve_axis(values["axis"]).resolve())
         out.update(preset=None, l_p=axis.mechanics.l_p, axis={"file": path, **axis.as_dict()})
@@ -135,6 +160,7 @@ class PlantLoop:
         self.friction = get_preset(values["preset"]) if axis is None else axis.friction  # before make_plant's c_t
         self.mechanics = MECHANICS if axis is None else axis.mechanics
         self.plant = make_plant(self.friction, self.mechanics, self.coupling, self.initial)
+        self.disturbance = TorqueDisturbance(values.get("torque_noise", 0.0), values.get("noise_seed", 0))
         scratch = make_plant(self.friction, self.mechanics, self.coupling)
         for u in (0.0, 12.0):  # load / compile the integrator now, not on the first 1 ms tick
             scratch.step(u, self.T)
@@ -223,7 +249,7 @@ class PlantLoop:
                     self.warn("stale", f"stale torque_command for sample {k} ignored")
                 return False
             self.applied = self.hold.apply(u)
-            self.plant.step(self.applied, self.T)
+            self.plant.step(self.applied + self.disturbance.next() if self.disturbance else self.applied, self.T)
             self._stepped()
             return False
         if not self.awaiting_answer:
@@ -288,8 +314,9 @@ class PlantLoop:
         if now < deadline:
             return
         self.jitter.add(now - deadline)
+        d = self.disturbance.next() if self.disturbance else 0.0  # one draw per period, held over it
         for u, dt in self.hold.period(self.k, deadline - self.T_ns, deadline, self.arrivals):
-            self.plant.step(u, dt)
+            self.plant.step(u + d if d else u, dt)
         self.applied = self.hold.held
         self.k_wall += 1
         self._stepped()

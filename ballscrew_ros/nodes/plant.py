@@ -63,6 +63,10 @@ PARAMS = (
     Param("command_timeout", 0.005, "realtime watchdog: zero torque if no valid command for this long (s)",
           lo=0.0, hi=10.0, lo_open=True),
     Param("max_torque", 100.0, "saturation of the applied torque (N·m)", lo=0.0, hi=1e6, lo_open=True),
+    Param("torque_noise", 0.0, "a torque disturbance inside the plant: white noise of this RMS (N·m), a new draw "
+          "each sample period, added to the applied torque but not to the effort published (an unmeasured "
+          "disturbance); 0 = none", lo=0.0, hi=1e3, read_only=True),
+    Param("noise_seed", 0, "seed of torque_noise's draws", lo=0, hi=2**31 - 1, read_only=True),
     Param("encoder_resolution", 0.0, "encoder quantum of θ (rad; the table's scale: l_p times it); 0 = ideal",
           lo=0.0, hi=1.0, read_only=True),
     Param("backlash", 0.0, "deadband between nut and table, total width (m of travel); > 0 makes the axis two "
