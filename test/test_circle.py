@@ -19,7 +19,7 @@ from ballscrew_ros.studies.circle import (
     simulate_circle,
 )
 
-pytestmark = pytest.mark.numeric
+pytestmark = [pytest.mark.numeric, pytest.mark.slow]  # the long runs: ./scripts/test -m slow
 
 
 @pytest.mark.parametrize("direction", ["cw", "ccw"])

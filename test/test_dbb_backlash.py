@@ -19,7 +19,7 @@ from ballscrew_ros.analysis.dbb.format import format_report
 from ballscrew_ros.physics.params import BacklashParams
 from ballscrew_ros.studies.circle import analyse_circle, bidirectional, simulate_circle
 
-pytestmark = pytest.mark.numeric
+pytestmark = [pytest.mark.numeric, pytest.mark.slow]  # the long runs: ./scripts/test -m slow
 
 UM = 1e-6
 GUIDES = 5000.0

@@ -28,6 +28,8 @@ from ballscrew_ros.cli import replay as cli
 from ballscrew_ros.physics.axis_file import AxisDescription, Encoder, load_axis
 from ballscrew_ros.physics.params import FrictionParams, MechanicalParams
 
+pytestmark = pytest.mark.slow  # records a ROS bag: the long runs, ./scripts/test -m slow
+
 L_P = 8.0e-4  # m/rad
 NM = 1e-9
 AXIS_A = AxisDescription(

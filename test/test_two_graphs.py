@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.slow]  # the long runs: ./scripts/test -m slow
 ROOT = Path(__file__).resolve().parents[1]
 REFUSED = re.compile(r"^error: another graph runs here: pid \d+( on \S+)? has a plant on ROS_DOMAIN_ID \d+")
 
