@@ -345,6 +345,21 @@ def steady_windows(series: JointSeries) -> list[Window]:
     return out
 
 
+def _runs(mask: np.ndarray, signal: np.ndarray) -> list[tuple[int, int]]:
+    """The [k, j) runs of consecutive samples where ``mask`` holds and ``signal`` keeps the sign it starts with."""
+    out, k = [], 0
+    while k < mask.size:
+        if not mask[k]:
+            k += 1
+            continue
+        j = k
+        while j < mask.size and mask[j] and np.sign(signal[j]) == np.sign(signal[k]):
+            j += 1
+        out.append((k, j))
+        k = j
+    return out
+
+
 def _detect_plateaus(t: np.ndarray, v: np.ndarray) -> list[tuple[float, float, str]]:
     dt = float(np.median(np.diff(t)))
     width = max(3, round(0.02 / dt))
@@ -352,17 +367,10 @@ def _detect_plateaus(t: np.ndarray, v: np.ndarray) -> list[tuple[float, float, s
     smooth = np.convolve(finite, np.ones(width) / width, mode="same")
     level = np.abs(smooth)
     flat = (level > 0) & (np.abs(np.gradient(smooth)) * width < STEADY_SPREAD * np.maximum(level, 1e-300))
-    out, k = [], 0
-    while k < flat.size:
-        if not flat[k]:
-            k += 1
-            continue
-        j = k
-        while j < flat.size and flat[j] and np.sign(smooth[j]) == np.sign(smooth[k]):
-            j += 1
+    out = []
+    for k, j in _runs(flat, smooth):
         if t[j - 1] - t[k] >= 0.1:
             out.append((0.5 * (t[k] + t[j - 1]), float(t[j - 1]), "static"))
-        k = j
     return out
 
 
@@ -482,17 +490,7 @@ def breakaway_windows(series: JointSeries) -> list[tuple[int, int]]:
     sample before the axis broke away (the torque falls to 0 again, the release, or the position jumps)."""
     u = _held(series)
     nz = np.isfinite(u) & (u != 0.0)
-    out, k = [], 0
-    while k < nz.size:
-        if not nz[k]:
-            k += 1
-            continue
-        j = k
-        while j < nz.size and nz[j] and np.sign(u[j]) == np.sign(u[k]):
-            j += 1
-        if j - k >= 10:
-            out.append((k, j - 1))
-        k = j
+    out = [(k, j - 1) for k, j in _runs(nz, u) if j - k >= 10]
     return out
 
 

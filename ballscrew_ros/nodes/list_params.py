@@ -32,12 +32,7 @@ class FloatList(Param):
         return out + ["set while not active; applies at the next ~/reset"] * self.per_run
 
     def descriptor(self) -> ParameterDescriptor:
-        d = ParameterDescriptor(
-            name=self.name,
-            description=self.description,
-            additional_constraints="; ".join(self.constraints()),
-            read_only=self.read_only,
-        )
+        d = super().descriptor()
         d.dynamic_typing = True  # DOUBLE_ARRAY or INTEGER_ARRAY (``[1, 2]``); checked below
         return d
 
