@@ -123,6 +123,40 @@ def test_every_thread_of_a_loop_node_runs_sched_fifo(start_node, ros_node, execu
         assert desc["realtime"]["scheduling"] == "SCHED_FIFO" and desc["realtime"]["priority"] == 37
 
 
+LEAD = """
+    import json, os, threading
+    from ballscrew_ros.loop import realtime
+    realtime.apply(realtime.Policy(priority=30))
+    out = {}
+    def clock():
+        out["lead"] = realtime.lead_thread()
+        out["tid"] = threading.get_native_id()
+    t = threading.Thread(target=clock)
+    t.start(); t.join()
+    out["main"] = os.sched_getparam(0).sched_priority
+    realtime.normal_scheduling()
+    out["normal"] = realtime.lead_thread()
+    print(json.dumps(out))
+"""
+
+
+def test_the_sample_clock_thread_runs_one_priority_above_its_process() -> None:
+    out = json.loads(_run(LEAD).stdout)
+    assert out == {"lead": 30 + realtime.LEAD, "tid": out["tid"], "main": 30, "normal": 0}
+
+
+@pytest.mark.ros
+def test_a_realtime_plant_ticks_above_its_other_threads(start_node) -> None:
+    proc = start_node("plant", *ros_args(thread_priority=37, mode="realtime", wait_for_subscribers=0,
+                                         wait_for_answer=False))  # fmt: skip
+    policies = _policies_when_up(proc, "plant: starting")
+    lead = ("SCHED_FIFO", 37 + realtime.LEAD)
+    assert wait_until(lambda: lead in realtime.thread_policies(proc.pid).values(), 10), policies
+    policies = _policies_when_up(proc, "plant: starting")
+    assert sorted(policies.values()).count(lead) == 1, policies  # the tick thread, and only it
+    assert {p for p in policies.values() if p != lead} == {("SCHED_FIFO", 37)}, policies
+
+
 @pytest.mark.ros
 def test_thread_priority_zero_keeps_normal_scheduling(start_node) -> None:
     proc = start_node("controller", *ros_args(thread_priority=0))

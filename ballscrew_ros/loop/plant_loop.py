@@ -23,7 +23,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from ballscrew_ros import __version__
-from ballscrew_ros.loop import timing
+from ballscrew_ros.loop import realtime, timing
 from ballscrew_ros.loop.feedback import COUPLING_PARAMS, coupling_from, joints, readings
 from ballscrew_ros.loop.health import Warn, verdict
 from ballscrew_ros.loop.hold import CommandHold
@@ -188,6 +188,7 @@ class PlantLoop:
         self.waiting_since = 0.0
         self.awaiting_answer = False  # realtime: state 0 published, schedule not started yet
         self.thread: threading.Thread | None = None
+        self.tick_priority = 0  # SCHED_FIFO priority of the tick thread (0: none, or normal scheduling)
         self.progress_at = 0.0  # monotonic s of the last step (or start, unpause, reset): the stall check
         self.paused, self.paused_at = False, 0  # paused since paused_at (perf_counter ns)
         self.lock = threading.Lock()  # a tick against the services (pause, reset) of the executor thread
@@ -287,8 +288,10 @@ class PlantLoop:
         self.thread.start()
 
     def run(self, stop: Stop, fail: Callable[[Exception], None]) -> None:
-        """The realtime loop of a dedicated thread: sleep to each deadline S_{k+1}, :meth:`tick`."""
+        """The realtime loop of a dedicated thread, one priority above the process's other threads
+        (:func:`~ballscrew_ros.loop.realtime.lead_thread`): sleep to each deadline S_{k+1}, :meth:`tick`."""
         try:
+            self.tick_priority = realtime.lead_thread()
             while not stop.is_set() and not self.finished:
                 if self.paused:
                     time.sleep(self.T)
@@ -384,6 +387,7 @@ class PlantLoop:
         out: dict[str, Any] = dict(self.counts)
         out.update(samples=self.k, sim_time=self.k * self.T, wall_time=elapsed)
         out.update(process)
+        out["tick_priority"] = self.tick_priority
         out["rate_hz"] = self.counts["ticks"] / elapsed if elapsed > 0 else 0.0
         out["answered"] = len(self.latency)
         for name, durations in (("jitter_us", self.jitter), ("latency_us", self.latency)):

@@ -188,11 +188,29 @@ def apply(policy: Policy, exclude: Sequence[int] = ()) -> Applied:
     return out
 
 
+LEAD = 1
+"""Priority levels :func:`lead_thread` puts a sample clock above its process's other threads."""
+
+
 def normal_scheduling(tid: int | None = 0) -> None:
     """Put thread ``tid`` (0: the calling one; None: nothing) back on SCHED_OTHER, e.g. a disk writer started by
     a SCHED_FIFO receiver (a new thread inherits its creator's policy)."""
     if tid is not None:
         os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
+
+
+def lead_thread() -> int:
+    """Raise the calling thread one SCHED_FIFO priority above the rest of its process (:data:`LEAD`), for the
+    thread that keeps a sample clock (the plant's tick): it then preempts its own process's executor and DDS
+    threads instead of waking behind them. ros2_control's controller_manager likewise keeps its update thread
+    apart from the executor's. Returns the priority it runs at; 0 when it is not SCHED_FIFO, and its priority
+    unchanged at 99 or where the kernel refuses (RLIMIT_RTPRIO at the process's own priority)."""
+    if os.sched_getscheduler(0) != os.SCHED_FIFO:
+        return 0
+    own = os.sched_getparam(0).sched_priority
+    with contextlib.suppress(PermissionError, OSError):
+        os.sched_setparam(0, os.sched_param(min(own + LEAD, 99)))
+    return os.sched_getparam(0).sched_priority
 
 
 def _rtprio_limit() -> tuple[int, int]:
