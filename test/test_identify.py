@@ -47,11 +47,30 @@ def test_every_estimate_is_within_its_target_and_the_intervals_hold_the_truth(re
         e = est[name]
         assert e.determined, (name, e.note)
         assert abs(e.error) <= tol, (name, e.value, e.true)
-    # target: >= 6 of 7. Measured on these offline parts: 5 (J -0.045 % and σ₁ -0.37 % lie ~3 stderr out: the
-    # intervals carry the noise, not the small model biases); on the `experiment friction` bags of A: 6.
-    assert sum(bool(e.covers_true) for e in est.values()) >= 5, {
+    # target: >= 6 of 7 (σ₁, -0.37 %, lies ~3 stderr out: presliding read through a 1 nm encoder)
+    assert sum(bool(e.covers_true) for e in est.values()) >= 6, {
         k: (e.low, e.true, e.high) for k, e in est.items()
     }
+    assert est["J"].step == "sliding samples (IV)" and est["J"].covers_true
+
+
+def test_under_a_torque_disturbance_the_sliding_samples_keep_j_and_the_stribeck_curve_is_undetermined() -> None:
+    """A white torque disturbance of 1 % of F_C in the plant (not in the recorded effort): J, F_C, σ₂, σ₀, σ₁
+    within twice their targets, J's interval holding the truth, the disturbance's RMS read back from the sliding
+    samples' residuals; F_S and v_s not determined (the disturbance dithers the bristles: a ramp breaks away
+    near F_C whatever F_S is), never a confident wrong number."""
+    rms = 0.01 * AXIS_A.friction.Fc
+    noisy = {s.description["experiment"]["part"]: s
+             for s in friction_offline.run_experiment(AXIS_A, disturbance=rms, seed=3)}  # fmt: skip
+    res = idf.identify(noisy)
+    est = res.estimates
+    for name in ("J", "Fc", "sigma2", "sigma0", "sigma1"):
+        assert est[name].determined and abs(est[name].error) <= 2 * TOLERANCE[name], (name, est[name])
+    assert est["J"].covers_true, est["J"]
+    assert res.residuals["sliding samples"]["unexplained_torque_rms_N_m"] == pytest.approx(rms, rel=0.05)
+    for name in ("Fs", "vs"):
+        e = est[name]
+        assert not e.determined or (e.covers_true and abs(e.error) <= 2 * TOLERANCE[name]), (name, e)
 
 
 def test_the_simulation_residuals_reach_the_encoders_floor(result: idf.Identification) -> None:
@@ -117,9 +136,9 @@ def test_cli_refuses_a_bag_without_a_part_in_one_line(parts: dict, tmp_path: Pat
 
 def test_the_ros_experiment_of_axis_a_identifies_it_within_the_targets(tmp_path: Path, capsys) -> None:
     """The issue's own path: `experiment friction --mode lockstep --axis A.yaml` records the three parts through
-    the ROS graph, `identify -o` on those bags: every estimate determined and within its target. (Of the 7 95 %
-    intervals 5 hold the true value: J's and σ₁'s carry the measurement noise but not the small biases of the
-    ramps' friction map and of presliding read through a 1 nm encoder; the issue asks 6.) Then a held-out run
+    the ROS graph, `identify -o` on those bags: every estimate determined and within its target, and at least 6 of
+    the 7 95 % intervals holding the true value (σ₁'s misses the small bias of presliding read through a 1 nm
+    encoder). Then a held-out run
     on A, a sine not used for identification (sampling-aware FSMC, 1 mm at 1 Hz), replayed in closed loop on
     the identified axis: the simulated tracking error within 10 % (RMS) of the recorded one. (With the §6
     gains the 1 kHz laws switch like relays and the error decorrelates from any model not bit-exact: 68 % for
@@ -141,6 +160,7 @@ def test_the_ros_experiment_of_axis_a_identifies_it_within_the_targets(tmp_path:
     est = json.loads(capsys.readouterr().out)["estimates"]
     errors = {name: abs(est[name]["value"] / est[name]["true"] - 1.0) for name in TOLERANCE}
     assert all(errors[name] <= tol and est[name]["determined"] for name, tol in TOLERANCE.items()), errors
+    assert sum(bool(e["covers_true"]) for e in est.values()) >= 6, est
 
     from ballscrew_ros.cli import replay
 

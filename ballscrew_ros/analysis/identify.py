@@ -8,9 +8,12 @@ F_C)·exp(−(v/v_s)²) (eqs 1-3). Each parameter is read where the data shows i
    directions are fitted for F_C, F_S, v_s, σ₂. Plateaus fast enough to be steady (|v| ≫ v_s) pin F_C and σ₂;
    F_S and v_s only if some plateau sits in the Stribeck range and still slides steadily (else: not determined
    here, see step 4).
-2. :func:`inertia` (``plateaus``): between two steady plateaus the speed changes by Δv under u − F_ss(v), so
-   J·Δv = ∫(u − F_ss(v)) dt (eq 5 integrated; v from the position's differences): J by linear least squares over
-   the ramps.
+2. :func:`inertia_iv` (``plateaus``, recorded speed): over each sample period in steady sliding (the Coulomb
+   regime, :func:`coulomb_samples`) eq (5) integrated is exact, J·Δω = u·T − sgn(ω)·F_C·T − σ₂·Δθ; J by
+   instrumental variables over those samples (unbiased in closed loop under a torque disturbance, whose RMS the
+   residuals then estimate). Without a recorded speed, :func:`inertia`: between two steady plateaus
+   J·Δv = ∫(u − F_ss(v)) dt (v from the position's differences), least squares over the ramps, whose ends carry
+   the encoder's error.
 3. :func:`presliding_guess` (``presliding``): below break-away the axis sticks, θ − θ̄ ≈ z and F ≈ σ₀z + σ₁ż: the
    torque's slope against position at the slowest frequency gives σ₀, its part in phase with the speed at the
    fastest the damping σ₁ (+σ₂). First guesses only: LuGre's presliding is hysteretic, not linear.
@@ -226,8 +229,8 @@ def least_squares_fit(
         se_log = math.sqrt(cov[i, i]) if math.isfinite(cov[i, i]) and not null[i] else math.inf
         value = float(values[i])
         stderr = value * se_log
-        low, high = (value * math.exp(-tq * se_log), value * math.exp(tq * se_log)) if math.isfinite(se_log) \
-            else (0.0, math.inf)  # fmt: skip
+        wide = not math.isfinite(se_log) or tq * se_log > 700.0  # exp would overflow: no finite interval
+        low, high = (0.0, math.inf) if wide else (value * math.exp(-tq * se_log), value * math.exp(tq * se_log))
         note = ""
         if blind[i]:
             note = "the data do not depend on it (zero Jacobian column)"
@@ -444,6 +447,69 @@ def inertia(series: JointSeries, windows: Sequence[Window], friction: Callable[[
     return Fit(("J",), {"J": est}, math.sqrt(float(r @ r) / x.size), int(x.size), dof, r)
 
 
+DISTURBED_SHARE = 1e-3
+"""An unexplained torque (RMS per period, the sliding samples' residuals) above this share of F_C is a torque
+disturbance (the encoder's floor is far below: 8e-5·F_C for 1 nm of travel on axis A)."""
+SLID_DEFLECTIONS = 10.0
+"""A sample is in the Coulomb regime once the axis slid this many steady bristle deflections F_C/σ₀ in one
+direction (z settled to e⁻¹⁰ of a change, eq 1) at over :data:`STRIBECK_SPEEDS` v_s."""
+STRIBECK_SPEEDS = 10.0
+"""Speeds (in v_s) above which the Stribeck term of eq (3) is nil (e⁻¹⁰⁰)."""
+
+
+def coulomb_samples(series: JointSeries, Fc: float, sigma0: float, v_low: float) -> np.ndarray:
+    """The samples k whose period [t_k, t_{k+1}] lies in steady sliding: |ω| ≥ ``v_low`` at both ends, one
+    direction, and at least :data:`SLID_DEFLECTIONS` deflections F_C/σ₀ travelled in it since the axis last
+    reversed or went slower (eq 1: z then sits at its steady F_C/σ₀, ż = 0)."""
+    om, th = series.velocity, series.position
+    fast = np.abs(om) >= v_low
+    same = np.r_[False, np.sign(om[1:]) == np.sign(om[:-1])]
+    sliding = same & fast & np.r_[False, fast[:-1]]
+    travel = np.zeros(om.size)
+    dth = np.abs(np.r_[0.0, np.diff(th)])
+    for k in range(1, om.size):  # travel since the last reversal or slow sample
+        travel[k] = travel[k - 1] + dth[k] if sliding[k] else 0.0
+    settled = (travel >= SLID_DEFLECTIONS * Fc / sigma0) & fast
+    # chosen by what is known at t_k, but for the period's own reversal (its sign of F_C): a choice by the
+    # speed reached at t_{k+1} would depend on the period's disturbance and bias the estimate
+    return np.flatnonzero(settled[:-1] & same[1:])
+
+
+def inertia_iv(series: JointSeries, Fc: float, sigma2: float, sigma0: float, v_low: float) -> Fit:
+    """J, with F_C and σ₂, from every sample in steady sliding (step 2, recorded speed): there eq (5) integrated
+    over the period is exact, u_k·T = J·(ω_{k+1} − ω_k) + F_C·sgn(ω)·T + σ₂·(θ_{k+1} − θ_k) (eqs 1-3 with ż = 0;
+    a torque disturbance adds its impulse), for the samples :func:`coulomb_samples` picks (``Fc``, ``sigma0``,
+    ``v_low``; ``Fc``, ``sigma2`` also build the instrument). The speed change and travel depend on the period's
+    disturbance, so least squares would be biased in closed loop; the instruments (u_k − sgn(ω_k)·F_C −
+    σ₂ω_k)·T, sgn(ω_k)·T and ω_k·T are known before it (instrumental variables, as robots' IDIM-IV
+    identification). The three are estimated together, so J's standard error carries its trade-off with F_C
+    and σ₂: covariance s²·(ZᵀX)⁻¹ZᵀZ(XᵀZ)⁻¹."""
+    if series.velocity is None or not np.isfinite(series.velocity).all():
+        raise ValueError("the sample-wise inertia needs the recorded speed")
+    k = coulomb_samples(series, Fc, sigma0, v_low)
+    if k.size < 10:
+        raise ValueError("the sample-wise inertia needs samples in steady sliding")
+    u, om, th, t = _held(series), series.velocity, series.position, series.t
+    T = t[k + 1] - t[k]
+    sgn = np.sign(om[k])
+    y = u[k] * T
+    X = np.column_stack([om[k + 1] - om[k], sgn * T, th[k + 1] - th[k]])
+    Z = np.column_stack([(u[k] - sgn * Fc - sigma2 * om[k]) * T, sgn * T, om[k] * T])
+    zx = Z.T @ X
+    beta = np.linalg.solve(zx, Z.T @ y)
+    r = y - X @ beta
+    dof = max(k.size - 3, 1)
+    inv = np.linalg.inv(zx)
+    cov = float(r @ r) / dof * inv @ (Z.T @ Z) @ inv.T
+    J, se = float(beta[0]), math.sqrt(max(float(cov[0, 0]), 0.0))
+    tq = _t_quantile(dof)
+    note = "95 % interval wider than the value" if 2 * tq * se > J else ""
+    if not J > 0:
+        note = "not positive: the sliding samples do not show the inertia"
+    est = Estimate("J", J, se, J - tq * se, J + tq * se, not note, "sliding samples (IV)", note)
+    return Fit(("J",), {"J": est}, math.sqrt(float(r @ r) / k.size), int(k.size), dof, r)
+
+
 def _speed_at(series: JointSeries, v: np.ndarray, k: int, side: int) -> float:
     """ω at sample k: the recorded velocity, else the mean of the 5 position-difference speeds on the plateau's
     ``side`` (−1 before k, +1 from k on)."""
@@ -618,11 +684,6 @@ def identify(
 
     jfit = inertia(plateaus, windows, fss)
     est["J"] = jfit.estimates["J"]
-    if est["J"].determined:  # the static map again, each window's torque less its J·θ̈
-        smap = static_map(windows, Fs_guess, est["J"].value)
-        est.update(smap.estimates)
-        residuals["static map"]["rms_N_m"] = smap.residual_rms
-        Fc, s2 = est["Fc"].value, est["sigma2"].value
     residuals["ramps"] = {"rms_N_m_s": jfit.residual_rms, "ramps": jfit.samples}
     start = {"J": est["J"].value, "Fc": Fc, "sigma2": s2, "Fs": Fs_map, "vs": vs_map}
     if not est["Fs"].determined and Fs_guess is not None:
@@ -635,6 +696,29 @@ def identify(
         notes.append("no presliding part: σ₀, σ₁ start from the break-away's travel")
     start.update(guess)
     open_parts = {k: s for k, s in parts.items() if k in ("presliding", "breakaway")}
+    ivfit = None
+    if plateaus.velocity is not None and np.isfinite(plateaus.velocity).all() and open_parts:
+        # every sliding sample rather than the ramps' impulses: the impulses of a whole ramp carry the
+        # encoder's error at its two ends and the disturbance of its settling time
+        v_low = STRIBECK_SPEEDS * vs_map if est["vs"].determined else float(a.min())
+        try:
+            ivfit = inertia_iv(plateaus, Fc, s2, start["sigma0"], v_low)
+        except ValueError as exc:  # no σ₀ to tell settled sliding by (no open-loop part), or no such sample
+            ivfit = None
+            notes.append(f"J from the ramps: {exc}")
+    if ivfit is not None:
+        est["J"] = ivfit.estimates["J"]
+        residuals["sliding samples"] = {
+            "rms_N_m_s": ivfit.residual_rms, "samples": ivfit.samples,
+            # the torque the model leaves unexplained per period: a disturbance's RMS (or the encoder's floor)
+            "unexplained_torque_rms_N_m": ivfit.residual_rms / float(np.median(np.diff(plateaus.t))),
+        }  # fmt: skip
+    if est["J"].determined:  # the static map again, each window's torque less its J·θ̈
+        smap = static_map(windows, Fs_guess, est["J"].value)
+        est.update(smap.estimates)
+        residuals["static map"]["rms_N_m"] = smap.residual_rms
+        Fc, s2 = est["Fc"].value, est["sigma2"].value
+    start.update({"J": est["J"].value, "Fc": Fc, "sigma2": s2})
     replays: dict[str, Any] = {}
     if open_parts:
         fit_free = [n for n in free if n not in ("Fs", "vs") or not est[n].determined or "breakaway" in parts]
@@ -653,6 +737,17 @@ def identify(
             sfit = _breakaway_only(sfit, notes)
         for name, e in sfit.estimates.items():
             est[name] = e
+        unexplained = residuals.get("sliding samples", {}).get("unexplained_torque_rms_N_m", 0.0)
+        if unexplained > DISTURBED_SHARE * Fc:
+            # the open-loop simulation has no disturbance; one that dithers the bristles looks like a lower
+            # F_S to it (a ramp then breaks away near F_C whatever F_S is): a bias no interval carries
+            for n in ("Fs", "vs"):
+                if est[n].step == "simulation error":
+                    est[n] = _undetermined(est[n], f"a torque disturbance of {unexplained:.3g} N·m RMS (the "
+                                           "sliding samples) dithers the bristles: the simulation error cannot "
+                                           "tell it from the Stribeck curve")  # fmt: skip
+            notes.append(f"a torque disturbance of {unexplained:.3g} N·m RMS per period: F_S and v_s not "
+                         "determined; σ₀ and σ₁ carry a bias of a few % their intervals do not hold")  # fmt: skip
         final = {**start, **{n: e.value for n, e in sfit.estimates.items()}}
         from ballscrew_ros.analysis.replay import open_loop
 
