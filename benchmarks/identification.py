@@ -1,6 +1,7 @@
 """Benchmark of the identification path a user runs: ``experiment friction --mode lockstep --axis A.yaml`` then
-``identify`` on its bags, on a made-up axis (encoder 1 nm of travel); prints the wall time of each and their
-sum against the issue's 3 min, and the estimates' errors.
+``identify`` on its bags, on a made-up axis (encoder 1 nm of travel), without and with a white torque disturbance
+of 1 % of F_C in the plant (``--torque-noise``); prints the wall time of each and their sum against the issue's
+3 min, and the estimates' errors and intervals.
 
     .venv/bin/python benchmarks/identification.py [--out DIR]
 """
@@ -44,20 +45,28 @@ def main() -> int:
         folder = args.out or Path(tmp)
         folder.mkdir(parents=True, exist_ok=True)
         dump_axis(AXIS, folder / "a.yaml")
-        load = os.getloadavg()[0]
-        t_exp, _ = timed(["experiment", "friction", "--out", str(folder / "bags"), "--mode", "lockstep", "--axis",
-                          str(folder / "a.yaml")])  # fmt: skip
-        bags = [str(folder / "bags" / p) for p in ("plateaus", "breakaway", "presliding")]
-        t_id, out = timed(["identify", *bags, "--json"])
-        est = json.loads(out)["estimates"]
-    print(f"identification benchmark, 2 cores, load {load:.2f} before")
-    print(f"  experiment friction --mode lockstep   {t_exp:6.1f} s")
-    print(f"  identify (3 bags)                     {t_id:6.1f} s")
-    print(f"  together                              {t_exp + t_id:6.1f} s  (target <= 180 s: "
-          f"{'met' if t_exp + t_id <= 180 else 'NOT met'})")  # fmt: skip
-    for name, e in est.items():
-        inside = e["ci95"][0] <= e["true"] <= e["ci95"][1]
-        print(f"  {name:<7} {100 * (e['value'] / e['true'] - 1):+8.3f} %   interval holds the truth: {inside}")
+        for noise in (0.0, 0.01 * AXIS.friction.Fc):
+            bags = folder / f"bags_{noise:g}"
+            load = os.getloadavg()[0]
+            t_exp, _ = timed(["experiment", "friction", "--out", str(bags), "--mode", "lockstep", "--axis",
+                              str(folder / "a.yaml"), "--torque-noise", repr(noise)])  # fmt: skip
+            t_id, out = timed(["identify", *(str(bags / p) for p in ("plateaus", "breakaway", "presliding")),
+                               "--json"])  # fmt: skip
+            info = json.loads(out)
+            print(
+                f"identification benchmark, torque disturbance {noise:g} N·m RMS, 2 cores, load {load:.2f} before"
+            )
+            print(f"  experiment friction --mode lockstep   {t_exp:6.1f} s")
+            print(f"  identify (3 bags)                     {t_id:6.1f} s")
+            print(f"  together                              {t_exp + t_id:6.1f} s  (target <= 180 s: "
+                  f"{'met' if t_exp + t_id <= 180 else 'NOT met'})")  # fmt: skip
+            unexplained = info["residuals"].get("sliding samples", {}).get("unexplained_torque_rms_N_m")
+            if unexplained is not None:
+                print(f"  unexplained torque (sliding samples)  {unexplained:.4g} N·m RMS")
+            for name, e in info["estimates"].items():
+                inside = e["ci95"][0] <= e["true"] <= e["ci95"][1]
+                print(f"  {name:<7} {100 * (e['value'] / e['true'] - 1):+8.3f} %   {e['step']:<22} "
+                      f"determined: {e['determined']!s:<5}  interval holds the truth: {inside}")  # fmt: skip
     return 0
 
 

@@ -54,23 +54,39 @@ def test_every_estimate_is_within_its_target_and_the_intervals_hold_the_truth(re
     assert est["J"].step == "sliding samples (IV)" and est["J"].covers_true
 
 
-def test_under_a_torque_disturbance_the_sliding_samples_keep_j_and_the_stribeck_curve_is_undetermined() -> None:
-    """A white torque disturbance of 1 % of F_C in the plant (not in the recorded effort): J, F_C, σ₂, σ₀, σ₁
-    within twice their targets, J's interval holding the truth, the disturbance's RMS read back from the sliding
-    samples' residuals; F_S and v_s not determined (the disturbance dithers the bristles: a ramp breaks away
-    near F_C whatever F_S is), never a confident wrong number."""
+def test_under_a_torque_disturbance_every_estimate_is_within_twice_its_target() -> None:
+    """A white torque disturbance of 1 % of F_C in the plant (not in the recorded effort): its RMS read back from
+    the sliding samples' residuals; σ₀, σ₁, F_S, v_s then by the prediction error of the presliding speed (the
+    simulation error took the dither for a 15 % lower F_S); every estimate determined, within twice its target,
+    and at least 6 of the 7 intervals holding the truth (measured: 7, on six seeds)."""
     rms = 0.01 * AXIS_A.friction.Fc
     noisy = {s.description["experiment"]["part"]: s
              for s in friction_offline.run_experiment(AXIS_A, disturbance=rms, seed=3)}  # fmt: skip
     res = idf.identify(noisy)
     est = res.estimates
-    for name in ("J", "Fc", "sigma2", "sigma0", "sigma1"):
-        assert est[name].determined and abs(est[name].error) <= 2 * TOLERANCE[name], (name, est[name])
-    assert est["J"].covers_true, est["J"]
+    for name, tol in TOLERANCE.items():
+        assert est[name].determined and abs(est[name].error) <= 2 * tol, (name, est[name])
+    covered = {k: (e.low, e.true, e.high) for k, e in est.items()}
+    assert sum(bool(e.covers_true) for e in est.values()) >= 6, covered
     assert res.residuals["sliding samples"]["unexplained_torque_rms_N_m"] == pytest.approx(rms, rel=0.05)
-    for name in ("Fs", "vs"):
-        e = est[name]
-        assert not e.determined or (e.covers_true and abs(e.error) <= 2 * TOLERANCE[name]), (name, e)
+    assert {est[n].step for n in ("sigma0", "sigma1", "Fs", "vs")} == {"prediction error"}
+    assert any("torque disturbance" in n for n in res.notes)
+
+
+def test_the_one_step_inverse_recovers_the_disturbance_draws(parts: dict) -> None:
+    """physics/inverse.py on the true axis: the disturbance each period needs is the plant's own draw."""
+    import numpy as np
+
+    from ballscrew_ros.physics import integrator, inverse
+
+    rms = 0.01 * AXIS_A.friction.Fc
+    part = friction_offline.friction_parts(AXIS_A, ("presliding",))[0]
+    series = friction_offline.run_part(AXIS_A, part, disturbance=rms, seed=11)
+    packed = integrator.pack_params(AXIS_A.friction, AXIS_A.mechanics)
+    w, _, _, gain, found, ok = inverse.disturbances(series.velocity, idf._held(series)[:-1], 1e-3, packed)
+    draws = rms * np.random.default_rng(11).standard_normal(len(series))[: w.size]
+    assert ok and found.all() and (gain > 0).all()
+    assert np.max(np.abs(w - draws)) < 1e-9 * rms
 
 
 def test_the_simulation_residuals_reach_the_encoders_floor(result: idf.Identification) -> None:

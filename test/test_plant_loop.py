@@ -112,7 +112,8 @@ def test_resend_after_the_period_and_the_statistics() -> None:
     assert read_joint_state(run.loop.state_bytes())[0] == 0
     stats = run.loop.stats({"gc_collections": 0})
     assert list(stats)[: len(COUNTS)] == list(COUNTS)
-    assert list(stats)[len(COUNTS) :] == ["samples", "sim_time", "wall_time", "gc_collections", "rate_hz",
+    assert list(stats)[len(COUNTS) :] == ["samples", "sim_time", "wall_time", "gc_collections", "tick_priority",
+                                          "rate_hz",
                                           "answered", "jitter_us_p50", "jitter_us_p99", "jitter_us_max",
                                           "latency_us_p50", "latency_us_p99", "latency_us_max"]  # fmt: skip
     assert run.loop.status == "running" and "plant: done after 0 samples" in run.loop.summary({}, "GC 0")

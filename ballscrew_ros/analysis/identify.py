@@ -21,6 +21,10 @@ F_C)·exp(−(v/v_s)²) (eqs 1-3). Each parameter is read where the data shows i
    compiled plant (:func:`ballscrew_ros.analysis.replay.open_loop`, eqs 1-5), the simulated positions against the
    recorded ones: σ₀, σ₁ and, from the creep up to each break-away (a ramp to F_S: the creep speed grows as u
    nears σ₀g(v) and breaks away at u ≈ F_S − u̇·F_S/(σ₀v_s)), F_S and v_s. J, F_C and σ₂ stay at steps 1-2.
+   Under a torque disturbance (the sliding samples of step 2 leave an unexplained torque above
+   :data:`DISTURBED_SHARE` of F_C), :func:`prediction_fit` instead: the maximum-likelihood one-step prediction
+   error of the recorded presliding speed (:mod:`ballscrew_ros.physics.inverse`), which the disturbance does not
+   bias as it biases the simulation error.
 
 Every fit is :func:`scipy.optimize.least_squares` on log-parameters; the covariance is (JᵀJ)⁻¹·s² from its
 Jacobian (s² = SSR/(n − p)), the standard error the delta method's, the 95 % interval the t distribution's with
@@ -34,7 +38,9 @@ from __future__ import annotations
 
 import itertools
 import math
+import os
 from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -183,11 +189,13 @@ def least_squares_fit(
     upper: dict[str, float] | None = None,
     diff_step: float = 1e-4,
     max_nfev: int | None = None,
+    threads: int = 1,
 ) -> Fit:
     """Minimise Σ residual(p)² over the positive parameters ``names`` (from ``x0``) with
     :func:`scipy.optimize.least_squares` on log p (trust region, bounds ``lower``/``upper``); covariance
     (JᵀJ)⁻¹·s² from the Jacobian at the optimum, s² = SSR/(n − p), and the identifiability tests of the module
-    docstring. ``residual`` takes the parameter values in the order of ``names``."""
+    docstring. ``residual`` takes the parameter values in the order of ``names``; ``threads`` > 1 evaluates the
+    forward-difference Jacobian's columns in that many threads (a GIL-free residual)."""
     require("scipy")
     from scipy.optimize import least_squares
 
@@ -199,7 +207,19 @@ def least_squares_fit(
     def fun(y: np.ndarray) -> np.ndarray:
         return residual(np.exp(y))
 
-    sol = least_squares(fun, y0, bounds=(lo, hi), x_scale=1.0, diff_step=diff_step, max_nfev=max_nfev,
+    jac: Any = "2-point"
+    if threads > 1:  # the columns' residuals at once: the compiled kernels release the GIL
+
+        def jac(y: np.ndarray) -> np.ndarray:
+            f0 = fun(y)
+            steps = diff_step * np.maximum(1.0, np.abs(y))
+            steps = np.where(y + steps > hi, -steps, steps)  # stay within the bounds, as scipy's 2-point does
+            with ThreadPoolExecutor(threads) as pool:
+                cols = list(pool.map(lambda j: (fun(y + steps[j] * np.eye(y.size)[j]) - f0) / steps[j],
+                                     range(y.size)))  # fmt: skip
+            return np.column_stack(cols)
+
+    sol = least_squares(fun, y0, jac=jac, bounds=(lo, hi), x_scale=1.0, diff_step=diff_step, max_nfev=max_nfev,
                         method="trf")  # fmt: skip
     r = np.asarray(sol.fun, dtype=float)
     n, p = r.size, len(names)
@@ -613,6 +633,79 @@ def simulation_fit(
                              max_nfev=60)  # fmt: skip
 
 
+def _packed(p: dict[str, float]) -> np.ndarray:
+    """A rigid axis of inertia J and the LuGre set ``p`` as the compiled kernels take it."""
+    from ballscrew_ros.physics import integrator
+
+    fr = FrictionParams(sigma0=p["sigma0"], sigma1=p["sigma1"], sigma2=p["sigma2"], Fc=p["Fc"],
+                        Fs=max(p["Fs"], p["Fc"] * (1.0 + 1e-9)), vs=p["vs"])  # fmt: skip
+    return integrator.pack_params(fr, MechanicalParams(J_rot=p["J"], m=1e-300, l_p=1.0))
+
+
+def prediction_fit(
+    parts: dict[str, JointSeries],
+    start: dict[str, float],
+    free: Sequence[str] = ("sigma0", "sigma1", "Fs", "vs"),
+    v_top: float | None = None,
+) -> Fit:
+    """The maximum-likelihood prediction-error fit of ``free`` (step 4 under a torque disturbance) over the
+    open-loop parts, with the recorded speed. Given the parameters, the speeds fix each period's disturbance w_k
+    (:func:`ballscrew_ros.physics.inverse.disturbances`, which carries z along it), white on the true parameters;
+    with white Gaussian w of unknown RMS the likelihood of the speeds, σ profiled out, is
+    −log L = (n/2)·log Σw_k² + Σ log g_k, g_k = ∂ω_{k+1}/∂w_k (the change of variables from w to ω), which is the
+    least-squares problem of the residuals w_k·(Π g_k)^(1/n): minimising Σw² alone would pull σ₁, which sets the
+    presliding gain 1/σ₁, low. The periods used are those solved at ``start``; the covariance is (JᵀJ)⁻¹s² of
+    those residuals, where the simulation error's residuals integrate the disturbance and mislead. With F_S and
+    v_s free and ``v_top`` (the slowest steady plateau: v_s lies below it) the fit starts from the best point of
+    a coarse (F_S, v_s) grid, v_s within [1e-4, 1]·``v_top``: from far off, the likelihood has a valley towards
+    v_s → 0, where F_S no longer matters."""
+    from ballscrew_ros.analysis.replay import recorded_initial_state
+    from ballscrew_ros.physics import inverse
+
+    names = tuple(free)
+    used = {k: s for k, s in parts.items() if k in ("presliding", "breakaway")}
+    if not used or any(s.velocity is None or not np.isfinite(s.velocity).all() for s in used.values()):
+        raise ValueError("the prediction-error fit needs open-loop parts with the recorded speed")
+
+    def periods(series: JointSeries, p: dict[str, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        init = recorded_initial_state(series.description) if series.stamps_ns[0] == 0 else None
+        dt = float(np.median(np.diff(series.t)))
+        w, _, _, gain, found, _ = inverse.disturbances(series.velocity, _held(series)[:-1], dt, _packed(p),
+                                                       init[2] if init else 0.0, 1e-3 * p["Fc"])  # fmt: skip
+        return w, gain, found
+
+    keep = {}
+    for k, series in used.items():
+        _, gain, found = periods(series, start)
+        keep[k] = found & (gain > 0.0)
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        p = {**start, **dict(zip(names, x.tolist(), strict=True))}
+        ws, logs = [], []
+        for k, series in used.items():
+            w, gain, _ = periods(series, p)
+            ws.append(w[keep[k]])
+            logs.append(np.log(np.maximum(gain[keep[k]], 1e-300)))
+        return np.concatenate(ws) * math.exp(float(np.mean(np.concatenate(logs))))
+
+    lower, upper = {"Fs": start["Fc"] * (1.0 + 1e-6)}, {"Fs": 10.0 * start["Fc"]}
+    x0 = dict(start)
+    if v_top is not None and {"Fs", "vs"} <= set(names):
+        lower["vs"], upper["vs"] = 1e-4 * v_top, v_top
+        grid = [(Fs, vs) for vs in np.geomspace(1e-3 * v_top, v_top, 7)
+                for Fs in max(start["Fs"], start["Fc"] * 1.001) * np.geomspace(1.0, 1.6, 5)]  # fmt: skip
+
+        def cost(point: tuple[float, float]) -> float:
+            r = residual(np.array([{"Fs": point[0], "vs": point[1]}.get(n, start[n]) for n in names]))
+            return float(r @ r)
+
+        with ThreadPoolExecutor(os.cpu_count() or 1) as pool:
+            costs = list(pool.map(cost, grid))
+        x0["Fs"], x0["vs"] = (float(v) for v in grid[int(np.argmin(costs))])
+    return least_squares_fit(residual, names, x0, "prediction error", lower=lower, upper=upper, diff_step=1e-4,
+                             max_nfev=60, threads=os.cpu_count() or 1)  # fmt: skip
+
+
 def _breakaway_only(fit: Fit, notes: list[str]) -> Fit:
     """A fit on a break-away alone, marked for what it cannot tell. σ₁: the creep of a slow ramp moves the
     bristles at ż ≈ u̇/σ₀ and the slip lasts less than a sample, so the damping never shows at the sample rate.
@@ -688,7 +781,9 @@ def identify(
     start = {"J": est["J"].value, "Fc": Fc, "sigma2": s2, "Fs": Fs_map, "vs": vs_map}
     if not est["Fs"].determined and Fs_guess is not None:
         start["Fs"] = max(1.02 * Fs_guess, Fc * 1.001)
-    guess = presliding_guess(parts["presliding"], start["J"], s2) if "presliding" in parts else None
+    # the guess's J·θ̈ is a small term in presliding: leave it out rather than take an undetermined J
+    J_guess = start["J"] if est["J"].determined else 0.0
+    guess = presliding_guess(parts["presliding"], J_guess, s2) if "presliding" in parts else None
     if guess is None:
         s0 = 20.0 * start["Fs"] / max(abs(float(np.ptp(parts["breakaway"].position))), 1e-12) \
             if "breakaway" in parts else 1.0  # fmt: skip
@@ -724,30 +819,37 @@ def identify(
         fit_free = [n for n in free if n not in ("Fs", "vs") or not est[n].determined or "breakaway" in parts]
         if not est["vs"].determined:
             start["vs"] = 0.1 * float(a.min())  # v_s lies well below the slowest steady plateau
-        if "presliding" in parts:
+        unexplained = residuals.get("sliding samples", {}).get("unexplained_torque_rms_N_m", 0.0)
+        disturbed = unexplained > DISTURBED_SHARE * Fc
+        presliding = parts.get("presliding")
+        if disturbed and presliding is not None and presliding.velocity is not None:
+            # the open-loop simulation has no disturbance, and one that dithers the bristles looks like a lower
+            # F_S to it; the one-step prediction follows the recorded speed, disturbance and all
+            sfit = prediction_fit({"presliding": presliding}, start, fit_free, float(a.min()))
+            notes.append(f"a torque disturbance of {unexplained:.3g} N·m RMS per period (the sliding samples): "
+                         "σ₀, σ₁, F_S, v_s by the prediction error of the presliding speed")  # fmt: skip
+        elif presliding is not None:
             # presliding alone pins σ₀, σ₁ and, through its hysteresis, F_S and v_s; the break-away's creep is
             # so steep in F_S, v_s and σ₀ that its finite-difference Jacobian would claim too much: a check only
-            sfit = simulation_fit({"presliding": parts["presliding"]}, start, fit_free)
-            if "breakaway" in parts:
-                notes.append("breakaway: replayed as a check of the presliding fit, not fitted")
+            sfit = simulation_fit({"presliding": presliding}, start, fit_free)
         else:  # the break-away alone: from the best of a grid, and from the first guess to test uniqueness
             if Fs_guess is not None:
                 start.update(_scan_breakaway(parts["breakaway"], start, float(a.min()), Fs_guess))
             sfit = simulation_fit(open_parts, start, fit_free)
             sfit = _breakaway_only(sfit, notes)
+        if presliding is not None and "breakaway" in parts:
+            notes.append("breakaway: replayed as a check of the presliding fit, not fitted")
         for name, e in sfit.estimates.items():
             est[name] = e
-        unexplained = residuals.get("sliding samples", {}).get("unexplained_torque_rms_N_m", 0.0)
-        if unexplained > DISTURBED_SHARE * Fc:
-            # the open-loop simulation has no disturbance; one that dithers the bristles looks like a lower
-            # F_S to it (a ramp then breaks away near F_C whatever F_S is): a bias no interval carries
+        if disturbed and sfit.estimates and next(iter(sfit.estimates.values())).step == "simulation error":
+            # no recorded speed to predict: the simulation error's Stribeck curve is biased by the disturbance
             for n in ("Fs", "vs"):
                 if est[n].step == "simulation error":
                     est[n] = _undetermined(est[n], f"a torque disturbance of {unexplained:.3g} N·m RMS (the "
                                            "sliding samples) dithers the bristles: the simulation error cannot "
                                            "tell it from the Stribeck curve")  # fmt: skip
-            notes.append(f"a torque disturbance of {unexplained:.3g} N·m RMS per period: F_S and v_s not "
-                         "determined; σ₀ and σ₁ carry a bias of a few % their intervals do not hold")  # fmt: skip
+            notes.append(f"a torque disturbance of {unexplained:.3g} N·m RMS per period and no recorded speed: "
+                         "F_S and v_s not determined")  # fmt: skip
         final = {**start, **{n: e.value for n, e in sfit.estimates.items()}}
         from ballscrew_ros.analysis.replay import open_loop
 

@@ -314,12 +314,12 @@ def advance(theta, v, z, u, dt, p, tol, vw, h, s, h_jump, stats):
 def jump_step(du, tol, p, factor):
     """First step after a torque change du: factor·J/σ₁, longer when the transient's travel |du|·J/σ₁² ≪ tol."""
     tau = p[6] / max(p[1], 1e-300)
-    if du == 0.0:
-        return 0.0
     if du != du:  # NaN: no previous torque
         return factor * tau
-    scale = tol / (abs(du) * tau / max(p[1], 1e-300))
-    return factor * tau * max(1.0, scale**0.2)
+    travel = abs(du) * tau / max(p[1], 1e-300)
+    if travel == 0.0:  # no jump (or one too small to move the axis by a double)
+        return 0.0
+    return factor * tau * max(1.0, (tol / travel) ** 0.2)
 
 
 @njit
