@@ -190,3 +190,28 @@ def test_the_ros_experiment_of_axis_a_identifies_it_within_the_targets(tmp_path:
     assert replay.main([str(held_out), "--axis", str(identified), "--closed-loop", "--json"]) == 0
     figures = json.loads(capsys.readouterr().out)
     assert figures["residual_ratio"] <= 0.10, figures
+
+
+def test_the_ros_experiment_under_a_torque_disturbance_is_within_twice_the_targets(tmp_path: Path, capsys) -> None:
+    """`experiment friction --mode lockstep --torque-noise 0.04` (1 % of F_C, in the plant node) and `identify`
+    on its bags: every estimate determined and within twice its target, at least 6 of 7 intervals holding the
+    truth, and the disturbance's RMS read back."""
+    import subprocess
+    import sys
+
+    from ballscrew_ros.physics.axis_file import dump_axis
+
+    rms = 0.01 * AXIS_A.friction.Fc
+    dump_axis(AXIS_A, tmp_path / "a.yaml")
+    out = tmp_path / "experiment"
+    argv = [sys.executable, "-m", "ballscrew_ros", "experiment", "friction", "--out", str(out), "--mode",
+            "lockstep", "--axis", str(tmp_path / "a.yaml"), "--torque-noise", repr(rms)]  # fmt: skip
+    run = subprocess.run(argv, capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert cli.main([*(str(out / p) for p in ("plateaus", "breakaway", "presliding")), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    est = info["estimates"]
+    for name, tol in TOLERANCE.items():
+        assert est[name]["determined"] and abs(est[name]["value"] / est[name]["true"] - 1.0) <= 2 * tol, est[name]
+    assert sum(bool(e["covers_true"]) for e in est.values()) >= 6, est
+    assert info["residuals"]["sliding samples"]["unexplained_torque_rms_N_m"] == pytest.approx(rms, rel=0.05)
