@@ -110,10 +110,12 @@ def axis_of(values: dict[str, Any], defaults: dict[str, Any]) -> AxisDescription
 def describe(
     values: dict[str, Any], policy: dict[str, Any], axis: AxisDescription | None = None
 ) -> dict[str, Any]:
-    """The plant's ``run_description``: its parameters that define the run and the real-time ``policy``; with an
-    ``axis`` file, its path and values (mechanics, torque limit, friction, backlash, encoder) and l_p."""
+    """The plant's ``run_description``: its parameters that define the run (the saturation ``max_torque`` too) and
+    the real-time ``policy``; with an ``axis`` file, its path and values (mechanics, torque limit, friction,
+    backlash, encoder) and l_p."""
     coupling = coupling_from(values) if axis is None else axis.backlash
-    out = {"node": "plant", **{k: values[k] for k in ("mode", "rate_hz", "preset", "clock_rate_hz", "duration")},
+    out = {"node": "plant", **{k: values[k] for k in ("mode", "rate_hz", "preset", "clock_rate_hz", "duration",
+                                                       "max_torque")},
            "realtime": policy, "version": __version__,
            "initial_state": {k: values[k] for k in ("theta0", "omega0", "z0")},
            "coupling": None if coupling is None else coupling.as_dict(),
