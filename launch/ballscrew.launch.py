@@ -1,5 +1,5 @@
 """ros2 launch ballscrew_ros ballscrew.launch.py controller:=fsmc reference:=step [mode:=lockstep] [namespace:=x]
-[thread_priority:=50] [lock_memory:=false] [live:=true]
+[axis:=FILE] [thread_priority:=50] [lock_memory:=false] [live:=true]
 
 Plant, controller and reference with the YAML defaults of share/ballscrew_ros/config, overridden by the
 launch arguments, and the ``manager`` that configures and then activates them (lifecycle nodes; the plant last),
@@ -26,6 +26,12 @@ ARGUMENTS = (
     ("amplitude_mm", "1.0", "reference amplitude (mm)"),
     ("mode", "realtime", "realtime | lockstep"),
     ("namespace", "", "namespace of the axis (x, y, ...)"),
+    (
+        "axis",
+        "",
+        "axis description file or shipped axis name (doc/axis.md): the plant's axis, and its lead for "
+        "the reference's mm and the law's µm; empty = the preset",
+    ),
     ("thread_priority", "50", "SCHED_FIFO priority of the nodes; 0 = normal"),
     ("lock_memory", "false", "mlockall in every node"),
     ("live", "false", "also serve the axis on a Foxglove WebSocket, ws://127.0.0.1:8765 (doc/live.md)"),
@@ -38,11 +44,12 @@ def nodes(context: LaunchContext) -> list[Node]:
     ns = arg["namespace"].strip("/")
     realtime = {"thread_priority": int(arg["thread_priority"]), "lock_memory": arg["lock_memory"] == "true"}
     reference = {"type": arg["reference"], "amplitude_mm": float(arg["amplitude_mm"])}
+    axis = {"axis": arg["axis"]} if arg["axis"] else {}  # as bringup --axis: all three read the file
     live = (NodeSpec("live", namespace=ns),) if arg["live"] == "true" else ()  # a viewer: it gates nothing
     graph = GraphSpec((
-        NodeSpec("plant", {"mode": arg["mode"], **realtime}, namespace=ns),
-        NodeSpec("controller", {"controller": arg["controller"], **realtime}, namespace=ns),
-        NodeSpec("reference", {**reference, **realtime}, namespace=ns),
+        NodeSpec("plant", {"mode": arg["mode"], **realtime, **axis}, namespace=ns),
+        NodeSpec("controller", {"controller": arg["controller"], **realtime, **axis}, namespace=ns),
+        NodeSpec("reference", {**reference, **realtime, **axis}, namespace=ns),
         *live,
     ))  # fmt: skip
     config = os.path.join(get_package_share_directory("ballscrew_ros"), "config")

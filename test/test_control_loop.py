@@ -88,3 +88,15 @@ def test_the_tracking_error_is_kept_over_the_answered_samples_and_read_back_by_t
     final, worst = 5e-4 * MECHANICS.l_p * 1e6, 2e-3 * MECHANICS.l_p * 1e6
     assert line == f"  tracking error   final {final:+.3f} µm   max |e| {worst:.3f} µm   (3 samples, 2 not seen)"
     assert tracking_line({}) == "  tracking error   n/a (no controller status)"
+
+
+def test_the_bringup_summary_names_a_trapezoid_by_its_plateau_speeds() -> None:
+    import argparse
+
+    from ballscrew_ros.graph.monitor import header
+
+    common = {"controller": "smc", "mode": "lockstep", "duration": 1.0, "qos": "reliable", "amplitude_mm": 1.0}
+    trapezoid = argparse.Namespace(reference="trapezoid", plateaus_mm_s=(2.0, 0.0, -1.0), **common)
+    assert header(trapezoid, 2.4).startswith("ballscrew_ros bringup: smc on trapezoid 2,0,-1 mm/s, lockstep, 1 s")
+    sine = argparse.Namespace(reference="sine", plateaus_mm_s=(1.0, -1.0), **common)
+    assert header(sine, 2.4).startswith("ballscrew_ros bringup: smc on sine 1 mm, lockstep")

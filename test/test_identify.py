@@ -83,7 +83,7 @@ def test_the_one_step_inverse_recovers_the_disturbance_draws(parts: dict) -> Non
     part = friction_offline.friction_parts(AXIS_A, ("presliding",))[0]
     series = friction_offline.run_part(AXIS_A, part, disturbance=rms, seed=11)
     packed = integrator.pack_params(AXIS_A.friction, AXIS_A.mechanics)
-    w, _, _, gain, found, ok = inverse.disturbances(series.velocity, idf._held(series)[:-1], 1e-3, packed)
+    w, _, gain, found, ok = inverse.disturbances(series.velocity, idf._held(series)[:-1], 1e-3, packed)
     draws = rms * np.random.default_rng(11).standard_normal(len(series))[: w.size]
     assert ok and found.all() and (gain > 0).all()
     assert np.max(np.abs(w - draws)) < 1e-9 * rms

@@ -634,12 +634,11 @@ def simulation_fit(
 
 
 def _packed(p: dict[str, float]) -> np.ndarray:
-    """A rigid axis of inertia J and the LuGre set ``p`` as the compiled kernels take it."""
+    """:func:`_axis` of ``p`` as the compiled kernels take it."""
     from ballscrew_ros.physics import integrator
 
-    fr = FrictionParams(sigma0=p["sigma0"], sigma1=p["sigma1"], sigma2=p["sigma2"], Fc=p["Fc"],
-                        Fs=max(p["Fs"], p["Fc"] * (1.0 + 1e-9)), vs=p["vs"])  # fmt: skip
-    return integrator.pack_params(fr, MechanicalParams(J_rot=p["J"], m=1e-300, l_p=1.0))
+    axis = _axis(p, 1.0)
+    return integrator.pack_params(axis.friction, axis.mechanics)
 
 
 def prediction_fit(
@@ -670,8 +669,8 @@ def prediction_fit(
     def periods(series: JointSeries, p: dict[str, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         init = recorded_initial_state(series.description) if series.stamps_ns[0] == 0 else None
         dt = float(np.median(np.diff(series.t)))
-        w, _, _, gain, found, _ = inverse.disturbances(series.velocity, _held(series)[:-1], dt, _packed(p),
-                                                       init[2] if init else 0.0, 1e-3 * p["Fc"])  # fmt: skip
+        w, _, gain, found, _ = inverse.disturbances(series.velocity, _held(series)[:-1], dt, _packed(p),
+                                                    init[2] if init else 0.0, 1e-3 * p["Fc"])  # fmt: skip
         return w, gain, found
 
     keep = {}

@@ -203,6 +203,17 @@ def summary_data(
     }  # fmt: skip
 
 
+def header(args: Any, wall: float) -> str:
+    """The summary's first line: law, reference (a trapezoid by its plateau speeds, the others by amplitude),
+    mode, simulated and wall time, QoS."""
+    if args.reference == "trapezoid":
+        what = f"trapezoid {','.join(f'{v:g}' for v in args.plateaus_mm_s)} mm/s"
+    else:
+        what = f"{args.reference} {args.amplitude_mm:g} mm"
+    return (f"ballscrew_ros bringup: {args.controller} on {what}, {args.mode}, {args.duration:g} s simulated in "
+            f"{wall:.1f} s wall, qos {args.qos}")  # fmt: skip
+
+
 def summary(args: argparse.Namespace, monitor: Monitor, exits: dict[str, int | None], wall: float) -> str:
     """The one-screen report of a run."""
     l_p = MECHANICS.l_p
@@ -221,10 +232,7 @@ def summary(args: argparse.Namespace, monitor: Monitor, exits: dict[str, int | N
     def rejected(counts: dict[str, Any]) -> str:
         return " / ".join(str(int(float(counts.get(kind, 0)))) for kind in KINDS)
 
-    lines = [
-        f"ballscrew_ros bringup: {args.controller} on {args.reference} {args.amplitude_mm:g} mm, {args.mode}, "
-        f"{args.duration:g} s simulated in {wall:.1f} s wall, qos {args.qos}",
-    ]
+    lines = [header(args, wall)]
     if monitor.tracking:  # a tracking observer's own pairs (benchmarks/loop.py --observer tracking)
         with monitor.lock:
             lines.append(tracking_line(monitor.tracked.values(l_p)))

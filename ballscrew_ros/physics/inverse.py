@@ -33,11 +33,11 @@ def _end_speed(v, z, u, dt, p, tol, vw, h, s, u_prev, h_jump_factor, stats):
 def disturbance_path(omega, torque, dt, p, z0, tol, vw, h_jump_factor, w_scale):
     """w_k (N·m) for k = 0..n−2 with advance(ω_k, z_k, torque_k + w_k, dt) ending at ω_{k+1}, and the z_k
     (n values) it carries; ``p`` the packed parameters (:func:`~ballscrew_ros.physics.integrator.pack_params`),
-    ``w_scale`` the size of the first trial step (N·m). Returns (w, z, ok): ok False where a period found no
-    root within :data:`ITERATIONS` steps (its w is the best found), ``found`` per period."""
+    ``w_scale`` the size of the first trial step (N·m). Returns (w, z, gain, found, ok): ``gain`` the slope
+    ∂ω_{k+1}/∂w at w_k (over a step of ``w_scale``), ``found`` whether the period found its root within
+    :data:`ITERATIONS` steps (else its w is the best found), ``ok`` whether all did."""
     n = omega.shape[0]
     w = np.zeros(n - 1)
-    eps = np.zeros(n - 1)
     gain = np.zeros(n - 1)
     found = np.ones(n - 1, dtype=np.bool_)
     zs = np.empty(n)
@@ -54,7 +54,6 @@ def disturbance_path(omega, torque, dt, p, z0, tol, vw, h_jump_factor, w_scale):
         a = 0.0
         ra = _end_speed(v0, z, u, dt, p, tol, vw, h, s, u_prev, h_jump_factor, stats)
         fa = ra[1] - target
-        eps[k] = -fa
         best, fbest, rbest = a, fa, ra
         if abs(fa) > 1e-13 * scale:
             b = w_scale if fa < 0.0 else -w_scale
@@ -97,7 +96,7 @@ def disturbance_path(omega, torque, dt, p, z0, tol, vw, h_jump_factor, w_scale):
         z, h, s = rbest[2], rbest[3], rbest[4]
         u_prev = u + best
         zs[k + 1] = z
-    return w, zs, eps, gain, found, ok
+    return w, zs, gain, found, ok
 
 
 def disturbances(
@@ -108,8 +107,8 @@ def disturbances(
     z0: float = 0.0,
     w_scale: float = 1e-3,
     tol: float = integrator.DEFAULT_TOL,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
-    """:func:`disturbance_path` on float64 arrays: (w, z, eps, gain, found, ok)."""
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
+    """:func:`disturbance_path` on float64 arrays: (w, z, gain, found, ok)."""
     return disturbance_path(
         np.ascontiguousarray(omega, dtype=np.float64),
         np.ascontiguousarray(torque, dtype=np.float64),
