@@ -69,10 +69,14 @@ def test_ctrl_c_in_a_long_sweep_prints_what_finished_and_exits_130() -> None:
     no traceback (it used to wait for every queued run, then print a traceback and no table)."""
     import os
 
-    argv = [sys.executable, "-m", "ballscrew_ros", "sweep", "--delay-ms", "0,1,2,3,4,5,6,7", "--loss",
-            "0,0.01,0.05", "--duration", "10", "--no-progress"]  # fmt: skip
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
-                            start_new_session=True)  # fmt: skip
+    sweep = [sys.executable, "-m", "ballscrew_ros", "sweep", "--delay-ms", "0,1,2,3,4,5,6,7", "--loss",
+             "0,0.01,0.05", "--duration", "10", "--no-progress"]  # fmt: skip
+    # as a terminal's foreground job: SIGINT at its default, whatever this process inherited (a shell runs a
+    # background job, `cmd &`, with SIGINT ignored, and Python then installs no KeyboardInterrupt for it)
+    foreground = "import os, signal, sys; signal.signal(signal.SIGINT, signal.SIG_DFL); " \
+        f"os.execv(sys.executable, {sweep!r})"  # fmt: skip
+    proc = subprocess.Popen([sys.executable, "-c", foreground], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, cwd=ROOT, start_new_session=True)  # fmt: skip
     time.sleep(10.0)  # some runs done, most still queued (72 runs of 10 s take about 45 s here)
     os.killpg(proc.pid, signal.SIGINT)
     out, err = proc.communicate(timeout=60)

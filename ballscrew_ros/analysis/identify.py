@@ -459,12 +459,18 @@ def inertia(series: JointSeries, windows: Sequence[Window], friction: Callable[[
     r = y - J * x
     dof = max(x.size - 1, 1)
     se = math.sqrt(float(r @ r) / dof / float(x @ x))
+    return _inertia_fit(J, se, dof, r, "ramps", "the ramps")
+
+
+def _inertia_fit(J: float, se: float, dof: int, r: np.ndarray, step: str, what: str) -> Fit:
+    """J's :class:`Fit` from its estimate, standard error, degrees of freedom and residuals ``r``: the
+    t-interval, and not determined when it is wider than J or J is not positive (``what`` do not show it)."""
     tq = _t_quantile(dof)
     note = "95 % interval wider than the value" if 2 * tq * se > J else ""
     if not J > 0:
-        note = "not positive: the ramps do not show the inertia"
-    est = Estimate("J", J, se, J - tq * se, J + tq * se, not note, "ramps", note)
-    return Fit(("J",), {"J": est}, math.sqrt(float(r @ r) / x.size), int(x.size), dof, r)
+        note = f"not positive: {what} do not show the inertia"
+    est = Estimate("J", J, se, J - tq * se, J + tq * se, not note, step, note)
+    return Fit(("J",), {"J": est}, math.sqrt(float(r @ r) / r.size), int(r.size), dof, r)
 
 
 DISTURBED_SHARE = 1e-3
@@ -522,12 +528,7 @@ def inertia_iv(series: JointSeries, Fc: float, sigma2: float, sigma0: float, v_l
     inv = np.linalg.inv(zx)
     cov = float(r @ r) / dof * inv @ (Z.T @ Z) @ inv.T
     J, se = float(beta[0]), math.sqrt(max(float(cov[0, 0]), 0.0))
-    tq = _t_quantile(dof)
-    note = "95 % interval wider than the value" if 2 * tq * se > J else ""
-    if not J > 0:
-        note = "not positive: the sliding samples do not show the inertia"
-    est = Estimate("J", J, se, J - tq * se, J + tq * se, not note, "sliding samples (IV)", note)
-    return Fit(("J",), {"J": est}, math.sqrt(float(r @ r) / k.size), int(k.size), dof, r)
+    return _inertia_fit(J, se, dof, r, "sliding samples (IV)", "the sliding samples")
 
 
 def _speed_at(series: JointSeries, v: np.ndarray, k: int, side: int) -> float:

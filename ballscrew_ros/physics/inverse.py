@@ -18,6 +18,7 @@ import numpy as np
 
 from ballscrew_ros.physics import integrator
 from ballscrew_ros.physics.jit import njit
+from ballscrew_ros.physics.stepping import inline
 
 ITERATIONS = 40
 """Most secant steps per period."""
@@ -27,6 +28,16 @@ ITERATIONS = 40
 def _end_speed(v, z, u, dt, p, tol, vw, h, s, u_prev, h_jump_factor, stats):
     h_jump = integrator.jump_step(u - u_prev, tol, p, h_jump_factor)
     return integrator.advance(0.0, v, z, u, dt, p, tol, vw, h, s, h_jump, stats)
+
+
+@inline
+def _narrow(lo, hi, x, fx):
+    """The bracket [lo, hi] (f(lo) < 0 < f(hi)) narrowed by the trial x with f(x) = fx."""
+    if fx < 0.0 and x > lo:
+        lo = x
+    if fx > 0.0 and x < hi:
+        hi = x
+    return lo, hi
 
 
 @njit
@@ -59,12 +70,8 @@ def disturbance_path(omega, torque, dt, p, z0, tol, vw, h_jump_factor, w_scale):
             b = w_scale if fa < 0.0 else -w_scale
             rb = _end_speed(v0, z, u + b, dt, p, tol, vw, h, s, u_prev, h_jump_factor, stats)
             fb = rb[1] - target
-            lo, hi = -math.inf, math.inf  # bracket: f(lo) < 0 < f(hi)
-            for x, fx in ((a, fa), (b, fb)):
-                if fx < 0.0 and x > lo:
-                    lo = x
-                if fx > 0.0 and x < hi:
-                    hi = x
+            lo, hi = _narrow(-math.inf, math.inf, a, fa)  # the bracket: f(lo) < 0 < f(hi)
+            lo, hi = _narrow(lo, hi, b, fb)
             if abs(fb) < abs(fbest):
                 best, fbest, rbest = b, fb, rb
             for _ in range(ITERATIONS):
@@ -79,10 +86,7 @@ def disturbance_path(omega, torque, dt, p, z0, tol, vw, h_jump_factor, w_scale):
                     c = lo + 2.0 * abs(lo - best) + w_scale
                 rc = _end_speed(v0, z, u + c, dt, p, tol, vw, h, s, u_prev, h_jump_factor, stats)
                 fc = rc[1] - target
-                if fc < 0.0 and c > lo:
-                    lo = c
-                if fc > 0.0 and c < hi:
-                    hi = c
+                lo, hi = _narrow(lo, hi, c, fc)
                 if abs(fc) < abs(fbest):
                     best, fbest, rbest = c, fc, rc
                 a, fa, b, fb = b, fb, c, fc
