@@ -197,7 +197,7 @@ def run(args: argparse.Namespace) -> int:
     """Start the processes, supervise until the plant is done, a node dies or a signal comes; stop all; report."""
     from ballscrew_ros.graph.domain import hold_graph
     from ballscrew_ros.graph.monitor import Monitor, summary, summary_data
-    from ballscrew_ros.graph.supervisor import Supervisor
+    from ballscrew_ros.graph.supervisor import STOP_TIMEOUT, Supervisor
     from ballscrew_ros.nodes.parameters import check_graph
     from ballscrew_ros.nodes.spin import StopFlag
 
@@ -244,7 +244,8 @@ def run(args: argparse.Namespace) -> int:
                 died.append("plant")
             monitor.settle()  # the plant's final diagnostics
             first = sup.labels("recorder")  # a recorder drains while the others can still resend
-            codes = {**sup.stop(first, 60.0), **sup.stop([n for n in reversed(sup.procs) if n not in first], 10.0)}
+            others = [n for n in reversed(sup.procs) if n not in first]
+            codes = {**sup.stop(first, 60.0), **sup.stop(others, STOP_TIMEOUT)}
             exits = {n: codes[n] for n in sup.procs}
             died += [f"{n} (killed)" for n in sup.killed]
             died += [n for n, code in exits.items() if code != 0 and n not in died]

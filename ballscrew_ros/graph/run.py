@@ -12,7 +12,7 @@ from ballscrew_ros.graph.axes import Axis, recorded_graph, session_graph
 from ballscrew_ros.graph.domain import ROOT, domains, graph_environment
 from ballscrew_ros.graph.process import fork_safe
 from ballscrew_ros.graph.spec import NodeSpec
-from ballscrew_ros.graph.supervisor import Supervisor
+from ballscrew_ros.graph.supervisor import STOP_TIMEOUT, Supervisor
 
 PLANT_MARGIN = 0.5
 """Default simulated seconds each plant runs beyond its axis's ``duration`` (readers cut the bags at
@@ -125,4 +125,4 @@ def _run(
                 raise RuntimeError(f"{n} did not finalize its bag within 60 s; logs in {logs}")
             if code != 0:
                 raise RuntimeError(f"{n} exited with {code}; logs in {logs}")
-        sup.stop([n for n in sup.procs if n not in ends and n not in recorders], 30.0)
+        sup.stop([n for n in sup.procs if n not in ends and n not in recorders], STOP_TIMEOUT)

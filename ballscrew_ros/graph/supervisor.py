@@ -18,6 +18,11 @@ from typing import IO, Protocol
 from ballscrew_ros.graph.process import Process, spawn
 from ballscrew_ros.graph.spec import NodeSpec
 
+STOP_TIMEOUT = 30.0
+"""Seconds the nodes SIGINTed at the end of a run have to exit (final statuses, the middleware's teardown) before
+they are killed: 1-2 s on an idle box, past 10 s for a live view with a client on a loaded one (a CI run where the
+lockstep plant made 487 steps/s)."""
+
 
 class Flag(Protocol):
     """What :meth:`Supervisor.watch` polls: a ``threading.Event``, or a signal handler's lock-free flag."""
