@@ -63,6 +63,7 @@ def _line_within(stream: object, timeout: float) -> str:
 
 
 @pytest.mark.fault("signal or closed pipe to a command")
+@pytest.mark.slow  # a 72-run sweep on both cores
 def test_ctrl_c_in_a_long_sweep_prints_what_finished_and_exits_130() -> None:
     """Ctrl-C (SIGINT to the process group, as a terminal sends it) in a long sweep:
     the runs not started are cancelled, those under way end, the table of the finished ones is printed, exit 130,

@@ -83,6 +83,7 @@ def test_graph_names_must_be_distinct() -> None:
 
 
 @pytest.mark.ros
+@pytest.mark.slow  # two bringups end to end
 def test_a_recorder_beside_bringup_leaves_its_summary_unchanged(start_node, tmp_path: Path) -> None:
     """An extra subscriber (a recorder started by hand) never opens a start gate in place of bringup's monitor:
     the gates name the graph's own subscribers, so the summary sees every sample from k = 0. The recorder beside

@@ -54,6 +54,7 @@ def test_findings_follow_the_figures(section: bc.BacklashSection) -> None:
     assert "→ 123.00" in after[0] and after[0] != before[0]
 
 
+@pytest.mark.slow  # the report build behind the section: the long end-to-end tier
 def test_the_report_builds_the_section_after_the_metrics(section: bc.BacklashSection) -> None:
     runs = [rp.record_from_sim(sim.run(c, SCENARIOS[s], 0.01), s) for c in CONTROLLERS for s in SCENARIOS]
     report = rp.Report(near=runs, networked=runs, near_label="A", networked_label="B", backlash=section)

@@ -35,6 +35,7 @@ def test_sampling_limits_from_the_parameters() -> None:
     assert "numerics.md" not in text
 
 
+@pytest.mark.slow  # builds the whole document: the long end-to-end tier
 def test_document_sections_and_written_files(report: rp.Report, tmp_path: Path) -> None:
     doc = content.build_document(report)
     assert [s.anchor for s in doc.sections] == ["claims", "contrast", "figures", "metrics", "parameters"]
