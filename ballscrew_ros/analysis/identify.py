@@ -799,15 +799,13 @@ def identify(
         try:
             ivfit = inertia_iv(plateaus, Fc, s2, start["sigma0"], v_low)
         except ValueError as exc:  # no σ₀ to tell settled sliding by (no open-loop part), or no such sample
-            ivfit = None
             notes.append(f"J from the ramps: {exc}")
+    # the torque the model leaves unexplained per period: a disturbance's RMS (or the encoder's floor)
+    unexplained = 0.0 if ivfit is None else ivfit.residual_rms / float(np.median(np.diff(plateaus.t)))
     if ivfit is not None:
         est["J"] = ivfit.estimates["J"]
-        residuals["sliding samples"] = {
-            "rms_N_m_s": ivfit.residual_rms, "samples": ivfit.samples,
-            # the torque the model leaves unexplained per period: a disturbance's RMS (or the encoder's floor)
-            "unexplained_torque_rms_N_m": ivfit.residual_rms / float(np.median(np.diff(plateaus.t))),
-        }  # fmt: skip
+        residuals["sliding samples"] = {"rms_N_m_s": ivfit.residual_rms, "samples": ivfit.samples,
+                                        "unexplained_torque_rms_N_m": unexplained}  # fmt: skip
     if est["J"].determined:  # the static map again, each window's torque less its J·θ̈
         smap = static_map(windows, Fs_guess, est["J"].value)
         est.update(smap.estimates)
@@ -819,10 +817,10 @@ def identify(
         fit_free = [n for n in free if n not in ("Fs", "vs") or not est[n].determined or "breakaway" in parts]
         if not est["vs"].determined:
             start["vs"] = 0.1 * float(a.min())  # v_s lies well below the slowest steady plateau
-        unexplained = residuals.get("sliding samples", {}).get("unexplained_torque_rms_N_m", 0.0)
         disturbed = unexplained > DISTURBED_SHARE * Fc
         presliding = parts.get("presliding")
-        if disturbed and presliding is not None and presliding.velocity is not None:
+        predicted = disturbed and presliding is not None and presliding.velocity is not None
+        if predicted:
             # the open-loop simulation has no disturbance, and one that dithers the bristles looks like a lower
             # F_S to it; the one-step prediction follows the recorded speed, disturbance and all
             sfit = prediction_fit({"presliding": presliding}, start, fit_free, float(a.min()))
@@ -841,7 +839,7 @@ def identify(
             notes.append("breakaway: replayed as a check of the presliding fit, not fitted")
         for name, e in sfit.estimates.items():
             est[name] = e
-        if disturbed and sfit.estimates and next(iter(sfit.estimates.values())).step == "simulation error":
+        if disturbed and not predicted and sfit.estimates:
             # no recorded speed to predict: the simulation error's Stribeck curve is biased by the disturbance
             for n in ("Fs", "vs"):
                 if est[n].step == "simulation error":
