@@ -197,8 +197,8 @@ def test_killed_controller_watchdog_restart_and_the_bag_keeps_the_whole_episode(
     assert wait_until(lambda: _last_k(states) > k_dead + 300, 10), plant.log()  # ≥ 0.3 s without a controller
     # the new controller (the graph's, gates and all) answers only once plant, recorder and this test are matched
     # on torque_command, so the bag holds its first answers (the watchdog check below counts from them)
-    start_node(*next(n for n in graph.gated() if n.label == "controller").command())
-    assert wait_until(lambda: len(commands) > n_old + 10, 30), plant.log()
+    restarted = start_node(*next(n for n in graph.gated() if n.label == "controller").command())
+    assert wait_until(lambda: len(commands) > n_old + 10, 30), f"{restarted.log()}\n{plant.log()[-2000:]}"
     k_new = _stamp_k(commands.messages[n_old])  # an upper bound: this test's reader may match it late
     assert wait_until(lambda: _last_k(states) >= k_new + round(RUN / T), 20), plant.log()
     plant.signal(signal.SIGINT)

@@ -158,6 +158,16 @@ def test_a_realtime_plant_ticks_above_its_other_threads(start_node) -> None:
 
 
 @pytest.mark.ros
+def test_a_node_takes_the_default_priority_from_its_own_environment(start_node) -> None:
+    """``$BALLSCREW_THREAD_PRIORITY`` as the node's process has it: the suite forks its nodes from a warm process
+    that imported the node modules with the variable at 0, and a default read at import kept that 0."""
+    assert os.environ[realtime.PRIORITY_ENV] == "0"  # the suite's (conftest), so the forking process's too
+    proc = start_node("controller", env={realtime.PRIORITY_ENV: "33"})
+    policies = _policies_when_up(proc, "controller: SCHED_FIFO priority 33 on \\d+ threads")
+    assert set(policies.values()) == {("SCHED_FIFO", 33)}, policies
+
+
+@pytest.mark.ros
 def test_thread_priority_zero_keeps_normal_scheduling(start_node) -> None:
     proc = start_node("controller", *ros_args(thread_priority=0))
     policies = _policies_when_up(proc, "controller: SCHED_OTHER priority 0")

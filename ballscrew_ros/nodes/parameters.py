@@ -39,6 +39,8 @@ class Param:
     parameters can be set only at start-up (``--ros-args -p`` or a YAML file); ``per_run`` ones (a run's initial
     state and length) at start-up or while the node is not active, and they apply at its next ``~/reset``.
     ``default=None`` declares an optional parameter of type ``type_`` that stays unset (None) until given a value.
+    ``at_start``, if given, supplies the default when the node declares it (an environment override read in the
+    node's own process, not when a warm parent imported this module); ``default`` is the one the docs show.
     """
 
     name: str
@@ -53,6 +55,11 @@ class Param:
     per_run: bool = False
     extra: str = field(default="", compare=False)
     type_: type | None = None
+    at_start: Callable[[], Any] | None = field(default=None, compare=False)
+
+    def start_default(self) -> Any:
+        """The default as declared now: ``at_start()`` if given, else ``default``."""
+        return self.default if self.at_start is None else self.at_start()
 
     @property
     def kind(self) -> type:
@@ -129,7 +136,7 @@ class Params:
         self.values: dict[str, Any] = {}
         for p in specs:
             # default None: an optional (dynamically typed) parameter that stays unset until given a value
-            default = Parameter.Type.INTEGER_ARRAY if p.kind is list else p.default
+            default = Parameter.Type.INTEGER_ARRAY if p.kind is list else p.start_default()
             declared = node.declare_parameter(p.name, default, p.descriptor()).value
             reason = p.check(declared)
             if reason:
@@ -178,12 +185,13 @@ class Params:
 REALTIME_PARAMS = (
     Param(
         "thread_priority",
-        realtime.default_priority(),
+        realtime.DEFAULT_PRIORITY,
         "SCHED_FIFO priority of the process's threads (1-99, as ros2_control's controller_manager); 0 = normal "
         "scheduling. Refused without CAP_SYS_NICE or an rtprio limit: then a warning and normal priority",
         lo=0,
         hi=99,
         read_only=True,
+        at_start=realtime.default_priority,  # $BALLSCREW_THREAD_PRIORITY of the node's process
     ),
     Param("cpu_affinity", None, "CPUs the process may run on; empty = any", type_=list, read_only=True),
     Param("lock_memory", False, "lock the process's memory (mlockall) against page faults", read_only=True),
