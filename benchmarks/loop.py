@@ -10,8 +10,10 @@ realtime at its default SCHED_FIFO 50, lockstep at normal scheduling), then its 
 - realtime: ``dds_floor.py``'s bare rclpy ping-pong at 1 kHz (raw CDR JointState, the nodes' QoS and executor,
   same priority): the loop's missed samples against the floor's, jitter p99 ≤ 100 µs, latency p99 < 1 ms,
   ≥ 999 Hz; with ``--live`` the same run again with the live node and a Foxglove client subscribed to everything;
-- lockstep: the flat-out ping-pong (one round trip per step, no work): bringup's steps per second as a ratio
-  of the floor's round trips per second (target ≥ 0.75).
+  (and the same figures as ratios to the floor's own wake-up and round trip);
+- lockstep: the flat-out ping-pong (one round trip per step, no work) just before and just after the run:
+  bringup's steps per second as a ratio of the two floors' mean round trips per second (target ≥ 0.75; with
+  ``--rounds`` also the median ratio).
 CPU per node is user + system of each of bringup's children over its whole life (start-up included), from
 /proc. ``--hogs N`` runs N busy loops at normal priority beside every arm and floor.
 """
@@ -22,6 +24,7 @@ import argparse
 import json
 import math
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -133,25 +136,35 @@ def realtime_arm(extra: list[str], duration: float, live: bool) -> None:
     print(f"  targets           ≥ 999 Hz: {mark(rate >= 999.0)}   missed {100 * lost:.2f} % ≤ 1.5 × floor "
           f"{100 * fl:.2f} % + 0.05 % = {100 * bound:.2f} %: {mark(lost <= bound)}   jitter p99 ≤ 100 µs: "
           f"{mark(jitter <= 100.0)}   latency p99 < 1 ms: {mark(latency < 1000.0)}")  # fmt: skip
+    # the same figures against what the box itself does in this run: a loop cannot wake more punctually than a bare
+    # thread of the floor, nor answer faster than its bare round trip
+    print(f"  against the floor jitter p99 {jitter:.0f} µs vs its wake-up p99 {floor['late_p99']:.0f} µs "
+          f"({jitter / floor['late_p99']:.2f}×); latency p99 {latency:.0f} µs vs its round trip p99 "
+          f"{floor['rtt_p99']:.0f} µs ({latency / floor['rtt_p99']:.2f}×)")  # fmt: skip
 
 
-def lockstep_arm(extra: list[str], duration: float) -> None:
+def lockstep_arm(extra: list[str], duration: float) -> float:
+    """One lockstep bringup between two floors of as many round trips (this box's speed drifts by tens of % within
+    a minute, so the floor brackets the run); bringup's steps per second over the floors' mean, returned."""
     before = os.getloadavg()[0]
+    n = round(duration * 1000)
+    floors = [dds_floor.with_echo("reliable", 0, False, lambda: dds_floor.flat_out(n, "reliable"))[0]]
     s = bringup(["--mode", "lockstep", "--duration", f"{duration:g}", *extra])
+    floors.append(dds_floor.with_echo("reliable", 0, False, lambda: dds_floor.flat_out(n, "reliable"))[0])
     steps = num(s["plant"], "rate_hz")  # samples per second of the run (the plant's ticks over its wall time)
-    n = round(num(s["plant"], "samples"))
-    floor, _ = dds_floor.with_echo("reliable", 0, False, lambda: dds_floor.flat_out(n, "reliable"))
-    ratio = steps / floor["round_trips_per_s"]
+    floor = [f["round_trips_per_s"] for f in floors]
+    ratio = steps / statistics.mean(floor)
     print(f"\nlockstep: bringup --mode lockstep --duration {duration:g} {' '.join(extra)}  (load {before:.2f} "
           f"before, {os.getloadavg()[0]:.2f} after)")  # fmt: skip
     print(
-        f"  bringup           {steps:.0f} steps/s ({n} steps); tracking max |e| "
+        f"  bringup           {steps:.0f} steps/s ({num(s['plant'], 'samples'):.0f} steps); tracking max |e| "
         f"{num(s['controller'], 'error_max_um'):.3f} µm, final {num(s['controller'], 'error_final_um'):+.3f} µm"
     )
     print(f"  CPU s per node    {s['cpu']}")
-    print(f"  floor             flat-out ping-pong {floor['round_trips_per_s']:.0f} round trips/s ({n} in "
-          f"{floor['wall']:.2f} s)")  # fmt: skip
+    print(f"  floor             flat-out ping-pong {floor[0]:.0f} round trips/s before, {floor[1]:.0f} after "
+          f"({n} each)")  # fmt: skip
     print(f"  target            {ratio:.2f} × the floor ≥ 0.75: {mark(ratio >= 0.75)}")
+    return ratio
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -168,13 +181,19 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
     print(f"ballscrew_ros loop benchmark: bringup as the README runs it, {os.cpu_count()} cores, "
           f"load {os.getloadavg()[0]:.2f}, hogs {args.hogs}")  # fmt: skip
+    ratios = []
     with idle_poll.busy_loops(args.hogs, "OTHER"):
         for _ in range(args.rounds):
             if args.duration > 0:
                 for live in (False, True) if args.live else (False,):
                     realtime_arm(extra, args.duration, live)
             if args.lockstep_duration > 0:
-                lockstep_arm(extra, args.lockstep_duration)
+                ratios.append(lockstep_arm(extra, args.lockstep_duration))
+    if len(ratios) > 1:
+        median = statistics.median(ratios)
+        each = ", ".join(f"{r:.2f}" for r in ratios)
+        print(f"\nlockstep over {len(ratios)} rounds: median {median:.2f} × the floor ({each}) ≥ 0.75: "
+              f"{mark(median >= 0.75)}")  # fmt: skip
     return 0
 
 
