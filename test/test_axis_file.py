@@ -271,8 +271,8 @@ def test_a_plant_node_with_an_axis_file_runs_it_and_describes_it(tmp_path: Path,
     from sensor_msgs.msg import JointState
     from std_msgs.msg import String
 
-    from ballscrew_ros.graph.axes import reference_params
     from ballscrew_ros.graph.spec import GraphSpec, NodeSpec
+    from ballscrew_ros.loop.trajectory import reference_params
 
     path = tmp_path / "mine.yaml"
     dump_axis(MINE, path)

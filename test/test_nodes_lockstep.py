@@ -15,10 +15,9 @@ import numpy as np
 import pytest
 from conftest import Collector, unique_by_stamp, wait_until
 
-from ballscrew_ros.graph.axes import reference_params
 from ballscrew_ros.graph.spec import GraphSpec, NodeSpec
 from ballscrew_ros.loop import sim
-from ballscrew_ros.loop.trajectory import Reference, Sine, Step
+from ballscrew_ros.loop.trajectory import Reference, Sine, Step, reference_params
 from ballscrew_ros.physics import lugre
 from ballscrew_ros.physics.params import NOMINAL, TRUE
 

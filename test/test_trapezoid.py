@@ -3,6 +3,7 @@ reference node's parameters for it (nodes/reference.py), accepted and refused in
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import subprocess
 import sys
@@ -10,7 +11,17 @@ import sys
 import numpy as np
 import pytest
 
-from ballscrew_ros.loop.trajectory import REFERENCES, Trapezoid, make_reference, ramp_duration
+from ballscrew_ros.graph.axes import PER_RUN
+from ballscrew_ros.loop.trajectory import (
+    REFERENCES,
+    SHAPE_PARAMS,
+    Sine,
+    Step,
+    Trapezoid,
+    make_reference,
+    ramp_duration,
+    reference_params,
+)
 from ballscrew_ros.nodes.reference import PARAMS, build_reference, experiment_of
 
 REF = Trapezoid(speeds=(2e-3, 5e-4, 0.0, -1e-3), durations=(0.3, 0.2, 0.1, 0.25), ramp_time=0.02,
@@ -110,6 +121,22 @@ def test_reference_node_builds_it_from_params_in_mm():
     assert (ref.ramp_time, ref.max_acceleration, ref.start_time) == (0.05, 0.1, 0.2)
     assert experiment_of(node_values(experiment='{"kind": "friction"}')) == {"kind": "friction"}
     assert experiment_of(node_values()) is None
+
+
+@pytest.mark.parametrize(
+    "ref", [REF, Step(amplitude_mm=-2.5, start_time=0.1), Sine(amplitude_mm=5.0, frequency_hz=1.0, phase=0.3)]
+)
+def test_reference_params_are_what_the_node_builds_the_reference_back_from(ref):
+    """``reference_params`` (what graphs, sessions and ``experiment`` give the node) and the node's
+    ``build_reference`` are inverses, and a session sets every shape parameter anew for each run."""
+    params = reference_params(ref)
+    assert set(params) <= set(SHAPE_PARAMS) <= {p.name for p in PARAMS}
+    back = build_reference(node_values(**params))
+    if isinstance(ref, Trapezoid):  # m/s → mm/s → m/s: within a rounding
+        np.testing.assert_allclose(back.speeds, ref.speeds, rtol=1e-15)
+        back = dataclasses.replace(back, speeds=ref.speeds)
+    assert back == ref
+    assert PER_RUN["reference"] == SHAPE_PARAMS
 
 
 @pytest.mark.parametrize(

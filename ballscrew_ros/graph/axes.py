@@ -20,18 +20,15 @@ from ballscrew_ros import bounds
 from ballscrew_ros.graph.spec import GraphSpec, NodeSpec, check_namespace
 from ballscrew_ros.loop.feedback import FEEDBACKS, coupling_params
 from ballscrew_ros.loop.sim import initial_state, starts_on_reference
-from ballscrew_ros.loop.trajectory import Reference
+from ballscrew_ros.loop.trajectory import SHAPE_PARAMS, Reference, reference_params
 from ballscrew_ros.physics.backlash import make_plant, screw_angle_for_table
 from ballscrew_ros.physics.params import BacklashParams
 
 UNLIMITED_TORQUE = 1e6
 """The plant node's largest ``max_torque`` (N·m): no saturation, like ``sim.run``."""
 
-REFERENCE_KEYS = ("type", "amplitude_mm", "frequency_hz", "phase", "start_time")
-"""The reference node's parameters that describe a :class:`Reference`."""
-
 PER_RUN = {"plant": ("theta0", "omega0", "z0", "duration"), "controller": ("controller", "z_hat0"),
-           "reference": REFERENCE_KEYS}  # fmt: skip
+           "reference": SHAPE_PARAMS}  # fmt: skip
 """Per executable, the parameters a session sets anew for each run (the others stay those of its first run).
 A run sets every one its nodes use (the plant's initial state and the controller's ẑ0 always: zeros from rest);
 a reference parameter a run leaves out (a step's frequency) is one its reference does not use."""
@@ -94,11 +91,6 @@ class Axis:
             out["feedback"] = self.feedback
         out["z_hat0"] = initial_state(self.reference).z_hat if starts_on_reference(self.reference) else 0.0
         return out
-
-
-def reference_params(reference: Reference) -> dict[str, Any]:
-    """The reference node's parameters for ``reference``."""
-    return {k: v for k, v in reference.describe().items() if k in REFERENCE_KEYS}
 
 
 def recorded_graph(

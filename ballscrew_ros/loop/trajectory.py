@@ -299,6 +299,21 @@ def make_reference(kind: str, **params: Any) -> Reference:
     return make_registered(REFERENCES, "reference", kind, params)
 
 
+SHAPE_PARAMS = ("type", "amplitude_mm", "frequency_hz", "phase", "start_time", "plateau_speeds_mm_s",
+                "plateau_durations", "ramp_time", "max_acceleration")  # fmt: skip
+"""The reference node's parameters that describe its :class:`Reference` (its shape; the lead is the axis')."""
+
+
+def reference_params(reference: Reference) -> dict[str, Any]:
+    """The reference node's parameters (of :data:`SHAPE_PARAMS`) that make ``reference``: a step's or sine's
+    fields as they are, a trapezoid's speeds in mm/s of travel (the node's ``build_reference`` reads them back)."""
+    if isinstance(reference, Trapezoid):
+        return {"type": reference.kind, "plateau_speeds_mm_s": [v * 1e3 for v in reference.speeds],
+                "plateau_durations": list(reference.durations), "ramp_time": reference.ramp_time,
+                "max_acceleration": reference.max_acceleration, "start_time": reference.start_time}  # fmt: skip
+    return {k: v for k, v in reference.describe().items() if k in SHAPE_PARAMS}
+
+
 SCENARIOS: dict[str, Reference] = {
     "step_1mm": Step(amplitude_mm=1.0),
     "sine_0.01mm": Sine(amplitude_mm=0.01, frequency_hz=1.0 / (2.0 * math.pi)),

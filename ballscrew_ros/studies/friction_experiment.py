@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from ballscrew_ros.loop.torque_profile import Presliding, Ramp
-from ballscrew_ros.loop.trajectory import Trapezoid
+from ballscrew_ros.loop.trajectory import Trapezoid, reference_params
 from ballscrew_ros.physics import lugre
 from ballscrew_ros.physics.axis_file import AxisDescription, preset_axis
 from ballscrew_ros.physics.params import TOP_SPEED, TRAVEL
@@ -167,15 +167,8 @@ def plateaus_part(axis: AxisDescription, rate_hz: float = 1000.0, per_decade: in
         "inertia_speed": v_inertia,
         "controller": controller_for(speeds[0]),
     }
-    params = {
-        "type": "trapezoid",
-        "plateau_speeds_mm_s": [v * l_p * 1e3 for v in signed],
-        "plateau_durations": durations,
-        "ramp_time": RAMP_TIME,
-        "max_acceleration": alpha * l_p,
-        "start_time": 0.05,
-    }
-    return Part("plateaus", "reference", params, controller_for(speeds[0]), ref.duration + 0.1, experiment)
+    return Part("plateaus", "reference", reference_params(ref), controller_for(speeds[0]), ref.duration + 0.1,
+                experiment)  # fmt: skip
 
 
 def breakaway_part(axis: AxisDescription) -> Part:
