@@ -133,6 +133,7 @@ def verify_lockstep(
     same gains; their max |e| and final e (µm) must be equal (``equal``), as must the samples."""
     import numpy as np
 
+    from ballscrew_ros.graph.axes import start_params
     from ballscrew_ros.loop import sim
     from ballscrew_ros.loop.trajectory import SCENARIOS
     from ballscrew_ros.physics.params import MECHANICS, TRUE
@@ -192,17 +193,9 @@ def verify_lockstep(
     if problem.axis is not None:
         argv += ["--axis", str(problem.axis)]
     if on_ref:
-        s0 = sim.initial_state(ref, friction=friction or TRUE, nominal=cfg.nominal_params)
-        argv += [
-            "-p",
-            f"plant:theta0={s0.theta!r}",
-            "-p",
-            f"plant:omega0={s0.omega!r}",
-            "-p",
-            f"plant:z0={s0.z!r}",
-            "-p",
-            f"controller:z_hat0={s0.z_hat!r}",
-        ]
+        for node, values in zip(("plant", "controller"), start_params(ref, friction or TRUE, cfg.nominal_params),
+                                strict=True):  # fmt: skip
+            argv += [a for name, v in values.items() for a in ("-p", f"{node}:{name}={v!r}")]
     out = subprocess.run(argv, capture_output=True, text=True, timeout=timeout)
     result: dict[str, Any] = {
         "scenario": scenario,

@@ -22,7 +22,7 @@ from ballscrew_ros.loop.feedback import FEEDBACKS, coupling_params
 from ballscrew_ros.loop.sim import initial_state, starts_on_reference
 from ballscrew_ros.loop.trajectory import SHAPE_PARAMS, Reference, reference_params
 from ballscrew_ros.physics.backlash import make_plant, screw_angle_for_table
-from ballscrew_ros.physics.params import BacklashParams
+from ballscrew_ros.physics.params import NOMINAL, TRUE, BacklashParams, FrictionParams
 
 UNLIMITED_TORQUE = 1e6
 """The plant node's largest ``max_torque`` (N·m): no saturation, like ``sim.run``."""
@@ -75,22 +75,30 @@ class Axis:
             "max_torque": UNLIMITED_TORQUE,
             **coupling_params(self.coupling),
         }
-        if starts_on_reference(self.reference):
-            s0 = initial_state(self.reference)
-            theta0 = s0.theta
-            if self.feedback == "table":  # the table on the reference, as sim.simulate puts it
-                theta0 = screw_angle_for_table(make_plant(coupling=self.coupling), s0.theta, s0.omega)
-            out.update(theta0=theta0, omega0=s0.omega, z0=s0.z)
-        else:
-            out.update(theta0=0.0, omega0=0.0, z0=0.0)  # the defaults, said: a session's next run resets them
-        return out
+        plant, _ = start_params(self.reference)
+        if self.feedback == "table" and starts_on_reference(self.reference):  # the table on the reference, as
+            # sim.simulate puts it
+            plant["theta0"] = screw_angle_for_table(make_plant(coupling=self.coupling), plant["theta0"],
+                                                    plant["omega0"])  # fmt: skip
+        return {**out, **plant}
 
     def controller_params(self) -> dict[str, Any]:
         out: dict[str, Any] = {"controller": self.controller}
         if self.feedback != "motor":
             out["feedback"] = self.feedback
-        out["z_hat0"] = initial_state(self.reference).z_hat if starts_on_reference(self.reference) else 0.0
-        return out
+        return {**out, **start_params(self.reference)[1]}
+
+
+def start_params(
+    reference: Reference, friction: FrictionParams = TRUE, nominal: FrictionParams = NOMINAL
+) -> tuple[dict[str, float], dict[str, float]]:
+    """The plant's (``theta0``, ``omega0``, ``z0``) and the controller's (``z_hat0``) initial state for a run of
+    ``reference``: on it if it starts there (a sine, :func:`~ballscrew_ros.loop.sim.initial_state` for the plant's
+    ``friction`` and the law's ``nominal`` set), else at rest (zeros, said: a session's next run resets them)."""
+    if not starts_on_reference(reference):
+        return {"theta0": 0.0, "omega0": 0.0, "z0": 0.0}, {"z_hat0": 0.0}
+    s0 = initial_state(reference, friction, nominal)
+    return {"theta0": s0.theta, "omega0": s0.omega, "z0": s0.z}, {"z_hat0": s0.z_hat}
 
 
 def recorded_graph(
