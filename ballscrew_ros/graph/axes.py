@@ -76,10 +76,9 @@ class Axis:
             **coupling_params(self.coupling),
         }
         plant, _ = start_params(self.reference)
-        if self.feedback == "table" and starts_on_reference(self.reference):  # the table on the reference, as
-            # sim.simulate puts it
-            plant["theta0"] = screw_angle_for_table(make_plant(coupling=self.coupling), plant["theta0"],
-                                                    plant["omega0"])  # fmt: skip
+        if self.feedback == "table" and starts_on_reference(self.reference):  # the table on the reference
+            screw = make_plant(coupling=self.coupling)  # as sim.simulate puts it
+            plant["theta0"] = screw_angle_for_table(screw, plant["theta0"], plant["omega0"])
         return {**out, **plant}
 
     def controller_params(self) -> dict[str, Any]:
