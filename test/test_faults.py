@@ -195,11 +195,19 @@ def test_killed_controller_watchdog_restart_and_the_bag_keeps_the_whole_episode(
     assert moved.successful, moved.reason
     k_dead = _last_k(states)
     assert wait_until(lambda: _last_k(states) > k_dead + 300, 10), plant.log()  # ≥ 0.3 s without a controller
+    # the split between the two controllers' answers, by stamp: beyond every state the dead one can have answered
+    # (it died ≥ 0.3 s of samples ago), before any the new one will; a count of this test's messages is no split,
+    # since a loaded test process still takes the dead controller's last commands after n_old
+    k_start = _last_k(states)
     # the new controller (the graph's, gates and all) answers only once plant, recorder and this test are matched
     # on torque_command, so the bag holds its first answers (the watchdog check below counts from them)
     restarted = start_node(*next(n for n in graph.gated() if n.label == "controller").command())
-    assert wait_until(lambda: len(commands) > n_old + 10, 30), f"{restarted.log()}\n{plant.log()[-2000:]}"
-    k_new = _stamp_k(commands.messages[n_old])  # an upper bound: this test's reader may match it late
+
+    def new_answers() -> list[int]:
+        return [k for k in map(_stamp_k, commands.messages[n_old:]) if k > k_start]
+
+    assert wait_until(lambda: len(new_answers()) > 10, 30), f"{restarted.log()}\n{plant.log()[-2000:]}"
+    k_new = new_answers()[0]  # an upper bound: this test's reader may match it late
     assert wait_until(lambda: _last_k(states) >= k_new + round(RUN / T), 20), plant.log()
     plant.signal(signal.SIGINT)
     assert plant.wait(20) == 0, plant.log()
@@ -215,8 +223,9 @@ def test_killed_controller_watchdog_restart_and_the_bag_keeps_the_whole_episode(
     # the episode as the bag tells it: commands of the first controller, a gap, commands of the second
     # (the test's own subscription may miss the new controller's first commands, the recorder does not)
     answered = np.flatnonzero(np.isfinite(run.u))
-    k_last_old = int(answered[answered <= k_dead][-1])
-    k_new = int(answered[answered > k_dead][0])
+    k_last_old = int(answered[answered <= k_start][-1])
+    assert (answered > k_start).any(), f"no command of the new controller in the bag\n{restarted.log()}"
+    k_new = int(answered[answered > k_start][0])
     assert k_new - k_last_old > 300, "no gap in torque_command: the controller was not dead"
     k_first_new = k_new
     effort = run.effort
